@@ -1,0 +1,47 @@
+# Quick start: `make serve` (the app at http://127.0.0.1:8080) and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+HOST   ?= 127.0.0.1
+PORT   ?= 8080
+MAP    ?=
+
+.PHONY: serve test bench results install install-test clean
+
+$(VENV)/bin/python:
+	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "uav-aco needs Python 3.11+"'
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+
+$(VENV)/.installed: $(VENV)/bin/python pyproject.toml
+	$(PIP) install --quiet -e .
+	$(PY) -m planner.warmup
+	touch $@
+
+$(VENV)/.installed-test: $(VENV)/.installed
+	$(PIP) install --quiet -e '.[test,bench]'
+	touch $@
+
+install: $(VENV)/.installed
+
+# Chromium from Debian's packages, for the browser tests (never a downloaded browser).
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium >/dev/null; }
+
+serve: $(VENV)/.installed
+	$(VENV)/bin/uav-aco serve $(MAP) --host $(HOST) --port $(PORT)
+
+test: $(VENV)/.installed-test chromium
+	$(PY) -m pytest -n 2 --dist loadgroup -q
+
+bench: $(VENV)/.installed-test
+	$(PY) -m benchmarks.run
+
+results: $(VENV)/.installed-test
+	$(VENV)/bin/uav-aco results
+
+clean:
+	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -1,0 +1,72 @@
+"""Basic ant colony algorithm (BACA), paper section 3, eqs. (2)-(4).
+
+Ants choose moves by roulette with probability proportional to
+``tau_ij**alpha * eta_ij**beta`` (eq. 2); pheromone evaporates at a fixed rate
+``rho`` and successful ants deposit ``Q / L_k`` (eq. 4). Two heuristics are
+offered:
+
+* ``goal`` (default): ``eta_j = 1 / d_jE``, the distance from the candidate
+  cell to the goal, as in the classic MATLAB code that reproduces the paper's
+  BACA row;
+* ``step``: ``eta_ij = 1 / d_ij``, eq. (3) as printed (the length of the move).
+
+Defaults follow Table 1 (m = 50, alpha = 1, beta = 7, Q = 1) with rho = 0.3
+(the classic code's value; the paper gives none for BACA), tau0 = 8 and 100
+iterations.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from planner.colony import ColonySetup, Schedule, check_common, colony_stream, goal_distance_eta, step_eta
+from planner.grid import Grid
+from planner.stream import Snapshot
+
+BACA_HEURISTICS = ("goal", "step")
+
+
+@dataclass(frozen=True)
+class BACAConfig:
+    """Parameters of BACA (Table 1 defaults)."""
+
+    ants: int = 50
+    alpha: float = 1.0
+    beta: float = 7.0
+    q: float = 1.0
+    rho: float = 0.3
+    tau0: float = 8.0
+    iterations: int = 100
+    heuristic: str = "goal"
+    stuck: str = "die"
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad parameter."""
+        check_common(self.ants, self.alpha, self.beta, self.q, self.tau0, self.iterations, self.stuck)
+        if not (math.isfinite(self.rho) and 0 < self.rho < 1):
+            raise ValueError(f"rho must be in (0, 1), got {self.rho}")
+        if self.heuristic not in BACA_HEURISTICS:
+            raise ValueError(f"heuristic must be one of {', '.join(BACA_HEURISTICS)}, got {self.heuristic!r}")
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+def baca(grid: Grid, config: BACAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+    """Snapshot stream of a BACA run.
+
+    Raises:
+        ValueError: for a bad parameter; UnreachableGoal if E cannot be reached.
+    """
+    config.validate()
+    eta = goal_distance_eta(grid) if config.heuristic == "goal" else step_eta(grid)
+    fixed = Schedule(rho=config.rho, q0=0.0, xi=math.nan)
+    setup = ColonySetup(
+        n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
+        iterations=config.iterations, stuck=config.stuck, eta=eta, schedule=lambda it: fixed,
+    )
+    return colony_stream(grid, setup, rng)

@@ -1,0 +1,125 @@
+"""Improved ant colony algorithm (IACA), paper sections 4.1-4.3, eqs. (5)-(8).
+
+Three changes to BACA:
+
+* Heuristic with a dynamic factor, eq. (5):
+  ``eta_ij = xi / (d_ij + d_jE)**2`` with ``xi = exp(-5 iter / iter_max)``
+  (``1 / iter_max`` at ``iter = iter_max``). ``xi`` multiplies every candidate
+  of one step alike, so it changes neither the probabilities of eq. (2) nor
+  the argmax of eq. (6); it is applied faithfully anyway.
+* Pseudo-random transition, eq. (6): with ``q`` uniform in (0, 1), take the
+  allowed move maximizing ``tau**alpha * eta**beta`` if ``q < q0``, else
+  roulette by eq. (2). ``q0`` is dynamic by eq. (7),
+  ``q0 = 0.25 * (exp(-1 / iter))**-1 = 0.25 e**(1/iter)`` (0.68 at iteration 1,
+  falling towards 0.25), or fixed.
+* Adaptive evaporation, eq. (8):
+  ``rho(t+1) = iter_max / (iter_max + iter) * 1 / exp(1 - rho(t))``, ``rho(0) = 0.8``
+  (Figure 2), or fixed. Iterations count from 1; iteration ``t`` evaporates with
+  ``rho(t - 1)``, so the first iteration uses ``rho(0)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.colony import ColonySetup, Schedule, check_common, colony_stream
+from planner.grid import Grid
+from planner.stream import Snapshot
+
+
+def xi_factor(iteration: int, iter_max: int) -> float:
+    """Dynamic heuristic factor of eq. (5)."""
+    if iteration == iter_max:
+        return 1.0 / iter_max
+    return math.exp(-5.0 * iteration / iter_max)
+
+
+def q0_dynamic(iteration: int) -> float:
+    """Dynamic pseudo-random threshold of eq. (7): ``0.25 * e**(1/iter)``."""
+    return 0.25 * math.exp(-1.0 / iteration) ** -1
+
+
+def rho_next(rho: float, iteration: int, iter_max: int) -> float:
+    """Adaptive evaporation of eq. (8): ``rho(t+1)`` from ``rho(t)`` at iteration ``iter``."""
+    return iter_max / (iter_max + iteration) * 1.0 / math.exp(1.0 - rho)
+
+
+def rho_schedule(rho0: float, iter_max: int) -> list[float]:
+    """``rho`` used at iterations 1..iter_max: ``[rho(0), rho(1), ...]`` by eq. (8)."""
+    out = [rho0]
+    for it in range(1, iter_max):
+        out.append(rho_next(out[-1], it, iter_max))
+    return out
+
+
+def iaca_eta(grid: Grid) -> NDArray[np.float64]:
+    """``(n_cells, 8) float64`` base heuristic ``1 / (d_ij + d_jE)**2`` of eq. (5), without ``xi``."""
+    tables = grid.tables
+    d_je = grid.goal_distance[np.maximum(tables.neighbors, 0)]
+    denom = (tables.step + d_je) ** 2
+    return np.where(tables.neighbors >= 0, 1.0 / np.where(denom > 0, denom, 1.0), 0.0)
+
+
+@dataclass(frozen=True)
+class IACAConfig:
+    """Parameters of IACA (Table 1 defaults; rho0 = 0.8 as in Figure 2)."""
+
+    ants: int = 50
+    alpha: float = 1.0
+    beta: float = 7.0
+    q: float = 1.0
+    rho0: float = 0.8
+    rho_mode: str = "adaptive"
+    q0_mode: str = "dynamic"
+    q0: float = 0.5
+    tau0: float = 8.0
+    iterations: int = 100
+    stuck: str = "die"
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad parameter."""
+        check_common(self.ants, self.alpha, self.beta, self.q, self.tau0, self.iterations, self.stuck)
+        if not (math.isfinite(self.rho0) and 0 < self.rho0 < 1):
+            raise ValueError(f"rho0 must be in (0, 1), got {self.rho0}")
+        if self.rho_mode not in ("adaptive", "fixed"):
+            raise ValueError(f"rho_mode must be 'adaptive' or 'fixed', got {self.rho_mode!r}")
+        if self.q0_mode not in ("dynamic", "fixed"):
+            raise ValueError(f"q0_mode must be 'dynamic' or 'fixed', got {self.q0_mode!r}")
+        if not (math.isfinite(self.q0) and 0 <= self.q0 <= 1):
+            raise ValueError(f"q0 must be in [0, 1], got {self.q0}")
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+    def schedule(self) -> list[Schedule]:
+        """The (rho, q0, xi) of every iteration, 1..iterations."""
+        n = self.iterations
+        rhos = rho_schedule(self.rho0, n) if self.rho_mode == "adaptive" else [self.rho0] * n
+        return [
+            Schedule(
+                rho=rhos[it - 1],
+                q0=q0_dynamic(it) if self.q0_mode == "dynamic" else self.q0,
+                xi=xi_factor(it, n),
+            )
+            for it in range(1, n + 1)
+        ]
+
+
+def iaca(grid: Grid, config: IACAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+    """Snapshot stream of an IACA run.
+
+    Raises:
+        ValueError: for a bad parameter; UnreachableGoal if E cannot be reached.
+    """
+    config.validate()
+    plan = config.schedule()
+    setup = ColonySetup(
+        n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
+        iterations=config.iterations, stuck=config.stuck, eta=iaca_eta(grid), schedule=lambda it: plan[it - 1],
+    )
+    return colony_stream(grid, setup, rng)

@@ -1,0 +1,293 @@
+"""Map files: the project's JSON format, Moving AI ``.map`` files, bundled maps.
+
+The JSON format (``format`` ``uav-aco-map``, ``version`` 1)::
+
+    {"format": "uav-aco-map", "version": 1, "name": "...", "rows": R, "cols": C,
+     "cell_size": 1.0, "rule": "corner", "start": [row, col], "goal": [row, col],
+     "grid": ["0010...", ...], "description": "...", "source": "..."}
+
+``start`` and ``goal`` are 0-based ``[row, col]``; ``grid`` is a list of
+``rows`` strings of ``cols`` characters ``0`` (free) or ``1`` (obstacle). A list
+of lists of 0/1 integers is also accepted on input. Maps are limited to
+:data:`MAX_SIDE` cells a side and files to :data:`MAX_FILE_BYTES`.
+
+Pydantic lives only here, at the file-format edge of the core.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from planner.grid import RULE_NAMES, Grid, Rule
+
+MAX_SIDE = 1024
+"""Largest number of rows or columns a map may have."""
+
+MAX_FILE_BYTES = 4 * 1024 * 1024
+"""Largest map file (JSON or Moving AI) that is read."""
+
+PASSABLE_MOVINGAI = frozenset(".GS")
+KNOWN_MOVINGAI = frozenset(".GS@OTW")
+
+
+class MapError(ValueError):
+    """A map file or map data is invalid; the message names the field and the problem."""
+
+
+class MapFile(BaseModel):
+    """Validated contents of a uav-aco map file."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    format: Literal["uav-aco-map"] = "uav-aco-map"
+    version: Literal[1] = 1
+    name: str = Field(min_length=1, max_length=200)
+    rows: int = Field(ge=1, le=MAX_SIDE)
+    cols: int = Field(ge=1, le=MAX_SIDE)
+    cell_size: float = Field(default=1.0, gt=0, allow_inf_nan=False)
+    rule: str = Rule.CORNER.value
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    grid: list[str]
+    description: str | None = None
+    source: str | None = None
+
+    @field_validator("rule")
+    @classmethod
+    def _rule_known(cls, value: str) -> str:
+        if value not in RULE_NAMES:
+            raise ValueError(f"unknown movement rule {value!r}; choose one of: {', '.join(RULE_NAMES)}")
+        return value
+
+    @field_validator("grid", mode="before")
+    @classmethod
+    def _grid_to_strings(cls, value: Any) -> Any:
+        if isinstance(value, list):
+            out = []
+            for i, row in enumerate(value):
+                if isinstance(row, list):
+                    if not all(isinstance(v, int) and not isinstance(v, bool) and v in (0, 1) for v in row):
+                        raise ValueError(f"row {i} must hold only the integers 0 and 1")
+                    out.append("".join(str(v) for v in row))
+                else:
+                    out.append(row)
+            return out
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "MapFile":
+        if len(self.grid) != self.rows:
+            raise ValueError(f"grid has {len(self.grid)} rows but rows is {self.rows}")
+        for i, row in enumerate(self.grid):
+            if len(row) != self.cols:
+                raise ValueError(f"grid row {i} has {len(row)} cells but cols is {self.cols} (ragged rows)")
+            bad = set(row) - {"0", "1"}
+            if bad:
+                raise ValueError(f"grid row {i} has characters {sorted(bad)}; only '0' and '1' are allowed")
+        for label, (r, c) in (("start", self.start), ("goal", self.goal)):
+            if not (0 <= r < self.rows and 0 <= c < self.cols):
+                raise ValueError(f"{label} [{r}, {c}] is outside the {self.rows}x{self.cols} grid (0-based)")
+            if self.grid[r][c] == "1":
+                raise ValueError(f"{label} [{r}, {c}] is on an obstacle")
+        if tuple(self.start) == tuple(self.goal):
+            raise ValueError("start and goal are the same cell")
+        return self
+
+    # ------------------------------------------------------------ conversion
+    def to_grid(self, rule: Rule | str | None = None) -> Grid:
+        occ = np.array([[ch == "1" for ch in row] for row in self.grid], dtype=bool)
+        return Grid(occ, self.start, self.goal, Rule.parse(rule or self.rule), self.cell_size)
+
+    @classmethod
+    def from_grid(cls, grid: Grid, name: str, description: str | None = None, source: str | None = None) -> "MapFile":
+        rows = ["".join("1" if v else "0" for v in row) for row in grid.occupancy]
+        return cls(
+            name=name, rows=grid.rows, cols=grid.cols, cell_size=grid.cell_size, rule=grid.rule.value,
+            start=grid.start, goal=grid.goal, grid=rows, description=description, source=source,
+        )
+
+    def to_json(self) -> str:
+        return self.model_dump_json(indent=1, exclude_none=True) + "\n"
+
+
+def _format_validation_error(err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "map"
+        msg = e["msg"].removeprefix("Value error, ")
+        parts.append(f"{loc}: {msg}")
+    return "; ".join(parts)
+
+
+def parse_map_json(data: bytes | str, label: str = "map") -> MapFile:
+    """Parse and validate map JSON.
+
+    Raises:
+        MapError: with one message naming the field and the problem.
+    """
+    if isinstance(data, bytes):
+        if len(data) > MAX_FILE_BYTES:
+            raise MapError(f"{label}: file is {len(data)} bytes, over the {MAX_FILE_BYTES}-byte limit")
+        try:
+            data = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise MapError(f"{label}: not a text file (not valid UTF-8)") from None
+    try:
+        raw = json.loads(data)
+    except json.JSONDecodeError as exc:
+        raise MapError(f"{label}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
+    if not isinstance(raw, dict):
+        raise MapError(f"{label}: expected a JSON object with the map's fields")
+    if raw.get("format", "uav-aco-map") != "uav-aco-map":
+        raise MapError(f"{label}: format: expected 'uav-aco-map', got {raw.get('format')!r}")
+    try:
+        return MapFile.model_validate(raw)
+    except ValidationError as exc:
+        raise MapError(f"{label}: {_format_validation_error(exc)}") from None
+
+
+def parse_movingai(data: bytes | str, name: str = "movingai") -> tuple[np.ndarray, str]:
+    """Parse a Moving AI ``.map`` (CRLF or LF line ends).
+
+    ``.``, ``G`` and ``S`` are passable; ``@``, ``O``, ``T`` and ``W`` blocked.
+
+    Returns:
+        ``(occupancy, name)``: ``(height, width) bool`` and the name.
+
+    Raises:
+        MapError: on a malformed header, wrong sizes or unknown characters.
+    """
+    if isinstance(data, bytes):
+        if len(data) > MAX_FILE_BYTES:
+            raise MapError(f"{name}: file is {len(data)} bytes, over the {MAX_FILE_BYTES}-byte limit")
+        try:
+            data = data.decode("ascii")
+        except UnicodeDecodeError:
+            raise MapError(f"{name}: not a Moving AI .map file (non-ASCII bytes)") from None
+    lines = data.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    header: dict[str, str] = {}
+    i = 0
+    while i < len(lines) and lines[i].strip() != "map":
+        parts = lines[i].split()
+        if len(parts) == 2:
+            header[parts[0]] = parts[1]
+        elif lines[i].strip():
+            raise MapError(f"{name}: bad header line {i + 1}: {lines[i][:40]!r}")
+        i += 1
+        if i > 10:
+            break
+    if i >= len(lines) or lines[i].strip() != "map":
+        raise MapError(f"{name}: not a Moving AI .map file (no 'map' line after the header)")
+    try:
+        height, width = int(header["height"]), int(header["width"])
+    except (KeyError, ValueError):
+        raise MapError(f"{name}: header must give integer 'height' and 'width'") from None
+    if not (1 <= height <= MAX_SIDE and 1 <= width <= MAX_SIDE):
+        raise MapError(f"{name}: size {height}x{width} is outside 1..{MAX_SIDE} a side")
+    body = [ln for ln in lines[i + 1 :]]
+    while body and body[-1] == "":
+        body.pop()
+    if len(body) != height:
+        raise MapError(f"{name}: header says height {height} but there are {len(body)} rows")
+    occ = np.zeros((height, width), dtype=bool)
+    for r, row in enumerate(body):
+        if len(row) != width:
+            raise MapError(f"{name}: row {r} has {len(row)} cells but width is {width}")
+        unknown = set(row) - KNOWN_MOVINGAI
+        if unknown:
+            raise MapError(f"{name}: row {r} has unknown characters {sorted(unknown)}")
+        occ[r] = [ch not in PASSABLE_MOVINGAI for ch in row]
+    return occ, name
+
+
+def parse_scenario_line(text: str, index: int) -> tuple[tuple[int, int], tuple[int, int], float]:
+    """Start, goal (as (row, col)) and optimal length of line ``index`` (0-based) of a .scen file."""
+    rows = [ln for ln in text.replace("\r\n", "\n").split("\n")[1:] if ln.strip()]
+    if not 0 <= index < len(rows):
+        raise MapError(f"scenario index {index} is out of range (the file has {len(rows)} problems)")
+    f = rows[index].split("\t") if "\t" in rows[index] else rows[index].split()
+    sx, sy, gx, gy = (int(v) for v in f[4:8])
+    return (sy, sx), (gy, gx), float(f[8])
+
+
+def first_free_corners(occ: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]]:
+    """A default start (first free cell from the top-left) and goal (from the bottom-right)."""
+    free = np.flatnonzero(~occ.ravel())
+    if len(free) < 2:
+        raise MapError("the map needs at least two free cells")
+    cols = occ.shape[1]
+    return divmod(int(free[0]), cols), divmod(int(free[-1]), cols)
+
+
+def movingai_to_mapfile(
+    data: bytes | str, name: str, scenario: str | None = None, index: int = 0, source: str | None = None
+) -> MapFile:
+    """Convert a Moving AI map (and optionally one scenario line) to a :class:`MapFile`.
+
+    Without a scenario the start is the first free cell from the top-left and
+    the goal the last free cell; the rule is ``no-corner-cut`` (Moving AI's).
+    """
+    occ, _ = parse_movingai(data, name)
+    desc = None
+    if scenario is not None:
+        start, goal, opt = parse_scenario_line(scenario, index)
+        desc = f"Moving AI scenario {index}: optimal length {opt} under no-corner-cut"
+    else:
+        start, goal = first_free_corners(occ)
+    rows = ["".join("1" if v else "0" for v in row) for row in occ]
+    raw = dict(name=name, rows=occ.shape[0], cols=occ.shape[1], rule=Rule.NO_CORNER_CUT.value,
+               start=list(start), goal=list(goal), grid=rows, description=desc, source=source)
+    try:
+        return MapFile.model_validate(raw)
+    except ValidationError as exc:
+        raise MapError(f"{name}: {_format_validation_error(exc)}") from None
+
+
+# ------------------------------------------------------------- bundled maps
+def static_maps_dir() -> Path:
+    """Folder of the bundled maps: inside the installed package, or the repo's ``static_maps/``."""
+    here = Path(__file__).resolve().parent
+    for cand in (here / "static_maps", here.parent / "static_maps"):
+        if cand.is_dir():
+            return cand
+    raise MapError("bundled maps folder not found (static_maps/)")
+
+
+DEFAULT_MAP = "classic_matlab_aco_20x20_G"
+"""Name of the bundled map the app and CLI open by default (the classic 20x20 map)."""
+
+
+def bundled_map_names() -> list[str]:
+    names = sorted(p.stem for p in static_maps_dir().glob("*.json"))
+    if DEFAULT_MAP in names:
+        names.remove(DEFAULT_MAP)
+        names.insert(0, DEFAULT_MAP)
+    return names
+
+
+def load_map(ref: str | Path) -> MapFile:
+    """Load a map by file path (JSON or Moving AI ``.map``) or by bundled name.
+
+    Raises:
+        MapError: if there is no such file or bundled map, or it is invalid.
+    """
+    path = Path(ref)
+    if not path.is_file():
+        bundled = static_maps_dir() / f"{ref}.json"
+        if bundled.is_file():
+            path = bundled
+        else:
+            names = ", ".join(bundled_map_names())
+            raise MapError(f"{ref}: no such map file or bundled map (bundled: {names})")
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise MapError(f"{path}: file is {size} bytes, over the {MAX_FILE_BYTES}-byte limit")
+    data = path.read_bytes()
+    if path.suffix.lower() == ".map":
+        return movingai_to_mapfile(data, path.stem)
+    return parse_map_json(data, str(path))

@@ -1,0 +1,38 @@
+"""Compile (or load from numba's on-disk cache) the compiled kernels ahead of the first real run.
+
+``python -m planner.warmup`` is run by ``make serve``/``make test`` after
+installing, so a user's first plan does not wait for compilation; the app also
+calls :func:`warm_up` in a background thread at start-up.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def warm_up() -> float:
+    """Run every compiled kernel once on a tiny map. Returns the seconds it took."""
+    from planner.baca import BACAConfig, baca
+    from planner.grid import Grid
+    from planner.iaca import IACAConfig, iaca
+
+    t0 = time.perf_counter()
+    grid = Grid(np.zeros((3, 3), dtype=bool), (0, 0), (2, 2))
+    rng = np.random.default_rng(0)
+    for _ in baca(grid, BACAConfig(ants=2, iterations=1), rng):
+        pass
+    for _ in iaca(grid, IACAConfig(ants=2, iterations=1, stuck="backtrack"), rng):
+        pass
+    try:
+        from planner import optimal
+
+        optimal.shortest_path(grid)
+    except (ImportError, AttributeError):  # pragma: no cover - during development only
+        pass
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    print(f"uav-aco: compiled planner kernels in {warm_up():.1f} s")
