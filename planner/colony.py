@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import Grid
+from planner.grid import Grid, UnreachableGoal
 from planner.stream import EMPTY_PATH, Snapshot, frozen
 
 STUCK_POLICIES = ("die", "backtrack")
@@ -37,10 +37,6 @@ STUCK_POLICIES = ("die", "backtrack")
 GOAL_ETA = 100.0
 """eta of the goal cell itself under the goal-distance heuristic (1/0 is undefined;
 the classic MATLAB code uses 100)."""
-
-
-class UnreachableGoal(ValueError):
-    """No path joins start and goal under the grid's movement rule."""
 
 
 @dataclass(frozen=True)
@@ -264,8 +260,7 @@ def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator) -> I
     Raises:
         UnreachableGoal: at once, before any ant is sent, if E cannot be reached from S.
     """
-    if not grid.reachable():
-        raise UnreachableGoal(f"the goal {list(grid.goal)} cannot be reached from the start {list(grid.start)} under rule {grid.rule.value}")
+    grid.require_reachable()
     return _colony_iterations(grid, setup, rng)
 
 

@@ -43,6 +43,10 @@ DIAGONAL: NDArray[np.bool_] = (DIRECTIONS[:, 0] != 0) & (DIRECTIONS[:, 1] != 0)
 STEP_UNIT: NDArray[np.float64] = np.where(DIAGONAL, SQRT2, 1.0)
 
 
+class UnreachableGoal(ValueError):
+    """No path joins start and goal under the grid's movement rule."""
+
+
 class Rule(str, Enum):
     """Movement rule: which of the 8 neighbour moves are legal."""
 
@@ -189,6 +193,14 @@ class Grid:
     def reachable(self) -> bool:
         """True if E can be reached from S under the movement rule."""
         return bool(self.component_of_start[self.goal_index])
+
+    def require_reachable(self) -> None:
+        """Raise :class:`UnreachableGoal` if E cannot be reached from S."""
+        if not self.reachable():
+            raise UnreachableGoal(
+                f"the goal {list(self.goal)} cannot be reached from the start {list(self.start)} "
+                f"under movement rule {self.rule.value!r}"
+            )
 
     @cached_property
     def component_of_start(self) -> NDArray[np.bool_]:
