@@ -67,6 +67,7 @@ def walk_colony(
     lengths: NDArray[np.float64],
     visited: NDArray[np.bool_],
     marked: NDArray[np.int32],
+    ant_steps: NDArray[np.int64],
 ) -> int:
     """Walk every ant of one iteration (eqs. 2 and 6). Returns the number of ants that reached E.
 
@@ -86,6 +87,7 @@ def walk_colony(
         path_lens: ``(n_ants,) int32`` out: number of cells in each path.
         lengths: ``(n_ants,) float64`` out: path length (cell units); inf if the ant died.
         visited, marked: ``(n_cells,)`` scratch arrays (all False / any).
+        ant_steps: ``(n_ants,) int64`` out: moves each ant made, steps back included.
     """
     n_ants = paths.shape[0]
     weights = np.empty(8)
@@ -100,6 +102,7 @@ def walk_colony(
         dirs[a, 0] = -1
         n = 1
         length = 0.0
+        moves = 0
         while cur != goal:
             total = 0.0
             best_k = -1
@@ -126,6 +129,7 @@ def walk_colony(
                 n -= 1
                 length -= step[paths[a, n - 1], dirs[a, n]]
                 cur = paths[a, n - 1]
+                moves += 1
                 continue
             choice = best_k
             use_best = q0 > 0.0 and rng.random() < q0
@@ -156,11 +160,17 @@ def walk_colony(
             paths[a, n] = nxt
             dirs[a, n] = choice
             n += 1
+            moves += 1
             cur = nxt
         for i in range(n_marked):
             visited[marked[i]] = False
         path_lens[a] = n
+        ant_steps[a] = moves
         if n > 0:
+            if backtrack:  # summed afresh: subtracting steps back would drift in floating point
+                length = 0.0
+                for i in range(1, n):
+                    length += step[paths[a, i - 1], dirs[a, i]]
             lengths[a] = length
             succeeded += 1
         else:
@@ -278,6 +288,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
     lengths = np.zeros(setup.n_ants, dtype=np.float64)
     visited = np.zeros(n_cells, dtype=np.bool_)
     marked = np.zeros(n_cells, dtype=np.int32)
+    ant_steps = np.zeros(setup.n_ants, dtype=np.int64)
     r = grid.cell_size
     best_path, best_len = EMPTY_PATH, math.inf
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
@@ -287,7 +298,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
         ok = walk_colony(
             nbr, step, tau, eta_pow, float(setup.alpha), float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
             float(sch.q0), grid.start_index, grid.goal_index, setup.stuck == "backtrack", rng,
-            paths, dirs, path_lens, lengths, visited, marked,
+            paths, dirs, path_lens, lengths, visited, marked, ant_steps,
         )
         evaporate_and_deposit(tau, nbr, float(sch.rho), float(setup.q), paths, dirs, path_lens, lengths)
         it_path, it_len, mean = EMPTY_PATH, math.inf, math.nan
@@ -305,4 +316,5 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
             best_path=best_path, best_length=best_len, mean_length=mean,
             successes=int(ok), dead=setup.n_ants - int(ok),
             pheromone=pheromone, rho=sch.rho, q0=sch.q0, xi=sch.xi, elapsed_s=busy,
+            extra={"ant_steps": int(ant_steps.sum())},
         )
