@@ -177,7 +177,7 @@ def parse_movingai(data: bytes | str, name: str = "movingai") -> tuple[np.ndarra
         if len(parts) == 2:
             header[parts[0]] = parts[1]
         elif lines[i].strip():
-            raise MapError(f"{name}: bad header line {i + 1}: {lines[i][:40]!r}")
+            raise MapError(f"{name}: not a Moving AI .map file (bad header line {i + 1}: {lines[i][:40]!r})")
         i += 1
         if i > 10:
             break

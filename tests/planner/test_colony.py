@@ -1,0 +1,257 @@
+"""BACA and IACA: each equation against hand-computed values, path properties, determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from planner.baca import BACAConfig, baca
+from planner.colony import GOAL_ETA, evaporate_and_deposit, goal_distance_eta, step_eta, walk_colony
+from planner.grid import SQRT2, Grid, UnreachableGoal
+from planner.iaca import IACAConfig, iaca, iaca_eta, q0_dynamic, rho_next, rho_schedule, xi_factor
+from planner.mapfile import load_map
+from planner.stream import best_found_at, run
+from tests.conftest import assert_legal_path, random_grids
+
+
+def open_grid(rows: int = 3, cols: int = 3, start=(1, 1), goal=(0, 0), rule: str = "corner") -> Grid:
+    return Grid(np.zeros((rows, cols), bool), start, goal, rule)
+
+
+def walk(grid: Grid, tau, eta_pow, n_ants: int, seed: int, q0: float = 0.0, alpha: float = 1.0, scale: float = 1.0,
+         backtrack: bool = False):
+    n_free = int((~grid.occupancy).sum())
+    paths = np.zeros((n_ants, n_free), np.int32)
+    dirs = np.zeros((n_ants, n_free), np.int8)
+    lens = np.zeros(n_ants, np.int32)
+    lengths = np.zeros(n_ants)
+    ok = walk_colony(grid.tables.neighbors, grid.tables.step, tau, eta_pow, alpha, scale, q0, grid.start_index,
+                     grid.goal_index, backtrack, np.random.default_rng(seed), paths, dirs, lens, lengths,
+                     np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(n_ants, np.int64))
+    return ok, paths, dirs, lens, lengths
+
+
+# ---------------------------------------------------------------- heuristics
+def test_eq3_step_heuristic_is_inverse_move_length() -> None:
+    g = open_grid()
+    eta = step_eta(g)
+    centre = g.index((1, 1))
+    np.testing.assert_allclose(eta[centre], [1 / SQRT2, 1, 1 / SQRT2, 1, 1, 1 / SQRT2, 1, 1 / SQRT2])
+
+
+def test_goal_distance_heuristic_is_inverse_distance_to_goal() -> None:
+    g = open_grid(5, 5, start=(0, 4), goal=(4, 0))
+    eta = goal_distance_eta(g)
+    # From (0,4): move k=6 (down) reaches (1,4), at distance hypot(3, 4) = 5 from E.
+    assert math.isclose(eta[g.index((0, 4)), 6], 1 / 5)
+    # A move onto E itself gets GOAL_ETA (1/0 is undefined).
+    assert eta[g.index((3, 1)), 5] == GOAL_ETA
+    assert (eta[g.tables.neighbors < 0] == 0).all()
+
+
+def test_eq5_iaca_heuristic_and_xi() -> None:
+    g = open_grid(1, 4, start=(0, 0), goal=(0, 3))
+    # From (0,0) to (0,1): d_ij = 1, d_jE = 2 -> 1 / (1 + 2)^2.
+    assert math.isclose(iaca_eta(g)[0, 4], 1 / 9)
+    assert math.isclose(xi_factor(1, 100), math.exp(-0.05))
+    assert math.isclose(xi_factor(50, 100), math.exp(-2.5))
+    assert xi_factor(100, 100) == 1 / 100
+
+
+def test_xi_is_a_common_factor_that_changes_neither_probabilities_nor_argmax() -> None:
+    g = load_map("classic_matlab_aco_20x20_G").to_grid()
+    rng = np.random.default_rng(3)
+    tau = np.where(g.tables.neighbors >= 0, rng.uniform(0.1, 9.0, g.tables.neighbors.shape), 0.0)
+    base = tau * iaca_eta(g) ** 7
+    for it in (1, 37, 100):
+        scaled = base * xi_factor(it, 100) ** 7
+        legal = g.tables.neighbors >= 0
+        rows = legal.any(axis=1)
+        p = base[rows] / base[rows].sum(axis=1, keepdims=True)
+        p_scaled = scaled[rows] / scaled[rows].sum(axis=1, keepdims=True)
+        np.testing.assert_allclose(p, p_scaled, rtol=1e-12)
+        assert (p.argmax(axis=1) == p_scaled.argmax(axis=1)).all()
+    # In the compiled walk: an exact power-of-two scale gives the very same ants.
+    eta_pow = iaca_eta(g) ** 7
+    a = walk(g, tau, eta_pow, 30, seed=5, q0=0.4)
+    b = walk(g, tau, eta_pow, 30, seed=5, q0=0.4, scale=2.0**-40)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+
+
+# ------------------------------------------------------ transition rules
+def test_eq2_roulette_first_move_frequencies() -> None:
+    g = open_grid(3, 3, start=(1, 1), goal=(0, 0))
+    tau = np.where(g.tables.neighbors >= 0, 1.0, 0.0)
+    tau[g.start_index, 4] = 3.0  # pheromone triples the weight of the move right
+    eta_pow = step_eta(g) ** 1.0
+    n = 40_000
+    ok, paths, *_ = walk(g, tau, eta_pow, n, seed=11)
+    weights = tau[g.start_index] * eta_pow[g.start_index]
+    expected = weights / weights.sum()
+    first = paths[:, 1]
+    counts = np.array([(first == g.tables.neighbors[g.start_index, k]).sum() for k in range(8)])
+    sigma = np.sqrt(n * expected * (1 - expected))
+    assert (np.abs(counts - n * expected) < 5 * sigma).all(), (counts, n * expected)
+
+
+def test_eq6_q0_one_always_takes_the_best_move() -> None:
+    g = open_grid(6, 6, start=(0, 0), goal=(5, 5))
+    tau = np.where(g.tables.neighbors >= 0, 1.0, 0.0)
+    ok, paths, dirs, lens, lengths = walk(g, tau, iaca_eta(g) ** 7, 20, seed=2, q0=1.0)
+    assert ok == 20
+    diagonal = [g.index((i, i)) for i in range(6)]
+    for a in range(20):
+        assert paths[a, : lens[a]].tolist() == diagonal
+    assert np.allclose(lengths, 5 * SQRT2)
+
+
+def test_eq7_dynamic_q0() -> None:
+    assert math.isclose(q0_dynamic(1), 0.25 * math.e)
+    assert round(q0_dynamic(1), 2) == 0.68
+    assert math.isclose(q0_dynamic(2), 0.25 * math.exp(0.5))
+    assert q0_dynamic(1000) > 0.25 and q0_dynamic(1000) - 0.25 < 1e-3
+    assert all(q0_dynamic(i) > q0_dynamic(i + 1) for i in range(1, 100))
+
+
+def test_eq8_adaptive_rho() -> None:
+    assert math.isclose(rho_next(0.8, 1, 100), 100 / 101 / math.exp(0.2))
+    sched = rho_schedule(0.8, 100)
+    assert len(sched) == 100 and sched[0] == 0.8
+    assert math.isclose(sched[1], 100 / 101 * math.exp(-(1 - 0.8)))
+    assert math.isclose(sched[2], 100 / 102 * math.exp(-(1 - sched[1])))
+    assert all(0 < r < 1 for r in sched)
+    cfg = IACAConfig(iterations=100)
+    assert [s.rho for s in cfg.schedule()] == sched
+    assert [s.rho for s in IACAConfig(rho_mode="fixed", rho0=0.4, iterations=5).schedule()] == [0.4] * 5
+    assert [s.q0 for s in IACAConfig(q0_mode="fixed", q0=0.3, iterations=3).schedule()] == [0.3] * 3
+
+
+def test_eq4_evaporation_and_deposit_both_ways() -> None:
+    g = open_grid(1, 3, start=(0, 0), goal=(0, 2))
+    tau = np.where(g.tables.neighbors >= 0, 8.0, 0.0)
+    paths = np.array([[0, 1, 2], [0, 0, 0]], np.int32)
+    dirs = np.array([[-1, 4, 4], [0, 0, 0]], np.int8)
+    evaporate_and_deposit(tau, g.tables.neighbors, 0.3, 1.0, paths, dirs, np.array([3, 0], np.int32), np.array([2.0, np.inf]))
+    expected = 0.7 * 8 + 1.0 / 2
+    assert math.isclose(tau[0, 4], expected) and math.isclose(tau[1, 3], expected)  # 0->1 and 1->0
+    assert math.isclose(tau[1, 4], expected) and math.isclose(tau[2, 3], expected)  # 1->2 and 2->1
+
+
+# --------------------------------------------------------- stuck ants
+def test_dead_ants_and_backtracking() -> None:
+    # A dead-end pocket right of S tempts the ants; the goal is below.
+    occ = np.array([[0, 0, 0, 1], [0, 1, 0, 1], [0, 1, 1, 1], [0, 0, 0, 0]], bool)
+    g = Grid(occ, (0, 0), (3, 3), "4")
+    tau = np.where(g.tables.neighbors >= 0, 1.0, 0.0)
+    eta = np.where(g.tables.neighbors >= 0, 1.0, 0.0)
+    ok, _, _, lens, lengths = walk(g, tau, eta, 400, seed=1)
+    assert 0 < ok < 400  # some ants walk into the pocket and die
+    assert (lens[np.isinf(lengths)] == 0).all()
+    ok_bt, paths, _, lens_bt, lengths_bt = walk(g, tau, eta, 400, seed=1, backtrack=True)
+    assert ok_bt == 400  # back-tracking ants always get out
+    for a in range(400):
+        cells = g.cells(paths[a, : lens_bt[a]])
+        assert_legal_path(g, cells, lengths_bt[a])
+
+
+# --------------------------------------------------------- the streams
+@pytest.mark.parametrize("algo", ["baca", "iaca"])
+def test_unreachable_goal_is_reported_before_any_ant(algo: str) -> None:
+    occ = np.zeros((3, 3), bool)
+    occ[:, 1] = True
+    g = Grid(occ, (0, 0), (2, 2))
+    with pytest.raises(UnreachableGoal):
+        baca(g, BACAConfig(), np.random.default_rng(0)) if algo == "baca" else iaca(g, IACAConfig(), np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(
+    ("config", "match"),
+    [(BACAConfig(ants=0), "ants"), (BACAConfig(rho=1.5), "rho"), (BACAConfig(heuristic="x"), "heuristic"),
+     (IACAConfig(q0_mode="fixed", q0=2.0), "q0"), (IACAConfig(stuck="fly"), "stuck"), (IACAConfig(rho0=0), "rho0")],
+)
+def test_bad_parameters_are_named(config, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        config.validate()
+
+
+def _stream(algo: str, grid: Grid, seed: int, **kw):
+    if algo == "baca":
+        return baca(grid, BACAConfig(**kw), np.random.default_rng(seed))
+    return iaca(grid, IACAConfig(**kw), np.random.default_rng(seed))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(grid=random_grids(), algo=st.sampled_from(["baca", "iaca"]), stuck=st.sampled_from(["die", "backtrack"]))
+def test_every_path_is_legal(grid: Grid, algo: str, stuck: str) -> None:
+    if not grid.reachable():
+        with pytest.raises(UnreachableGoal):
+            _stream(algo, grid, 0)
+        return
+    previous = math.inf
+    for snap in _stream(algo, grid, 0, ants=8, iterations=6, stuck=stuck):
+        assert snap.successes + snap.dead == 8
+        assert snap.best_length <= previous
+        previous = snap.best_length
+        for path, length in ((snap.best_path, snap.best_length), (snap.iteration_best_path, snap.iteration_best_length)):
+            if len(path):
+                assert_legal_path(grid, path, length)
+        assert snap.pheromone.shape == (grid.rows, grid.cols) and snap.pheromone.dtype == np.float32
+        assert not snap.pheromone.flags.writeable and not snap.best_path.flags.writeable
+    if stuck == "backtrack":
+        assert math.isfinite(previous)
+
+
+@pytest.mark.parametrize("algo", ["baca", "iaca"])
+def test_same_seed_same_stream_and_seeds_differ(algo: str) -> None:
+    g = load_map("classic_matlab_aco_20x20_G").to_grid()
+    a = list(_stream(algo, g, 7, iterations=15))
+    b = list(_stream(algo, g, 7, iterations=15))
+    c = list(_stream(algo, g, 8, iterations=15))
+    assert len(a) == len(b) == 15
+    for x, y in zip(a, b):
+        assert x.iteration_best_length == y.iteration_best_length and x.successes == y.successes
+        np.testing.assert_array_equal(x.iteration_best_path, y.iteration_best_path)
+        np.testing.assert_array_equal(x.pheromone, y.pheromone)
+    assert [s.iteration_best_length for s in a] != [s.iteration_best_length for s in c]
+
+
+def test_snapshot_reports_the_schedule_in_use() -> None:
+    g = open_grid(4, 4, start=(0, 0), goal=(3, 3))
+    snaps = list(_stream("iaca", g, 0, iterations=4, ants=3))
+    assert [s.iteration for s in snaps] == [1, 2, 3, 4]
+    assert [s.rho for s in snaps] == rho_schedule(0.8, 4)
+    assert [s.q0 for s in snaps] == [q0_dynamic(i) for i in range(1, 5)]
+    assert [s.xi for s in snaps] == [xi_factor(i, 4) for i in range(1, 5)]
+    b = list(_stream("baca", g, 0, iterations=2, ants=3))
+    assert [s.rho for s in b] == [0.3, 0.3] and [s.q0 for s in b] == [0.0, 0.0]
+
+
+def test_best_found_at_and_run_history() -> None:
+    assert best_found_at([math.inf, 40.0, 38.0, 38.0, 36.0, 36.0]) == 5
+    assert best_found_at([math.inf, math.inf]) == 0
+    g = load_map("classic_matlab_aco_20x20_G").to_grid()
+    res = run(_stream("baca", g, 0, iterations=30))
+    assert len(res.history["best_so_far"]) == 30
+    assert res.best_found_at == best_found_at(res.history["best_so_far"])
+    assert res.history["best_so_far"][res.best_found_at - 1] == res.best_length
+
+
+def test_run_can_be_stopped_between_iterations() -> None:
+    import threading
+
+    g = load_map("classic_matlab_aco_20x20_G").to_grid()
+    stop = threading.Event()
+    seen = []
+
+    def on_snapshot(snap) -> None:
+        seen.append(snap.iteration)
+        if snap.iteration == 3:
+            stop.set()
+
+    res = run(_stream("iaca", g, 0), stop=stop, on_snapshot=on_snapshot)
+    assert res.stopped and seen == [1, 2, 3] and res.iterations == 3
