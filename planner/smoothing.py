@@ -1,0 +1,267 @@
+"""Collision-free cubic B-spline smoothing of a grid path (paper section 4.4).
+
+The path's cell centres (world coordinates by eq. 1) are the control points
+of a uniform cubic B-spline (eqs. 9, 10, 12): segment i is
+``P(t) = sum_k F_k(t) P_{i+k}``, ``t in [0, 1]``, with the basis of eq. (11)
+(typo corrected, see :func:`bspline_basis`). The first and last control points
+are repeated three times, which clamps the curve to start exactly at S's
+centre and end exactly at E's centre.
+
+A plain B-spline cuts the inside of every turn and may clip an obstacle. Where
+it does, the control points that influence the colliding spline segment(s)
+are tripled (a tripled point lies on the curve, and two neighbouring tripled
+points give the straight segment between them) and the curve is checked
+again, until it is clear. This terminates: each round triples at least one
+more point, and with every point tripled the curve *is* the grid polyline,
+which never enters an obstacle's interior under any movement rule (a diagonal
+between two diagonally touching obstacles only passes their shared corner).
+
+"Inside an obstacle" means strictly inside the open square of an obstacle
+cell, deeper than ``1e-9 r``; touching an edge or a corner is allowed.
+Leaving the map rectangle counts as a collision.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.grid import Grid
+
+# Collision tolerance in cell units (times r in world units).
+TOL = 1e-9
+# Samples per spline segment for the dense collision check. A segment moves
+# at most sqrt(2) r (|P'(t)| <= the longest control-polygon edge), so the
+# dense samples are at most sqrt(2)/72 = 0.0196 r apart.
+DENSE_SAMPLES = 72
+# Longest piece tested against a 2x2 block of cells (cell units).
+_MAX_PIECE = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class SmoothResult:
+    """A smoothed path.
+
+    Attributes:
+        points: ``(k, 2) float64`` world (x, y) samples of the curve, read-only;
+            ``points[0]`` is S's centre and ``points[-1]`` E's centre exactly.
+        length: polyline length of ``points`` in world units.
+        collision_free: True if neither ``points`` (as a polyline) nor the
+            dense check samples enter an obstacle (see :func:`smooth_path`).
+        refined: True if any interior control point had to be tripled.
+        tripled: ``(m,) int32`` sorted indices into the path of the control
+            points tripled by the refinement (the two end points, always
+            tripled for clamping, are not listed).
+    """
+
+    points: NDArray[np.float64]
+    length: float
+    collision_free: bool
+    refined: bool
+    tripled: NDArray[np.int32]
+
+
+def bspline_basis(t: NDArray[np.floating]) -> NDArray[np.float64]:
+    """Uniform cubic B-spline basis of eq. (11), typo corrected.
+
+    ``F0 = (1-t)^3/6``, ``F1 = (3t^3 - 6t^2 + 4)/6``,
+    ``F2 = (-3t^3 + 3t^2 + 3t + 1)/6``, ``F3 = t^3/6``. As printed in the
+    paper, F_{2,3} does not make the four functions sum to 1 (the curve
+    would not be affine invariant); the standard basis above does.
+
+    Args:
+        t: ``(n,)`` parameters in [0, 1].
+
+    Returns:
+        ``(n, 4) float64``; column k is F_k(t).
+    """
+    t = np.asarray(t, dtype=np.float64)
+    t2 = t * t
+    t3 = t2 * t
+    return np.stack(
+        [(1.0 - t) ** 3, 3.0 * t3 - 6.0 * t2 + 4.0, -3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0, t3], axis=-1
+    ) / 6.0
+
+
+def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
+    """Smooth a grid path with a clamped uniform cubic B-spline, avoiding obstacles.
+
+    Collision test: the returned polyline (``samples_per_cell`` samples per
+    spline segment) is tested exactly, segment by segment, against the
+    obstacle squares; so is a dense polyline of :data:`DENSE_SAMPLES` samples
+    per segment (spacing <= 0.0196 r). The exact cubic lies within
+    ``h^2/8 max|P''| <= 7e-5 r`` of the dense polyline (h = 1/72,
+    ``|P''| <= 2 sqrt(2) r``), so it may graze an obstacle by at most that
+    much where ``collision_free`` is True; the returned samples never do.
+
+    Args:
+        grid: the map.
+        path: ``(n, 2)`` (row, col) cells, normally S..E as a planner returns it.
+        samples_per_cell: output samples per spline segment (about one per
+            path step; a tripled point adds two segments), >= 1.
+
+    Returns:
+        The :class:`SmoothResult`. ``collision_free`` is False only if even the
+        grid polyline enters an obstacle, i.e. the path itself is illegal.
+
+    Raises:
+        ValueError: for an empty or malformed path or samples_per_cell < 1.
+    """
+    rc = np.asarray(path)
+    if rc.ndim != 2 or rc.shape[1] != 2:
+        raise ValueError(f"path must have shape (n, 2), got {rc.shape}")
+    if len(rc) == 0:
+        raise ValueError("cannot smooth an empty path")
+    if int(samples_per_cell) < 1:
+        raise ValueError(f"samples_per_cell must be >= 1, got {samples_per_cell}")
+    ctrl = _to_cell_units(grid, grid.world(rc))
+    mult = np.ones(len(ctrl), dtype=np.int64)
+    mult[[0, -1]] = 3 if len(ctrl) > 1 else 4  # a lone point: one constant segment
+    while True:
+        pts, bad = _curve_and_hits(grid, ctrl, mult, int(samples_per_cell))
+        culprits = _culprits(mult, bad)
+        fresh = culprits[mult[culprits] < 3]
+        if len(fresh) == 0:
+            break
+        mult[fresh] = 3
+    world = _to_world(grid, pts)
+    world.flags.writeable = False
+    tripled = np.flatnonzero(mult[1:-1] == 3).astype(np.int32) + 1
+    return SmoothResult(
+        points=world,
+        length=float(np.hypot(*np.diff(world, axis=0).T).sum()),
+        collision_free=not bad.any(),
+        refined=len(tripled) > 0,
+        tripled=tripled,
+    )
+
+
+def curve_collides(grid: Grid, points: NDArray[np.floating]) -> bool:
+    """True if the polyline through ``points`` enters an obstacle or leaves the map.
+
+    Exact segment test: a segment collides if it meets the open square of an
+    obstacle cell shrunk by ``1e-9 r`` on every side (so touching an edge or a
+    corner is fine), or if an end leaves the map rectangle by more than that.
+
+    Args:
+        grid: the map.
+        points: ``(k, 2)`` world (x, y) points, k >= 1 (one point is tested
+            as a zero-length segment).
+
+    Returns:
+        Whether any segment collides.
+    """
+    uv = _to_cell_units(grid, np.asarray(points, dtype=np.float64).reshape(-1, 2))
+    if len(uv) == 0:
+        return False
+    if len(uv) == 1:
+        uv = np.repeat(uv, 2, axis=0)
+    return bool(_segment_hits(grid.occupancy, uv[:-1], uv[1:]).any())
+
+
+# ------------------------------------------------------------------ helpers
+def _to_cell_units(grid: Grid, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """World (x, y) to (u, v) = (x / r, rows - y / r): cell (row, col) is [col, col+1] x [row, row+1]."""
+    return np.stack([xy[:, 0] / grid.cell_size, grid.rows - xy[:, 1] / grid.cell_size], axis=-1)
+
+
+def _to_world(grid: Grid, uv: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.stack([uv[:, 0] * grid.cell_size, (grid.rows - uv[:, 1]) * grid.cell_size], axis=-1)
+
+
+def _expand(mult: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Path index of every expanded control point (point i repeated mult[i] times)."""
+    return np.repeat(np.arange(len(mult)), mult)
+
+
+def _sample(ctrl: NDArray[np.float64], owner: NDArray[np.int64], per_segment: int) -> NDArray[np.float64]:
+    """``(n_seg * per_segment + 1, 2)`` samples: t = 0, 1/m, .. per segment, then the end.
+
+    Sample s lies in spline segment ``s // per_segment`` (the last one in the last
+    segment), so the polyline piece s..s+1 belongs to that segment.
+    """
+    n_seg = len(owner) - 3
+    windows = ctrl[owner[np.arange(n_seg)[:, None] + np.arange(4)]]  # (n_seg, 4, 2)
+    basis = bspline_basis(np.arange(per_segment) / per_segment)  # (m, 4)
+    pts = np.einsum("tk,skd->std", basis, windows).reshape(-1, 2)
+    # The clamped ends are exact; set them so rounding cannot move S or E.
+    return np.concatenate([ctrl[:1], pts[1:], ctrl[-1:]])
+
+
+def _curve_and_hits(
+    grid: Grid, ctrl: NDArray[np.float64], mult: NDArray[np.int64], per_segment: int
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Output samples and, per spline segment, whether it collides (output or dense check)."""
+    owner = _expand(mult)
+    n_seg = len(owner) - 3
+    occ = grid.occupancy
+    bad = np.zeros(n_seg, dtype=bool)
+    for m in sorted({per_segment, DENSE_SAMPLES}):
+        pts = _sample(ctrl, owner, m)
+        hits = _segment_hits(occ, pts[:-1], pts[1:])
+        bad[np.flatnonzero(hits) // m] = True
+        if m == per_segment:
+            out = pts
+    if len(ctrl) == 1:
+        out = ctrl.copy()  # a lone point, not m + 1 copies of it
+    return out, bad
+
+
+def _culprits(mult: NDArray[np.int64], bad_segments: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Path indices of the control points that influence the colliding segments."""
+    seg = np.flatnonzero(bad_segments)
+    if len(seg) == 0:
+        return seg
+    owner = _expand(mult)
+    return np.unique(owner[seg[:, None] + np.arange(4)])
+
+
+def _segment_hits(
+    occ: NDArray[np.bool_], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """``(k,) bool``: segment a[i]-b[i] (cell units) collides (see :func:`curve_collides`)."""
+    rows, cols = occ.shape
+    k = len(a)
+    outside = np.zeros(k, dtype=bool)
+    for p in (a, b):
+        outside |= (p[:, 0] < -TOL) | (p[:, 0] > cols + TOL) | (p[:, 1] < -TOL) | (p[:, 1] > rows + TOL)
+    # Split into pieces of at most _MAX_PIECE so each spans at most 2x2 cells.
+    n_pieces = np.maximum(np.ceil(np.hypot(*(b - a).T) / _MAX_PIECE), 1).astype(np.int64)
+    seg_of = np.repeat(np.arange(k), n_pieces)
+    first = np.cumsum(n_pieces) - n_pieces
+    j = np.arange(len(seg_of)) - first[seg_of]
+    f0 = (j / n_pieces[seg_of])[:, None]
+    f1 = ((j + 1) / n_pieces[seg_of])[:, None]
+    d = b - a
+    p0 = a[seg_of] + f0 * d[seg_of]
+    p1 = a[seg_of] + f1 * d[seg_of]
+    # Candidate cells: the 2x2 block at the lower corner of each piece's box.
+    lo = np.floor(np.minimum(p0, p1)).astype(np.int64)
+    cand_c = np.clip(lo[:, 0:1] + np.array([0, 1, 0, 1]), 0, cols - 1)
+    cand_r = np.clip(lo[:, 1:2] + np.array([0, 0, 1, 1]), 0, rows - 1)
+    piece, slot = np.nonzero(occ[cand_r, cand_c])
+    hit = _crosses_open_box(p0[piece], p1[piece], cand_c[piece, slot], cand_r[piece, slot])
+    hits = np.zeros(k, dtype=bool)
+    hits[seg_of[piece[hit]]] = True
+    return hits | outside
+
+
+def _crosses_open_box(
+    p0: NDArray[np.float64], p1: NDArray[np.float64], col: NDArray[np.int64], row: NDArray[np.int64]
+) -> NDArray[np.bool_]:
+    """Slab test: does segment p0-p1 meet the open box (col, col+1) x (row, row+1) shrunk by TOL?"""
+    lo = np.stack([col, row], axis=-1) + TOL
+    hi = lo + (1.0 - 2.0 * TOL)
+    d = p1 - p0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (lo - p0) / d
+        t2 = (hi - p0) / d
+    flat = d == 0
+    inside = (p0 > lo) & (p0 < hi)
+    t_in = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    t_out = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    enter = np.maximum(t_in.max(axis=1), 0.0)
+    leave = np.minimum(t_out.min(axis=1), 1.0)
+    return enter < leave
