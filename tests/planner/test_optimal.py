@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import re
 from pathlib import Path
 from unittest import mock
 
@@ -285,3 +286,26 @@ def test_matches_dijkstra(rule: str, case: tuple[np.ndarray, tuple[int, int], tu
     goals = np.argwhere(~occ)
     lengths, _ = shortest_lengths(grid, np.repeat([start], len(goals), axis=0), goals)
     np.testing.assert_allclose(lengths, dist[goals[:, 0] * grid.cols + goals[:, 1]], atol=1e-9, rtol=0)
+
+
+# ------------------------------------------------- bundled Moving AI maps
+BUNDLED_MOVINGAI = sorted(mapfile.static_maps_dir().glob("movingai_*.json"))
+
+
+def test_four_moving_ai_maps_are_bundled() -> None:
+    assert {p.stem for p in BUNDLED_MOVINGAI} >= {
+        "movingai_maze-32-32-2", "movingai_room-32-32-4", "movingai_random-32-32-20", "movingai_arena"}
+
+
+@pytest.mark.parametrize("path", BUNDLED_MOVINGAI, ids=[p.stem for p in BUNDLED_MOVINGAI])
+def test_bundled_moving_ai_map_matches_its_source(path: Path) -> None:
+    """Grid, start/goal and optimum of a bundled map are those of the benchmark line its source names."""
+    mf = mapfile.load_map(path.stem)
+    assert mf.rule == "no-corner-cut" and "Sturtevant" in (mf.source or "")
+    found = re.search(r"(\S+\.map), start/goal from (\S+\.scen) line (\d+)", mf.source or "")
+    assert found, f"{path.name}: source does not name the map, scenario file and line"
+    map_name, scen_name, line = found.group(1), found.group(2), int(found.group(3))
+    np.testing.assert_array_equal(mf.to_grid().occupancy, movingai_grid(map_name).occupancy)
+    problem = next(p for p in read_scenarios(MOVINGAI / scen_name) if p["line"] == line)
+    assert (tuple(mf.start), tuple(mf.goal)) == (problem["start"], problem["goal"])
+    assert abs(shortest_path(mf.to_grid()).length - float(problem["optimal"])) <= float(problem["tol"])
