@@ -232,7 +232,7 @@ def _astar_lengths(
 
 
 # ------------------------------------------------------------------ public API
-def _cell_index(grid: Grid, cell: Sequence[int], label: str) -> int:
+def _cell_index(grid: Grid, cell: Sequence[int] | NDArray[np.integer], label: str) -> int:
     rc = (int(cell[0]), int(cell[1]))
     if not grid.in_bounds(rc):
         raise ValueError(f"{label} {list(rc)} is outside the {grid.rows}x{grid.cols} grid")

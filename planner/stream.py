@@ -13,6 +13,7 @@ import math
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,7 +22,10 @@ EMPTY_PATH: NDArray[np.int32] = np.zeros((0, 2), dtype=np.int32)
 EMPTY_PATH.flags.writeable = False
 
 
-def frozen(array: NDArray[np.generic]) -> NDArray[np.generic]:
+_Scalar = TypeVar("_Scalar", bound=np.generic)
+
+
+def frozen(array: NDArray[_Scalar]) -> NDArray[_Scalar]:
     """A read-only copy of ``array``, so snapshots stay immutable."""
     out = np.array(array, copy=True)
     out.flags.writeable = False
