@@ -11,10 +11,18 @@ A plain B-spline cuts the inside of every turn and may clip an obstacle. Where
 it does, the control points that influence the colliding spline segment(s)
 are tripled (a tripled point lies on the curve, and two neighbouring tripled
 points give the straight segment between them) and the curve is checked
-again, until it is clear. This terminates: each round triples at least one
+again, until it is clear. Of a colliding segment's four control points the
+inner two (weights 4/6 at the knots) are tripled first, the outer two only
+once the inner ones are; this keeps about half the points smooth that
+tripling all four would lose. It terminates: each round triples at least one
 more point, and with every point tripled the curve *is* the grid polyline,
 which never enters an obstacle's interior under any movement rule (a diagonal
 between two diagonally touching obstacles only passes their shared corner).
+
+Only diagonals that pass an obstacle's corner (rules ``corner`` and
+``no-squeeze``) ever need refinement: under ``no-corner-cut`` and ``4`` the
+plain spline of a legal path is always clear (checked exhaustively over all
+3-move windows in the tests).
 
 "Inside an obstacle" means strictly inside the open square of an obstacle
 cell, deeper than ``1e-9 r``; touching an edge or a corner is allowed.
@@ -107,32 +115,34 @@ def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10)
         grid polyline enters an obstacle, i.e. the path itself is illegal.
 
     Raises:
-        ValueError: for an empty or malformed path or samples_per_cell < 1.
+        ValueError: for an empty or malformed path, a cell off the grid, or
+            samples_per_cell < 1.
     """
     rc = np.asarray(path)
     if rc.ndim != 2 or rc.shape[1] != 2:
         raise ValueError(f"path must have shape (n, 2), got {rc.shape}")
     if len(rc) == 0:
         raise ValueError("cannot smooth an empty path")
+    if (rc < 0).any() or (rc[:, 0] >= grid.rows).any() or (rc[:, 1] >= grid.cols).any():
+        raise ValueError(f"path has cells outside the {grid.rows}x{grid.cols} grid")
     if int(samples_per_cell) < 1:
         raise ValueError(f"samples_per_cell must be >= 1, got {samples_per_cell}")
     ctrl = _to_cell_units(grid, grid.world(rc))
-    mult = np.ones(len(ctrl), dtype=np.int64)
-    mult[[0, -1]] = 3 if len(ctrl) > 1 else 4  # a lone point: one constant segment
-    while True:
-        pts, bad = _curve_and_hits(grid, ctrl, mult, int(samples_per_cell))
-        culprits = _culprits(mult, bad)
-        fresh = culprits[mult[culprits] < 3]
-        if len(fresh) == 0:
-            break
-        mult[fresh] = 3
+    if len(ctrl) == 1:
+        pts, mult = ctrl, np.ones(1, dtype=np.int64)
+        clear = not _segment_hits(grid.occupancy, ctrl, ctrl).any()
+    else:
+        mult, clear = _refine(grid.occupancy, ctrl, int(samples_per_cell))
+        pts = _sample(ctrl[_window_index(mult)], int(samples_per_cell), closed=False).reshape(-1, 2)
+        # The clamped ends are exact; set them so rounding cannot move S or E.
+        pts = np.concatenate([ctrl[:1], pts[1:], ctrl[-1:]])
     world = _to_world(grid, pts)
     world.flags.writeable = False
     tripled = np.flatnonzero(mult[1:-1] == 3).astype(np.int32) + 1
     return SmoothResult(
         points=world,
         length=float(np.hypot(*np.diff(world, axis=0).T).sum()),
-        collision_free=not bad.any(),
+        collision_free=clear,
         refined=len(tripled) > 0,
         tripled=tripled,
     )
@@ -176,46 +186,75 @@ def _expand(mult: NDArray[np.int64]) -> NDArray[np.int64]:
     return np.repeat(np.arange(len(mult)), mult)
 
 
-def _sample(ctrl: NDArray[np.float64], owner: NDArray[np.int64], per_segment: int) -> NDArray[np.float64]:
-    """``(n_seg * per_segment + 1, 2)`` samples: t = 0, 1/m, .. per segment, then the end.
+def _window_index(mult: NDArray[np.int64]) -> NDArray[np.int64]:
+    """``(n_seg, 4) int64``: path indices of the control points of every spline segment."""
+    owner = _expand(mult)
+    return owner[np.arange(len(owner) - 3)[:, None] + np.arange(4)]
 
-    Sample s lies in spline segment ``s // per_segment`` (the last one in the last
-    segment), so the polyline piece s..s+1 belongs to that segment.
+
+def _sample(windows: NDArray[np.float64], per_segment: int, closed: bool) -> NDArray[np.float64]:
+    """``(n_seg, m (+1), 2)`` curve points at t = 0, 1/m, .. (and t = 1 if ``closed``).
+
+    Flattened (not closed), sample s lies in spline segment ``s // m``.
     """
-    n_seg = len(owner) - 3
-    windows = ctrl[owner[np.arange(n_seg)[:, None] + np.arange(4)]]  # (n_seg, 4, 2)
-    basis = bspline_basis(np.arange(per_segment) / per_segment)  # (m, 4)
-    pts = np.einsum("tk,skd->std", basis, windows).reshape(-1, 2)
-    # The clamped ends are exact; set them so rounding cannot move S or E.
-    return np.concatenate([ctrl[:1], pts[1:], ctrl[-1:]])
+    t = np.arange(per_segment + int(closed)) / per_segment
+    return np.matmul(bspline_basis(t), windows)
 
 
-def _curve_and_hits(
-    grid: Grid, ctrl: NDArray[np.float64], mult: NDArray[np.int64], per_segment: int
-) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Output samples and, per spline segment, whether it collides (output or dense check)."""
-    owner = _expand(mult)
-    n_seg = len(owner) - 3
-    occ = grid.occupancy
-    bad = np.zeros(n_seg, dtype=bool)
-    for m in sorted({per_segment, DENSE_SAMPLES}):
-        pts = _sample(ctrl, owner, m)
-        hits = _segment_hits(occ, pts[:-1], pts[1:])
-        bad[np.flatnonzero(hits) // m] = True
-        if m == per_segment:
-            out = pts
-    if len(ctrl) == 1:
-        out = ctrl.copy()  # a lone point, not m + 1 copies of it
-    return out, bad
+def _refine(occ: NDArray[np.bool_], ctrl: NDArray[np.float64], per_segment: int) -> tuple[NDArray[np.int64], bool]:
+    """Triple control points until no spline segment collides (inner two of a window first).
+
+    Windows found clear are remembered by their control points, so each round
+    only tests the segments that tripling changed.
+
+    Returns:
+        ``(n,) int64`` multiplicity of every control point, and whether the
+        final curve is clear (False only if even the polyline collides).
+    """
+    mult = np.ones(len(ctrl), dtype=np.int64)
+    mult[[0, -1]] = 3
+    known_clear = np.zeros(0, dtype=np.int64)
+    while True:
+        idx = _window_index(mult)
+        # A window spans at most 4 consecutive path points: encode it in one int.
+        keys = idx[:, 0] * 64 + (idx[:, 1:] - idx[:, :1]) @ np.array([16, 4, 1])
+        todo = np.flatnonzero(~np.isin(keys, known_clear))
+        bad = _bad_segments(occ, ctrl[idx[todo]], per_segment)
+        known_clear = np.union1d(known_clear, keys[todo[~bad]])
+        win = idx[todo[bad]]
+        fresh = np.unique(win[:, 1:3][mult[win[:, 1:3]] < 3])
+        if len(fresh) == 0:
+            fresh = np.unique(win[mult[win] < 3])
+        if len(fresh) == 0:
+            return mult, not bad.any()
+        mult[fresh] = 3
 
 
-def _culprits(mult: NDArray[np.int64], bad_segments: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """Path indices of the control points that influence the colliding segments."""
-    seg = np.flatnonzero(bad_segments)
-    if len(seg) == 0:
-        return seg
-    owner = _expand(mult)
-    return np.unique(owner[seg[:, None] + np.arange(4)])
+def _bad_segments(occ: NDArray[np.bool_], windows: NDArray[np.float64], per_segment: int) -> NDArray[np.bool_]:
+    """``(n_seg,) bool``: the segment's output or dense polyline enters an obstacle.
+
+    A segment whose control points' bounding box holds no obstacle is clear (the
+    curve and its chords stay in the convex hull), so only the others are sampled.
+    """
+    bad = np.zeros(len(windows), dtype=bool)
+    near = np.flatnonzero(_box_has_obstacle(occ, windows))
+    for m in {per_segment, DENSE_SAMPLES}:
+        seg = _sample(windows[near], m, closed=True)  # (n_near, m + 1, 2)
+        hits = _segment_hits(occ, seg[:, :-1].reshape(-1, 2), seg[:, 1:].reshape(-1, 2))
+        bad[near] |= hits.reshape(len(near), m).any(axis=1)
+    return bad
+
+
+def _box_has_obstacle(occ: NDArray[np.bool_], windows: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """``(n_seg,) bool``: an obstacle cell meets the open bounding box of the segment's controls."""
+    rows, cols = occ.shape
+    table = np.zeros((rows + 1, cols + 1), dtype=np.int64)  # summed-area table
+    table[1:, 1:] = occ.cumsum(axis=0).cumsum(axis=1)
+    lo = np.floor(windows.min(axis=1) + TOL).astype(np.int64)
+    hi = np.ceil(windows.max(axis=1) - TOL).astype(np.int64)
+    c0, c1 = np.clip(lo[:, 0], 0, cols), np.clip(np.maximum(hi[:, 0], lo[:, 0] + 1), 0, cols)
+    r0, r1 = np.clip(lo[:, 1], 0, rows), np.clip(np.maximum(hi[:, 1], lo[:, 1] + 1), 0, rows)
+    return (table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]) > 0
 
 
 def _segment_hits(
@@ -228,15 +267,11 @@ def _segment_hits(
     for p in (a, b):
         outside |= (p[:, 0] < -TOL) | (p[:, 0] > cols + TOL) | (p[:, 1] < -TOL) | (p[:, 1] > rows + TOL)
     # Split into pieces of at most _MAX_PIECE so each spans at most 2x2 cells.
-    n_pieces = np.maximum(np.ceil(np.hypot(*(b - a).T) / _MAX_PIECE), 1).astype(np.int64)
-    seg_of = np.repeat(np.arange(k), n_pieces)
-    first = np.cumsum(n_pieces) - n_pieces
-    j = np.arange(len(seg_of)) - first[seg_of]
-    f0 = (j / n_pieces[seg_of])[:, None]
-    f1 = ((j + 1) / n_pieces[seg_of])[:, None]
-    d = b - a
-    p0 = a[seg_of] + f0 * d[seg_of]
-    p1 = a[seg_of] + f1 * d[seg_of]
+    n_pieces = np.ceil(np.hypot(*(b - a).T) / _MAX_PIECE).astype(np.int64)
+    if (n_pieces <= 1).all():
+        seg_of, p0, p1 = np.arange(k), a, b
+    else:
+        seg_of, p0, p1 = _split(a, b, np.maximum(n_pieces, 1))
     # Candidate cells: the 2x2 block at the lower corner of each piece's box.
     lo = np.floor(np.minimum(p0, p1)).astype(np.int64)
     cand_c = np.clip(lo[:, 0:1] + np.array([0, 1, 0, 1]), 0, cols - 1)
@@ -246,6 +281,18 @@ def _segment_hits(
     hits = np.zeros(k, dtype=bool)
     hits[seg_of[piece[hit]]] = True
     return hits | outside
+
+
+def _split(
+    a: NDArray[np.float64], b: NDArray[np.float64], n_pieces: NDArray[np.int64]
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """Cut segment i into n_pieces[i] equal pieces: (segment of each piece, piece starts, piece ends)."""
+    seg_of = np.repeat(np.arange(len(a)), n_pieces)
+    j = np.arange(len(seg_of)) - (np.cumsum(n_pieces) - n_pieces)[seg_of]
+    d = (b - a)[seg_of]
+    f0 = (j / n_pieces[seg_of])[:, None]
+    f1 = ((j + 1) / n_pieces[seg_of])[:, None]
+    return seg_of, a[seg_of] + f0 * d, a[seg_of] + f1 * d
 
 
 def _crosses_open_box(

@@ -159,6 +159,8 @@ def test_bad_input() -> None:
         smooth_path(grid, np.array([1, 2, 3]))
     with pytest.raises(ValueError):
         smooth_path(grid, np.array([(0, 0), (1, 1)]), samples_per_cell=0)
+    with pytest.raises(ValueError, match="outside"):
+        smooth_path(grid, np.array([(0, 0), (0, -1)]))
 
 
 # -------------------------------------------------------------- refinement
@@ -233,7 +235,7 @@ def test_plain_spline_never_collides_without_corner_cutting(rule: str) -> None:
             if len(set(cells)) < len(cells):
                 continue
             occ = np.ones((7, 7), dtype=bool)
-            for (r0, c0), (r1, c1) in zip(cells, cells[1:]):
+            for (r0, c0), (r1, c1) in itertools.pairwise(cells):
                 occ[r0, c0] = occ[r1, c1] = occ[r0, c1] = occ[r1, c0] = False
             path = np.array(cells, dtype=np.int32)
             grid = Grid(occ, cells[0], cells[-1], rule)
@@ -297,6 +299,7 @@ def test_smoothed_shortest_paths_are_clear(
     grid = Grid(occ, tuple(free[s]), tuple(free[e]), rule, cell_size=float(rng.uniform(0.1, 5.0)))
     path = dijkstra_path(grid)
     assume(path is not None)
+    assert path is not None
     res = smooth_path(grid, path, samples_per_cell=samples)
     check_clear(grid, path, res)
     assert res.refined == (len(res.tripled) > 0)
