@@ -153,7 +153,8 @@ def curve_collides(grid: Grid, points: NDArray[np.floating]) -> bool:
 
     Exact segment test: a segment collides if it meets the open square of an
     obstacle cell shrunk by ``1e-9 r`` on every side (so touching an edge or a
-    corner is fine), or if an end leaves the map rectangle by more than that.
+    corner is fine), or if an end leaves the map rectangle by more than that
+    (or is not finite).
 
     Args:
         grid: the map.
@@ -166,6 +167,8 @@ def curve_collides(grid: Grid, points: NDArray[np.floating]) -> bool:
     uv = _to_cell_units(grid, np.asarray(points, dtype=np.float64).reshape(-1, 2))
     if len(uv) == 0:
         return False
+    if not np.isfinite(uv).all():
+        return True
     if len(uv) == 1:
         uv = np.repeat(uv, 2, axis=0)
     return bool(_segment_hits(grid.occupancy, uv[:-1], uv[1:]).any())

@@ -267,6 +267,8 @@ def test_curve_collides_detects_interior_and_accepts_corner_touch() -> None:
     assert not curve_collides(grid, np.array([[0.5, 1.0], [2.5, 1.0]]))  # runs along its edge
     assert not curve_collides(grid, np.array([[0.5, 0.5], [2.5, 0.5], [2.5, 2.5]]))
     assert curve_collides(grid, np.array([[0.5, 0.5], [-0.5, 0.5]]))  # leaves the map
+    assert curve_collides(grid, np.array([[0.5, 0.5], [np.nan, 0.5]]))
+    assert not curve_collides(grid, np.zeros((0, 2)))
 
 
 def test_curve_collides_between_diagonal_obstacles() -> None:
