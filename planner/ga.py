@@ -107,7 +107,8 @@ class GAConfig:
 
 
 def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool) and math.isfinite(value)
+    numeric = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    return numeric and math.isfinite(value)  # type: ignore[arg-type]
 
 
 def _check_int(name: str, value: object, low: int, high: int) -> None:
@@ -155,7 +156,7 @@ def _random_subpath(
     visited: NDArray[np.bool_],
     marked: NDArray[np.int64],
 ) -> int:
-    """Goal-biased randomized DFS from ``src`` to ``dst``; writes the cells to ``out``. Returns their number (0 if none)."""
+    """Goal-biased randomized DFS from ``src`` to ``dst``, cells written to ``out``. Returns their number (0: none)."""
     tr, tc = dst // cols, dst % cols
     weights = np.empty(8)
     out[0] = src
@@ -333,7 +334,7 @@ def _breed(
     rng: np.random.Generator, new_pop: NDArray[np.int64], new_lens: NDArray[np.int64], work: tuple,
 ) -> None:
     """One generation: elites, then tournament pairs crossed with ``pc``, children mutated with ``pm``."""
-    pos, sub, scratch, visited, marked = work
+    pos, sub, scratch = work[0], work[1], work[2]
     size = pop.shape[0]
     k = 0
     for e in elite:
@@ -362,7 +363,8 @@ def _breed(
 
 @numba.njit(cache=True, nogil=True)
 def _evaluate(
-    pop: NDArray[np.int64], lens: NDArray[np.int64], cols: int, lengths: NDArray[np.float64], counts: NDArray[np.float32],
+    pop: NDArray[np.int64], lens: NDArray[np.int64], cols: int,
+    lengths: NDArray[np.float64], counts: NDArray[np.float32],
 ) -> None:
     """Path lengths in cell units, and how many individuals pass through each cell."""
     for c in range(len(counts)):

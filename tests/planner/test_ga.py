@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -74,7 +75,7 @@ def test_operators_keep_paths_feasible(grid: Grid, seed: int) -> None:
         return
     rng = np.random.default_rng(seed)
     pop = initial_population(grid, GAConfig(population=6, waypoints=2), rng)
-    for a, b in zip(pop[:-1], pop[1:]):
+    for a, b in pairwise(pop):
         c1, c2, cut = crossover(a, b, rng)
         if cut < 0:
             assert c1.tolist() == a.tolist() and c2.tolist() == b.tolist()
@@ -95,7 +96,7 @@ def test_random_subpath_joins_any_two_cells_of_a_component() -> None:
     for src, dst in [(grid.index((2, 1)), grid.index((2, 3))), (grid.index((5, 5)), grid.index((0, 0)))]:
         path = random_subpath(grid, src, dst, rng)
         assert path[0] == src and path[-1] == dst and len(set(path.tolist())) == len(path)
-        for u, v in zip(path[:-1], path[1:]):
+        for u, v in pairwise(path):
             assert v in grid.tables.neighbors[u]
 
 
@@ -187,7 +188,7 @@ def test_elitism_never_loses_the_best_individual() -> None:
     grid = open_grid(12, 12, start=(0, 5), goal=(11, 2))
     snaps = list(ga(grid, GAConfig(population=10, generations=20, mutation=0.3, bias=0.5), np.random.default_rng(5)))
     its = [s.iteration_best_length for s in snaps]
-    assert all(b <= a + 1e-12 for a, b in zip(its, its[1:]))
+    assert all(b <= a + 1e-12 for a, b in pairwise(its))
     assert snaps[-1].best_length == min(its)
 
 
@@ -202,7 +203,7 @@ def test_evolution_improves_on_the_initial_population() -> None:
 def test_elapsed_time_is_counted_and_grows() -> None:
     snaps = list(ga(open_grid(6, 6), GAConfig(generations=5), np.random.default_rng(0)))
     times = [s.elapsed_s for s in snaps]
-    assert times[0] >= 0 and all(b >= a for a, b in zip(times, times[1:]))
+    assert times[0] >= 0 and all(b >= a for a, b in pairwise(times))
 
 
 def test_unreachable_goal_raises_at_once() -> None:
