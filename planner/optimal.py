@@ -1,9 +1,11 @@
 """Exact shortest grid path by A* (not in the paper: the reference every figure is compared with).
 
 A* (Hart, Nilsson and Raphael 1968) searches the grid graph of
-:mod:`planner.grid` under the grid's movement rule, reading its move tables
-(``grid.tables.neighbors`` / ``grid.tables.step``): steps cost 1 or sqrt(2)
-cells. The heuristic is admissible and consistent for every rule: the octile
+:mod:`planner.grid` under the grid's movement rule: the legal moves are those
+of ``grid.tables.neighbors`` and each costs what ``grid.tables.step`` says
+(1 or sqrt(2) cells by its direction). Costs are counted exactly, as numbers
+of straight and diagonal steps, so equal path costs are equal floats: ties on
+``f`` are real ties and the optimum carries no summation error. The heuristic is admissible and consistent for every rule: the octile
 distance ``(max - min) + sqrt(2) * min`` of the row and column offsets for the
 8-connected rules (``corner``, ``no-squeeze``, ``no-corner-cut`` only remove
 moves, which can only make paths longer), and the Manhattan distance for rule
@@ -34,10 +36,14 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import Grid, Rule, UnreachableGoal
+from planner.grid import DIAGONAL, DIRECTIONS, Grid, Rule, UnreachableGoal
 from planner.stream import EMPTY_PATH, Snapshot, frozen
 
 _SQRT2 = math.sqrt(2.0)
+# Per direction k of planner.grid.DIRECTIONS: row and column offsets, 1 for a diagonal move.
+_DR = DIRECTIONS[:, 0].astype(np.int64)
+_DC = DIRECTIONS[:, 1].astype(np.int64)
+_DIAG = DIAGONAL.astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -98,67 +104,68 @@ def _sift_down(heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.
 
 @numba.njit(cache=True, nogil=True)
 def _astar(
-    neighbors: NDArray[np.int32], step: NDArray[np.float64], cols: int, manhattan: bool,
-    start: int, goal: int, stamp: int, seen: NDArray[np.int32], closed: NDArray[np.int32],
-    n_straight: NDArray[np.int32], n_diag: NDArray[np.int32], parent: NDArray[np.int32],
+    neighbors: NDArray[np.int32], cols: int, manhattan: bool, start: int, goal: int, stamp: int | np.int64,
+    state: NDArray[np.int32], n_straight: NDArray[np.int32], n_diag: NDArray[np.int32], parent: NDArray[np.int32],
     pos: NDArray[np.int32], heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.float64],
     order: NDArray[np.int32],
 ) -> int:
-    """One A* search from ``start`` to ``goal`` (cell indices).
+    """One A* search from ``start`` to ``goal`` (cell indices) over ``(n_cells, 8) int32`` ``neighbors``.
 
-    A cost is kept exactly as its numbers of straight and diagonal steps
-    ``(a, b)`` and turned into ``a + b * sqrt(2)`` the same way every time, so
-    costs that are equal in exact arithmetic are equal floats (sqrt(2) is
-    irrational) and ties on ``f`` are real ties. The per-cell work arrays
-    (``(n_cells,)``) are reused between searches: a cell's counts, ``parent``
-    and ``pos`` are valid only where ``seen == stamp`` and it is closed only
-    where ``closed == stamp``, so no reset is needed as long as every search
-    passes a new ``stamp``.
+    A move in direction k costs ``STEP_UNIT[k]`` (what ``grid.tables.step``
+    holds). A cost is kept exactly, as its numbers of straight and diagonal
+    steps ``(a, b)``, and turned into ``a + b * sqrt(2)`` the same way every
+    time: costs equal in exact arithmetic are equal floats (sqrt(2) is
+    irrational), so ties on ``f`` are real ties and the optimum carries no
+    summation error.
+
+    The per-cell work arrays (``(n_cells,) int32``) are reused between
+    searches: ``state`` is ``2 * stamp`` for a cell opened by this search and
+    ``2 * stamp + 1`` once closed; a cell's counts, ``parent`` and ``pos`` are
+    valid only then. No reset is needed as long as every search passes a
+    larger ``stamp``. ``heap``/``hf``/``hg`` hold the open cells with their f
+    and g.
 
     Returns:
         The number ``k`` of closed cells, listed in ``order[:k]``. E was reached
-        iff ``closed[goal] == stamp``; then its counts give the optimum and
-        ``parent`` leads back to ``start`` (whose parent is -1).
+        iff ``state[goal] == 2 * stamp + 1``; then its counts give the optimum
+        and ``parent`` leads back to ``start`` (whose parent is -1).
     """
+    is_open, is_closed = 2 * stamp, 2 * stamp + 1
     gr, gc = goal // cols, goal % cols
-    n_straight[start] = 0
-    n_diag[start] = 0
-    parent[start] = -1
-    seen[start] = stamp
+    n_straight[start], n_diag[start], parent[start], state[start] = 0, 0, -1, is_open
     heap[0], hg[0], pos[start] = start, 0.0, 0
     dr, dc = abs(start // cols - gr), abs(start % cols - gc)
     hf[0] = float(dr + dc) if manhattan else float(max(dr, dc) - min(dr, dc)) + min(dr, dc) * _SQRT2
-    size = 1
-    k = 0
+    size, k = 1, 0
     while size > 0:
         u = heap[0]
         size -= 1
         if size > 0:
             heap[0], hf[0], hg[0] = heap[size], hf[size], hg[size]
             _sift_down(heap, hf, hg, pos, size)
-        closed[u] = stamp
+        state[u] = is_closed
         order[k] = u
         k += 1
         if u == goal:
             break
+        ur, uc = u // cols, u % cols
         for d in range(8):
             v = neighbors[u, d]
-            if v < 0 or closed[v] == stamp:
+            if v < 0 or state[v] == is_closed:
                 continue
-            diag = 1 if step[u, d] > 1.0 else 0
-            a, b = n_straight[u] + 1 - diag, n_diag[u] + diag
+            a, b = n_straight[u] + 1 - _DIAG[d], n_diag[u] + _DIAG[d]
             gv = a + b * _SQRT2
-            if seen[v] == stamp:
+            if state[v] == is_open:
                 if not gv < n_straight[v] + n_diag[v] * _SQRT2:
                     continue
                 i = pos[v]
             else:
-                seen[v] = stamp
+                state[v] = is_open
                 i = size
                 size += 1
                 heap[i] = v
             n_straight[v], n_diag[v], parent[v] = a, b, u
-            dr, dc = abs(v // cols - gr), abs(v % cols - gc)
+            dr, dc = abs(ur + _DR[d] - gr), abs(uc + _DC[d] - gc)
             if manhattan:
                 a += dr + dc
             else:
@@ -171,10 +178,10 @@ def _astar(
 
 @numba.njit(cache=True, nogil=True)
 def _work_arrays(n: int) -> tuple[NDArray[np.int32], ...]:
-    """The ``(n,) int32`` work arrays of :func:`_astar`: seen, closed (zeroed), counts, parent, pos, heap, order."""
-    return (np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int32), np.empty(n, dtype=np.int32),
+    """The ``(n,) int32`` work arrays of :func:`_astar`: state (zeroed), counts, parent, pos, heap, order."""
+    return (np.zeros(n, dtype=np.int32), np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32),
             np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32),
-            np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32))
+            np.empty(n, dtype=np.int32))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -195,40 +202,38 @@ def _trace(parent: NDArray[np.int32], goal: int) -> NDArray[np.int32]:
 
 @numba.njit(cache=True, nogil=True)
 def _astar_path(
-    neighbors: NDArray[np.int32], step: NDArray[np.float64], cols: int, manhattan: bool, start: int, goal: int,
+    neighbors: NDArray[np.int32], cols: int, manhattan: bool, start: int, goal: int,
 ) -> tuple[NDArray[np.int32], float, NDArray[np.int32]]:
     """A* with fresh work arrays. Returns (path cell indices, length in cells, closed order)."""
     n = neighbors.shape[0]
-    seen, closed, n_straight, n_diag, parent, pos, heap, order = _work_arrays(n)
+    state, n_straight, n_diag, parent, pos, heap, order = _work_arrays(n)
     hf = np.empty(n, dtype=np.float64)
     hg = np.empty(n, dtype=np.float64)
-    k = _astar(neighbors, step, cols, manhattan, start, goal, 1, seen, closed, n_straight, n_diag, parent, pos, heap, hf, hg, order)
-    if closed[goal] != 1:
+    k = _astar(neighbors, cols, manhattan, start, goal, np.int64(1), state, n_straight, n_diag, parent, pos, heap, hf, hg, order)
+    if state[goal] != 3:
         return np.empty(0, dtype=np.int32), np.inf, order[:k].copy()
     return _trace(parent, goal), n_straight[goal] + n_diag[goal] * _SQRT2, order[:k].copy()
 
 
 @numba.njit(cache=True, nogil=True)
 def _astar_lengths(
-    neighbors: NDArray[np.int32], step: NDArray[np.float64], cols: int, manhattan: bool,
-    starts: NDArray[np.int64], goals: NDArray[np.int64], lengths: NDArray[np.float64], expanded: NDArray[np.int64],
+    neighbors: NDArray[np.int32], cols: int, manhattan: bool, starts: NDArray[np.int64], goals: NDArray[np.int64],
+    lengths: NDArray[np.float64], expanded: NDArray[np.int64],
 ) -> None:
-    """Many A* searches on one map, sharing one set of work arrays (see :func:`_astar`)."""
+    """Many A* searches on one map, sharing one set of work arrays (see :func:`_astar`); lengths in cells."""
     n = neighbors.shape[0]
-    seen, closed, n_straight, n_diag, parent, pos, heap, order = _work_arrays(n)
+    state, n_straight, n_diag, parent, pos, heap, order = _work_arrays(n)
     hf = np.empty(n, dtype=np.float64)
     hg = np.empty(n, dtype=np.float64)
     for i in range(starts.shape[0]):
-        if starts[i] == goals[i]:
-            lengths[i] = 0.0
-            expanded[i] = 0
+        s, t = starts[i], goals[i]
+        if s == t:
+            lengths[i], expanded[i] = 0.0, 0
             continue
         stamp = i + 1
-        k = _astar(neighbors, step, cols, manhattan, starts[i], goals[i], stamp,
-                   seen, closed, n_straight, n_diag, parent, pos, heap, hf, hg, order)
-        expanded[i] = k
-        t = goals[i]
-        lengths[i] = n_straight[t] + n_diag[t] * _SQRT2 if closed[t] == stamp else np.inf
+        expanded[i] = _astar(neighbors, cols, manhattan, s, t, stamp,
+                             state, n_straight, n_diag, parent, pos, heap, hf, hg, order)
+        lengths[i] = n_straight[t] + n_diag[t] * _SQRT2 if state[t] == 2 * stamp + 1 else np.inf
 
 
 # ------------------------------------------------------------------ public API
@@ -253,7 +258,7 @@ def shortest_path(grid: Grid) -> OptimalResult:
     """
     tables = grid.tables
     idx, length, order = _astar_path(
-        tables.neighbors, tables.step, grid.cols, grid.rule is Rule.FOUR, grid.start_index, grid.goal_index,
+        tables.neighbors, grid.cols, grid.rule is Rule.FOUR, grid.start_index, grid.goal_index,
     )
     expanded = frozen(order)
     if len(idx) == 0:
@@ -289,7 +294,7 @@ def shortest_lengths(
     lengths = np.empty(len(s_idx), dtype=np.float64)
     expanded = np.zeros(len(s_idx), dtype=np.int64)
     tables = grid.tables
-    _astar_lengths(tables.neighbors, tables.step, grid.cols, grid.rule is Rule.FOUR, s_idx, t_idx, lengths, expanded)
+    _astar_lengths(tables.neighbors, grid.cols, grid.rule is Rule.FOUR, s_idx, t_idx, lengths, expanded)
     return lengths * grid.cell_size, expanded
 
 
