@@ -15,8 +15,11 @@ import numpy as np
 def warm_up() -> float:
     """Run every compiled kernel once on a tiny map. Returns the seconds it took."""
     from planner.baca import BACAConfig, baca
+    from planner.ga import GAConfig, ga
     from planner.grid import Grid
     from planner.iaca import IACAConfig, iaca
+    from planner.optimal import shortest_path
+    from planner.smoothing import smooth_path
 
     t0 = time.perf_counter()
     grid = Grid(np.zeros((3, 3), dtype=bool), (0, 0), (2, 2))
@@ -25,12 +28,9 @@ def warm_up() -> float:
         pass
     for _ in iaca(grid, IACAConfig(ants=2, iterations=1, stuck="backtrack"), rng):
         pass
-    try:
-        from planner import optimal
-
-        optimal.shortest_path(grid)
-    except (ImportError, AttributeError):  # pragma: no cover - during development only
+    for _ in ga(grid, GAConfig(population=4, generations=2), rng):
         pass
+    smooth_path(grid, shortest_path(grid).path)
     return time.perf_counter() - t0
 
 
