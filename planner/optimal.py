@@ -46,9 +46,9 @@ _DC = DIRECTIONS[:, 1].astype(np.int64)
 _DIAG = DIAGONAL.astype(np.int64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class OptimalResult:
-    """An exact shortest path from S to E.
+    """An exact shortest path from S to E (frozen; ``eq=False`` like :class:`Snapshot`, as it holds arrays).
 
     Attributes:
         path: ``(n, 2) int32`` (row, col) cells from S to E; empty ``(0, 2)`` if unreachable.
