@@ -1,0 +1,164 @@
+"""The discussion of ``docs/RESULTS.md``: statements whose numbers (and direction) come from the run itself."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from planner.experiments.paper import CLASSIC_20, MAP_30, paper_table3, paper_value
+from planner.experiments.report import by_algorithm, label, metric_stats
+from planner.experiments.runner import FunctionRecord, PathRecord
+from planner.experiments.stats import describe, mann_whitney_p, relative_change
+
+ALPHA = 0.05
+
+
+def _cmp(a: float, b: float) -> str:
+    return "shorter" if a < b else ("longer" if a > b else "as long")
+
+
+def _sig(p: float) -> str:
+    if not math.isfinite(p):
+        return "no test possible"
+    return f"p = {p:.2g}, " + ("significant at 5%" if p < ALPHA else "not significant at 5%")
+
+
+def _mean(runs: Sequence[PathRecord], metric: str) -> float:
+    return metric_stats(runs, metric).mean
+
+
+def classic_map(records: Sequence[PathRecord], ref: dict[str, float]) -> list[str]:
+    """Bullets on the classic 20x20 map: BACA vs the paper's row, the paper's IACA length, IACA vs the baselines."""
+    g = by_algorithm(records, CLASSIC_20)
+    out = []
+    if "baca" in g:
+        L, it = _mean(g["baca"], "length"), _mean(g["baca"], "iterations")
+        pl, pit = paper_value(CLASSIC_20, "baca", "length"), paper_value(CLASSIC_20, "baca", "iterations")
+        s = metric_stats(g["baca"], "length")
+        out.append(
+            f"**BACA against the paper's row (length {pl}, {pit:.0f} convergence iterations).** Our BACA averages "
+            f"{L:.2f} ({relative_change(L, pl):+.1f}% from the paper; runs from {s.best:.2f} to {s.worst:.2f}) and "
+            f"reaches its final best at iteration {it:.0f} on average ({relative_change(it, pit):+.0f}%). "
+            + ("The paper's length lies within the range of our runs, so our BACA is consistent with its row."
+               if s.best <= pl <= s.worst else "The paper's length lies outside the range of our runs.")
+        )
+    pi = paper_value(CLASSIC_20, "iaca", "length")
+    if pi is not None:
+        text = (f"**The paper's IACA length, {pi}, is not a grid path length on this map**: the exact grid optimum is "
+                f"{ref['grid']:.4f} (A*, rule `corner`), and no grid path is shorter. ")
+        if pi < ref["any_angle"]:
+            text += (f"It is even below the any-angle optimum, {ref['any_angle']:.4f}: no collision-free curve at all "
+                     "joins the centres of S and E on this map in that length, smoothed or not. So the paper's 20x20 "
+                     "IACA number belongs to another map, other end points or another length measure (the straight "
+                     f"line from S to E is {ref['straight']:.4f}). ")
+        else:
+            text += (f"It lies between the any-angle optimum ({ref['any_angle']:.4f}) and the grid optimum, so it can "
+                     "only be the length of a smoothed curve (or of another map). ")
+        if "iaca" in g:
+            text += (f"Our IACA's smoothed curves average {_mean(g['iaca'], 'smoothed'):.2f}; smoothing the exact "
+                     f"optimum gives {ref['smoothed']:.4f}, because the B-spline of section 4.4 stays close to its "
+                     "grid path.")
+        out.append(text)
+    out += _iaca_vs_baselines(g, "the classic map")
+    return out
+
+
+def _iaca_vs_baselines(g: dict[str, list[PathRecord]], where: str) -> list[str]:
+    if "iaca" not in g:
+        return []
+    out = []
+    li = [r.best_length for r in g["iaca"]]
+    for base in (b for b in ("baca", "ga") if b in g):
+        lb = [r.best_length for r in g[base]]
+        mi, mb = _mean(g["iaca"], "length"), _mean(g[base], "length")
+        ii, ib = _mean(g["iaca"], "iterations"), _mean(g[base], "iterations")
+        out.append(
+            f"**IACA vs {label(base)} on {where}.** IACA's paths are {_cmp(mi, mb)} on average ({mi:.2f} vs "
+            f"{mb:.2f}, {relative_change(mi, mb):+.1f}%; {_sig(mann_whitney_p(li, lb))}); IACA reaches its final "
+            f"best at iteration {ii:.1f} on average against {ib:.1f} for {label(base)}."
+        )
+    return out
+
+
+def premature_note(records: Sequence[PathRecord]) -> str:
+    """Why IACA stops improving early, if it does (its mean convergence iteration is a small fraction of its run)."""
+    iaca = [r for r in records if r.algorithm == "iaca"]
+    if not iaca:
+        return ""
+    frac = sum(r.best_found_at for r in iaca) / sum(r.iterations for r in iaca)
+    if frac > 0.25:
+        return ""
+    return (f"IACA finds its final best within the first {100 * frac:.0f}% of its iterations on average. With "
+            "beta = 7 the heuristic term dominates eq. (2), and eq. (6) takes the single best move with probability "
+            "q0 >= 0.25 at every step; most likely, after a few iterations most ants retrace the same path and its "
+            "pheromone grows on every edge, so the colony converges fast but early. Eq. (5)'s factor xi cannot "
+            "counter this: it multiplies every candidate of a step alike and changes no probability.")
+
+
+def other_map(records: Sequence[PathRecord]) -> list[str]:
+    g = by_algorithm(records, MAP_30)
+    if not g:
+        return []
+    return ["**The 30x30 map.** The paper's 30x30 map is not published, so its Table 5 cannot be compared number for "
+            "number; `project_30x30_blocks` is the project's own map of that size."] + _iaca_vs_baselines(g, "the 30x30 map")
+
+
+def timing_note(records: Sequence[PathRecord]) -> str:
+    g = by_algorithm(records, CLASSIC_20)
+    if not g:
+        return ""
+    t = ", ".join(f"{label(a)} {1000 * _mean(rs, 'time'):.0f} ms" for a, rs in g.items())
+    return (f"**Time.** Mean planner time per run on the classic map: {t} (compiled with numba). The paper's times come "
+            "from another implementation on another machine, so at most the ratios between algorithms are comparable.")
+
+
+def functions_note(records: Sequence[FunctionRecord]) -> list[str]:
+    out = []
+    for fn in dict.fromkeys(r.function for r in records):
+        means = {v: describe(r.best_value for r in records if r.function == fn and r.variant == v).mean
+                 for v in dict.fromkeys(r.variant for r in records if r.function == fn)}
+        best = min(means, key=lambda v: means[v])
+        text = f"**{fn.capitalize()}.** Lowest average: `{best}` ({means[best]:.3g}). " + "; ".join(
+            f"`{v}` {m:.3g}" for v, m in means.items()) + "."
+        paper = paper_table3(fn, "iaca", "mean")
+        if paper is not None and "iacor" in means:
+            gap = math.log10(means["iacor"] / paper) if means["iacor"] > 0 else math.nan
+            text += (f" The paper's IACA average is {paper:.3g}; our IACA analogue `iacor` is "
+                     f"{gap:.0f} orders of magnitude above it. The paper states neither its method nor its "
+                     "evaluation budget, so we cannot tell how it got there.")
+        out.append(text)
+    if out:
+        out.append("Of the two improvements, eq. (7) (sampling around the best solution with probability q0) is the "
+                   "one with a clear continuous analogue; eq. (8) as a schedule of ACO_R's spread factor lowers xi "
+                   "from 0.8 towards 0.23 over the run, which shrinks the archive's spread faster. Compare the "
+                   "`acor+eq7` and `acor+eq8` rows with `acor` to see what each does on its own.")
+    return out
+
+
+def sweep_note(points: Sequence[Any]) -> str:
+    if not points:
+        return ""
+    ranked = sorted(points, key=lambda p: (p.mean_length, p.std_length))
+    best = ranked[0]
+    default = {"alpha": 1.0, "beta": 7.0, "ants": 50}
+    pos = next((i for i, p in enumerate(ranked) if all(p.combo.get(k) == v for k, v in default.items())), None)
+    text = ("**Sensitivity.** The shortest mean length comes from " + ", ".join(f"{k} = {v}" for k, v in best.combo.items())
+            + f" ({best.mean_length:.2f}, optimum found in {100 * best.optimum_rate:.0f}% of its runs).")
+    if pos is not None:
+        p = ranked[pos]
+        text += f" The paper's setting (alpha = 1, beta = 7, 50 ants) ranks {pos + 1} of {len(ranked)} ({p.mean_length:.2f})."
+    return text
+
+
+def discussion(bench: Any, funcs: Any, sweep: Any, refs: dict[str, dict[str, float]]) -> str:
+    """The whole discussion section as Markdown paragraphs."""
+    parts: list[str] = []
+    if CLASSIC_20 in refs:
+        parts += classic_map(bench.records, refs[CLASSIC_20])
+    parts += [premature_note(bench.records)]
+    parts += other_map(bench.records)
+    parts += [timing_note(bench.records)]
+    parts += functions_note(funcs.records)
+    parts += [sweep_note(sweep.points)]
+    return "\n\n".join(p for p in parts if p)

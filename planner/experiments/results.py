@@ -1,0 +1,231 @@
+"""``uav-aco results`` (``make results``): rerun every experiment and rewrite ``docs/RESULTS.md`` from scratch.
+
+Three steps, each equivalent to one command printed in the report: the grid
+bench (Tables 4 and 5), the test functions (Table 3) and the IACA sweep on the
+classic map. Their outputs go to ``docs/results/{bench,functions,sweep}``
+(deleted first), and ``docs/RESULTS.md`` is written with the tables, figures,
+exact optima, the machine, the time each step took and a discussion whose
+numbers all come from this run.
+"""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from planner.experiments.bench import TABLE3_ANALOGUE, BenchOutput, FunctionsOutput, run_bench, run_functions
+from planner.experiments.discussion import discussion
+from planner.experiments.paper import CLASSIC_20, MAP_30
+from planner.experiments.runner import MapSpec
+from planner.experiments.sweep import SweepOutput, run_sweep, sweep_markdown
+
+SWEEP = {"alpha": [0.5, 1.0, 2.0], "beta": [3.0, 5.0, 7.0, 9.0], "ants": [20, 50]}
+FUNCTION_VARIANTS = ("acor", "acor+eq7", "acor+eq8", "iacor")
+
+
+@dataclass(frozen=True)
+class ResultsSetup:
+    """What ``uav-aco results`` runs (defaults: the committed report)."""
+
+    runs: int = 20
+    sweep_runs: int = 10
+    seed: int = 0
+    iterations: int | None = None
+    function_iterations: int = 1000
+    workers: int | None = None
+    dask: Any = None
+    progress: bool = True
+
+
+def machine_lines(setup: ResultsSetup) -> list[str]:
+    """Markdown bullets describing the machine and software."""
+    import numba
+    import numpy
+    import scipy
+
+    from planner.experiments.executors import default_workers
+
+    model = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        model = platform.processor() or "unknown"
+    where = f"Dask scheduler {setup.dask}" if setup.dask else f"{setup.workers or default_workers()} local worker process(es)"
+    return [
+        f"- CPU: {model}; {os.cpu_count()} logical cores, {default_workers()} available to this process",
+        f"- {platform.system()} {platform.release()}; Python {platform.python_version()}; numpy {numpy.__version__}, "
+        f"scipy {scipy.__version__}, numba {numba.__version__}",
+        f"- Runs executed by {where}. Times in the tables are each run's own planner time, measured inside "
+        "its worker; with several workers on shared cores they are noisier than on an idle machine.",
+    ]
+
+
+def _commands(setup: ResultsSetup, docs: Path) -> dict[str, str]:
+    it = f" --iterations {setup.iterations}" if setup.iterations else ""
+    sweep = " ".join(f"--{k} {','.join(str(v) for v in vs)}" for k, vs in SWEEP.items())
+    out = docs / "results"
+    return {
+        "bench": f"uav-aco bench --maps {CLASSIC_20} {MAP_30} --algorithms baca,iaca,ga --runs {setup.runs} "
+                 f"--seed {setup.seed}{it} --out {out / 'bench'}",
+        "functions": f"uav-aco bench --functions --algorithms {','.join(FUNCTION_VARIANTS)} --runs {setup.runs} "
+                     f"--seed {setup.seed} --iterations {setup.function_iterations} --out {out / 'functions'}",
+        "sweep": f"uav-aco sweep {CLASSIC_20} --algorithm iaca {sweep} --runs {setup.sweep_runs} --seed {setup.seed}"
+                 f"{it} --out {out / 'sweep'}",
+    }
+
+
+def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
+    """Run the three steps and write ``docs/RESULTS.md``. Returns its path and the seconds it all took."""
+    t_start = time.perf_counter()
+    out = docs / "results"
+    for sub in ("bench", "functions", "sweep"):
+        shutil.rmtree(out / sub, ignore_errors=True)
+    opts = dict(workers=setup.workers, dask=setup.dask, progress=setup.progress)
+    maps = [MapSpec.load(CLASSIC_20), MapSpec.load(MAP_30)]
+    times: dict[str, float] = {}
+    t = time.perf_counter()
+    bench = run_bench(maps, ["baca", "iaca", "ga"], setup.runs, setup.seed, out / "bench", iterations=setup.iterations, **opts)  # type: ignore[arg-type]
+    times["bench"] = time.perf_counter() - t
+    t = time.perf_counter()
+    funcs = run_functions(["sphere", "alpine"], FUNCTION_VARIANTS, setup.runs, setup.seed, out / "functions",
+                          iterations=setup.function_iterations, **opts)  # type: ignore[arg-type]
+    times["functions"] = time.perf_counter() - t
+    t = time.perf_counter()
+    fixed = {"iterations": setup.iterations} if setup.iterations else None
+    sweep = run_sweep(maps[0], "iaca", SWEEP, setup.sweep_runs, setup.seed, out / "sweep", fixed=fixed, **opts)  # type: ignore[arg-type]
+    times["sweep"] = time.perf_counter() - t
+    t = time.perf_counter()
+    refs = reference_lengths(maps)
+    times["references"] = time.perf_counter() - t
+    total = time.perf_counter() - t_start
+    text = render(docs, setup, bench, funcs, sweep, refs, times, total)
+    path = docs / "RESULTS.md"
+    path.write_text(text)
+    return path, time.perf_counter() - t_start
+
+
+# ---------------------------------------------------------------- references
+def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
+    """Per bench map: grid optimum, smoothed optimum, any-angle optimum, straight line."""
+    import numpy as np
+
+    from planner.experiments.anyangle import any_angle_length
+    from planner.optimal import shortest_path
+    from planner.smoothing import smooth_path
+
+    out = {}
+    for spec in maps:
+        grid = spec.grid()
+        opt = shortest_path(grid)
+        a, b = grid.world(np.asarray([grid.start, grid.goal]))
+        out[spec.name] = {
+            "grid": opt.length, "cells": float(len(opt.path)), "smoothed": smooth_path(grid, opt.path).length,
+            "any_angle": any_angle_length(grid), "straight": float(np.hypot(*(a - b))),
+        }
+    return out
+
+
+def optima_table() -> str:
+    """Markdown: the exact optimum of every bundled map under every movement rule."""
+    from planner.grid import RULE_NAMES, UnreachableGoal
+    from planner.mapfile import bundled_map_names, load_map
+    from planner.optimal import shortest_path
+
+    lines = ["| map | size | " + " | ".join(f"`{r}`" for r in RULE_NAMES) + " |", "|---|---|" + "---|" * len(RULE_NAMES)]
+    for name in bundled_map_names():
+        mf = load_map(name)
+        cells = []
+        for rule in RULE_NAMES:
+            try:
+                cells.append(f"{shortest_path(mf.to_grid(rule)).length:.4f}")
+            except UnreachableGoal:
+                cells.append("unreachable")
+        lines.append(f"| {name} | {mf.rows}x{mf.cols} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+# -------------------------------------------------------------------- render
+def _demote(markdown: str) -> str:
+    return "\n".join("#" + line if line.startswith("#") else line for line in markdown.splitlines())
+
+
+def _mmss(seconds: float) -> str:
+    m, s = divmod(int(round(seconds)), 60)
+    return f"{m} min {s:02d} s"
+
+
+def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: FunctionsOutput, sweep: SweepOutput,
+           refs: dict[str, dict[str, float]], times: dict[str, float], total: float) -> str:
+    """The whole RESULTS.md."""
+    from planner.experiments.report import parameters_line, summary_markdown, table3_markdown
+
+    cmds = _commands(setup, docs)
+    now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    opt20 = refs[CLASSIC_20]
+    parts = [
+        "# Results: the paper's experiments, rerun",
+        f"Generated by `uav-aco results` (`make results`) on {now}; it took **{_mmss(total)}** in all. "
+        "Do not edit by hand: rerun `make results`. Every number below comes from that run.",
+        "## Machine\n\n" + "\n".join(machine_lines(setup)),
+        "## Commands\n\nEach step is one command of its own (outputs in `docs/results/`):\n\n"
+        + "\n".join(f"- {name} ({_mmss(times[name])}): `{cmd}`" for name, cmd in cmds.items())
+        + f"\n- reference lengths (A*, smoothing, any-angle): {_mmss(times['references'])}",
+        "Per-run seeds are derived from `--seed` with `numpy.random.SeedSequence`: run *i* has the same seed on "
+        "every map, algorithm and parameter set, and its `seed` column in `runs.csv` repeats it exactly with "
+        "`uav-aco plan MAP --algorithm ALG --seed SEED`.",
+        "## Tables 4 and 5: path planning on the 20x20 and 30x30 maps",
+        "Parameters (the paper's Tables 1 and 2; 100 iterations on 20x20, 300 on 30x30, section 5.2):\n\n"
+        + parameters_line(bench.records),
+        _demote(summary_markdown(bench.maps, bench.records)),
+        "### Reference lengths (not in the paper)\n\n" + reference_table(refs),
+        "![convergence](results/bench/convergence.png)\n\n*Best-so-far length per iteration: mean over the runs "
+        "that had found a path by then, band from the best to the worst run; dashed: the exact optimum.*",
+        "![paths](results/bench/paths.png)\n\n*Each algorithm's best run (solid) and its smoothed curve (dashed); "
+        "dotted: an exact optimum (A*).*",
+        "### Exact optima of every bundled map\n\n" + optima_table(),
+        "## Table 3: continuous test functions (30-D, ACO_R)",
+        TABLE3_NOTE.format(iters=funcs.records[0].parameters["iterations"], evals=funcs.records[0].evaluations,
+                           runs=setup.runs),
+        table3_markdown(funcs.records, TABLE3_ANALOGUE),
+        "![functions](results/functions/functions.png)\n\n*Best-so-far value per iteration: median and best-worst band.*",
+        "## Parameter sensitivity: IACA on the classic 20x20 map",
+        f"{sweep.points[0].runs} runs per combination; heatmaps average over the swept parameter not shown.",
+        "\n\n".join(f"![sweep](results/sweep/{f.name})" for f in sweep.files if f.suffix == ".png"),
+        sweep_markdown(sweep.points, opt20["grid"]),
+        "## Discussion",
+        discussion(bench, funcs, sweep, refs),
+    ]
+    return "\n\n".join(p for p in parts if p) + "\n"
+
+
+TABLE3_NOTE = (
+    "The paper does not say how it applies its ant colonies to continuous functions. We use ACO_R "
+    "(Socha and Dorigo 2008: an archive of the k = 50 best solutions, Gaussian sampling around a rank-weighted "
+    "archive member, q = 0.1, xi = 0.85) with m = 50 ants and {iters} iterations ({evals} evaluations per run; "
+    "the paper gives no budget). `acor` stands for BACA. The improvements with a clear analogue: eq. (7) becomes "
+    "the probability q0 = 0.25 e^(1/iter) of sampling around the best archive solution instead of a "
+    "roulette-chosen one (`acor+eq7`); eq. (8) becomes the schedule of ACO_R's spread factor xi, which plays "
+    "the evaporation rate's role (`acor+eq8`: xi = rho(t), rho(0) = 0.8); `iacor` has both and stands for IACA. "
+    "Eq. (5) (the heuristic's dynamic factor) has no analogue, ACO_R having no heuristic. {runs} runs each; "
+    "\"n/a\": not quoted in the project's sources."
+)
+
+
+def reference_table(refs: dict[str, dict[str, float]]) -> str:
+    lines = ["| map | grid optimum (A*) | optimum's cells | smoothed optimum | any-angle optimum | straight line S-E |",
+             "|---|---|---|---|---|---|"]
+    for name, r in refs.items():
+        lines.append(f"| {name} | {r['grid']:.4f} | {r['cells']:.0f} | {r['smoothed']:.4f} | {r['any_angle']:.4f} | {r['straight']:.4f} |")
+    return "\n".join(lines) + (
+        "\n\nThe any-angle optimum is the shortest curve from S's centre to E's centre that stays out of every "
+        "obstacle (visibility graph over the obstacle corners): no collision-free path, smoothed or not, can be "
+        "shorter. The smoothed optimum is our B-spline smoothing (section 4.4) of the A* path.")
