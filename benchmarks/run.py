@@ -4,7 +4,8 @@ Prints, for BACA, IACA and GA on the classic 20x20 map and the 30x30 map over
 20 seeds with the paper's parameters: best, mean and worst length, the exact
 optimum, mean best_found_at, mean time per run and ant-steps per second; then
 IACA against the PyPI package ``lddya`` 6.0.3 on the same map in the same run;
-then the cold-cache compile time of the kernels; then the app's per-frame
+then the cold-cache compile time of the kernels; smoothing and A* speed
+(``benchmarks.smoothing``, ``benchmarks.astar``); then the app's per-frame
 server cost (``benchmarks.frames``).
 
 Usage: ``.venv/bin/python -m benchmarks.run [--seeds N] [--lddya-runs N] [--skip-frames]``
@@ -135,6 +136,10 @@ def main(argv: list[str] | None = None) -> int:
     bench_planners(args.seeds)
     bench_lddya(args.lddya_runs)
     bench_cold_compile()
+    from benchmarks import astar, smoothing
+
+    smoothing.main([])
+    astar.main([])
     if not args.skip_frames:
         try:
             from benchmarks import frames

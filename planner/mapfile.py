@@ -151,10 +151,12 @@ def parse_map_json(data: bytes | str, label: str = "map") -> MapFile:
         raise MapError(f"{label}: {_format_validation_error(exc)}") from None
 
 
-def parse_movingai(data: bytes | str, name: str = "movingai") -> tuple[np.ndarray, str]:
+def parse_movingai(data: bytes | str, name: str = "movingai", max_side: int = MAX_SIDE) -> tuple[np.ndarray, str]:
     """Parse a Moving AI ``.map`` (CRLF or LF line ends).
 
     ``.``, ``G`` and ``S`` are passable; ``@``, ``O``, ``T`` and ``W`` blocked.
+    Maps over ``max_side`` cells a side are refused (the app's limit by default;
+    the benchmark tests read the 1491-wide orz900d with a larger one).
 
     Returns:
         ``(occupancy, name)``: ``(height, width) bool`` and the name.
@@ -187,8 +189,8 @@ def parse_movingai(data: bytes | str, name: str = "movingai") -> tuple[np.ndarra
         height, width = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
         raise MapError(f"{name}: header must give integer 'height' and 'width'") from None
-    if not (1 <= height <= MAX_SIDE and 1 <= width <= MAX_SIDE):
-        raise MapError(f"{name}: size {height}x{width} is outside 1..{MAX_SIDE} a side")
+    if not (1 <= height <= max_side and 1 <= width <= max_side):
+        raise MapError(f"{name}: size {height}x{width} is outside 1..{max_side} a side")
     body = [ln for ln in lines[i + 1 :]]
     while body and body[-1] == "":
         body.pop()

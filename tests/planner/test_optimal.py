@@ -7,7 +7,6 @@ import json
 import math
 import re
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 import pytest
@@ -33,8 +32,7 @@ def movingai_grid(map_name: str) -> Grid:
     """The Moving AI map as a no-corner-cut Grid (its S/E are placeholders; tables built once)."""
     data = (MOVINGAI / map_name).read_bytes()
     # orz900d is 1491 columns wide, over the app's MAX_SIDE; the parser itself is what we test here.
-    with mock.patch.object(mapfile, "MAX_SIDE", max(mapfile.MAX_SIDE, 4096)):
-        occ, _ = mapfile.parse_movingai(data, map_name)
+    occ, _ = mapfile.parse_movingai(data, map_name, max_side=4096)
     start, goal = mapfile.first_free_corners(occ)
     grid = Grid(occ, start, goal, Rule.NO_CORNER_CUT)
     _ = grid.tables
