@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import Grid, UnreachableGoal
+from planner.grid import SQRT2, Grid, UnreachableGoal
 from planner.stream import EMPTY_PATH, Snapshot, frozen
 
 STUCK_POLICIES = ("die", "backtrack")
@@ -51,7 +51,6 @@ class Schedule:
 @numba.njit(cache=True, nogil=True)
 def walk_colony(
     neighbors: NDArray[np.int32],
-    step: NDArray[np.float64],
     tau: NDArray[np.float64],
     eta_pow: NDArray[np.float64],
     alpha: float,
@@ -73,7 +72,6 @@ def walk_colony(
 
     Args:
         neighbors: ``(n_cells, 8) int32`` move targets, -1 if illegal.
-        step: ``(n_cells, 8) float64`` move lengths (cell units).
         tau: ``(n_cells, 8) float64`` pheromone per move.
         eta_pow: ``(n_cells, 8) float64`` heuristic ``eta**beta`` per move.
         alpha: pheromone exponent.
@@ -101,7 +99,6 @@ def walk_colony(
         paths[a, 0] = cur
         dirs[a, 0] = -1
         n = 1
-        length = 0.0
         moves = 0
         while cur != goal:
             total = 0.0
@@ -127,7 +124,6 @@ def walk_colony(
                     break
                 # Step back; the dead end stays visited, so it is never entered again.
                 n -= 1
-                length -= step[paths[a, n - 1], dirs[a, n]]
                 cur = paths[a, n - 1]
                 moves += 1
                 continue
@@ -153,7 +149,6 @@ def walk_colony(
                                 break
                             pick -= 1
             nxt = neighbors[cur, choice]
-            length += step[cur, choice]
             visited[nxt] = True
             marked[n_marked] = nxt
             n_marked += 1
@@ -167,11 +162,13 @@ def walk_colony(
         path_lens[a] = n
         ant_steps[a] = moves
         if n > 0:
-            if backtrack:  # summed afresh: subtracting steps back would drift in floating point
-                length = 0.0
-                for i in range(1, n):
-                    length += step[paths[a, i - 1], dirs[a, i]]
-            lengths[a] = length
+            # Counted, not summed as walked: equal lengths give equal floats (see grid.path_cost).
+            n_diag = 0
+            for i in range(1, n):
+                d = dirs[a, i]
+                if d == 0 or d == 2 or d == 5 or d == 7:
+                    n_diag += 1
+            lengths[a] = (n - 1 - n_diag) + n_diag * SQRT2
             succeeded += 1
         else:
             lengths[a] = np.inf
@@ -277,7 +274,7 @@ def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator) -> I
 def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     tables = grid.tables
-    nbr, step = tables.neighbors, tables.step
+    nbr = tables.neighbors
     n_cells = grid.n_cells
     max_len = int((~grid.occupancy).sum())
     tau = np.where(nbr >= 0, setup.tau0, 0.0)
@@ -296,7 +293,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
         t_it = time.perf_counter()
         sch = setup.schedule(it)
         ok = walk_colony(
-            nbr, step, tau, eta_pow, float(setup.alpha), float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
+            nbr, tau, eta_pow, float(setup.alpha), float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
             float(sch.q0), grid.start_index, grid.goal_index, setup.stuck == "backtrack", rng,
             paths, dirs, path_lens, lengths, visited, marked, ant_steps,
         )

@@ -219,13 +219,13 @@ class Grid:
 
     # ------------------------------------------------------------ path tools
     def path_length(self, path: NDArray[np.integer]) -> float:
-        """Length of a path of (row, col) cells in world units (sum of its steps)."""
+        """Length of a path of (row, col) cells in world units (sum of its steps, see :func:`path_cost`)."""
         rc = np.asarray(path, dtype=np.int64).reshape(-1, 2)
         if len(rc) < 2:
             return 0.0
         d = np.abs(np.diff(rc, axis=0))
-        steps = np.where((d[:, 0] == 1) & (d[:, 1] == 1), SQRT2, 1.0)
-        return float(steps.sum() * self.cell_size)
+        n_diag = int(((d[:, 0] == 1) & (d[:, 1] == 1)).sum())
+        return path_cost(len(d) - n_diag, n_diag) * self.cell_size
 
     def check_path(self, path: NDArray[np.integer]) -> str | None:
         """Why ``path`` is not a legal S->E path under this grid's rule, or None if it is."""
@@ -244,6 +244,15 @@ class Grid:
             if b not in nbr[a]:
                 return f"illegal move {list(self.cell(a))} -> {list(self.cell(b))} under rule {self.rule.value}"
         return None
+
+
+def path_cost(n_straight: int, n_diagonal: int) -> float:
+    """Length in cells of a path of ``n_straight`` unit and ``n_diagonal`` sqrt(2) steps.
+
+    Every planner counts lengths this way, so paths of equal length have equal
+    floats whatever the order of their steps (a running sum would not).
+    """
+    return float(n_straight) + float(n_diagonal) * SQRT2
 
 
 def build_move_tables(occupancy: NDArray[np.bool_], rule: Rule | str) -> MoveTables:

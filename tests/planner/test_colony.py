@@ -29,7 +29,7 @@ def walk(grid: Grid, tau, eta_pow, n_ants: int, seed: int, q0: float = 0.0, alph
     dirs = np.zeros((n_ants, n_free), np.int8)
     lens = np.zeros(n_ants, np.int32)
     lengths = np.zeros(n_ants)
-    ok = walk_colony(grid.tables.neighbors, grid.tables.step, tau, eta_pow, alpha, scale, q0, grid.start_index,
+    ok = walk_colony(grid.tables.neighbors, tau, eta_pow, alpha, scale, q0, grid.start_index,
                      grid.goal_index, backtrack, np.random.default_rng(seed), paths, dirs, lens, lengths,
                      np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(n_ants, np.int64))
     return ok, paths, dirs, lens, lengths
