@@ -8,7 +8,9 @@ so it is the shortest path of the visibility graph on S, E and every lattice
 point that is a corner of an obstacle cell (Lozano-Perez and Wesley 1979).
 
 Every grid path and every smoothed curve that stays out of the obstacles is
-at least this long, under every movement rule.
+at least this long, under every movement rule. Outside the map counts as an
+obstacle: a curve may run along the map's border, but not through a gap of
+width zero between the border and an obstacle.
 """
 
 from __future__ import annotations
@@ -25,13 +27,13 @@ def _corner_points(occupancy: NDArray[np.bool_], every: bool = False) -> NDArray
     """``(k, 2) float64`` (x, y) lattice points, in cell units (x = col, y = row), where a shortest curve may bend.
 
     Those are the convex obstacle corners: lattice points with exactly one
-    obstacle among their four cells, or two that touch only at that point
-    (cells outside the map count as free; the map rectangle is convex, so a
-    shortest curve never bends at its boundary alone). ``every``: all obstacle
-    corners instead (for checking that the others suffice).
+    obstacle among their four cells, or two that touch only at that point.
+    Cells outside the map count as obstacles, so no point of the map's border
+    qualifies (a shortest curve never needs to bend there). ``every``: all
+    obstacle corners instead (for checking that the others suffice).
     """
     rows, cols = occupancy.shape
-    pad = np.zeros((rows + 2, cols + 2), dtype=np.int8)
+    pad = np.ones((rows + 2, cols + 2), dtype=np.int8)
     pad[1:-1, 1:-1] = occupancy
     # cells around lattice point (y, x): pad[y, x] (up-left), pad[y, x+1], pad[y+1, x], pad[y+1, x+1]
     ul, ur, dl, dr = pad[:-1, :-1], pad[:-1, 1:], pad[1:, :-1], pad[1:, 1:]
@@ -75,9 +77,14 @@ def along_inner_edge(p: NDArray[np.float64], q: NDArray[np.float64], occupancy: 
     """Whether the axis-parallel segment ``p -> q`` on a grid line runs along an edge between two obstacle cells.
 
     Such an edge lies inside the union of the obstacles although it is in no
-    cell's open interior.
+    cell's open interior. Cells outside the map count as obstacles, so a curve
+    may run along the map's border but not between it and an obstacle.
     """
     rows, cols = occupancy.shape
+
+    def blocked(r: int, c: int) -> bool:
+        return not (0 <= r < rows and 0 <= c < cols) or bool(occupancy[r, c])
+
     for axis in (0, 1):  # axis 0: vertical line x = const; axis 1: horizontal line y = const
         line = p[axis]
         if p[axis] != q[axis] or line != round(line):
@@ -87,11 +94,9 @@ def along_inner_edge(p: NDArray[np.float64], q: NDArray[np.float64], occupancy: 
         for u in range(int(np.floor(a)), int(np.ceil(b))):
             if min(b, u + 1) - max(a, u) <= _EPS:
                 continue
-            if axis == 0:  # cells (row u, col k-1) and (row u, col k)
-                both = 0 < k < cols and 0 <= u < rows and occupancy[u, k - 1] and occupancy[u, k]
-            else:  # cells (row k-1, col u) and (row k, col u)
-                both = 0 < k < rows and 0 <= u < cols and occupancy[k - 1, u] and occupancy[k, u]
-            if both:
+            if axis == 0 and blocked(u, k - 1) and blocked(u, k):  # cells left and right of x = k
+                return True
+            if axis == 1 and blocked(k - 1, u) and blocked(k, u):  # cells above and below y = k
                 return True
     return False
 

@@ -91,7 +91,7 @@ def _add_results(sub: Any) -> None:
 def _check_counts(args: argparse.Namespace) -> None:
     for name in ("runs", "iterations", "workers", "sweep_runs", "function_iterations", "dim"):
         value = getattr(args, name, None)
-        if value is not None and value < 1:
+        if isinstance(value, int) and value < 1:  # sweep flags are strings, checked by the configs
             raise CLIError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
     if getattr(args, "seed", 0) < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
@@ -153,8 +153,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 raise CLIError(str(exc)) from None
     if not swept:
         raise CLIError("nothing to sweep: give at least one parameter, e.g. --alpha 0.5,1,2 --beta 3,5,7,9")
+    # a flag given one value is held fixed, not an axis of the heatmaps
+    fixed = {k: v[0] for k, v in swept.items() if len(v) == 1}
+    swept = {k: v for k, v in swept.items() if len(v) > 1} or {k: [v] for k, v in fixed.items()}
+    fixed = {k: v for k, v in fixed.items() if k not in swept}
     (spec,) = _load_maps([args.map], args.rule)
-    so = run_sweep(spec, args.algorithm, swept, args.runs, args.seed, args.out,
+    so = run_sweep(spec, args.algorithm, swept, args.runs, args.seed, args.out, fixed=fixed,
                    workers=args.workers, dask=args.dask, progress=not args.no_progress)
     print(sweep_markdown(so.points, so.records[0].optimal_length))
     print("wrote " + ", ".join(str(f) for f in so.files), file=sys.stderr)

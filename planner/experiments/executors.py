@@ -47,6 +47,7 @@ def execute(
     dask: Any = None,
     desc: str = "runs",
     progress: bool = True,
+    connect_timeout: float = 20.0,
 ) -> list[R]:
     """Apply ``fn`` to every task and return the results in task order.
 
@@ -58,6 +59,7 @@ def execute(
             overrides ``workers``.
         desc: progress bar label.
         progress: show the progress bar.
+        connect_timeout: seconds to wait for the Dask scheduler.
 
     Raises:
         ValueError: if ``workers`` is below 1.
@@ -66,7 +68,7 @@ def execute(
     """
     tasks = list(tasks)
     if dask is not None:
-        return _execute_dask(fn, tasks, dask, desc, progress)
+        return _execute_dask(fn, tasks, dask, desc, progress, connect_timeout)
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ValueError(f"workers must be at least 1, got {n}")
@@ -103,13 +105,14 @@ def _execute_pool(fn: Callable[[T], R], tasks: list[T], n: int, desc: str, progr
     return results
 
 
-def _execute_dask(fn: Callable[[T], R], tasks: list[T], dask: Any, desc: str, progress: bool) -> list[R]:
+def _execute_dask(fn: Callable[[T], R], tasks: list[T], dask: Any, desc: str, progress: bool,
+                  connect_timeout: float) -> list[R]:
     from dask.distributed import Client, as_completed
 
     own = isinstance(dask, str)
     if own:
         try:
-            client = Client(dask, timeout="20s")
+            client = Client(dask, timeout=f"{connect_timeout}s")
         except (OSError, TimeoutError) as exc:
             raise OSError(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
     else:
