@@ -1,0 +1,325 @@
+"""The 3D scene: the grid as one batched mesh, markers, path lines, the heatmap, the UAV.
+
+Node names: ``/map/cells`` (one instance per cell, index ``row * cols + col``),
+``/map/start``, ``/map/goal``, ``/plan/iteration``, ``/plan/best``,
+``/plan/optimal``, ``/plan/smoothed``, ``/compare/<algorithm>``, ``/uav``.
+
+:class:`MapScene` only draws: :meth:`MapScene.set_map` when the map changes
+(the only time the cell mesh's positions and scales are sent), and
+:meth:`MapScene.draw_run` for every frame of a run, which sends tile colours
+and line segments only. The caller wraps both in ``server.atomic()``.
+
+The heatmap (pheromone, or the A* closing order) is an unlit image on a plane
+just above the tiles (``/plan/heat``), not a recolouring of the lit tiles:
+viser's renderer tone-maps lit materials, which caps their brightness near
+87 % and shifts hues, so lit tiles cannot show viridis faithfully, while its
+images are drawn with tone mapping off and show the colours exactly. Clicks
+go through the image to the tiles below.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from app.colormap import Scale, cell_image, normalize, pixels_per_cell, viridis
+from app.controller import MapState, RunView
+from app.models import goal_marker_mesh, quadrotor_mesh, start_marker_mesh, unit_box
+from planner.grid import Grid
+
+TILE_HEIGHT = 0.05
+OBSTACLE_HEIGHT = 0.8
+TILE_FILL = 0.94
+"""Tiles cover this fraction of a cell, so thin gaps show the grid lines."""
+UAV_REST_Z = 0.2
+HEAT_Z = 0.06
+
+FREE_RGB = np.array((214, 218, 224), dtype=np.uint8)
+OBSTACLE_RGB = np.array((62, 66, 78), dtype=np.uint8)
+
+ITERATION_RGB = (0, 210, 255)
+BEST_RGB = (230, 30, 40)
+OPTIMAL_RGB = (255, 255, 255)
+SMOOTHED_RGB = (235, 0, 200)
+COMPARE_RGB = {"baca": (255, 140, 0), "iaca": (230, 30, 40), "ga": (30, 90, 230)}
+
+LINE_Z = {"iteration": 0.12, "optimal": 0.15, "best": 0.18, "smoothed": 0.22, "compare": 0.2}
+LINE_WIDTH = {"iteration": 0.09, "optimal": 0.07, "best": 0.16, "smoothed": 0.14, "compare": 0.14}
+
+
+@dataclass(frozen=True)
+class DrawOptions:
+    """How a run is drawn (set in the Plan panel)."""
+
+    heat_scale: Scale = "linear"
+    show_heat: bool = True
+    show_optimal: bool = False
+
+
+def path_segments(grid: Grid, path: NDArray[np.integer], z: float) -> NDArray[np.float32]:
+    """``(n - 1, 2, 3) float32`` line segments joining the centres of a cell path at height ``z``."""
+    xy = grid.world(np.asarray(path).reshape(-1, 2))
+    return polyline_segments(xy, z)
+
+
+def dashed(segments: NDArray[np.float32], pieces: int = 3) -> NDArray[np.float32]:
+    """Cut every segment into ``2 * pieces`` parts and keep every other one: a dashed line."""
+    if len(segments) == 0:
+        return segments
+    t = np.linspace(0.0, 1.0, 2 * pieces + 1, dtype=np.float32)
+    a, b = segments[:, 0][:, None], segments[:, 1][:, None]
+    pts = a + (b - a) * t[None, :, None]
+    out = np.stack([pts[:, 0:-1:2], pts[:, 1::2]], axis=2)
+    return np.ascontiguousarray(out.reshape(-1, 2, 3))
+
+
+def polyline_segments(xy: NDArray[np.floating], z: float) -> NDArray[np.float32]:
+    """``(n - 1, 2, 3) float32`` segments of a polyline of ``(n, 2)`` world points at height ``z``."""
+    p = np.asarray(xy, dtype=np.float32).reshape(-1, 2)
+    pts = np.concatenate([p, np.full((len(p), 1), z, dtype=np.float32)], axis=1)
+    return np.ascontiguousarray(np.stack([pts[:-1], pts[1:]], axis=1))
+
+
+def base_colors(grid: Grid) -> NDArray[np.uint8]:
+    """``(n_cells, 3) uint8`` tile colours without a run: light free tiles, dark obstacles."""
+    occ = grid.occupancy.ravel()
+    return np.where(occ[:, None], OBSTACLE_RGB, FREE_RGB).astype(np.uint8)
+
+
+def heat_colors(grid: Grid, values: NDArray[np.floating], scale: Scale) -> NDArray[np.uint8]:
+    """``(rows, cols, 3) uint8``: free cells by viridis of ``values`` normalized over the free cells."""
+    free = ~grid.occupancy
+    colours = viridis(normalize(values, free, scale))
+    return np.where(grid.occupancy[..., None], OBSTACLE_RGB, colours).astype(np.uint8)
+
+
+def frontier_colors(grid: Grid, frontier: NDArray[np.integer], total: int) -> NDArray[np.uint8]:
+    """``(rows, cols, 3) uint8``: cells closed by A* so far by closing order (viridis over the whole search)."""
+    out = base_colors(grid)
+    idx = np.asarray(frontier, dtype=np.intp)
+    if len(idx):
+        out[idx] = viridis(np.arange(1, len(idx) + 1) / max(total, 1))
+    return out.reshape(grid.rows, grid.cols, 3)
+
+
+def instance_transforms(grid: Grid) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """``(n_cells, 3)`` positions and per-axis scales of the cell boxes (flat tiles, raised obstacles)."""
+    r = grid.cell_size
+    rc = np.stack(np.divmod(np.arange(grid.n_cells), grid.cols), axis=1)
+    xy = grid.world(rc)
+    positions = np.concatenate([xy, np.zeros((grid.n_cells, 1))], axis=1).astype(np.float32)
+    heights = np.where(grid.occupancy.ravel(), OBSTACLE_HEIGHT, TILE_HEIGHT) * r
+    scales = np.stack([np.full(grid.n_cells, TILE_FILL * r), np.full(grid.n_cells, TILE_FILL * r), heights], axis=1)
+    return positions, scales.astype(np.float32)
+
+
+def camera_pose(grid: Grid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A camera position and look-at point that frame the whole map from the south, 55 degrees up.
+
+    The look-at point sits right of the map's centre, so the map shows left of
+    the control panel (which floats on the right of the page).
+    """
+    width, height = grid.cols * grid.cell_size, grid.rows * grid.cell_size
+    centre = np.array([0.65 * width, 0.47 * height, 0.0])
+    distance = 1.05 * max(width, height) + 2 * grid.cell_size
+    elevation = math.radians(55)
+    offset = np.array([0.0, -math.cos(elevation), math.sin(elevation)]) * distance
+    return centre + offset, centre
+
+
+class MapScene:
+    """The scene nodes of the app and the last map they show.
+
+    Args:
+        scene: ``server.scene`` (shared by every client).
+        on_cell_click: called with ``(client, (row, col))`` when a tile is clicked.
+    """
+
+    def __init__(self, scene: viser.SceneApi, on_cell_click: Callable[[viser.ClientHandle | None, tuple[int, int]], None]) -> None:
+        self.scene = scene
+        self._on_cell_click = on_cell_click
+        self._box = unit_box()
+        self._cells: viser.BatchedMeshHandle | None = None
+        self._shape: tuple[int, int] | None = None
+        self.grid: Grid | None = None
+        self._map_version = 0
+        self.start = scene.add_mesh_trimesh("/map/start", start_marker_mesh())
+        self.goal = scene.add_mesh_trimesh("/map/goal", goal_marker_mesh())
+        self.uav = scene.add_mesh_trimesh("/uav", quadrotor_mesh())
+        self.heat = scene.add_image("/plan/heat", np.zeros((1, 1, 3), np.uint8), 1.0, 1.0, format="png",
+                                    wxyz=(0.0, 1.0, 0.0, 0.0), cast_shadow=False, receive_shadow=False, visible=False)
+        self._heat_key: object = None
+        self.lines = {
+            "iteration": self._line("/plan/iteration", ITERATION_RGB),
+            "optimal": self._line("/plan/optimal", OPTIMAL_RGB),
+            "best": self._line("/plan/best", BEST_RGB),
+            "smoothed": self._line("/plan/smoothed", SMOOTHED_RGB),
+        }
+        self.compare_lines = {name: self._line(f"/compare/{name}", rgb) for name, rgb in COMPARE_RGB.items()}
+
+    def _line(self, name: str, rgb: tuple[int, int, int]) -> viser.LineSegmentsHandle:
+        dummy = np.zeros((1, 2, 3), dtype=np.float32)
+        return self.scene.add_line_segments(name, dummy, colors=np.array(rgb, dtype=np.uint8), visible=False)
+
+    # ------------------------------------------------------------------ map
+    def set_map(self, state: MapState) -> None:
+        """Send the cell mesh (positions, scales, colours), markers and the resting UAV for a new map."""
+        grid = state.grid
+        positions, scales = instance_transforms(grid)
+        colours = base_colors(grid)
+        if self._cells is None or self._shape != (grid.rows, grid.cols):
+            if self._cells is not None:
+                self._cells.remove()
+            self._cells = self._add_cells(grid, positions, scales, colours)
+            self._shape = (grid.rows, grid.cols)
+        else:
+            self._cells.batched_positions = positions
+            self._cells.batched_scales = scales
+            self._cells.batched_colors = colours
+        self.grid = grid
+        self._map_version = state.version
+        self.heat.render_width, self.heat.render_height = grid.cols * grid.cell_size, grid.rows * grid.cell_size
+        self.heat.position = np.array([grid.cols * grid.cell_size / 2, grid.rows * grid.cell_size / 2, HEAT_Z * grid.cell_size])
+        r = grid.cell_size
+        for handle, cell in ((self.start, grid.start), (self.goal, grid.goal)):
+            xy = grid.world(np.array([cell]))[0]
+            handle.position = np.array([xy[0], xy[1], TILE_HEIGHT * r])
+            handle.scale = r
+        self.uav.scale = r
+        self.rest_uav()
+        self.clear_run()
+
+    def _add_cells(self, grid: Grid, positions: NDArray[np.float32], scales: NDArray[np.float32],
+                   colours: NDArray[np.uint8]) -> viser.BatchedMeshHandle:
+        vertices, faces = self._box
+        wxyzs = np.tile(np.array([1.0, 0.0, 0.0, 0.0], dtype=np.float32), (grid.n_cells, 1))
+        handle = self.scene.add_batched_meshes_simple(
+            "/map/cells", vertices, faces, batched_wxyzs=wxyzs, batched_positions=positions,
+            batched_scales=scales, batched_colors=colours, lod="off", cast_shadow=False, receive_shadow=False,
+        )
+        cols = grid.cols
+
+        @handle.on_click
+        def _(event: viser.SceneNodePointerEvent[viser.BatchedMeshHandle]) -> None:
+            if event.instance_index is not None:
+                self._on_cell_click(event.client, divmod(int(event.instance_index), cols))
+
+        return handle
+
+    def rest_uav(self) -> None:
+        """Put the UAV back on the start pad, facing +x."""
+        if self.grid is None:
+            return
+        xy = self.grid.world(np.array([self.grid.start]))[0]
+        self.uav.position = np.array([xy[0], xy[1], UAV_REST_Z * self.grid.cell_size])
+        self.uav.wxyz = np.array([1.0, 0.0, 0.0, 0.0])
+
+    # ------------------------------------------------------------------ run
+    def clear_run(self) -> None:
+        """Hide every run overlay and show the plain tiles."""
+        for handle in (*self.lines.values(), *self.compare_lines.values()):
+            handle.visible = False
+        self._set_heat(None, lambda g: base_colors(g))
+
+    def _set_heat(self, key: object, make: Callable[[Grid], NDArray[np.uint8]]) -> None:
+        """Show the heat image made by ``make`` (None: hide it); re-encoded only when ``key`` changes."""
+        if key is None or self.grid is None:
+            self.heat.visible = False
+            self._heat_key = None
+            return
+        if key != self._heat_key:
+            grid = self.grid
+            self.heat.image = cell_image(make(grid), pixels_per_cell(grid.rows, grid.cols))
+            self._heat_key = key
+        self.heat.visible = True
+
+    def _show_line(self, name: str, segments: NDArray[np.float32] | None, handle: viser.LineSegmentsHandle | None = None) -> None:
+        handle = handle or self.lines[name]
+        if segments is None or len(segments) == 0:
+            handle.visible = False
+            return
+        handle.points = segments
+        handle.visible = True
+
+    def draw_run(self, run: RunView, options: DrawOptions) -> None:
+        """Draw one frame of the run: tile colours and lines (nothing else is sent)."""
+        grid = self.grid
+        if grid is None:
+            return
+        if run.mode is None:
+            self.clear_run()
+            return
+        r = grid.cell_size
+        self._draw_tiles(run, options)
+        self._draw_optimal(run, options)
+        self._draw_single(run, r) if run.mode == "single" else self._draw_compare(run, r)
+        show_smooth = run.mode == "single" and len(run.smoothed) >= 2
+        self._show_line("smoothed", polyline_segments(run.smoothed, LINE_Z["smoothed"] * r) if show_smooth else None)
+        self.lines["smoothed"].thickness = LINE_WIDTH["smoothed"] * r
+
+    def _draw_tiles(self, run: RunView, options: DrawOptions) -> None:
+        grid = self.grid
+        assert grid is not None
+        if run.frontier is not None:
+            total = 0 if run.snapshot is None else len(run.snapshot.extra.get("expanded", ()))
+            total = max(total, len(run.frontier))
+            frontier = run.frontier
+            self._set_heat(("frontier", self._map_version, len(frontier)), lambda g: frontier_colors(g, frontier, total))
+        elif run.mode == "single" and run.snapshot is not None and options.show_heat:
+            snap = run.snapshot
+            self._set_heat(("heat", self._map_version, snap, options.heat_scale), lambda g: heat_colors(g, snap.pheromone, options.heat_scale))
+        else:
+            self._set_heat(None, base_colors)
+
+    def _draw_optimal(self, run: RunView, options: DrawOptions) -> None:
+        assert self.grid is not None
+        show = options.show_optimal and len(run.optimal_path) >= 2
+        z = LINE_Z["optimal"] * self.grid.cell_size
+        self._show_line("optimal", dashed(path_segments(self.grid, run.optimal_path, z)) if show else None)
+        self.lines["optimal"].thickness = LINE_WIDTH["optimal"] * self.grid.cell_size
+
+    def _draw_single(self, run: RunView, r: float) -> None:
+        assert self.grid is not None
+        for handle in self.compare_lines.values():
+            handle.visible = False
+        snap = run.snapshot
+        searching = run.frontier is not None and snap is not None and len(run.frontier) < len(snap.extra.get("expanded", ()))
+        if snap is None or searching:
+            self._show_line("iteration", None)
+            self._show_line("best", None)
+            return
+        it_path = snap.iteration_best_path if run.active and run.algorithm != "optimal" else None
+        self._show_line("iteration", None if it_path is None else path_segments(self.grid, it_path, LINE_Z["iteration"] * r))
+        self._show_line("best", path_segments(self.grid, snap.best_path, LINE_Z["best"] * r))
+        self.lines["iteration"].thickness = LINE_WIDTH["iteration"] * r
+        self.lines["best"].thickness = LINE_WIDTH["best"] * r
+
+    def _draw_compare(self, run: RunView, r: float) -> None:
+        assert self.grid is not None
+        self._show_line("iteration", None)
+        self._show_line("best", None)
+        for k, entry in enumerate(run.compare):
+            handle = self.compare_lines.get(entry.algorithm)
+            if handle is None:
+                continue
+            z = (LINE_Z["compare"] + 0.03 * k) * r
+            self._show_line(entry.algorithm, path_segments(self.grid, entry.best_path, z), handle)
+            handle.thickness = LINE_WIDTH["compare"] * r
+
+    # --------------------------------------------------------------- camera
+    def frame_camera(self, server: viser.ViserServer, clients: list[viser.ClientHandle]) -> None:
+        """Point new clients (and ``clients``) at the whole map."""
+        if self.grid is None:
+            return
+        position, look_at = camera_pose(self.grid)
+        server.initial_camera.position = position
+        server.initial_camera.look_at = look_at
+        for client in clients:
+            with client.atomic():
+                client.camera.position = position
+                client.camera.look_at = look_at
