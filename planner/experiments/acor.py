@@ -64,7 +64,7 @@ class ACORConfig:
     ants: int = 50
     q: float = 0.1
     xi: float = 0.85
-    iterations: int = 1000
+    iterations: int = 3000
     q0_mode: str = "none"
     xi_mode: str = "fixed"
     rho0: float = 0.8

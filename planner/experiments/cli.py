@@ -45,7 +45,7 @@ def _add_bench(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
     p.add_argument("--iterations", type=int,
                    help="iterations (GA: generations); default 100 on 20x20 maps, 300 on larger ones; "
-                        "with --functions, ACO_R iterations (default 1000)")
+                        "with --functions, ACO_R iterations (default 3000)")
     p.add_argument("--rule", help="movement rule for every map (default: each map's own)")
     p.add_argument("--functions", action="store_true", help="run Table 3 (Sphere and Alpine, ACO_R) instead of the maps")
     p.add_argument("--dim", type=int, default=30, help="dimension of the test functions (default 30)")
@@ -82,7 +82,7 @@ def _add_results(sub: Any) -> None:
     p.add_argument("--sweep-runs", type=int, default=10, help="runs per sweep combination (default 10)")
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument("--iterations", type=int, help="override the grid iterations (default: the paper's 100/300)")
-    p.add_argument("--function-iterations", type=int, default=1000, help="ACO_R iterations for Table 3 (default 1000)")
+    p.add_argument("--function-iterations", type=int, default=3000, help="ACO_R iterations for Table 3 (default 3000)")
     _executor_arguments(p)
     p.set_defaults(func=cmd_results)
 

@@ -32,9 +32,9 @@ def classic_map(records: Sequence[PathRecord], ref: dict[str, float]) -> list[st
     """Bullets on the classic 20x20 map: BACA vs the paper's row, the paper's IACA length, IACA vs the baselines."""
     g = by_algorithm(records, CLASSIC_20)
     out = []
-    if "baca" in g:
+    pl, pit = paper_value(CLASSIC_20, "baca", "length"), paper_value(CLASSIC_20, "baca", "iterations")
+    if "baca" in g and pl is not None and pit is not None:
         L, it = _mean(g["baca"], "length"), _mean(g["baca"], "iterations")
-        pl, pit = paper_value(CLASSIC_20, "baca", "length"), paper_value(CLASSIC_20, "baca", "iterations")
         s = metric_stats(g["baca"], "length")
         out.append(
             f"**BACA against the paper's row (length {pl}, {pit:.0f} convergence iterations).** Our BACA averages "
@@ -113,6 +113,15 @@ def timing_note(records: Sequence[PathRecord]) -> str:
             "from another implementation on another machine, so at most the ratios between algorithms are comparable.")
 
 
+def first_below(records: Sequence[FunctionRecord], threshold: float) -> list[int]:
+    """Per run, the first 1-based iteration whose best-so-far value is below ``threshold`` (0: never)."""
+    out = []
+    for r in records:
+        below = [i for i, v in enumerate(r.history, start=1) if v < threshold]
+        out.append(below[0] if below else 0)
+    return out
+
+
 def functions_note(records: Sequence[FunctionRecord]) -> list[str]:
     out = []
     for fn in dict.fromkeys(r.function for r in records):
@@ -126,7 +135,15 @@ def functions_note(records: Sequence[FunctionRecord]) -> list[str]:
             gap = math.log10(means["iacor"] / paper) if means["iacor"] > 0 else math.nan
             text += (f" The paper's IACA average is {paper:.3g}; our IACA analogue `iacor` is "
                      f"{gap:.0f} orders of magnitude above it. The paper states neither its method nor its "
-                     "evaluation budget, so we cannot tell how it got there.")
+                     "evaluation budget.")
+            for v in means:
+                runs = [r for r in records if r.function == fn and r.variant == v]
+                hits = sorted(i for i in first_below(runs, paper) if i)
+                if hits:
+                    med = hits[len(hits) // 2]
+                    per = runs[0].parameters["ants"]
+                    text += (f" `{v}` gets below the paper's value in {len(hits)} of {len(runs)} runs, at iteration "
+                             f"{med} in the median one (about {runs[0].parameters['archive'] + per * med} evaluations).")
         out.append(text)
     if out:
         out.append("Of the two improvements, eq. (7) (sampling around the best solution with probability q0) is the "
@@ -134,6 +151,26 @@ def functions_note(records: Sequence[FunctionRecord]) -> list[str]:
                    "from 0.8 towards 0.23 over the run, which shrinks the archive's spread faster. Compare the "
                    "`acor+eq7` and `acor+eq8` rows with `acor` to see what each does on its own.")
     return out
+
+
+def q0_note(points: Sequence[Any]) -> str:
+    """What plain roulette (q0 = 0) does against the dynamic q0 of eq. (7), from the q0 x rho0 sweep."""
+    def mean_of(q0: str) -> float:
+        vals = [p.mean_length for p in points if p.combo.get("q0") == q0]
+        return sum(vals) / len(vals) if vals else math.nan
+
+    def found_of(q0: str) -> float:
+        vals = [p.mean_found_at for p in points if p.combo.get("q0") == q0]
+        return sum(vals) / len(vals) if vals else math.nan
+
+    zero, dyn = mean_of("0"), mean_of("dynamic")
+    if not (math.isfinite(zero) and math.isfinite(dyn)):
+        return ""
+    verdict = ("so the greedy transition of eqs. (6) and (7) is what costs IACA path length here"
+               if zero < dyn else "so the greedy transition of eqs. (6) and (7) is not what costs IACA path length here")
+    return (f"**The q0 x rho(0) sweep.** With q0 = 0 (roulette only) and the rest of IACA unchanged, the mean length "
+            f"over the rho(0) values is {zero:.2f} (convergent iteration {found_of('0'):.1f}); with the dynamic q0 of "
+            f"eq. (7) it is {dyn:.2f} (iteration {found_of('dynamic'):.1f}), {verdict}.")
 
 
 def sweep_note(points: Sequence[Any]) -> str:
@@ -151,7 +188,7 @@ def sweep_note(points: Sequence[Any]) -> str:
     return text
 
 
-def discussion(bench: Any, funcs: Any, sweep: Any, refs: dict[str, dict[str, float]]) -> str:
+def discussion(bench: Any, funcs: Any, sweeps: dict[str, Any], refs: dict[str, dict[str, float]]) -> str:
     """The whole discussion section as Markdown paragraphs."""
     parts: list[str] = []
     if CLASSIC_20 in refs:
@@ -160,5 +197,8 @@ def discussion(bench: Any, funcs: Any, sweep: Any, refs: dict[str, dict[str, flo
     parts += other_map(bench.records)
     parts += [timing_note(bench.records)]
     parts += functions_note(funcs.records)
-    parts += [sweep_note(sweep.points)]
+    if "sweep" in sweeps:
+        parts += [sweep_note(sweeps["sweep"].points)]
+    if "sweep_q0" in sweeps:
+        parts += [q0_note(sweeps["sweep_q0"].points)]
     return "\n\n".join(p for p in parts if p)

@@ -1,9 +1,9 @@
 """``uav-aco results`` (``make results``): rerun every experiment and rewrite ``docs/RESULTS.md`` from scratch.
 
-Three steps, each equivalent to one command printed in the report: the grid
-bench (Tables 4 and 5), the test functions (Table 3) and the IACA sweep on the
-classic map. Their outputs go to ``docs/results/{bench,functions,sweep}``
-(deleted first), and ``docs/RESULTS.md`` is written with the tables, figures,
+Four steps, each equivalent to one command printed in the report: the grid
+bench (Tables 4 and 5), the test functions (Table 3) and two IACA sweeps on
+the classic map (alpha x beta x ants; q0 x rho0). Their outputs go to
+``docs/results/{bench,functions,sweep,sweep_q0}`` (deleted first), and ``docs/RESULTS.md`` is written with the tables, figures,
 exact optima, the machine, the time each step took and a discussion whose
 numbers all come from this run.
 """
@@ -25,7 +25,11 @@ from planner.experiments.paper import CLASSIC_20, MAP_30
 from planner.experiments.runner import MapSpec
 from planner.experiments.sweep import SweepOutput, run_sweep, sweep_markdown
 
-SWEEP = {"alpha": [0.5, 1.0, 2.0], "beta": [3.0, 5.0, 7.0, 9.0], "ants": [20, 50]}
+SWEEPS: dict[str, dict[str, list[Any]]] = {
+    "sweep": {"alpha": [0.5, 1.0, 2.0], "beta": [3.0, 5.0, 7.0, 9.0], "ants": [20, 50]},
+    "sweep_q0": {"q0": ["0", "0.1", "0.25", "0.5", "dynamic"], "rho0": [0.3, 0.5, 0.8]},
+}
+"""The IACA sweeps on the classic map, by output folder."""
 FUNCTION_VARIANTS = ("acor", "acor+eq7", "acor+eq8", "iacor")
 
 
@@ -37,7 +41,7 @@ class ResultsSetup:
     sweep_runs: int = 10
     seed: int = 0
     iterations: int | None = None
-    function_iterations: int = 1000
+    function_iterations: int = 3000
     workers: int | None = None
     dask: Any = None
     progress: bool = True
@@ -71,15 +75,19 @@ def machine_lines(setup: ResultsSetup) -> list[str]:
 
 def _commands(setup: ResultsSetup, docs: Path) -> dict[str, str]:
     it = f" --iterations {setup.iterations}" if setup.iterations else ""
-    sweep = " ".join(f"--{k} {','.join(str(v) for v in vs)}" for k, vs in SWEEP.items())
     out = docs / "results"
+    sweeps = {
+        name: f"uav-aco sweep {CLASSIC_20} --algorithm iaca "
+              + " ".join(f"--{k} {','.join(str(v) for v in vs)}" for k, vs in grid.items())
+              + f" --runs {setup.sweep_runs} --seed {setup.seed}{it} --out {out / name}"
+        for name, grid in SWEEPS.items()
+    }
     return {
         "bench": f"uav-aco bench --maps {CLASSIC_20} {MAP_30} --algorithms baca,iaca,ga --runs {setup.runs} "
                  f"--seed {setup.seed}{it} --out {out / 'bench'}",
         "functions": f"uav-aco bench --functions --algorithms {','.join(FUNCTION_VARIANTS)} --runs {setup.runs} "
                      f"--seed {setup.seed} --iterations {setup.function_iterations} --out {out / 'functions'}",
-        "sweep": f"uav-aco sweep {CLASSIC_20} --algorithm iaca {sweep} --runs {setup.sweep_runs} --seed {setup.seed}"
-                 f"{it} --out {out / 'sweep'}",
+        **sweeps,
     }
 
 
@@ -87,7 +95,7 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     """Run the three steps and write ``docs/RESULTS.md``. Returns its path and the seconds it all took."""
     t_start = time.perf_counter()
     out = docs / "results"
-    for sub in ("bench", "functions", "sweep"):
+    for sub in ("bench", "functions", *SWEEPS):
         shutil.rmtree(out / sub, ignore_errors=True)
     opts = dict(workers=setup.workers, dask=setup.dask, progress=setup.progress)
     maps = [MapSpec.load(CLASSIC_20), MapSpec.load(MAP_30)]
@@ -99,15 +107,17 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     funcs = run_functions(["sphere", "alpine"], FUNCTION_VARIANTS, setup.runs, setup.seed, out / "functions",
                           iterations=setup.function_iterations, **opts)  # type: ignore[arg-type]
     times["functions"] = time.perf_counter() - t
-    t = time.perf_counter()
     fixed = {"iterations": setup.iterations} if setup.iterations else None
-    sweep = run_sweep(maps[0], "iaca", SWEEP, setup.sweep_runs, setup.seed, out / "sweep", fixed=fixed, **opts)  # type: ignore[arg-type]
-    times["sweep"] = time.perf_counter() - t
+    sweeps = {}
+    for name, grid in SWEEPS.items():
+        t = time.perf_counter()
+        sweeps[name] = run_sweep(maps[0], "iaca", grid, setup.sweep_runs, setup.seed, out / name, fixed=fixed, **opts)  # type: ignore[arg-type]
+        times[name] = time.perf_counter() - t
     t = time.perf_counter()
     refs = reference_lengths(maps)
     times["references"] = time.perf_counter() - t
     total = time.perf_counter() - t_start
-    text = render(docs, setup, bench, funcs, sweep, refs, times, total)
+    text = render(docs, setup, bench, funcs, sweeps, refs, times, total)
     path = docs / "RESULTS.md"
     path.write_text(text)
     return path, time.perf_counter() - t_start
@@ -163,7 +173,7 @@ def _mmss(seconds: float) -> str:
     return f"{m} min {s:02d} s"
 
 
-def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: FunctionsOutput, sweep: SweepOutput,
+def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: FunctionsOutput, sweeps: dict[str, SweepOutput],
            refs: dict[str, dict[str, float]], times: dict[str, float], total: float) -> str:
     """The whole RESULTS.md."""
     from planner.experiments.report import parameters_line, summary_markdown, table3_markdown
@@ -198,13 +208,20 @@ def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: Functions
         table3_markdown(funcs.records, TABLE3_ANALOGUE),
         "![functions](results/functions/functions.png)\n\n*Best-so-far value per iteration: median and best-worst band.*",
         "## Parameter sensitivity: IACA on the classic 20x20 map",
-        f"{sweep.points[0].runs} runs per combination; heatmaps average over the swept parameter not shown.",
-        "\n\n".join(f"![sweep](results/sweep/{f.name})" for f in sweep.files if f.suffix == ".png"),
-        sweep_markdown(sweep.points, opt20["grid"]),
+        f"{setup.sweep_runs} runs per combination, the paper's values for every parameter not swept; a heatmap "
+        "averages over the swept parameter it does not show. The second sweep holds q0 fixed (`0`: plain roulette, "
+        "as BACA) or dynamic (eq. 7) and varies rho(0) of eq. (8).",
+        *(sweep_section(name, so, opt20["grid"]) for name, so in sweeps.items()),
         "## Discussion",
-        discussion(bench, funcs, sweep, refs),
+        discussion(bench, funcs, sweeps, refs),
     ]
     return "\n\n".join(p for p in parts if p) + "\n"
+
+
+def sweep_section(name: str, so: SweepOutput, optimum: float) -> str:
+    swept = ", ".join(so.points[0].combo)
+    images = "\n\n".join(f"![{name}](results/{name}/{f.name})" for f in so.files if f.suffix == ".png")
+    return f"### {swept}\n\n{images}\n\n{sweep_markdown(so.points, optimum)}"
 
 
 TABLE3_NOTE = (
