@@ -23,6 +23,7 @@ the map stays as it was.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import threading
 import time
@@ -39,6 +40,8 @@ from planner.algorithms import ALGORITHM_NAMES, make_config, make_stream
 from planner.grid import RULE_NAMES, Grid, Rule, UnreachableGoal
 from planner.mapfile import MAX_FILE_BYTES, MapError, MapFile, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json
 from planner.stream import Snapshot, best_found_at
+
+log = logging.getLogger("uav-aco.app")
 
 APP_MAX_SIDE = 256
 """Largest number of rows or columns the app edits (uploads and new maps)."""
@@ -223,6 +226,7 @@ class Controller:
         self._seed = 0
         self._speed = 25.0
         self._run: _Run | None = None
+        self._worker: threading.Thread | None = None  # the last worker, even after an edit cleared its run
         self._run_version = 0
         self._closed = False
 
@@ -236,7 +240,10 @@ class Controller:
         with self._lock:
             listeners = list(self._listeners)
         for fn in listeners:
-            fn()
+            try:
+                fn()
+            except Exception:  # noqa: BLE001 - a broken listener must not stop a run or an edit
+                log.exception("a controller listener failed")
 
     def view(self) -> View:
         """A consistent, immutable picture of the whole state."""
@@ -539,6 +546,7 @@ class Controller:
 
     def _install(self, run: _Run) -> None:
         self._run = run
+        self._worker = run.thread
         self._run_version += 1
 
     def pause(self) -> None:
@@ -592,9 +600,9 @@ class Controller:
         self._notify()
 
     def wait_idle(self, timeout: float | None = None) -> bool:
-        """Block until the worker thread (if any) has ended. Returns False on timeout."""
+        """Block until the last worker thread (if any) has ended. Returns False on timeout."""
         with self._lock:
-            thread = None if self._run is None else self._run.thread
+            thread = self._worker
         if thread is not None:
             thread.join(timeout)
             return not thread.is_alive()
@@ -633,7 +641,7 @@ class Controller:
                 run.stop.set()
                 run.status, run.message = Status.STOPPED, "stopped"
                 self._touch()
-            thread = None if run is None else run.thread
+            thread = self._worker
         if thread is not None:
             thread.join()
 

@@ -1,0 +1,161 @@
+"""The app's drawing helpers without a browser: colormap, meshes, flight, scene geometry, readouts."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from app.colormap import VIRIDIS_LUT, cell_image, legend_image, normalize, pixels_per_cell, viridis
+from app.controller import Controller
+from app.flight import FlightPath, yaw_wxyz
+from app.models import quadrotor_mesh, unit_box
+from app.panels import chart_data, compare_table_markdown, readout_markdown
+from app.scene import (
+    OBSTACLE_HEIGHT, TILE_HEIGHT, camera_pose, dashed, frontier_colors, heat_colors, instance_transforms,
+    path_segments,
+)
+from planner.grid import Grid
+from planner.mapfile import MapFile
+
+
+def test_viridis_lut_matches_matplotlib() -> None:
+    mpl = pytest.importorskip("matplotlib")
+    ref = np.round(mpl.colormaps["viridis"](np.linspace(0, 1, 256))[:, :3] * 255)
+    assert np.abs(VIRIDIS_LUT.astype(int) - ref).max() <= 3
+    assert viridis(np.array([0.0, 1.0, np.nan, 7.0])).tolist() == [VIRIDIS_LUT[0].tolist(), VIRIDIS_LUT[255].tolist(),
+                                                                   VIRIDIS_LUT[0].tolist(), VIRIDIS_LUT[255].tolist()]
+
+
+def test_normalize_linear_and_log_per_frame() -> None:
+    v = np.array([[1.0, 10.0], [100.0, 5.0]])
+    mask = np.array([[True, True], [True, False]])
+    lin = normalize(v, mask, "linear")
+    assert lin[0, 0] == 0 and lin[1, 0] == 1 and lin[1, 1] == 0 and lin[0, 1] == pytest.approx(9 / 99)
+    log = normalize(v, mask, "log")
+    assert log[0, 1] == pytest.approx(0.5)
+    assert not normalize(np.full((2, 2), 3.0), mask).any()  # flat frame
+    with pytest.raises(ValueError):
+        normalize(v, mask, "sqrt")  # type: ignore[arg-type]
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(0, 1e6), min_size=2, max_size=40), st.sampled_from(["linear", "log"]))
+def test_normalize_stays_in_unit_interval(values: list[float], scale: str) -> None:
+    v = np.array(values)
+    out = normalize(v, np.ones_like(v, dtype=bool), scale)  # type: ignore[arg-type]
+    assert ((0 <= out) & (out <= 1)).all()
+
+
+def test_cell_image_blocks_and_legend() -> None:
+    colours = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3) * 10
+    img = cell_image(colours, 4)
+    assert img.shape == (8, 12, 3) and (img[4:8, 8:12] == colours[1, 2]).all()
+    bordered = cell_image(colours, 8)
+    assert (bordered[0, 0] == colours[0, 0]).all() and (bordered[7, 7] < colours[0, 0].max() + 1).all()
+    assert pixels_per_cell(20, 20) == 12 and pixels_per_cell(128, 64) == 2 and pixels_per_cell(300, 300) == 1
+    assert legend_image(64, 5).shape == (5, 64, 3)
+
+
+def test_quadrotor_has_a_body_four_arms_and_four_rotors() -> None:
+    mesh = quadrotor_mesh(span=1.0)
+    parts = mesh.split(only_watertight=False)
+    assert len(parts) >= 9  # body, 2 beams (4 arms), 4 rotors, 4 hubs
+    lo, hi = mesh.bounds
+    assert hi[0] - lo[0] == pytest.approx(hi[1] - lo[1], rel=1e-6)  # square footprint
+    assert 1.0 < hi[0] - lo[0] < 1.5 and hi[2] - lo[2] < 0.3  # flat: wider than tall
+    front = mesh.triangles_center[:, 0] > 0.3
+    reds = (mesh.visual.face_colors[:, 0] > 200) & (mesh.visual.face_colors[:, 1] < 100)
+    assert reds[front].any() and not reds[~front & (mesh.triangles_center[:, 0] < -0.3)].any()  # red rotors face +x
+
+
+def test_unit_box_stands_on_the_ground() -> None:
+    v, f = unit_box()
+    assert v[:, 2].min() == 0 and v[:, 2].max() == 1 and f.shape == (12, 3)
+
+
+def grid() -> Grid:
+    occ = np.zeros((4, 5), bool)
+    occ[1, 2] = True
+    return Grid(occ, (0, 0), (3, 4), cell_size=2.0)
+
+
+def test_instances_are_flat_tiles_and_raised_obstacles() -> None:
+    g = grid()
+    pos, scales = instance_transforms(g)
+    assert pos.shape == scales.shape == (20, 3)
+    i = g.index((1, 2))
+    assert scales[i, 2] == pytest.approx(OBSTACLE_HEIGHT * 2) and scales[0, 2] == pytest.approx(TILE_HEIGHT * 2)
+    assert pos[i, :2].tolist() == pytest.approx(g.world(np.array([[1, 2]]))[0].tolist())
+
+
+def test_path_segments_and_dashes() -> None:
+    g = grid()
+    seg = path_segments(g, np.array([[0, 0], [0, 1], [1, 1]]), z=0.5)
+    assert seg.shape == (2, 2, 3) and (seg[:, :, 2] == 0.5).all()
+    assert seg[0, 1].tolist() == seg[1, 0].tolist()
+    d = dashed(seg, pieces=3)
+    assert d.shape == (6, 2, 3)
+    assert np.allclose(np.linalg.norm(d[:, 1] - d[:, 0], axis=1), 2.0 / 6)
+
+
+def test_heat_and_frontier_colours() -> None:
+    g = grid()
+    values = np.arange(20, dtype=np.float32).reshape(4, 5)
+    heat = heat_colors(g, values, "linear")
+    assert heat.shape == (4, 5, 3)
+    assert heat[3, 4].tolist() == VIRIDIS_LUT[255].tolist() and heat[0, 0].tolist() == VIRIDIS_LUT[0].tolist()
+    fr = frontier_colors(g, np.array([0, 1, 6]), total=6)
+    assert fr[0, 1].tolist() == viridis(np.array(2 / 6)).tolist() and fr[3, 3].tolist() != fr[0, 0].tolist()
+
+
+def test_camera_frames_the_whole_map() -> None:
+    g = Grid(np.zeros((20, 30), bool), (0, 0), (19, 29))
+    position, look_at = camera_pose(g)
+    assert 0 <= look_at[0] <= 30 and 0 <= look_at[1] <= 20 and look_at[2] == 0
+    assert position[2] > 20 and position[1] < look_at[1]  # above, from the south
+
+
+def test_flight_climbs_cruises_lands_and_faces_its_travel() -> None:
+    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    f = FlightPath.from_points(pts, rest_z=0.2)
+    assert f.length == pytest.approx(20.0)
+    p0, _ = f.pose(0.0, altitude=3.0)
+    mid, q_mid = f.pose(5.0, altitude=3.0)
+    end, q_end = f.pose(20.0, altitude=3.0)
+    assert p0.tolist() == pytest.approx([0, 0, 0.2]) and end.tolist() == pytest.approx([10, 10, 0.2])
+    assert mid[2] == pytest.approx(3.0)
+    assert q_mid.tolist() == pytest.approx(yaw_wxyz(0.0).tolist())  # heading +x
+    assert q_end.tolist() == pytest.approx(yaw_wxyz(math.pi / 2).tolist())  # heading +y at the end
+    assert f.xy_at(-5).tolist() == [0, 0] and f.xy_at(99).tolist() == [10, 10]
+    with pytest.raises(ValueError):
+        FlightPath.from_points(np.array([[1.0, 1.0], [1.0, 1.0]]), rest_z=0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0, 1))
+def test_flight_height_stays_between_rest_and_altitude(t: float) -> None:
+    f = FlightPath.from_points(np.array([[0.0, 0.0], [3.0, 4.0], [9.0, 4.0]]), rest_z=0.1)
+    z = f.z_at(t * f.length, altitude=2.0)
+    assert 0.1 - 1e-12 <= z <= 2.0 + 1e-12
+
+
+def test_readout_and_chart_before_and_after_a_run() -> None:
+    occ = np.zeros((5, 5), bool)
+    c = Controller(MapFile.from_grid(Grid(occ, (0, 0), (4, 4)), name="open"))
+    assert "No run" in readout_markdown(c.view())
+    assert len(chart_data(c.view().run)[0]) == 1
+    c.set_speed(math.inf)
+    c.set_param("iaca", "iterations", 4)
+    c.start()
+    assert c.wait_idle(30)
+    view = c.view()
+    text = readout_markdown(view)
+    assert "4 / 4" in text and "Gap to optimum" in text and "Smoothed length" in text
+    x, best, it_best, opt = chart_data(view.run)
+    assert x.tolist() == [1, 2, 3, 4] and (best >= opt - 1e-9).all() and np.all(np.diff(best) <= 1e-12)
+    assert "press Compare" in compare_table_markdown(view.run)
+    c.close()
