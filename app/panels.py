@@ -380,6 +380,13 @@ def _finite(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(np.isfinite(a), a, np.nan)
 
 
+def chart_scales(iterations: int) -> dict[str, Any]:
+    """The x axis spans the whole run from its start, so the curves grow to the right."""
+    if iterations < 2:
+        return {"x": {"time": False}, "y": {"auto": True}}
+    return {"x": {"time": False, "auto": False, "range": (1, iterations)}, "y": {"auto": True}}
+
+
 def chart_data(run: RunView) -> tuple[NDArray[np.float64], ...]:
     """``(iteration, best so far, iteration best, optimum)`` arrays for the convergence chart."""
     n = len(run.best_so_far)
@@ -450,6 +457,7 @@ def update_run_panel(panel: RunPanel, view: View) -> None:
     speed = view.speed
     panel.gui_speed.value = 200 if not math.isfinite(speed) else int(round(speed))
     if run.mode != "compare":
+        panel.gui_chart.scales = chart_scales(max(run.total, len(run.best_so_far)))
         panel.gui_chart.data = chart_data(run)
 
 
@@ -520,6 +528,8 @@ def compare_table_markdown(run: RunView | None) -> str:
 
 def update_compare_panel(panel: ComparePanel, run: RunView) -> None:
     if run.mode == "compare":
+        total = max([len(e.best_so_far) for e in run.compare] + [run.total])
+        panel.gui_chart.scales = chart_scales(total)
         panel.gui_chart.data = compare_chart_data(run)
         panel.gui_table.content = compare_table_markdown(run)
     elif run.mode is None:
