@@ -6,6 +6,8 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from planner.experiments.paper import CLASSIC_20, MAP_30, paper_table3, paper_value
 from planner.experiments.report import by_algorithm, label, metric_stats
 from planner.experiments.runner import FunctionRecord, PathRecord
@@ -122,6 +124,26 @@ def first_below(records: Sequence[FunctionRecord], threshold: float) -> list[int
     return out
 
 
+def alpine_roots_note(records: Sequence[FunctionRecord], far: float = 1.0) -> str:
+    """Alpine is 0 wherever every x_i is 0 or solves sin(x_i) = -0.1; how many runs ended with coordinates at far roots."""
+    runs = [r for r in records if r.function == "alpine" and r.best_x.size]
+    if not runs:
+        return ""
+    variants = list(dict.fromkeys(r.variant for r in runs))
+    counts = []
+    for v in variants:
+        mine = [r for r in runs if r.variant == v]
+        away = [r for r in mine if np.any(np.abs(r.best_x) > far)]
+        counts.append(f"`{v}` {len(away)}/{len(mine)}"
+                      + (f" (median {np.median([r.best_value for r in away]):.2g})" if away else ""))
+    return ("**Alpine's other zeros.** f2 is 0 wherever every x_i is 0 or a root of sin(x_i) = -0.1 (x_i = -0.1002, "
+            "3.2418, -3.0414, 9.5249, ...), so the runs find many global minima, not only the origin. At the roots "
+            "away from 0, float64 rounding leaves a residue of about 2e-16 to 4e-15 per coordinate, so a run with a "
+            "coordinate there cannot get below that residue, while a run with all its coordinates at 0 or -0.1002 "
+            "can go on towards 0. Runs whose best point has a coordinate at such a root (|x_i| > 1): "
+            + "; ".join(counts) + ".")
+
+
 def functions_note(records: Sequence[FunctionRecord]) -> list[str]:
     out = []
     for fn in dict.fromkeys(r.function for r in records):
@@ -145,6 +167,9 @@ def functions_note(records: Sequence[FunctionRecord]) -> list[str]:
                     text += (f" `{v}` gets below the paper's value in {len(hits)} of {len(runs)} runs, at iteration "
                              f"{med} in the median one (about {runs[0].parameters['archive'] + per * med} evaluations).")
         out.append(text)
+    note = alpine_roots_note(records)
+    if note:
+        out.append(note)
     if out:
         out.append("Of the two improvements, eq. (7) (sampling around the best solution with probability q0) is the "
                    "one with a clear continuous analogue; eq. (8) as a schedule of ACO_R's spread factor lowers xi "

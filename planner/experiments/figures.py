@@ -70,7 +70,7 @@ def plot_paths(path: Path, maps: Sequence[MapSpec], records: Sequence[PathRecord
     """``paths.png``: each algorithm's best run's path and its smoothed curve over the map, with the optimum."""
     from planner.optimal import shortest_path
 
-    fig, axes = _figure(len(maps), 6.0, 7.4)
+    fig, axes = _figure(len(maps), 6.0, 7.0)
     for ax, spec in zip(axes, maps):
         grid = spec.grid()
         r = grid.cell_size

@@ -205,7 +205,7 @@ class FunctionTask:
 
 @dataclass(frozen=True, eq=False)
 class FunctionRecord:
-    """What one ACO_R run produced (``history``: ``(iterations,) float64`` best-so-far value)."""
+    """What one ACO_R run produced (``history``: ``(iterations,) float64`` best-so-far value; ``best_x``: ``(dim,)`` its point)."""
 
     function: str
     dim: int
@@ -217,11 +217,13 @@ class FunctionRecord:
     evaluations: int
     time_s: float
     history: NDArray[np.float64] = field(repr=False)
+    best_x: NDArray[np.float64] = field(repr=False, default_factory=lambda: np.zeros(0))
 
     def outcome(self) -> tuple[Any, ...]:
         """Everything but the timing."""
         return (self.function, self.dim, self.variant, self.seed_index, self.seed,
-                tuple(sorted(self.parameters.items())), self.best_value, self.evaluations, tuple(self.history.tolist()))
+                tuple(sorted(self.parameters.items())), self.best_value, self.evaluations, tuple(self.history.tolist()),
+                tuple(self.best_x.tolist()))
 
 
 def run_function_task(task: FunctionTask) -> FunctionRecord:
@@ -237,7 +239,7 @@ def run_function_task(task: FunctionTask) -> FunctionRecord:
     return FunctionRecord(
         function=fn.name, dim=fn.dim, variant=task.variant, seed_index=task.seed_index, seed=task.seed,
         parameters=config.as_dict(), best_value=res.best_value, evaluations=res.evaluations,
-        time_s=elapsed, history=res.history,
+        time_s=elapsed, history=res.history, best_x=res.best_x,
     )
 
 
