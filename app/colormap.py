@@ -110,8 +110,6 @@ def cell_image(colours: NDArray[np.uint8], k: int) -> NDArray[np.uint8]:
     """
     img = np.repeat(np.repeat(np.asarray(colours, dtype=np.uint8), k, axis=0), k, axis=1)
     if k >= 8:
-        edge = np.zeros(img.shape[:2], dtype=bool)
-        edge[k - 1 :: k, :] = True
-        edge[:, k - 1 :: k] = True
-        img[edge] = (img[edge].astype(np.uint16) * 4 // 5).astype(np.uint8)
+        img[k - 1 :: k, :] = img[k - 1 :: k, :] // 5 * 4
+        img[:, k - 1 :: k] = img[:, k - 1 :: k] // 5 * 4
     return img

@@ -45,9 +45,10 @@ class App:
     Args:
         server: a started ``viser.ViserServer``.
         ctrl: the controller to show.
+        drawer: start the drawer thread (benchmarks call :meth:`draw_frame` themselves instead).
     """
 
-    def __init__(self, server: viser.ViserServer, ctrl: Controller) -> None:
+    def __init__(self, server: viser.ViserServer, ctrl: Controller, drawer: bool = True) -> None:
         self.server = server
         self.ctrl = ctrl
         server.gui.configure_theme(show_share_button=False, control_width="medium", brand_color=(30, 90, 230))
@@ -68,7 +69,8 @@ class App:
         ctrl.subscribe(self._dirty.set)
         server.on_client_connect(self._on_connect)
         self._drawer = threading.Thread(target=self._draw_loop, name="app-drawer", daemon=True)
-        self._drawer.start()
+        if drawer:
+            self._drawer.start()
 
     # ------------------------------------------------------------------ gui
     def _build_gui(self) -> None:
@@ -169,7 +171,8 @@ class App:
         self._dirty.set()
         self.flight.close()
         self.ctrl.close()
-        self._drawer.join(timeout=2.0)
+        if self._drawer.is_alive():
+            self._drawer.join(timeout=2.0)
 
 
 class Flight:
