@@ -10,6 +10,8 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,24 +40,48 @@ class CLIError(Exception):
     """A user error: printed as one line, exit status 2."""
 
 
+@dataclass(frozen=True)
+class Flag:
+    """One algorithm-parameter flag of ``uav-aco plan`` (also what ``uav-aco sweep`` may vary)."""
+
+    name: str
+    type: Callable[[str], Any]
+    help: str
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def dest(self) -> str:
+        return self.name.replace("-", "_")
+
+    @property
+    def option_strings(self) -> list[str]:
+        return [f"--{self.name}"]
+
+
+ALGORITHM_FLAGS: tuple[Flag, ...] = (
+    Flag("iterations", int, "iterations (generations for the GA); default 100"),
+    Flag("ants", int, "ants per iteration, m (default 50)"),
+    Flag("alpha", float, "pheromone exponent (default 1)"),
+    Flag("beta", float, "heuristic exponent (default 7)"),
+    Flag("rho", float, "evaporation factor: BACA's rho (default 0.3); for IACA a fixed rho instead of eq. (8)"),
+    Flag("rho0", float, "IACA: rho(0) of the adaptive evaporation, eq. (8) (default 0.8)"),
+    Flag("q", float, "pheromone deposit Q (default 1)"),
+    Flag("tau0", float, "initial pheromone (default 8)"),
+    Flag("q0", str, "IACA: 'dynamic' (eq. 7, default) or a fixed number in [0, 1]"),
+    Flag("heuristic", str, "BACA heuristic: goal = 1/d_jE (default), step = 1/d_ij (eq. 3 as printed)", ("goal", "step")),
+    Flag("stuck", str, "what a stuck ant does (default die)", ("die", "backtrack")),
+    Flag("population", int, "GA population (default 50)"),
+    Flag("crossover", float, "GA crossover probability (default 0.6)"),
+    Flag("mutation", float, "GA mutation probability (default 0.001)"),
+    Flag("generations", int, "GA generations (default 100; same as --iterations)"),
+)
+
+
 def add_algorithm_arguments(p: argparse.ArgumentParser) -> None:
     """The parameter flags shared by ``plan`` (and reused by the experiments)."""
     g = p.add_argument_group("algorithm parameters (defaults: the paper's Tables 1 and 2)")
-    g.add_argument("--iterations", type=int, help="iterations (generations for the GA); default 100")
-    g.add_argument("--ants", type=int, help="ants per iteration, m (default 50)")
-    g.add_argument("--alpha", type=float, help="pheromone exponent (default 1)")
-    g.add_argument("--beta", type=float, help="heuristic exponent (default 7)")
-    g.add_argument("--rho", type=float, help="evaporation factor: BACA's rho (default 0.3); for IACA a fixed rho instead of eq. (8)")
-    g.add_argument("--rho0", type=float, help="IACA: rho(0) of the adaptive evaporation, eq. (8) (default 0.8)")
-    g.add_argument("--q", type=float, help="pheromone deposit Q (default 1)")
-    g.add_argument("--tau0", type=float, help="initial pheromone (default 8)")
-    g.add_argument("--q0", help="IACA: 'dynamic' (eq. 7, default) or a fixed number in [0, 1]")
-    g.add_argument("--heuristic", choices=("goal", "step"), help="BACA heuristic: goal = 1/d_jE (default), step = 1/d_ij (eq. 3 as printed)")
-    g.add_argument("--stuck", choices=("die", "backtrack"), help="what a stuck ant does (default die)")
-    g.add_argument("--population", type=int, help="GA population (default 50)")
-    g.add_argument("--crossover", type=float, help="GA crossover probability (default 0.6)")
-    g.add_argument("--mutation", type=float, help="GA mutation probability (default 0.001)")
-    g.add_argument("--generations", type=int, help="GA generations (default 100; same as --iterations)")
+    for flag in ALGORITHM_FLAGS:
+        g.add_argument(*flag.option_strings, type=flag.type, choices=flag.choices, help=flag.help)
 
 
 def config_from_args(algorithm: str, args: argparse.Namespace) -> Any:

@@ -28,21 +28,18 @@ from typing import Any
 
 import numpy as np
 
+from planner.cli import ALGORITHM_FLAGS, Flag
 from planner.experiments.executors import execute
 from planner.experiments.runner import MapSpec, PathRecord, PathTask, default_iterations, run_seeds, run_task
 from planner.experiments.stats import describe, hit_rate
 
 
-def sweepable_actions() -> dict[str, argparse.Action]:
-    """The parameter flags of ``uav-aco plan`` (dest -> argparse action), the ones a sweep may vary."""
-    from planner.cli import add_algorithm_arguments
-
-    parser = argparse.ArgumentParser(add_help=False)
-    add_algorithm_arguments(parser)
-    return {a.dest: a for a in parser._actions if a.option_strings}
+def sweepable_actions() -> dict[str, Flag]:
+    """The parameter flags of ``uav-aco plan`` (dest -> flag), the ones a sweep may vary."""
+    return {f.dest: f for f in ALGORITHM_FLAGS}
 
 
-def parse_values(action: argparse.Action, text: str) -> list[Any]:
+def parse_values(action: Flag, text: str) -> list[Any]:
     """Comma-separated values of one flag, converted by the flag's own type.
 
     Raises:
