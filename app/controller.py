@@ -650,8 +650,16 @@ class Controller:
         """Caller holds the lock: is ``run`` still the one to write to?"""
         return run is self._run and not run.stop.is_set()
 
-    def _wait_turn(self, run: _Run) -> bool:
-        """Wait until the next iteration may be computed. False once the run is stopped or stale."""
+    def _wait_turn(self, run: _Run, interval: float | None = None) -> bool:
+        """Wait until the next iteration (or frame, ``interval`` s after now) is due.
+
+        A paused run waits for a step. Without ``interval`` the pace is
+        ``speed`` iterations a second from the start of the last iteration.
+
+        Returns:
+            False once the run is stopped or stale.
+        """
+        start = time.monotonic()
         with self._cond:
             while True:
                 if not self._current(run):
@@ -662,7 +670,8 @@ class Controller:
                         return True
                     self._cond.wait()
                     continue
-                remaining = run.last_at + 1.0 / self._speed - time.monotonic()
+                due = start + interval if interval is not None else run.last_at + 1.0 / self._speed
+                remaining = due - time.monotonic()
                 if remaining <= 0:
                     return True
                 self._cond.wait(remaining)
@@ -710,16 +719,17 @@ class Controller:
         self._notify()
 
     def _animate_frontier(self, run: _Run, snap: Snapshot) -> None:
+        """Show A*'s closed set growing over :data:`FRONTIER_FRAMES` frames (Pause and Step work here too)."""
         expanded = np.asarray(snap.extra["expanded"], dtype=np.int32)
         for j in range(1, FRONTIER_FRAMES + 1):
+            if j > 1 and not self._wait_turn(run, interval=1.0 / FRONTIER_FPS):
+                return
             with self._lock:
                 if not self._current(run):
                     return
                 run.frontier = _frozen(expanded[: max(1, len(expanded) * j // FRONTIER_FRAMES)])
                 self._touch()
             self._notify()
-            if run.stop.wait(1.0 / FRONTIER_FPS):
-                return
 
     def _finish(self, run: _Run) -> None:
         """Smooth the best path (outside the lock) and mark the run done or stopped."""

@@ -71,6 +71,11 @@ class FlightPath:
         smooth = t * t * (3 - 2 * t)
         return self.rest_z + (altitude - self.rest_z) * smooth
 
+    def trajectory(self, altitude: float) -> NDArray[np.float64]:
+        """``(k, 3)`` world points of the flight: the path's points at the height the UAV has there."""
+        z = [self.z_at(float(d), altitude) for d in self.cumulative]
+        return np.column_stack([self.points, z])
+
     def yaw_at(self, distance: float) -> float:
         """Heading (radians from +x) of the travel direction around ``distance``."""
         look = 0.25 * max(self.ramp, 1e-6)

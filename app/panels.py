@@ -198,7 +198,9 @@ def _wire_map_panel(p: MapPanel, ctrl: Controller, notify: Notify) -> None:
 
 
 def update_map_panel(panel: MapPanel, view: View) -> None:
-    panel.gui_rule.value = view.map.grid.rule.value
+    grid = view.map.grid
+    panel.gui_rule.value = grid.rule.value
+    panel.gui_rows.value, panel.gui_cols.value = grid.rows, grid.cols
 
 
 # ------------------------------------------------------------------ plan
@@ -413,21 +415,26 @@ def readout_markdown(view: View) -> str:
         return f"**Compare** · {run.status.value} · {run.message}"
     snap = run.snapshot
     head = f"**{ALGORITHM_LABELS.get(run.algorithm, run.algorithm)}** · {run.status.value}"
+    if snap is None and run.frontier is not None:
+        return head + f" · A* search: {len(run.frontier)} cells closed so far"
     if snap is None:
         return head + (f" · {run.message}" if run.message else " · starting")
     best = snap.best_length
     gap = (best / run.optimum - 1) * 100 if math.isfinite(best) and run.optimum > 0 else math.nan
     total = f" / {run.total}" if run.total else ""
     rows = [
-        ("Iteration", f"{snap.iteration}{total}"),
+        ("Generation" if run.algorithm == "ga" else "Iteration", f"{snap.iteration}{total}"),
         ("Best length", _fmt(best)),
         ("Optimum (A*)", _fmt(run.optimum)),
         ("Gap to optimum", f"{_fmt(gap, 2)} %"),
-        ("Best found at", f"iteration {run.best_found_at}" if math.isfinite(best) else "-"),
-        ("Reached E / dead", f"{snap.successes} / {snap.dead}"),
-        ("rho / q0", f"{_fmt(snap.rho, 3)} / {_fmt(snap.q0, 3)}"),
-        ("Planner time", f"{snap.elapsed_s:.3f} s"),
     ]
+    if run.algorithm != "optimal":
+        who = "individuals" if run.algorithm == "ga" else "ants"
+        rows += [("Best found at", f"iteration {run.best_found_at}" if math.isfinite(best) else "-"),
+                 (f"{who.capitalize()} at E / failed", f"{snap.successes} / {snap.dead}")]
+    if math.isfinite(snap.rho):
+        rows.append(("rho / q0", f"{_fmt(snap.rho, 3)} / {_fmt(snap.q0, 3)}"))
+    rows.append(("Planner time", f"{snap.elapsed_s * 1000:.1f} ms"))
     if len(run.smoothed):
         rows.append(("Smoothed length", _fmt(run.smoothed_length)))
     table = "\n".join(f"| {k} | {v} |" for k, v in rows)
@@ -513,7 +520,7 @@ def compare_chart_data(run: RunView) -> tuple[NDArray[np.float64], ...]:
 
 def compare_table_markdown(run: RunView | None) -> str:
     """The columns of the paper's Table 4 plus the smoothed length."""
-    head = "| | Length | Time (s) | Path cells | Converged at | Smoothed |\n|---|---|---|---|---|---|\n"
+    head = "| | Length | ms | Cells | Conv. at | Smoothed |\n|---|---|---|---|---|---|\n"
     if run is None or run.mode != "compare":
         return head + "| _press Compare_ | | | | | |"
     rows = []
@@ -522,8 +529,9 @@ def compare_table_markdown(run: RunView | None) -> str:
         if not e.done:
             rows.append(f"| {name} | {'running' if len(e.best_so_far) else 'waiting'} | | | | |")
             continue
-        rows.append(f"| {name} | {_fmt(e.length)} | {e.time_s:.3f} | {e.cells} | {e.found_at or '-'} | {_fmt(e.smoothed_length)} |")
-    return head + "\n".join(rows) + f"\n\nOptimum (A*): {_fmt(run.optimum)}"
+        rows.append(f"| {name} | {_fmt(e.length)} | {1000 * e.time_s:.1f} | {e.cells} | {e.found_at or '-'} | {_fmt(e.smoothed_length)} |")
+    return (head + "\n".join(rows) + f"\n\nOptimum (A*): {_fmt(run.optimum)}. Columns of the paper's Table 4: "
+            "path length, planner time, path cells, the iteration the best was first found; plus the smoothed length.")
 
 
 def update_compare_panel(panel: ComparePanel, run: RunView) -> None:

@@ -47,9 +47,13 @@ BEST_RGB = (230, 30, 40)
 OPTIMAL_RGB = (255, 255, 255)
 SMOOTHED_RGB = (235, 0, 200)
 COMPARE_RGB = {"baca": (255, 140, 0), "iaca": (230, 30, 40), "ga": (30, 90, 230)}
+COMPARE_OFFSET = {"baca": (-0.14, 0.14), "iaca": (0.0, 0.0), "ga": (0.14, -0.14)}
+"""Compare paths are shifted a little (cells), so paths that share cells stay visible side by side."""
+FLIGHT_RGB = (255, 140, 235)
 
 LINE_Z = {"iteration": 0.12, "optimal": 0.15, "best": 0.18, "smoothed": 0.22, "compare": 0.2}
-LINE_WIDTH = {"iteration": 0.09, "optimal": 0.07, "best": 0.16, "smoothed": 0.14, "compare": 0.14}
+LINE_WIDTH = {"iteration": 2.5, "optimal": 2.0, "best": 4.5, "smoothed": 3.5, "flight": 2.0, "compare": 3.5}
+"""Line widths in screen pixels, so paths stay readable on a 128x128 map as on a 20x20 one."""
 
 
 @dataclass(frozen=True)
@@ -125,8 +129,8 @@ def camera_pose(grid: Grid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     the control panel (which floats on the right of the page).
     """
     width, height = grid.cols * grid.cell_size, grid.rows * grid.cell_size
-    centre = np.array([0.65 * width, 0.47 * height, 0.0])
-    distance = 1.05 * max(width, height) + 2 * grid.cell_size
+    centre = np.array([0.68 * width, 0.47 * height, 0.0])
+    distance = 0.95 * max(width, height) + 2 * grid.cell_size
     elevation = math.radians(55)
     offset = np.array([0.0, -math.cos(elevation), math.sin(elevation)]) * distance
     return centre + offset, centre
@@ -150,21 +154,26 @@ class MapScene:
         self._map_version = 0
         self.start = scene.add_mesh_trimesh("/map/start", start_marker_mesh())
         self.goal = scene.add_mesh_trimesh("/map/goal", goal_marker_mesh())
-        self.uav = scene.add_mesh_trimesh("/uav", quadrotor_mesh())
+        for name, text in (("/map/start/label", "S"), ("/map/goal/label", "E")):
+            scene.add_label(name, text, position=(0.0, 0.0, 1.5), anchor="bottom-center", font_screen_scale=1.3)
+        self.uav = scene.add_mesh_trimesh("/uav", quadrotor_mesh(span=1.0))
         self.heat = scene.add_image("/plan/heat", np.zeros((1, 1, 3), np.uint8), 1.0, 1.0, format="png",
                                     wxyz=(0.0, 1.0, 0.0, 0.0), cast_shadow=False, receive_shadow=False, visible=False)
         self._heat_key: object = None
         self.lines = {
-            "iteration": self._line("/plan/iteration", ITERATION_RGB),
-            "optimal": self._line("/plan/optimal", OPTIMAL_RGB),
-            "best": self._line("/plan/best", BEST_RGB),
-            "smoothed": self._line("/plan/smoothed", SMOOTHED_RGB),
+            "iteration": self._line("/plan/iteration", ITERATION_RGB, LINE_WIDTH["iteration"]),
+            "optimal": self._line("/plan/optimal", OPTIMAL_RGB, LINE_WIDTH["optimal"]),
+            "best": self._line("/plan/best", BEST_RGB, LINE_WIDTH["best"]),
+            "smoothed": self._line("/plan/smoothed", SMOOTHED_RGB, LINE_WIDTH["smoothed"]),
+            "flight": self._line("/plan/flight", FLIGHT_RGB, LINE_WIDTH["flight"]),
         }
-        self.compare_lines = {name: self._line(f"/compare/{name}", rgb) for name, rgb in COMPARE_RGB.items()}
+        self.compare_lines = {name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"])
+                              for name, rgb in COMPARE_RGB.items()}
 
-    def _line(self, name: str, rgb: tuple[int, int, int]) -> viser.LineSegmentsHandle:
+    def _line(self, name: str, rgb: tuple[int, int, int], width: float) -> viser.LineSegmentsHandle:
         dummy = np.zeros((1, 2, 3), dtype=np.float32)
-        return self.scene.add_line_segments(name, dummy, colors=np.array(rgb, dtype=np.uint8), visible=False)
+        return self.scene.add_line_segments(name, dummy, colors=np.array(rgb, dtype=np.uint8), thickness=width,
+                                            thickness_units="screen", visible=False)
 
     # ------------------------------------------------------------------ map
     def set_map(self, state: MapState) -> None:
@@ -260,7 +269,6 @@ class MapScene:
         self._draw_single(run, r) if run.mode == "single" else self._draw_compare(run, r)
         show_smooth = run.mode == "single" and len(run.smoothed) >= 2
         self._show_line("smoothed", polyline_segments(run.smoothed, LINE_Z["smoothed"] * r) if show_smooth else None)
-        self.lines["smoothed"].thickness = LINE_WIDTH["smoothed"] * r
 
     def _draw_tiles(self, run: RunView, options: DrawOptions) -> None:
         grid = self.grid
@@ -281,7 +289,6 @@ class MapScene:
         show = options.show_optimal and len(run.optimal_path) >= 2
         z = LINE_Z["optimal"] * self.grid.cell_size
         self._show_line("optimal", dashed(path_segments(self.grid, run.optimal_path, z)) if show else None)
-        self.lines["optimal"].thickness = LINE_WIDTH["optimal"] * self.grid.cell_size
 
     def _draw_single(self, run: RunView, r: float) -> None:
         assert self.grid is not None
@@ -296,8 +303,6 @@ class MapScene:
         it_path = snap.iteration_best_path if run.active and run.algorithm != "optimal" else None
         self._show_line("iteration", None if it_path is None else path_segments(self.grid, it_path, LINE_Z["iteration"] * r))
         self._show_line("best", path_segments(self.grid, snap.best_path, LINE_Z["best"] * r))
-        self.lines["iteration"].thickness = LINE_WIDTH["iteration"] * r
-        self.lines["best"].thickness = LINE_WIDTH["best"] * r
 
     def _draw_compare(self, run: RunView, r: float) -> None:
         assert self.grid is not None
@@ -308,8 +313,20 @@ class MapScene:
             if handle is None:
                 continue
             z = (LINE_Z["compare"] + 0.03 * k) * r
-            self._show_line(entry.algorithm, path_segments(self.grid, entry.best_path, z), handle)
-            handle.thickness = LINE_WIDTH["compare"] * r
+            dx, dy = COMPARE_OFFSET.get(entry.algorithm, (0.0, 0.0))
+            segments = path_segments(self.grid, entry.best_path, z)
+            if len(segments):
+                segments = segments + np.array([dx * r, dy * r, 0.0], dtype=np.float32)
+            self._show_line(entry.algorithm, segments, handle)
+
+    def show_flight_path(self, points: NDArray[np.float64] | None) -> None:
+        """The 3D curve the UAV flies (``(k, 3)`` world points), or None to hide it."""
+        if points is None or len(points) < 2 or self.grid is None:
+            self.lines["flight"].visible = False
+            return
+        p = np.asarray(points, dtype=np.float32)
+        self.lines["flight"].points = np.ascontiguousarray(np.stack([p[:-1], p[1:]], axis=1))
+        self.lines["flight"].visible = True
 
     # --------------------------------------------------------------- camera
     def frame_camera(self, server: viser.ViserServer, clients: list[viser.ClientHandle]) -> None:

@@ -205,7 +205,17 @@ class Flight:
                 self._path = FlightPath.from_points(run.smoothed, UAV_REST_Z * grid.cell_size, grid.cell_size)
             self._playing, self._distance = False, 0.0
         self._app.scene.rest_uav()
+        self._show_trajectory()
         self._status()
+
+    def _show_trajectory(self) -> None:
+        """The 3D flight curve, shown from the first Fly until Reset or a new path."""
+        grid = self._app.scene.grid
+        path = self._path
+        if path is None or grid is None or (not self._playing and self._distance == 0):
+            self._app.scene.show_flight_path(None)
+            return
+        self._app.scene.show_flight_path(path.trajectory(float(self._panel.gui_altitude.value) * grid.cell_size))
 
     def play(self) -> None:
         with self._lock:
@@ -214,6 +224,7 @@ class Flight:
             if self._distance >= self._path.length:
                 self._distance = 0.0
             self._playing = True
+            self._show_trajectory()
             if self._thread is None or not self._thread.is_alive():
                 self._thread = threading.Thread(target=self._animate, name="app-flight", daemon=True)
                 self._thread.start()
@@ -226,11 +237,13 @@ class Flight:
     def reset(self) -> None:
         with self._lock:
             self._playing, self._distance = False, 0.0
+            self._show_trajectory()
         self._app.scene.rest_uav()
         self._status()
 
     def options_changed(self) -> None:
-        """Altitude or camera changed: move the UAV to its new pose at once."""
+        """Altitude or camera changed: redraw the flight curve and move the UAV to its new pose at once."""
+        self._show_trajectory()
         with self._lock:
             if self._path is not None and self._distance > 0:
                 self._place(self._path, self._distance)
@@ -275,7 +288,7 @@ class Flight:
             self._app.scene.uav.wxyz = wxyz
             if self._panel.gui_follow.value:
                 yaw = path.yaw_at(distance)
-                back = np.array([-math.cos(yaw), -math.sin(yaw), 0.0]) * 4.0 * r + np.array([0.0, 0.0, 2.5 * r])
+                back = np.array([-math.cos(yaw), -math.sin(yaw), 0.0]) * 4.0 * r + np.array([0.0, 0.0, 4.5 * r])
                 for client in server.get_clients().values():
                     client.camera.position = position + back
                     client.camera.look_at = position
@@ -286,9 +299,27 @@ class Flight:
         if path is None:
             text = "_No smoothed path yet: run a planner (Plan tab)._"
         else:
-            state = "flying" if playing else ("arrived" if distance >= path.length else "ready")
+            if playing:
+                state = "flying"
+            elif distance >= path.length:
+                state = "arrived"
+            else:
+                state = "paused" if distance > 0 else "ready"
             text = f"{state} · {distance:.1f} / {path.length:.1f} along the smoothed path"
         self._panel.gui_status.content = text
+
+
+def _lan_address() -> str | None:
+    """This machine's address on its default network (a UDP connect sends no packet), or None."""
+    import socket
+
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.connect(("10.255.255.255", 1))
+            address = sock.getsockname()[0]
+    except OSError:
+        return None
+    return None if address.startswith("127.") else str(address)
 
 
 def _warm_up() -> None:
@@ -331,6 +362,9 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080) -> Non
     if real_port != port and port != 0:
         print(f"uav-aco: port {port} was taken, so the app uses {real_port}", flush=True)
     if host not in LOCAL_HOSTS:
+        lan = _lan_address() if host in ("", "0.0.0.0", "::") else host
+        if lan:
+            print(f"uav-aco: on the local network: http://{lan}:{real_port}", flush=True)
         print(
             f"uav-aco: WARNING: bound to {host}: anyone who can reach this machine on port {real_port} "
             "can see and edit the map and start runs. Use this only on a trusted classroom network.",

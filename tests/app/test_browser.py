@@ -9,7 +9,6 @@ state (the server's, or the page's), never fixed sleeps.
 from __future__ import annotations
 
 import io
-import math
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -107,26 +106,11 @@ class Page:
         start = self.frame()
         self.page.wait_for_function(f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + n}", timeout=60_000)
 
-    def screen_xy(self, cell: tuple[int, int], z: float | None = None) -> tuple[float, float]:
-        """Page pixel of a cell's top centre, by the camera the browser reports (OpenCV convention)."""
-        from app.scene import OBSTACLE_HEIGHT, TILE_HEIGHT
+    def screen_xy(self, cell: tuple[int, int]) -> tuple[float, float]:
+        """Page pixel of a cell's top centre, by the camera the browser reports."""
+        from app.screenshots import cell_xy
 
-        grid = self.app.ctrl.grid
-        if z is None:
-            z = (OBSTACLE_HEIGHT if grid.occupancy[cell] else TILE_HEIGHT) * grid.cell_size
-        x, y = grid.world(np.array([cell]))[0]
-        cam = self.client.camera
-        w, qx, qy, qz = cam.wxyz
-        rot = np.array([
-            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * w), 2 * (qx * qz + qy * w)],
-            [2 * (qx * qy + qz * w), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * w)],
-            [2 * (qx * qz - qy * w), 2 * (qy * qz + qx * w), 1 - 2 * (qx * qx + qy * qy)],
-        ])
-        pc = rot.T @ (np.array([x, y, z]) - cam.position)
-        f = cam.image_height / 2 / math.tan(cam.fov / 2)
-        u = cam.image_width / 2 + f * pc[0] / pc[2]
-        v = cam.image_height / 2 + f * pc[1] / pc[2]
-        return u * VIEWPORT["width"] / cam.image_width, v * VIEWPORT["height"] / cam.image_height
+        return cell_xy(self.app, self.client, cell, VIEWPORT)
 
     def click_cell(self, cell: tuple[int, int]) -> None:
         u, v = self.screen_xy(cell)

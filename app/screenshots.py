@@ -1,0 +1,215 @@
+"""Take the README's screenshots from the real app in headless Chromium.
+
+``python -m app.screenshots OUTDIR`` starts the app on a free local port,
+drives it with Debian's Chromium (``/usr/bin/chromium``) through the
+``playwright`` package (a test dependency; no browser is downloaded) and
+writes ``map_editing.png``, ``run_heatmap.png``, ``compare.png``,
+``optimal_search.png`` and ``flight.png`` into OUTDIR.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+CHROMIUM = "/usr/bin/chromium"
+FLAGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+]
+VIEWPORT = {"width": 1280, "height": 800}
+
+
+def screen_xy(camera: Any, point: Any, viewport: dict[str, int]) -> tuple[float, float]:
+    """Page pixel of a world point, by the camera state a viser client reports (OpenCV convention).
+
+    Args:
+        camera: ``client.camera`` (position, wxyz, fov, image size).
+        point: ``(3,)`` world point.
+        viewport: the page's ``{"width", "height"}`` in CSS pixels.
+    """
+    import numpy as np
+
+    w, qx, qy, qz = camera.wxyz
+    rot = np.array([
+        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * w), 2 * (qx * qz + qy * w)],
+        [2 * (qx * qy + qz * w), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * w)],
+        [2 * (qx * qz - qy * w), 2 * (qy * qz + qx * w), 1 - 2 * (qx * qx + qy * qy)],
+    ])
+    pc = rot.T @ (np.asarray(point, dtype=float) - camera.position)
+    f = camera.image_height / 2 / math.tan(camera.fov / 2)
+    u = camera.image_width / 2 + f * pc[0] / pc[2]
+    v = camera.image_height / 2 + f * pc[1] / pc[2]
+    return u * viewport["width"] / camera.image_width, v * viewport["height"] / camera.image_height
+
+
+def cell_xy(app: Any, client: Any, cell: tuple[int, int], viewport: dict[str, int]) -> tuple[float, float]:
+    """Page pixel of the top centre of a cell's tile or obstacle box."""
+    import numpy as np
+
+    from app.scene import OBSTACLE_HEIGHT, TILE_HEIGHT
+
+    grid = app.ctrl.grid
+    z = (OBSTACLE_HEIGHT if grid.occupancy[cell] else TILE_HEIGHT) * grid.cell_size
+    x, y = grid.world(np.array([cell]))[0]
+    return screen_xy(client.camera, (x, y, z), viewport)
+
+
+def _wait(predicate: Callable[[], bool], timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError("the app did not reach the expected state")
+        time.sleep(0.02)
+
+
+def _settle(page: Any, frames: int = 8) -> None:
+    """Let the renderer draw a few frames so that the latest scene is on screen."""
+    start = page.evaluate("() => window.__viserTestpoints.rendererInfo.render.frame")
+    page.wait_for_function(f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + frames}", timeout=60_000)
+
+
+def _iteration(app: Any) -> int:
+    snap = app.ctrl.view().run.snapshot
+    return 0 if snap is None else int(snap.iteration)
+
+
+def _open(browser: Any, url: str) -> Any:
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(url)
+    page.wait_for_function(
+        "() => window.__viserMutable?.nodeRefFromName?.['/map/cells'] !== undefined"
+        " && window.__viserTestpoints?.rendererInfo?.render?.frame > 2", timeout=60_000)
+    notice = page.locator("#webgl-software-rendering button")
+    if notice.count():
+        notice.first.click()
+    return page
+
+
+def map_editing(app: Any, page: Any, out: Path) -> None:
+    """The Map tab after a few clicks that added obstacles, and a click on S that was refused."""
+    client = next(iter(app.server.get_clients().values()))
+    _wait(lambda: client.camera.image_width > 0)
+    page.get_by_role("tab", name="Map").click()
+    cells = ((11, 2), (11, 3), (11, 4), (4, 14), (5, 14), (6, 14))
+    target = int(app.ctrl.grid.occupancy.sum()) + len(cells)
+    for cell in cells:  # one at a time: quick clicks in a row would make a double click
+        page.mouse.click(*cell_xy(app, client, cell, VIEWPORT))
+        _wait(lambda: bool(app.ctrl.grid.occupancy[cell]))
+    page.get_by_text(f"{target} obstacles").wait_for(timeout=30_000)
+    page.get_by_label("Click tool").click()
+    page.get_by_role("option", name="Set start", exact=True).click()
+    _wait(lambda: app.ctrl.view().tool == "start")
+    page.mouse.click(*cell_xy(app, client, (8, 3), VIEWPORT))  # an obstacle: refused
+    page.get_by_text("Edit refused").wait_for(timeout=30_000)
+    _settle(page)
+    page.screenshot(path=str(out / "map_editing.png"))
+    page.locator(".mantine-Notification-root button").first.click()
+    page.get_by_label("Click tool").click()
+    page.get_by_role("option", name="Toggle obstacle", exact=True).click()
+
+
+def run_heatmap(app: Any, page: Any, out: Path) -> None:
+    """IACA paused part-way, with the log-scaled pheromone heatmap and the convergence chart."""
+    app.ctrl.load_bundled("classic_matlab_aco_20x20_G")
+    app.ctrl.set_algorithm("iaca")
+    app.ctrl.set_speed(20.0)
+    page.get_by_role("tab", name="Plan").click()
+    page.get_by_role("button", name="Run", exact=True).click()
+    _wait(lambda: _iteration(app) >= 24)
+    page.get_by_role("button", name="Pause", exact=True).click()
+    page.get_by_role("button", name="Resume", exact=True).wait_for(timeout=30_000)
+    _settle(page)
+    page.screenshot(path=str(out / "run_heatmap.png"))
+    app.ctrl.stop()
+    app.ctrl.wait_idle(30)
+
+
+def compare(app: Any, page: Any, out: Path) -> None:
+    """BACA, IACA and GA on the same map and seed: three paths, one chart, the Table 4 columns."""
+    page.get_by_role("tab", name="Compare").click()
+    page.get_by_role("button", name="Compare BACA / IACA / GA").click()
+    _wait(lambda: app.ctrl.view().run.status.value == "done")
+    page.get_by_text("Optimum (A*):", exact=False).wait_for(timeout=30_000)
+    _settle(page)
+    page.screenshot(path=str(out / "compare.png"))
+
+
+def optimal_search(app: Any, page: Any, out: Path) -> None:
+    """Optimal (A*): the closed set part-way through its growth, before the path appears."""
+    app.ctrl.set_algorithm("optimal")
+    page.get_by_role("tab", name="Plan").click()
+    page.get_by_role("button", name="Step", exact=True).click()  # a paused run: each Step shows one more frame
+    _wait(lambda: app.ctrl.view().run.frontier is not None)
+    for _ in range(14):
+        page.get_by_role("button", name="Step", exact=True).click()
+    from app.controller import FRONTIER_FRAMES
+    from planner.optimal import shortest_path
+
+    closed = len(shortest_path(app.ctrl.grid).expanded)
+    _wait(lambda: len(app.ctrl.view().run.frontier) == closed * 15 // FRONTIER_FRAMES)
+    _settle(page)
+    page.screenshot(path=str(out / "optimal_search.png"))
+    app.ctrl.stop()
+    app.ctrl.wait_idle(30)
+
+
+def flight(app: Any, page: Any, out: Path) -> None:
+    """The UAV flying the smoothed IACA path, seen by the follow camera."""
+    app.ctrl.set_algorithm("iaca")
+    app.ctrl.set_speed(math.inf)
+    app.ctrl.start()
+    app.ctrl.wait_idle(60)
+    page.get_by_role("tab", name="Fly").click()
+    app.flight_panel.gui_follow.value = True
+    app.flight_panel.gui_speed.value = 5.0
+    app.flight_panel.gui_altitude.value = 2.0
+    page.get_by_role("button", name="Fly", exact=True).click()
+    path = app.flight._path
+    _wait(lambda: app.flight._distance >= 0.42 * path.length)
+    page.get_by_role("button", name="Pause", exact=True).click()
+    _settle(page)
+    page.screenshot(path=str(out / "flight.png"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m app.screenshots", description=__doc__.splitlines()[0])
+    parser.add_argument("outdir", type=Path)
+    args = parser.parse_args(argv)
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        print("app.screenshots needs the playwright package: pip install -e '.[test]'", file=sys.stderr)
+        return 2
+    if not Path(CHROMIUM).exists():
+        print(f"app.screenshots needs Chromium at {CHROMIUM} (apt-get install chromium)", file=sys.stderr)
+        return 2
+    from app.server import start_app
+    from planner.mapfile import DEFAULT_MAP, load_map
+    from planner.warmup import warm_up
+
+    warm_up()
+    args.outdir.mkdir(parents=True, exist_ok=True)
+    server, app = start_app(load_map(DEFAULT_MAP), host="127.0.0.1", port=0)
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+            page = _open(browser, f"http://127.0.0.1:{server.get_port()}/")
+            for shot in (map_editing, run_heatmap, compare, optimal_search, flight):
+                shot(app, page, args.outdir)
+                print(f"wrote {args.outdir / (shot.__name__ + '.png')}", flush=True)
+            browser.close()
+    finally:
+        app.close()
+        server.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
