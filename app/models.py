@@ -28,12 +28,12 @@ def unit_box() -> tuple[NDArray[np.float32], NDArray[np.uint32]]:
         per-instance z scale gives its height and it stands on the ground.
     """
     box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
-    vertices = np.asarray(box.vertices, dtype=np.float32) + np.float32([0, 0, 0.5])
+    vertices = np.asarray(box.vertices, dtype=np.float32) + np.array([0, 0, 0.5], dtype=np.float32)
     return vertices, np.asarray(box.faces, dtype=np.uint32)
 
 
 def _coloured(mesh: trimesh.Trimesh, rgb: tuple[int, int, int]) -> trimesh.Trimesh:
-    mesh.visual.face_colors = np.array([*rgb, 255], dtype=np.uint8)
+    mesh.visual.face_colors = np.array([*rgb, 255], dtype=np.uint8)  # type: ignore[union-attr]
     return mesh
 
 
@@ -60,7 +60,13 @@ def quadrotor_mesh(span: float = 0.8) -> trimesh.Trimesh:
         hub.apply_translation((centre[0], centre[1], 0.02 * span))
         parts.append(_coloured(rotor, QUAD_ROTOR_FRONT if k < 2 else QUAD_ROTOR_BACK))
         parts.append(_coloured(hub, QUAD_ARM))
-    return trimesh.util.concatenate(parts)
+    return _joined(parts)
+
+
+def _joined(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    mesh = trimesh.util.concatenate(parts)
+    assert isinstance(mesh, trimesh.Trimesh)
+    return mesh
 
 
 def start_marker_mesh() -> trimesh.Trimesh:
@@ -69,7 +75,7 @@ def start_marker_mesh() -> trimesh.Trimesh:
     pad.apply_translation((0, 0, 0.02))
     ring = _coloured(trimesh.creation.annulus(r_min=0.24, r_max=0.32, height=0.05, sections=32), (245, 245, 245))
     ring.apply_translation((0, 0, 0.03))
-    return trimesh.util.concatenate([pad, ring])
+    return _joined([pad, ring])
 
 
 def goal_marker_mesh() -> trimesh.Trimesh:
@@ -81,4 +87,4 @@ def goal_marker_mesh() -> trimesh.Trimesh:
     cone.apply_translation((0, 0, 1.05))
     ball = _coloured(trimesh.creation.icosphere(subdivisions=2, radius=0.27), GOAL_COLOR)
     ball.apply_translation((0, 0, 1.1))
-    return trimesh.util.concatenate([pad, cone, ball])
+    return _joined([pad, cone, ball])

@@ -117,7 +117,7 @@ def build_tool_panel(gui: viser.GuiApi, ctrl: Controller) -> ToolPanel:
 
 def update_tool_panel(panel: ToolPanel, view: View) -> None:
     grid = view.map.grid
-    panel.gui_tool.value = TOOL_LABELS[view.tool]
+    panel.gui_tool.value = TOOL_LABELS[view.tool]  # type: ignore[misc]  # viser's setter; mypy sees the props field
     panel.gui_status.content = (
         f"**{view.map.name}** · {grid.rows}x{grid.cols} · rule `{grid.rule.value}` · "
         f"S {list(grid.start)} · E {list(grid.goal)} · {int(grid.occupancy.sum())} obstacles"
@@ -139,6 +139,8 @@ class MapPanel:
     gui_upload: viser.GuiUploadButtonHandle
     gui_download: viser.GuiButtonHandle
     gui_rule: viser.GuiDropdownHandle[str]
+    shape: tuple[int, int] = (0, 0)
+    """The map size the Rows and Columns fields were last set to."""
 
 
 def build_map_panel(gui: viser.GuiApi, ctrl: Controller, notify: Notify = notify_client) -> MapPanel:
@@ -199,8 +201,10 @@ def _wire_map_panel(p: MapPanel, ctrl: Controller, notify: Notify) -> None:
 
 def update_map_panel(panel: MapPanel, view: View) -> None:
     grid = view.map.grid
-    panel.gui_rule.value = grid.rule.value
-    panel.gui_rows.value, panel.gui_cols.value = grid.rows, grid.cols
+    panel.gui_rule.value = grid.rule.value  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    if panel.shape != (grid.rows, grid.cols):  # leave a size the user is typing alone
+        panel.shape = (grid.rows, grid.cols)
+        panel.gui_rows.value, panel.gui_cols.value = grid.rows, grid.cols  # type: ignore[misc]  # viser's setter; mypy sees the props field
 
 
 # ------------------------------------------------------------------ plan
@@ -279,8 +283,8 @@ def _param_control(gui: viser.GuiApi, ctrl: Controller, notify: Notify, algo: st
 
 def update_plan_panels(algorithm: AlgorithmPanel, parameters: ParameterPanel, view: View, ctrl: Controller) -> None:
     """Show the chosen algorithm's folder and every control at the controller's value."""
-    algorithm.gui_algorithm.value = ALGORITHM_LABELS[view.algorithm]
-    parameters.gui_seed.value = view.seed
+    algorithm.gui_algorithm.value = ALGORITHM_LABELS[view.algorithm]  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    parameters.gui_seed.value = view.seed  # type: ignore[misc]  # viser's setter; mypy sees the props field
     for algo, folder in parameters.folders.items():
         folder.visible = algo == view.algorithm
     params = _params_of(ctrl)
@@ -295,7 +299,7 @@ def update_plan_panels(algorithm: AlgorithmPanel, parameters: ParameterPanel, vi
 class RunPanel:
     gui_buttons: viser.GuiButtonGroupHandle
     gui_speed: viser.GuiSliderHandle[int]
-    gui_progress: viser.GuiProgressBarHandle
+    gui_progress: Any  # viser.GuiProgressBarHandle (not exported by viser's package namespace)
     gui_readout: viser.GuiMarkdownHandle
     gui_chart: viser.GuiUplotHandle
 
@@ -365,7 +369,7 @@ LINES_LEGEND = (
     "<span style='color:#00d2ff'>&#9632;</span> this iteration's best, "
     "<span style='color:#eb00c8'>&#9632;</span> smoothed path, dashed white: the optimum.</small>"
 )
-CONVERGENCE_SERIES: tuple[dict[str, Any], ...] = (
+CONVERGENCE_SERIES: tuple[Any, ...] = (
     {"label": "iteration"},
     {"label": "best so far", "stroke": "#e61e28", "width": 2},
     {"label": "iteration best", "stroke": "#00a8d0", "width": 1},
@@ -462,7 +466,7 @@ def update_run_panel(panel: RunPanel, view: View) -> None:
     panel.gui_progress.animated = run.status is Status.RUNNING
     panel.gui_buttons.options = ("Run", "Resume" if run.status is Status.PAUSED else "Pause", "Step", "Stop")
     speed = view.speed
-    panel.gui_speed.value = 200 if not math.isfinite(speed) else int(round(speed))
+    panel.gui_speed.value = 200 if not math.isfinite(speed) else int(round(speed))  # type: ignore[misc]  # viser's setter; mypy sees the props field
     if run.mode != "compare":
         panel.gui_chart.scales = chart_scales(max(run.total, len(run.best_so_far)))
         panel.gui_chart.data = chart_data(run)
@@ -485,7 +489,7 @@ def _hex(rgb: tuple[int, int, int]) -> str:
     return "#%02x%02x%02x" % rgb
 
 
-COMPARE_SERIES: tuple[dict[str, Any], ...] = (
+COMPARE_SERIES: tuple[Any, ...] = (
     {"label": "iteration"},
     *({"label": ALGORITHM_LABELS[a], "stroke": _hex(COMPARE_RGB[a]), "width": 2} for a in COMPARE_ALGORITHMS),
     {"label": "optimum", "stroke": "#555555", "width": 1, "dash": [6, 4]},

@@ -31,6 +31,7 @@ from app.colormap import Scale, cell_image, normalize, pixels_per_cell, viridis
 from app.controller import MapState, RunView
 from app.models import goal_marker_mesh, quadrotor_mesh, start_marker_mesh, unit_box
 from planner.grid import Grid
+from planner.stream import Snapshot
 
 TILE_HEIGHT = 0.05
 OBSTACLE_HEIGHT = 0.8
@@ -120,6 +121,12 @@ def instance_transforms(grid: Grid) -> tuple[NDArray[np.float32], NDArray[np.flo
     heights = np.where(grid.occupancy.ravel(), OBSTACLE_HEIGHT, TILE_HEIGHT) * r
     scales = np.stack([np.full(grid.n_cells, TILE_FILL * r), np.full(grid.n_cells, TILE_FILL * r), heights], axis=1)
     return positions, scales.astype(np.float32)
+
+
+def _expanded_count(snap: Snapshot) -> int:
+    """How many cells A* closed (0 for the other planners)."""
+    expanded = snap.extra.get("expanded")
+    return 0 if expanded is None else len(np.asarray(expanded))
 
 
 def camera_pose(grid: Grid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -274,7 +281,7 @@ class MapScene:
         grid = self.grid
         assert grid is not None
         if run.frontier is not None:
-            total = 0 if run.snapshot is None else len(run.snapshot.extra.get("expanded", ()))
+            total = 0 if run.snapshot is None else _expanded_count(run.snapshot)
             total = max(total, len(run.frontier))
             frontier = run.frontier
             self._set_heat(("frontier", self._map_version, len(frontier)), lambda g: frontier_colors(g, frontier, total))
@@ -295,7 +302,7 @@ class MapScene:
         for handle in self.compare_lines.values():
             handle.visible = False
         snap = run.snapshot
-        searching = run.frontier is not None and snap is not None and len(run.frontier) < len(snap.extra.get("expanded", ()))
+        searching = run.frontier is not None and snap is not None and len(run.frontier) < _expanded_count(snap)
         if snap is None or searching:
             self._show_line("iteration", None)
             self._show_line("best", None)
