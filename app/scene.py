@@ -129,6 +129,13 @@ def _expanded_count(snap: Snapshot) -> int:
     return 0 if expanded is None else len(np.asarray(expanded))
 
 
+def world_to_cell(grid: Grid, x: float, y: float) -> tuple[int, int] | None:
+    """The ``(row, col)`` under world point ``(x, y)`` (the inverse of eq. (1)), or None off the map."""
+    col = int(math.floor(x / grid.cell_size))
+    row = int(math.floor(grid.rows - y / grid.cell_size))
+    return (row, col) if grid.in_bounds((row, col)) else None
+
+
 def camera_pose(grid: Grid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A camera position and look-at point that frame the whole map from the south, 55 degrees up.
 
@@ -176,6 +183,16 @@ class MapScene:
         }
         self.compare_lines = {name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"])
                               for name, rgb in COMPARE_RGB.items()}
+        for handle in (self.start, self.goal, self.uav):  # they cover their cell: a click on them is a click on it
+            handle.on_click(self._click_on_node)
+
+    def _click_on_node(self, event: viser.SceneNodePointerEvent[viser.MeshHandle]) -> None:
+        grid = self.grid
+        if grid is None:
+            return
+        cell = world_to_cell(grid, float(event.target.position[0]), float(event.target.position[1]))
+        if cell is not None:
+            self._on_cell_click(event.client, cell)
 
     def _line(self, name: str, rgb: tuple[int, int, int], width: float) -> viser.LineSegmentsHandle:
         dummy = np.zeros((1, 2, 3), dtype=np.float32)

@@ -92,6 +92,13 @@ def _open(browser: Any, url: str) -> Any:
     return page
 
 
+def _click(page: Any, xy: tuple[float, float]) -> None:
+    """Hover first and let a few frames pass: viser picks what is under the pointer as it renders."""
+    page.mouse.move(*xy)
+    _settle(page, frames=2)
+    page.mouse.click(*xy)
+
+
 def map_editing(app: Any, page: Any, out: Path) -> None:
     """The Map tab after a few clicks that added obstacles, and a click on S that was refused."""
     client = next(iter(app.server.get_clients().values()))
@@ -100,13 +107,13 @@ def map_editing(app: Any, page: Any, out: Path) -> None:
     cells = ((11, 2), (11, 3), (11, 4), (4, 14), (5, 14), (6, 14))
     target = int(app.ctrl.grid.occupancy.sum()) + len(cells)
     for cell in cells:  # one at a time: quick clicks in a row would make a double click
-        page.mouse.click(*cell_xy(app, client, cell, VIEWPORT))
+        _click(page, cell_xy(app, client, cell, VIEWPORT))
         _wait(lambda: bool(app.ctrl.grid.occupancy[cell]))
     page.get_by_text(f"{target} obstacles").wait_for(timeout=30_000)
     page.get_by_label("Click tool").click()
     page.get_by_role("option", name="Set start", exact=True).click()
     _wait(lambda: app.ctrl.view().tool == "start")
-    page.mouse.click(*cell_xy(app, client, (8, 3), VIEWPORT))  # an obstacle: refused
+    _click(page, cell_xy(app, client, (8, 3), VIEWPORT))  # an obstacle: refused
     page.get_by_text("Edit refused").wait_for(timeout=30_000)
     _settle(page)
     page.screenshot(path=str(out / "map_editing.png"))

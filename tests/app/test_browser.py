@@ -113,7 +113,10 @@ class Page:
         return cell_xy(self.app, self.client, cell, VIEWPORT)
 
     def click_cell(self, cell: tuple[int, int]) -> None:
+        """Hover, let the renderer draw (viser picks what is under the pointer per frame), then click."""
         u, v = self.screen_xy(cell)
+        self.page.mouse.move(u, v)
+        self.wait_frames(2)
         self.page.mouse.click(u, v)
 
     def pixel(self, cell: tuple[int, int]) -> np.ndarray:

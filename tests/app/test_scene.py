@@ -16,7 +16,7 @@ from app.models import quadrotor_mesh, unit_box
 from app.panels import chart_data, compare_table_markdown, readout_markdown
 from app.scene import (
     OBSTACLE_HEIGHT, TILE_HEIGHT, camera_pose, dashed, frontier_colors, heat_colors, instance_transforms,
-    path_segments,
+    path_segments, world_to_cell,
 )
 from planner.grid import Grid
 from planner.mapfile import MapFile
@@ -110,6 +110,15 @@ def test_heat_and_frontier_colours() -> None:
     assert heat[3, 4].tolist() == VIRIDIS_LUT[255].tolist() and heat[0, 0].tolist() == VIRIDIS_LUT[0].tolist()
     fr = frontier_colors(g, np.array([0, 1, 6]), total=6)
     assert fr[0, 1].tolist() == viridis(np.array(2 / 6)).tolist() and fr[3, 3].tolist() != fr[0, 0].tolist()
+
+
+def test_world_to_cell_inverts_cell_centres() -> None:
+    g = grid()
+    for r in range(g.rows):
+        for c in range(g.cols):
+            x, y = g.world(np.array([[r, c]]))[0]
+            assert world_to_cell(g, x + 0.4, y - 0.4) == (r, c)
+    assert world_to_cell(g, -0.1, 1.0) is None and world_to_cell(g, 1.0, 8.1) is None
 
 
 def test_camera_frames_the_whole_map() -> None:
