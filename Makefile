@@ -7,7 +7,7 @@ HOST   ?= 127.0.0.1
 PORT   ?= 8080
 MAP    ?=
 
-.PHONY: serve test bench results install install-test clean
+.PHONY: serve test bench results install chromium clean
 
 $(VENV)/bin/python:
 	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "uav-aco needs Python 3.11+"'
@@ -35,6 +35,7 @@ serve: $(VENV)/.installed
 	$(VENV)/bin/uav-aco serve $(MAP) --host $(HOST) --port $(PORT)
 
 test: $(VENV)/.installed-test chromium
+	$(PY) -m mypy planner app
 	$(PY) -m pytest -n 2 --dist loadgroup -q
 
 bench: $(VENV)/.installed-test

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import viser
@@ -186,7 +187,7 @@ class MapScene:
         for handle in (self.start, self.goal, self.uav):  # they cover their cell: a click on them is a click on it
             handle.on_click(self._click_on_node)
 
-    def _click_on_node(self, event: viser.SceneNodePointerEvent[viser.MeshHandle]) -> None:
+    def _click_on_node(self, event: viser.SceneNodePointerEvent[Any]) -> None:
         grid = self.grid
         if grid is None:
             return
