@@ -309,19 +309,6 @@ class Flight:
         self._panel.gui_status.content = text
 
 
-def _lan_address() -> str | None:
-    """This machine's address on its default network (a UDP connect sends no packet), or None."""
-    import socket
-
-    try:
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-            sock.connect(("10.255.255.255", 1))
-            address = sock.getsockname()[0]
-    except OSError:
-        return None
-    return None if address.startswith("127.") else str(address)
-
-
 def _warm_up() -> None:
     from planner.warmup import warm_up
 
@@ -362,9 +349,9 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080) -> Non
     if real_port != port and port != 0:
         print(f"uav-aco: port {port} was taken, so the app uses {real_port}", flush=True)
     if host not in LOCAL_HOSTS:
-        lan = _lan_address() if host in ("", "0.0.0.0", "::") else host
-        if lan:
-            print(f"uav-aco: on the local network: http://{lan}:{real_port}", flush=True)
+        # The LAN address is not looked up (that would touch the network): students use this machine's address.
+        where = "<this machine's network address>" if host in ("", "0.0.0.0", "::") else host
+        print(f"uav-aco: from other machines open http://{where}:{real_port}", flush=True)
         print(
             f"uav-aco: WARNING: bound to {host}: anyone who can reach this machine on port {real_port} "
             "can see and edit the map and start runs. Use this only on a trusted classroom network.",
