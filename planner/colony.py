@@ -48,6 +48,72 @@ class Schedule:
     xi: float
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _move_weights(
+    cur: int, neighbors: NDArray[np.int32], visited: NDArray[np.bool_], tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64], alpha: float, eta_scale: float, weights: NDArray[np.float64],
+) -> tuple[float, int, int]:
+    """Eq. (2)'s numerators ``tau**alpha * eta**beta`` of the allowed moves from ``cur`` into ``weights``
+    (-1 where a move is not allowed). Returns (their total, the best move, the number allowed)."""
+    total = 0.0
+    best_k = -1
+    best_w = -1.0
+    n_cand = 0
+    for k in range(8):
+        nb = neighbors[cur, k]
+        if nb < 0 or visited[nb]:
+            weights[k] = -1.0
+            continue
+        t = tau[cur, k]
+        w = (t if alpha == 1.0 else t**alpha) * (eta_pow[cur, k] * eta_scale)
+        weights[k] = w
+        total += w
+        n_cand += 1
+        if w > best_w:
+            best_w = w
+            best_k = k
+    return total, best_k, n_cand
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _choose_move(
+    weights: NDArray[np.float64], total: float, best_k: int, n_cand: int, q0: float, rng: np.random.Generator
+) -> int:
+    """Eq. (6): the best move with probability ``q0``, else roulette by eq. (2)."""
+    if q0 > 0.0 and rng.random() < q0:
+        return best_k
+    if total > 0.0:
+        r = rng.random() * total
+        acc = 0.0
+        choice = best_k
+        for k in range(8):
+            if weights[k] >= 0.0:
+                acc += weights[k]
+                choice = k
+                if acc > r:
+                    break
+        return choice
+    # Every weight underflowed: pick uniformly among the candidates.
+    pick = int(rng.random() * n_cand)
+    for k in range(8):
+        if weights[k] >= 0.0:
+            if pick == 0:
+                return k
+            pick -= 1
+    return best_k
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _counted_length(dirs: NDArray[np.int8], n: int) -> float:
+    """Length in cells of a path of ``n`` cells whose moves are ``dirs[1:n]`` (see grid.path_cost)."""
+    n_diag = 0
+    for i in range(1, n):
+        d = dirs[i]
+        if d == 0 or d == 2 or d == 5 or d == 7:
+            n_diag += 1
+    return (n - 1 - n_diag) + n_diag * SQRT2
+
+
 @numba.njit(cache=True, nogil=True)
 def walk_colony(
     neighbors: NDArray[np.int32],
@@ -82,93 +148,46 @@ def walk_colony(
         rng: the run's generator.
         paths: ``(n_ants, max_len) int32`` out: visited cells, in order.
         dirs: ``(n_ants, max_len) int8`` out: direction of the move *into* each cell.
-        path_lens: ``(n_ants,) int32`` out: number of cells in each path.
+        path_lens: ``(n_ants,) int32`` out: number of cells in each path (0 if the ant died).
         lengths: ``(n_ants,) float64`` out: path length (cell units); inf if the ant died.
         visited, marked: ``(n_cells,)`` scratch arrays (all False / any).
         ant_steps: ``(n_ants,) int64`` out: moves each ant made, steps back included.
     """
-    n_ants = paths.shape[0]
     weights = np.empty(8)
     succeeded = 0
-    for a in range(n_ants):
-        n_marked = 0
+    for a in range(paths.shape[0]):
         cur = start
         visited[cur] = True
-        marked[n_marked] = cur
-        n_marked += 1
+        marked[0] = cur
+        n_marked = 1
         paths[a, 0] = cur
         dirs[a, 0] = -1
         n = 1
         moves = 0
         while cur != goal:
-            total = 0.0
-            best_k = -1
-            best_w = -1.0
-            n_cand = 0
-            for k in range(8):
-                nb = neighbors[cur, k]
-                if nb < 0 or visited[nb]:
-                    weights[k] = -1.0
-                    continue
-                t = tau[cur, k]
-                w = (t if alpha == 1.0 else t**alpha) * (eta_pow[cur, k] * eta_scale)
-                weights[k] = w
-                total += w
-                n_cand += 1
-                if w > best_w:
-                    best_w = w
-                    best_k = k
+            total, best_k, n_cand = _move_weights(cur, neighbors, visited, tau, eta_pow, alpha, eta_scale, weights)
             if n_cand == 0:
                 if not backtrack or n == 1:
-                    n = 0
+                    n = 0  # the ant dies
                     break
-                # Step back; the dead end stays visited, so it is never entered again.
-                n -= 1
-                cur = paths[a, n - 1]
-                moves += 1
-                continue
-            choice = best_k
-            use_best = q0 > 0.0 and rng.random() < q0
-            if not use_best:
-                if total > 0.0:
-                    r = rng.random() * total
-                    acc = 0.0
-                    for k in range(8):
-                        if weights[k] >= 0.0:
-                            acc += weights[k]
-                            choice = k
-                            if acc > r:
-                                break
-                else:
-                    # Every weight underflowed: pick uniformly among the candidates.
-                    pick = int(rng.random() * n_cand)
-                    for k in range(8):
-                        if weights[k] >= 0.0:
-                            if pick == 0:
-                                choice = k
-                                break
-                            pick -= 1
-            nxt = neighbors[cur, choice]
-            visited[nxt] = True
-            marked[n_marked] = nxt
-            n_marked += 1
-            paths[a, n] = nxt
-            dirs[a, n] = choice
-            n += 1
+                n -= 1  # step back; the dead end stays visited, so it is never entered again
+            else:
+                choice = _choose_move(weights, total, best_k, n_cand, q0, rng)
+                cur = neighbors[cur, choice]
+                visited[cur] = True
+                marked[n_marked] = cur
+                n_marked += 1
+                paths[a, n] = cur
+                dirs[a, n] = choice
+                n += 1
+            cur = paths[a, n - 1]
             moves += 1
-            cur = nxt
         for i in range(n_marked):
             visited[marked[i]] = False
         path_lens[a] = n
         ant_steps[a] = moves
         if n > 0:
-            # Counted, not summed as walked: equal lengths give equal floats (see grid.path_cost).
-            n_diag = 0
-            for i in range(1, n):
-                d = dirs[a, i]
-                if d == 0 or d == 2 or d == 5 or d == 7:
-                    n_diag += 1
-            lengths[a] = (n - 1 - n_diag) + n_diag * SQRT2
+            lengths[a] = _counted_length(dirs[a], n)
             succeeded += 1
         else:
             lengths[a] = np.inf
