@@ -273,3 +273,19 @@ def test_a_second_browser_sees_an_edit_made_in_the_first(app: Any, open_page: Ca
     second.page.get_by_text(f"{count + 1} obstacles").wait_for(timeout=30_000)
     second.wait_frames()
     assert second.pixel(cell).mean() < before.mean() - 25
+
+
+def test_a_browser_that_joins_mid_run_sees_the_current_state(app: Any, open_page: Callable[[], Page]) -> None:
+    app.ctrl.set_speed(4.0)
+    app.ctrl.set_param("iaca", "iterations", 60)
+    app.ctrl.toggle_obstacle((6, 4))  # an edit made before the newcomer arrives
+    app.ctrl.start()
+    wait_for(lambda: len(app.ctrl.view().run.best_so_far) >= 4, what="a few iterations of the run")
+    late = open_page()
+    late.tab("Plan")
+    n, reach = chart_points(late, at_least=4)  # the chart already holds the iterations run so far
+    assert n >= 4 and reach >= 0
+    assert late.page.evaluate("() => window.__viserMutable.nodeRefFromName['/plan/best']?.visible === true")
+    late.page.get_by_text(f"{int(app.ctrl.grid.occupancy.sum())} obstacles").wait_for(timeout=30_000)
+    assert app.ctrl.view().run.active  # it joined while the run was still going
+    app.ctrl.stop()
