@@ -386,11 +386,32 @@ def _finite(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(np.isfinite(a), a, np.nan)
 
 
-def chart_scales(iterations: int) -> dict[str, Any]:
-    """The x axis spans the whole run from its start, so the curves grow to the right."""
+def chart_scales(iterations: int, series: tuple[NDArray[np.float64], ...] = ()) -> dict[str, Any]:
+    """The x axis spans the whole run from its start, so the curves grow to the right.
+
+    The y range is set from the finite values of ``series``: the data hold nan
+    where there is no length yet (before the first path, or for an algorithm
+    of a Compare still waiting), and uPlot's own auto-range turns nan into an
+    empty chart.
+    """
+    y: dict[str, Any] = {"auto": True}
+    finite = np.concatenate([np.asarray(a, dtype=np.float64).ravel() for a in series] or [np.zeros(0)])
+    finite = finite[np.isfinite(finite)]
+    if len(finite):
+        # Rounded outwards to a coarse step, so the range (and with it the chart's options) changes
+        # only a few times a run rather than every frame.
+        lo, hi = float(finite.min()), float(finite.max())
+        step = _nice_step(max(hi - lo, 1.0) / 4)
+        y = {"auto": False, "range": (math.floor(lo / step - 0.25) * step, math.ceil(hi / step + 0.25) * step)}
     if iterations < 2:
-        return {"x": {"time": False}, "y": {"auto": True}}
-    return {"x": {"time": False, "auto": False, "range": (1, iterations)}, "y": {"auto": True}}
+        return {"x": {"time": False}, "y": y}
+    return {"x": {"time": False, "auto": False, "range": (1, iterations)}, "y": y}
+
+
+def _nice_step(raw: float) -> float:
+    """The smallest of 1, 2, 5 times a power of ten that is at least ``raw``."""
+    power = 10.0 ** math.floor(math.log10(raw))
+    return next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw)
 
 
 def chart_data(run: RunView) -> tuple[NDArray[np.float64], ...]:
@@ -468,8 +489,9 @@ def update_run_panel(panel: RunPanel, view: View) -> None:
     speed = view.speed
     panel.gui_speed.value = 200 if not math.isfinite(speed) else int(round(speed))  # type: ignore[misc]  # viser's setter; mypy sees the props field
     if run.mode != "compare":
-        panel.gui_chart.scales = chart_scales(max(run.total, len(run.best_so_far)))
-        panel.gui_chart.data = chart_data(run)
+        data = chart_data(run)
+        panel.gui_chart.scales = chart_scales(max(run.total, len(run.best_so_far)), data[1:])
+        panel.gui_chart.data = data
 
 
 def draw_options(panel: DisplayPanel) -> DrawOptions:
@@ -541,8 +563,9 @@ def compare_table_markdown(run: RunView | None) -> str:
 def update_compare_panel(panel: ComparePanel, run: RunView) -> None:
     if run.mode == "compare":
         total = max([len(e.best_so_far) for e in run.compare] + [run.total])
-        panel.gui_chart.scales = chart_scales(total)
-        panel.gui_chart.data = compare_chart_data(run)
+        data = compare_chart_data(run)
+        panel.gui_chart.scales = chart_scales(total, data[1:])
+        panel.gui_chart.data = data
         panel.gui_table.content = compare_table_markdown(run)
     elif run.mode is None:
         panel.gui_chart.data = empty_chart(len(COMPARE_SERIES))

@@ -168,3 +168,19 @@ def test_readout_and_chart_before_and_after_a_run() -> None:
     assert x.tolist() == [1, 2, 3, 4] and (best >= opt - 1e-9).all() and np.all(np.diff(best) <= 1e-12)
     assert "press Compare" in compare_table_markdown(view.run)
     c.close()
+
+
+def test_chart_y_range_ignores_missing_lengths_and_holds_every_value() -> None:
+    """Before the first path the data hold nan, which uPlot's auto-range turns into an empty chart."""
+    from app.panels import chart_scales
+
+    best = np.array([np.nan, np.nan, 300.2, 250.0, 181.0])
+    it_best = np.array([np.nan, np.inf, 300.2, 262.5, 181.0])
+    optimum = np.full(5, 94.37)
+    y = chart_scales(100, (best, it_best, optimum))["y"]
+    lo, hi = y["range"]
+    assert y["auto"] is False and np.isfinite([lo, hi]).all()
+    assert lo < 94.37 and hi > 300.2
+    # a small change of the data keeps the same (rounded) range, so the chart is not rebuilt every frame
+    assert chart_scales(100, (best - 1.0, it_best, optimum))["y"]["range"] == (lo, hi)
+    assert chart_scales(100, (np.array([np.nan]),))["y"] == {"auto": True}
