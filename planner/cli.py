@@ -132,10 +132,12 @@ def add_plan_parser(sub: Any) -> None:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from planner.pipeline import plan
+    from planner.warmup import warm_up
 
     mapfile = load_map(args.map)
     grid = mapfile.to_grid(args.rule)
     config = config_from_args(args.algorithm, args)
+    warm_up()  # load the compiled kernels first, so elapsed_s is the run's own time
     report = plan(grid, args.algorithm, config, args.seed, map_name=mapfile.name)
     if args.json:
         print(json.dumps(report.to_json_dict()))
