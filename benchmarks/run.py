@@ -133,6 +133,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     print(f"# uav-aco benchmarks\nmachine: {machine()}")
     t0 = time.perf_counter()
+    from planner.warmup import warm_up
+
+    print(f"compiled kernels loaded in {warm_up():.1f} s (not counted in any figure below)")
     bench_planners(args.seeds)
     bench_lddya(args.lddya_runs)
     bench_cold_compile()
