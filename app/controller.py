@@ -762,7 +762,8 @@ class Controller:
     def _summary(run: _Run) -> str:
         word = "stopped" if run.status is Status.STOPPED else "finished"
         if run.snapshot is None or not math.isfinite(run.snapshot.best_length):
-            return f"{word}: no ant reached the goal"
+            hint = "" if run.algorithm not in ("baca", "iaca") else " (stuck ants die: set the parameter stuck to backtrack, or use more ants)"
+            return f"{word}: no ant reached the goal{hint}"
         return f"{word} after {run.snapshot.iteration} iterations: best {run.snapshot.best_length:.4f}"
 
     def _fail(self, run: _Run, exc: Exception) -> None:

@@ -448,3 +448,20 @@ def test_real_compare_fills_the_table_for_the_three_algorithms() -> None:
         assert e.cells == len(e.best_path) and 1 <= e.found_at <= 5
     assert len(run.smoothed) >= 2
     c.close()
+
+
+def test_a_colony_that_never_reaches_the_goal_says_what_to_try() -> None:
+    def no_ant_arrives(name: str, grid: Grid, config: object, rng: np.random.Generator) -> Iterator[Snapshot]:
+        empty = np.zeros((0, 2), np.int32)
+        for it in range(1, 4):
+            yield Snapshot(it, empty, math.inf, empty, math.inf, math.nan, 0, 50, np.zeros((grid.rows, grid.cols), np.float32))
+
+    c = Controller(small_map(), stream_factory=no_ant_arrives)
+    c.set_speed(math.inf)
+    for algo, hinted in (("baca", True), ("ga", False)):
+        c.set_algorithm(algo)
+        c.start()
+        assert c.wait_idle(20)
+        message = c.view().run.message
+        assert "no ant reached the goal" in message and ("backtrack" in message) is hinted
+    c.close()
