@@ -223,13 +223,18 @@ def evaporate_and_deposit(
             tau[paths[a, i], 7 - k] += dep
 
 
-def cell_pheromone(tau: NDArray[np.float64], neighbors: NDArray[np.int32], shape: tuple[int, int]) -> NDArray[np.float32]:
-    """``(rows, cols) float32`` per-cell pheromone: the mean of tau over a cell's legal moves (0 for obstacles)."""
-    legal = neighbors >= 0
-    count = legal.sum(axis=1)
-    total = np.where(legal, tau, 0.0).sum(axis=1)
-    per_cell = np.divide(total, count, out=np.zeros_like(total), where=count > 0)
-    return per_cell.astype(np.float32).reshape(shape)
+def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
+    """``(n_cells,) float64``: 1 / (number of legal moves) of each cell, 0 where it has none (per map, once)."""
+    count = (neighbors >= 0).sum(axis=1).astype(np.float64)
+    return np.divide(1.0, count, out=np.zeros_like(count), where=count > 0)
+
+
+def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], shape: tuple[int, int]) -> NDArray[np.float32]:
+    """``(rows, cols) float32`` per-cell pheromone: the mean of tau over a cell's legal moves (0 for obstacles).
+
+    ``tau`` is 0 on illegal moves (it starts so and only legal moves get deposits), so the row sum is the legal sum.
+    """
+    return (tau.sum(axis=1) * inv_moves).astype(np.float32).reshape(shape)
 
 
 def goal_distance_eta(grid: Grid) -> NDArray[np.float64]:
@@ -305,6 +310,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
     visited = np.zeros(n_cells, dtype=np.bool_)
     marked = np.zeros(n_cells, dtype=np.int32)
     ant_steps = np.zeros(setup.n_ants, dtype=np.int64)
+    inv_moves = legal_move_weights(nbr)
     r = grid.cell_size
     best_path, best_len = EMPTY_PATH, math.inf
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
@@ -325,7 +331,8 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
             mean = float(lengths[np.isfinite(lengths)].mean()) * r
             if it_len < best_len - 1e-12:
                 best_len, best_path = it_len, it_path
-        pheromone = frozen(cell_pheromone(tau, nbr, (grid.rows, grid.cols)))
+        pheromone = cell_pheromone(tau, inv_moves, (grid.rows, grid.cols))
+        pheromone.flags.writeable = False
         busy += time.perf_counter() - t_it
         yield Snapshot(
             iteration=it, iteration_best_path=it_path, iteration_best_length=it_len,
