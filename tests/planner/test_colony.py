@@ -255,3 +255,17 @@ def test_run_can_be_stopped_between_iterations() -> None:
 
     res = run(_stream("iaca", g, 0), stop=stop, on_snapshot=on_snapshot)
     assert res.stopped and seen == [1, 2, 3] and res.iterations == 3
+
+
+def test_cell_pheromone_is_the_mean_over_legal_moves() -> None:
+    from planner.colony import cell_pheromone, legal_move_weights
+
+    g = load_map("classic_matlab_aco_20x20_G").to_grid()
+    legal = g.tables.neighbors >= 0
+    tau = np.where(legal, np.random.default_rng(0).uniform(0, 5, legal.shape), 0.0)
+    got = cell_pheromone(tau, legal_move_weights(g.tables.neighbors), (g.rows, g.cols))
+    for cell in (g.start, (5, 5), (10, 0), (19, 19)):
+        i = g.index(cell)
+        expected = tau[i][legal[i]].mean() if legal[i].any() else 0.0
+        assert got[cell] == pytest.approx(expected, rel=1e-6)
+    assert (got[g.occupancy] == 0).all() and got.dtype == np.float32
