@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import SQRT2, Grid, UnreachableGoal
+from planner.grid import SQRT2, Grid
 from planner.stream import EMPTY_PATH, Snapshot, frozen
 
 STUCK_POLICIES = ("die", "backtrack")

@@ -147,6 +147,7 @@ def run(
         if stop is not None and stop.is_set():
             stopped = True
             break
-    if isinstance(stream, Iterator) and hasattr(stream, "close"):
-        stream.close()
+    close = getattr(stream, "close", None)  # a generator stopped early releases its state now
+    if close is not None:
+        close()
     return RunResult(last=last, history=history, best_found_at=best_found_at(history["best_so_far"]), stopped=stopped)

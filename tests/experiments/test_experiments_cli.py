@@ -3,7 +3,6 @@
 import csv
 
 from app.cli import main
-from planner.mapfile import MapFile
 
 from experiment_maps import tiny_spec
 
