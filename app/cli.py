@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from planner.cli import USER_ERRORS, add_convert_parser, add_plan_parser
+from planner.cli import USER_ERRORS, OneLineParser, add_convert_parser, add_plan_parser
 
 
 def add_serve_parser(sub: Any) -> None:
@@ -25,7 +25,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uav-aco", description="UAV path planning with an improved ant colony algorithm.")
+    parser = OneLineParser(prog="uav-aco", description="UAV path planning with an improved ant colony algorithm.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     add_serve_parser(sub)
     add_plan_parser(sub)
@@ -41,7 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed as one line
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args.func(args))
     except USER_ERRORS as exc:

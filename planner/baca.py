@@ -23,34 +23,31 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from planner.colony import ColonySetup, Schedule, check_common, colony_stream, goal_distance_eta, step_eta
+from planner.colony import ColonySetup, Schedule, colony_stream, goal_distance_eta, step_eta
 from planner.grid import Grid
+from planner.params import default, spec, validate_config
 from planner.stream import Snapshot
 
-BACA_HEURISTICS = ("goal", "step")
+BACA_HEURISTICS = spec("heuristic").choices
 
 
 @dataclass(frozen=True)
 class BACAConfig:
     """Parameters of BACA (Table 1 defaults)."""
 
-    ants: int = 50
-    alpha: float = 1.0
-    beta: float = 7.0
-    q: float = 1.0
-    rho: float = 0.3
-    tau0: float = 8.0
-    iterations: int = 100
-    heuristic: str = "goal"
-    stuck: str = "die"
+    ants: int = default("ants")
+    alpha: float = default("alpha")
+    beta: float = default("beta")
+    q: float = default("q")
+    rho: float = default("rho")
+    tau0: float = default("tau0")
+    iterations: int = default("iterations")
+    heuristic: str = default("heuristic")
+    stuck: str = default("stuck")
 
     def validate(self) -> None:
-        """Raise ValueError naming the first bad parameter."""
-        check_common(self.ants, self.alpha, self.beta, self.q, self.tau0, self.iterations, self.stuck)
-        if not (math.isfinite(self.rho) and 0 < self.rho < 1):
-            raise ValueError(f"rho must be in (0, 1), got {self.rho}")
-        if self.heuristic not in BACA_HEURISTICS:
-            raise ValueError(f"heuristic must be one of {', '.join(BACA_HEURISTICS)}, got {self.heuristic!r}")
+        """Raise ValueError naming the first bad parameter (ranges: :data:`planner.params.PARAMS`)."""
+        validate_config(self)
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)

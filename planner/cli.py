@@ -13,31 +13,25 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from planner.algorithms import ALGORITHM_NAMES, make_config
 from planner.grid import RULE_NAMES, UnreachableGoal
 from planner.mapfile import MapError, load_map, movingai_to_mapfile
-
-# CLI flag -> (config field, algorithms it applies to)
-_FLAGS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "ants": ("ants", ("baca", "iaca")),
-    "alpha": ("alpha", ("baca", "iaca")),
-    "beta": ("beta", ("baca", "iaca")),
-    "q": ("q", ("baca", "iaca")),
-    "tau0": ("tau0", ("baca", "iaca")),
-    "stuck": ("stuck", ("baca", "iaca")),
-    "heuristic": ("heuristic", ("baca",)),
-    "rho0": ("rho0", ("iaca",)),
-    "population": ("population", ("ga",)),
-    "crossover": ("crossover", ("ga",)),
-    "mutation": ("mutation", ("ga",)),
-    "generations": ("generations", ("ga",)),
-}
-
+from planner.params import PARAMS, ParamError, Spec, spec
 
 class CLIError(Exception):
     """A user error: printed as one line, exit status 2."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (``prog: error: ...``) and exit status 2.
+
+    ``--help`` still prints the whole usage; subcommand parsers are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 @dataclass(frozen=True)
@@ -48,6 +42,8 @@ class Flag:
     type: Callable[[str], Any]
     help: str
     choices: tuple[str, ...] | None = None
+    field: str = ""
+    algorithms: tuple[str, ...] = ()
 
     @property
     def dest(self) -> str:
@@ -58,23 +54,41 @@ class Flag:
         return [f"--{self.name}"]
 
 
-ALGORITHM_FLAGS: tuple[Flag, ...] = (
-    Flag("iterations", int, "iterations (generations for the GA); default 100"),
-    Flag("ants", int, "ants per iteration, m (default 50)"),
-    Flag("alpha", float, "pheromone exponent (default 1)"),
-    Flag("beta", float, "heuristic exponent (default 7)"),
-    Flag("rho", float, "evaporation factor: BACA's rho (default 0.3); for IACA a fixed rho instead of eq. (8)"),
-    Flag("rho0", float, "IACA: rho(0) of the adaptive evaporation, eq. (8) (default 0.8)"),
-    Flag("q", float, "pheromone deposit Q (default 1)"),
-    Flag("tau0", float, "initial pheromone (default 8)"),
-    Flag("q0", str, "IACA: 'dynamic' (eq. 7, default) or a fixed number in [0, 1]"),
-    Flag("heuristic", str, "BACA heuristic: goal = 1/d_jE (default), step = 1/d_ij (eq. 3 as printed)", ("goal", "step")),
-    Flag("stuck", str, "what a stuck ant does (default die)", ("die", "backtrack")),
-    Flag("population", int, "GA population (default 50)"),
-    Flag("crossover", float, "GA crossover probability (default 0.6)"),
-    Flag("mutation", float, "GA mutation probability (default 0.001)"),
-    Flag("generations", int, "GA generations (default 100; same as --iterations)"),
+def _spec_type(s: Spec) -> Callable[[str], Any]:
+    """An argparse type that parses a flag's text and checks it against its spec (argparse names the flag)."""
+
+    def parse(text: str) -> Any:
+        if s.kind == "choice":
+            return text  # argparse checks the choices itself
+        try:
+            value: Any = int(text) if s.kind == "int" else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {'an integer' if s.kind == 'int' else 'a number'}, got {text!r}") from None
+        try:
+            return s.check(value)
+        except ParamError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parse.__name__ = s.kind
+    return parse
+
+
+def _spec_flag(s: Spec) -> Flag:
+    who = " and ".join(s.algorithms)
+    return Flag(s.flag[2:], _spec_type(s), f"{who}: {s.help}", s.choices or None, field=s.name, algorithms=s.algorithms)
+
+
+_ALIASES: tuple[Flag, ...] = (
+    Flag("iterations", _spec_type(spec("iterations")), "iterations of a colony, or generations of the GA (default 100)",
+         field="iterations", algorithms=("baca", "iaca", "ga")),
+    Flag("rho", _spec_type(spec("rho")), "BACA's rho (default 0.3); for IACA a fixed rho instead of eq. (8)",
+         field="rho", algorithms=("baca", "iaca")),
+    Flag("q0", str, "IACA: 'dynamic' (eq. 7, default) or a fixed number in [0, 1]", field="q0", algorithms=("iaca",)),
 )
+ALGORITHM_FLAGS: tuple[Flag, ...] = _ALIASES + tuple(
+    _spec_flag(s) for s in PARAMS if s.name not in {f.name for f in _ALIASES}
+)
+"""Every algorithm-parameter flag: one per :data:`planner.params.PARAMS` entry, plus the aliases above."""
 
 
 def add_algorithm_arguments(p: argparse.ArgumentParser) -> None:
@@ -87,32 +101,30 @@ def add_algorithm_arguments(p: argparse.ArgumentParser) -> None:
 def config_from_args(algorithm: str, args: argparse.Namespace) -> Any:
     """Build the algorithm's config from the parsed flags; a flag that does not apply is an error."""
     params: dict[str, Any] = {}
-    for flag, (field, algos) in _FLAGS.items():
-        value = getattr(args, flag, None)
+    for flag in ALGORITHM_FLAGS:
+        value = getattr(args, flag.dest, None)
         if value is None:
             continue
-        if algorithm not in algos:
-            raise CLIError(f"--{flag} does not apply to {algorithm} (it is for {', '.join(algos)})")
-        params[field] = value
+        if algorithm not in flag.algorithms:
+            raise CLIError(f"--{flag.name} does not apply to {algorithm} (it is for {', '.join(flag.algorithms)})")
+        if flag in _ALIASES:
+            continue
+        params[flag.field] = value
     if args.iterations is not None:
-        if algorithm == "optimal":
-            raise CLIError("--iterations does not apply to optimal")
+        if algorithm == "ga" and getattr(args, "generations", None) not in (None, args.iterations):
+            raise CLIError(f"--iterations {args.iterations} and --generations {args.generations} disagree: give one")
         params["generations" if algorithm == "ga" else "iterations"] = args.iterations
     if args.rho is not None:
-        if algorithm not in ("baca", "iaca"):
-            raise CLIError(f"--rho does not apply to {algorithm}")
         if algorithm == "baca":
             params["rho"] = args.rho
         else:
             params.update(rho_mode="fixed", rho0=args.rho)
-    if args.q0 is not None:
-        if algorithm != "iaca":
-            raise CLIError(f"--q0 does not apply to {algorithm} (it is for iaca)")
-        if args.q0 != "dynamic":
-            try:
-                params.update(q0_mode="fixed", q0=float(args.q0))
-            except ValueError:
-                raise CLIError(f"--q0 must be 'dynamic' or a number, got {args.q0!r}") from None
+    if args.q0 is not None and args.q0 != "dynamic":
+        try:
+            q0 = spec("q0").check(float(args.q0))
+        except ValueError:
+            raise CLIError(f"--q0 must be 'dynamic' or a number in [0, 1], got {args.q0!r}") from None
+        params.update(q0_mode="fixed", q0=q0)
     try:
         return make_config(algorithm, **params)
     except (ValueError, TypeError) as exc:

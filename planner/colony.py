@@ -269,22 +269,6 @@ class ColonySetup:
     schedule: Callable[[int], Schedule]
 
 
-def check_common(n_ants: int, alpha: float, beta: float, q: float, tau0: float, iterations: int, stuck: str) -> None:
-    """Raise ValueError naming the first out-of-range colony parameter."""
-    if not (isinstance(n_ants, (int, np.integer)) and 1 <= n_ants <= 10_000):
-        raise ValueError(f"ants must be an integer in 1..10000, got {n_ants}")
-    if not (isinstance(iterations, (int, np.integer)) and 1 <= iterations <= 100_000):
-        raise ValueError(f"iterations must be an integer in 1..100000, got {iterations}")
-    for name, v in (("alpha", alpha), ("beta", beta)):
-        if not (math.isfinite(v) and 0 <= v <= 50):
-            raise ValueError(f"{name} must be in 0..50, got {v}")
-    for name, v in (("Q", q), ("tau0", tau0)):
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive number, got {v}")
-    if stuck not in STUCK_POLICIES:
-        raise ValueError(f"stuck must be one of {', '.join(STUCK_POLICIES)}, got {stuck!r}")
-
-
 def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator) -> Iterator[Snapshot]:
     """Validate, then return the snapshot generator of an ant-colony run.
 

@@ -62,6 +62,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.grid import SQRT2, Grid
+from planner.params import default, validate_config
 from planner.stream import EMPTY_PATH, Snapshot, frozen
 
 
@@ -80,41 +81,23 @@ class GAConfig:
         bias: pull of the random sub-paths towards their target (0: none).
     """
 
-    population: int = 50
-    crossover: float = 0.6
-    mutation: float = 0.001
-    generations: int = 100
-    elite: int = 1
-    tournament: int = 2
-    waypoints: int = 1
-    bias: float = 2.0
+    population: int = default("population")
+    crossover: float = default("crossover")
+    mutation: float = default("mutation")
+    generations: int = default("generations")
+    elite: int = default("elite")
+    tournament: int = default("tournament")
+    waypoints: int = default("waypoints")
+    bias: float = default("bias")
 
     def validate(self) -> None:
-        """Raise ValueError naming the first bad parameter."""
-        _check_int("population", self.population, 1, 10_000)
-        for name, p in (("crossover", self.crossover), ("mutation", self.mutation)):
-            if not (_is_number(p) and 0.0 <= p <= 1.0):
-                raise ValueError(f"{name} must be a probability in [0, 1], got {p}")
-        _check_int("generations", self.generations, 1, 100_000)
-        _check_int("elite", self.elite, 0, self.population)
-        _check_int("tournament", self.tournament, 1, 100)
-        _check_int("waypoints", self.waypoints, 0, 100)
-        if not (_is_number(self.bias) and 0.0 <= self.bias <= 50.0):
-            raise ValueError(f"bias must be in [0, 50], got {self.bias}")
+        """Raise ValueError naming the first bad parameter (ranges: :data:`planner.params.PARAMS`)."""
+        validate_config(self)
+        if self.elite > self.population:
+            raise ValueError(f"elite must be at most the population ({self.population}), got {self.elite}")
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
-
-
-def _is_number(value: object) -> bool:
-    numeric = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-    return numeric and math.isfinite(value)  # type: ignore[arg-type]
-
-
-def _check_int(name: str, value: object, low: int, high: int) -> None:
-    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and low <= value <= high
-    if not ok:
-        raise ValueError(f"{name} must be an integer in {low}..{high}, got {value}")
 
 
 # ------------------------------------------------------------------ kernels

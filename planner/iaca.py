@@ -27,8 +27,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.colony import ColonySetup, Schedule, check_common, colony_stream
+from planner.colony import ColonySetup, Schedule, colony_stream
 from planner.grid import Grid
+from planner.params import default, validate_config
 from planner.stream import Snapshot
 
 
@@ -69,29 +70,21 @@ def iaca_eta(grid: Grid) -> NDArray[np.float64]:
 class IACAConfig:
     """Parameters of IACA (Table 1 defaults; rho0 = 0.8 as in Figure 2)."""
 
-    ants: int = 50
-    alpha: float = 1.0
-    beta: float = 7.0
-    q: float = 1.0
-    rho0: float = 0.8
-    rho_mode: str = "adaptive"
-    q0_mode: str = "dynamic"
-    q0: float = 0.5
-    tau0: float = 8.0
-    iterations: int = 100
-    stuck: str = "die"
+    ants: int = default("ants")
+    alpha: float = default("alpha")
+    beta: float = default("beta")
+    q: float = default("q")
+    rho0: float = default("rho0")
+    rho_mode: str = default("rho_mode")
+    q0_mode: str = default("q0_mode")
+    q0: float = default("q0")
+    tau0: float = default("tau0")
+    iterations: int = default("iterations")
+    stuck: str = default("stuck")
 
     def validate(self) -> None:
-        """Raise ValueError naming the first bad parameter."""
-        check_common(self.ants, self.alpha, self.beta, self.q, self.tau0, self.iterations, self.stuck)
-        if not (math.isfinite(self.rho0) and 0 < self.rho0 < 1):
-            raise ValueError(f"rho0 must be in (0, 1), got {self.rho0}")
-        if self.rho_mode not in ("adaptive", "fixed"):
-            raise ValueError(f"rho_mode must be 'adaptive' or 'fixed', got {self.rho_mode!r}")
-        if self.q0_mode not in ("dynamic", "fixed"):
-            raise ValueError(f"q0_mode must be 'dynamic' or 'fixed', got {self.q0_mode!r}")
-        if not (math.isfinite(self.q0) and 0 <= self.q0 <= 1):
-            raise ValueError(f"q0 must be in [0, 1], got {self.q0}")
+        """Raise ValueError naming the first bad parameter (ranges: :data:`planner.params.PARAMS`)."""
+        validate_config(self)
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)

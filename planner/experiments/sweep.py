@@ -53,8 +53,8 @@ def parse_values(action: Flag, text: str) -> list[Any]:
     for item in items:
         try:
             value = action.type(item) if callable(action.type) else item
-        except (TypeError, ValueError):
-            raise ValueError(f"{flag}: {item!r} is not a valid value") from None
+        except (TypeError, ValueError, argparse.ArgumentTypeError) as exc:
+            raise ValueError(f"{flag}: {item!r} is not a valid value ({exc})") from None
         if action.choices is not None and value not in action.choices:
             raise ValueError(f"{flag}: {item!r} is not one of {', '.join(map(str, action.choices))}")
         out.append(value)
