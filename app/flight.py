@@ -1,4 +1,4 @@
-"""The UAV's flight along the smoothed path: pose at a distance travelled.
+"""The UAV's flight along the smoothed path: the pose at a distance travelled, and the flight itself.
 
 The smoothed path is a dense polyline of world (x, y) points. The UAV rests
 over the start, climbs to the chosen altitude over the first stretch of the
@@ -10,6 +10,9 @@ browser; the app's animation thread only advances the distance.
 from __future__ import annotations
 
 import math
+import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,3 +91,153 @@ class FlightPath:
         """Position ``(3,)`` and orientation ``(4,)`` wxyz after ``distance``."""
         xy = self.xy_at(distance)
         return np.array([xy[0], xy[1], self.z_at(distance, altitude)]), yaw_wxyz(self.yaw_at(distance))
+
+
+FLIGHT_FPS = 30.0
+FLIGHT_SPEED = (0.5, 20.0, 4.0)
+"""Range and default of the flight speed (cells per second)."""
+FLIGHT_ALTITUDE = (0.5, 8.0, 1.5)
+"""Range and default of the cruise altitude (cells)."""
+UAV_REST_Z = 0.2
+"""Height of the resting UAV over its pad (cells)."""
+
+
+@dataclass(frozen=True, eq=False)
+class FlightView:
+    """What the front end draws of the flight (taken under the lock in one go)."""
+
+    path: FlightPath | None
+    source: str
+    distance: float
+    playing: bool
+    speed: float
+    altitude: float
+    loop: bool
+    cell_size: float
+    version: int
+
+    @property
+    def state(self) -> str:
+        if self.path is None:
+            return "no path"
+        if self.playing:
+            return "flying"
+        if self.distance >= self.path.length:
+            return "arrived"
+        return "paused" if self.distance > 0 else "ready"
+
+
+class Flight:
+    """The UAV's flight along a session's smoothed path, advanced in a thread of its own while it flies.
+
+    Knows nothing of viser: every browser that shows the session draws the UAV
+    from :meth:`view` (so a follower of the presenter sees the presenter's flight).
+
+    Args:
+        notify: called (outside the lock) after every change, about ``FLIGHT_FPS`` times a second while flying.
+    """
+
+    def __init__(self, notify: Callable[[], None]) -> None:
+        self._notify = notify
+        self._lock = threading.Lock()
+        self._points: NDArray[np.float64] | None = None
+        self._path: FlightPath | None = None
+        self._source = ""
+        self._cell = 1.0
+        self._distance = 0.0
+        self._playing = False
+        self._speed = FLIGHT_SPEED[2]
+        self._altitude = FLIGHT_ALTITUDE[2]
+        self._loop = False
+        self._version = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def view(self) -> FlightView:
+        with self._lock:
+            return FlightView(self._path, self._source, self._distance, self._playing, self._speed,
+                              self._altitude, self._loop, self._cell, self._version)
+
+    def set_path(self, points: NDArray[np.float64] | None, cell_size: float, source: str = "") -> None:
+        """Fly ``points`` (``(k, 2)`` world points) from now on; a new path puts the UAV back on the start."""
+        with self._lock:
+            if points is self._points and cell_size == self._cell:
+                return
+            self._points = points
+            self._cell = float(cell_size)
+            self._path = None
+            if points is not None and len(points) >= 2:
+                try:
+                    self._path = FlightPath.from_points(points, UAV_REST_Z * cell_size, cell_size)
+                except ValueError:
+                    self._path = None
+            self._source = source if self._path is not None else ""
+            self._playing, self._distance = False, 0.0
+            self._version += 1
+        self._notify()
+
+    def play(self) -> None:
+        """Fly (from the start again once arrived).
+
+        Raises:
+            ValueError: if there is no path to fly.
+        """
+        with self._lock:
+            if self._path is None:
+                raise ValueError("no smoothed path yet: run a planner first (Plan tab)")
+            if self._distance >= self._path.length:
+                self._distance = 0.0
+            self._playing = True
+            self._version += 1
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._animate, name="app-flight", daemon=True)
+                self._thread.start()
+        self._notify()
+
+    def pause(self) -> None:
+        with self._lock:
+            self._playing = False
+            self._version += 1
+        self._notify()
+
+    def reset(self) -> None:
+        with self._lock:
+            self._playing, self._distance = False, 0.0
+            self._version += 1
+        self._notify()
+
+    def set_options(self, speed: float | None = None, altitude: float | None = None, loop: bool | None = None) -> None:
+        """Change speed (cells/s), altitude (cells) or looping; values are clamped to their ranges."""
+        with self._lock:
+            if speed is not None and math.isfinite(speed):
+                self._speed = min(max(float(speed), FLIGHT_SPEED[0]), FLIGHT_SPEED[1])
+            if altitude is not None and math.isfinite(altitude):
+                self._altitude = min(max(float(altitude), FLIGHT_ALTITUDE[0]), FLIGHT_ALTITUDE[1])
+            if loop is not None:
+                self._loop = bool(loop)
+            self._version += 1
+        self._notify()
+
+    def close(self) -> None:
+        self._stop.set()
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout=2.0)
+
+    def _animate(self) -> None:
+        last = time.monotonic()
+        while not self._stop.wait(1.0 / FLIGHT_FPS):
+            now = time.monotonic()
+            dt, last = now - last, now
+            with self._lock:
+                path = self._path
+                if path is None or not self._playing:
+                    break
+                self._distance += self._speed * self._cell * dt
+                if self._distance >= path.length:
+                    if self._loop:
+                        self._distance = 0.0
+                    else:
+                        self._distance, self._playing = path.length, False
+                self._version += 1
+            self._notify()

@@ -44,14 +44,16 @@ HEAT_Z = 0.06
 FREE_RGB = np.array((214, 218, 224), dtype=np.uint8)
 OBSTACLE_RGB = np.array((62, 66, 78), dtype=np.uint8)
 
-ITERATION_RGB = (0, 210, 255)
+# Line colours chosen to stand out on every viridis colour and from each other (tests/app/test_scene.py
+# checks their CIE76 distances): red, white, orange; the optimum is a dashed black line.
+ITERATION_RGB = (255, 255, 255)
 BEST_RGB = (230, 30, 40)
-OPTIMAL_RGB = (255, 255, 255)
-SMOOTHED_RGB = (235, 0, 200)
-COMPARE_RGB = {"baca": (255, 140, 0), "iaca": (230, 30, 40), "ga": (30, 90, 230)}
+OPTIMAL_RGB = (20, 20, 20)
+SMOOTHED_RGB = (255, 140, 0)
+COMPARE_RGB = {"baca": (255, 140, 0), "iaca": (230, 30, 40), "ga": (255, 255, 255)}
 COMPARE_OFFSET = {"baca": (-0.14, 0.14), "iaca": (0.0, 0.0), "ga": (0.14, -0.14)}
 """Compare paths are shifted a little (cells), so paths that share cells stay visible side by side."""
-FLIGHT_RGB = (255, 140, 235)
+FLIGHT_RGB = (255, 200, 120)
 
 LINE_Z = {"iteration": 0.12, "optimal": 0.15, "best": 0.18, "smoothed": 0.22, "compare": 0.2}
 LINE_WIDTH = {"iteration": 2.5, "optimal": 2.0, "best": 4.5, "smoothed": 3.5, "flight": 2.0, "compare": 3.5}
@@ -130,6 +132,41 @@ def _expanded_count(snap: Snapshot) -> int:
     return 0 if expanded is None else len(np.asarray(expanded))
 
 
+def marker_scale(grid: Grid) -> float:
+    """How many cells across the S and E markers and the UAV are: 1 up to 24 cells a side, then growing
+    with the map, so that they stay readable on a projector on a 128x128 map (where they are 5 cells across)."""
+    return max(1.0, max(grid.rows, grid.cols) / 24.0)
+
+
+def ray_pick(grid: Grid, origin: NDArray[np.floating], direction: NDArray[np.floating]) -> tuple[int, int] | None:
+    """The cell whose box a click ray hits first (box tops and sides, obstacle boxes or flat tiles), or None.
+
+    Every cell is the axis-aligned box of its drawn tile or obstacle; the ray's
+    first entry into any box (the slab method, vectorised over all cells) wins.
+    """
+    o = np.asarray(origin, dtype=np.float64).reshape(3)
+    d = np.asarray(direction, dtype=np.float64).reshape(3)
+    if not (np.all(np.isfinite(o)) and np.all(np.isfinite(d))) or not np.any(d):
+        return None
+    positions, scales = instance_transforms(grid)
+    half = scales[:, :2].astype(np.float64) / 2
+    lo = np.column_stack([positions[:, :2] - half, np.zeros(grid.n_cells)])
+    hi = np.column_stack([positions[:, :2] + half, scales[:, 2].astype(np.float64)])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t1, t2 = (lo - o) * inv, (hi - o) * inv
+    t1 = np.where(np.isnan(t1), -np.inf, t1)
+    t2 = np.where(np.isnan(t2), np.inf, t2)
+    near = np.minimum(t1, t2).max(axis=1)
+    far = np.maximum(t1, t2).min(axis=1)
+    hit = (near <= far) & (far >= 0)
+    if not hit.any():
+        return None
+    entry = np.where(hit, np.maximum(near, 0.0), np.inf)
+    k = int(np.argmin(entry))
+    return (k // grid.cols, k % grid.cols)
+
+
 def world_to_cell(grid: Grid, x: float, y: float) -> tuple[int, int] | None:
     """The ``(row, col)`` under world point ``(x, y)`` (the inverse of eq. (1)), or None off the map."""
     col = int(math.floor(x / grid.cell_size))
@@ -155,11 +192,12 @@ class MapScene:
     """The scene nodes of the app and the last map they show.
 
     Args:
-        scene: ``server.scene`` (shared by every client).
+        scene: one browser's ``client.scene``.
         on_cell_click: called with ``(client, (row, col))`` when a tile is clicked.
     """
 
-    def __init__(self, scene: viser.SceneApi, on_cell_click: Callable[[viser.ClientHandle | None, tuple[int, int]], None]) -> None:
+    def __init__(self, scene: viser.SceneApi, on_cell_click: Callable[[viser.ClientHandle | None, tuple[int, int]], None],
+                 label_scale: float = 1.6) -> None:
         self.scene = scene
         self._on_cell_click = on_cell_click
         self._box = unit_box()
@@ -170,7 +208,7 @@ class MapScene:
         self.start = scene.add_mesh_trimesh("/map/start", start_marker_mesh())
         self.goal = scene.add_mesh_trimesh("/map/goal", goal_marker_mesh())
         for name, text in (("/map/start/label", "S"), ("/map/goal/label", "E")):
-            scene.add_label(name, text, position=(0.0, 0.0, 1.5), anchor="bottom-center", font_screen_scale=1.3)
+            scene.add_label(name, text, position=(0.0, 0.0, 1.5), anchor="bottom-center", font_screen_scale=label_scale)
         self.uav = scene.add_mesh_trimesh("/uav", quadrotor_mesh(span=1.0))
         self.heat = scene.add_image("/plan/heat", np.zeros((1, 1, 3), np.uint8), 1.0, 1.0, format="png",
                                     wxyz=(0.0, 1.0, 0.0, 0.0), cast_shadow=False, receive_shadow=False, visible=False)
@@ -184,14 +222,15 @@ class MapScene:
         }
         self.compare_lines = {name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"])
                               for name, rgb in COMPARE_RGB.items()}
-        for handle in (self.start, self.goal, self.uav):  # they cover their cell: a click on them is a click on it
-            handle.on_click(self._click_on_node)
+        scene.on_click()(self._click)
 
-    def _click_on_node(self, event: viser.SceneNodePointerEvent[Any]) -> None:
+    def _click(self, event: Any) -> None:
+        """A click anywhere in the scene: the cell whose box the ray meets first (markers and the UAV
+        stand on their cell, so a click on them is a click on it)."""
         grid = self.grid
-        if grid is None:
+        if grid is None or event.ray_origin is None or event.ray_direction is None:
             return
-        cell = world_to_cell(grid, float(event.target.position[0]), float(event.target.position[1]))
+        cell = ray_pick(grid, np.asarray(event.ray_origin), np.asarray(event.ray_direction))
         if cell is not None:
             self._on_cell_click(event.client, cell)
 
@@ -220,11 +259,12 @@ class MapScene:
         self.heat.render_width, self.heat.render_height = grid.cols * grid.cell_size, grid.rows * grid.cell_size
         self.heat.position = np.array([grid.cols * grid.cell_size / 2, grid.rows * grid.cell_size / 2, HEAT_Z * grid.cell_size])
         r = grid.cell_size
+        k = marker_scale(grid)
         for handle, cell in ((self.start, grid.start), (self.goal, grid.goal)):
             xy = grid.world(np.array([cell]))[0]
             handle.position = np.array([xy[0], xy[1], TILE_HEIGHT * r])
-            handle.scale = r
-        self.uav.scale = r
+            handle.scale = r * k
+        self.uav.scale = r * k
         self.rest_uav()
         self.clear_run()
 
@@ -236,13 +276,6 @@ class MapScene:
             "/map/cells", vertices, faces, batched_wxyzs=wxyzs, batched_positions=positions,
             batched_scales=scales, batched_colors=colours, lod="off", cast_shadow=False, receive_shadow=False,
         )
-        cols = grid.cols
-
-        @handle.on_click
-        def _(event: viser.SceneNodePointerEvent[viser.BatchedMeshHandle]) -> None:
-            if event.instance_index is not None:
-                self._on_cell_click(event.client, divmod(int(event.instance_index), cols))
-
         return handle
 
     def rest_uav(self) -> None:
@@ -354,14 +387,11 @@ class MapScene:
         self.lines["flight"].visible = True
 
     # --------------------------------------------------------------- camera
-    def frame_camera(self, server: viser.ViserServer, clients: list[viser.ClientHandle]) -> None:
-        """Point new clients (and ``clients``) at the whole map."""
+    def frame_camera(self, client: viser.ClientHandle) -> None:
+        """Point ``client``'s camera at the whole map."""
         if self.grid is None:
             return
         position, look_at = camera_pose(self.grid)
-        server.initial_camera.position = position
-        server.initial_camera.look_at = look_at
-        for client in clients:
-            with client.atomic():
-                client.camera.position = position
-                client.camera.look_at = look_at
+        with client.atomic():
+            client.camera.position = position
+            client.camera.look_at = look_at

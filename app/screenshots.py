@@ -156,7 +156,7 @@ def optimal_search(app: Any, page: Any, out: Path) -> None:
     _wait(lambda: app.ctrl.view().run.frontier is not None)
     for _ in range(14):
         page.get_by_role("button", name="Step", exact=True).click()
-    from app.controller import FRONTIER_FRAMES
+    from app.runs import FRONTIER_FRAMES
     from planner.optimal import shortest_path
 
     closed = len(shortest_path(app.ctrl.grid).expanded)
@@ -203,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
 
     warm_up()
     args.outdir.mkdir(parents=True, exist_ok=True)
-    server, app = start_app(load_map(DEFAULT_MAP), host="127.0.0.1", port=0)
+    server, app = start_app(load_map(DEFAULT_MAP), host="127.0.0.1", port=0, sessions="shared")
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)

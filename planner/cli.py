@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 
 from planner.algorithms import ALGORITHM_NAMES, make_config
 from planner.grid import RULE_NAMES, UnreachableGoal
-from planner.mapfile import MapError, load_map, movingai_to_mapfile
+from planner.mapfile import MAX_FILE_BYTES, MapError, load_map, movingai_to_mapfile
 from planner.params import PARAMS, ParamError, Spec, spec
 
 class CLIError(Exception):
@@ -31,7 +31,39 @@ class OneLineParser(argparse.ArgumentParser):
     """
 
     def error(self, message: str) -> NoReturn:
+        message = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in message)  # a newline in argv stays one line
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def seed_type(text: str) -> int:
+    """The argparse type of ``--seed``: a non-negative integer (argparse prefixes the flag's name)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text[:40]!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
+def _finite_or_null(obj: Any) -> Any:
+    """``obj`` with every inf/nan float replaced by None (null), NumPy scalars made plain, tuples made lists."""
+    if isinstance(obj, bool) or obj is None or isinstance(obj, (int, str)):
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_null(v) for v in obj]
+    if hasattr(obj, "tolist"):  # a NumPy scalar or array
+        return _finite_or_null(obj.tolist())
+    return obj
+
+
+def strict_json(obj: Any, **kwargs: Any) -> str:
+    """``json.dumps`` that never writes ``NaN``/``Infinity``: non-finite numbers become null."""
+    return json.dumps(_finite_or_null(obj), allow_nan=False, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -135,7 +167,7 @@ def add_plan_parser(sub: Any) -> None:
     p = sub.add_parser("plan", help="plan a path on a map, headless", description="Plan a path on a map file or bundled map.")
     p.add_argument("map", help="map file (.json or Moving AI .map) or bundled map name")
     p.add_argument("--algorithm", "-a", choices=ALGORITHM_NAMES, default="iaca")
-    p.add_argument("--seed", type=int, default=0, help="seed of the run's random generator (default 0)")
+    p.add_argument("--seed", type=seed_type, default=0, help="seed of the run's random generator (default 0)")
     p.add_argument("--rule", choices=RULE_NAMES, help="movement rule (default: the map's)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     add_algorithm_arguments(p)
@@ -152,7 +184,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     warm_up()  # load the compiled kernels first, so elapsed_s is the run's own time
     report = plan(grid, args.algorithm, config, args.seed, map_name=mapfile.name)
     if args.json:
-        print(json.dumps(report.to_json_dict()))
+        print(strict_json(report.to_json_dict()))
         return 0
     d = report.to_json_dict()
     gap = (report.best_length / report.optimal_length - 1) * 100 if math.isfinite(report.best_length) else math.nan
@@ -180,14 +212,19 @@ def add_convert_parser(sub: Any) -> None:
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
+    if args.index < 0:
+        raise CLIError(f"--index must be a non-negative integer, got {args.index}")
     for path in filter(None, (args.file, args.scen)):
         if not path.is_file():
-            raise CLIError(f"{path}: no such file")
+            raise CLIError(f"{_shown_path(path)}: no such file")
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise CLIError(f"{_shown_path(path)}: file is {path.stat().st_size} bytes, over the {MAX_FILE_BYTES}-byte limit")
     scen = args.scen.read_text(errors="replace") if args.scen else None
     source = f"Moving AI benchmark (Sturtevant 2012): {args.file.name}"
     if args.scen:
         source += f", scenario {args.scen.name} line {args.index}"
-    mf = movingai_to_mapfile(args.file.read_bytes(), args.name or args.file.stem, scen, args.index, source=source)
+    mf = movingai_to_mapfile(args.file.read_bytes(), args.name or args.file.stem, scen, args.index, source=source,
+                             scenario_label=str(args.scen))
     text = mf.to_json()
     if args.output:
         args.output.write_text(text)
@@ -195,6 +232,11 @@ def cmd_convert(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(text)
     return 0
+
+
+def _shown_path(path: Path) -> str:
+    text = str(path)
+    return text if text.isprintable() else repr(text)
 
 
 USER_ERRORS = (CLIError, MapError, UnreachableGoal, ValueError, OSError)

@@ -11,17 +11,24 @@ The JSON format (``format`` ``uav-aco-map``, ``version`` 1)::
 of lists of 0/1 integers is also accepted on input. Maps are limited to
 :data:`MAX_SIDE` cells a side and files to :data:`MAX_FILE_BYTES`.
 
+Input is strict: booleans never pass as numbers (``rows``, ``cols``,
+``start``, ``goal``, ``version``, ``cell_size``; grid cells are the integers
+0/1 or the characters ``0``/``1``), ``cell_size`` is a finite number in
+[:data:`MIN_CELL_SIZE`, :data:`MAX_CELL_SIZE`], and the JSON may not use
+``NaN``/``Infinity`` (nor nest so deep that the parser would overflow).
+
 Pydantic lives only here, at the file-format edge of the core.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError, field_validator, model_validator
 
 from planner.grid import RULE_NAMES, Grid, Rule
 
@@ -30,6 +37,10 @@ MAX_SIDE = 1024
 
 MAX_FILE_BYTES = 4 * 1024 * 1024
 """Largest map file (JSON or Moving AI) that is read."""
+
+MIN_CELL_SIZE = 1e-6
+MAX_CELL_SIZE = 1e6
+"""Range of ``cell_size`` (world units per cell): finite, and far from under- or overflow in the lengths."""
 
 PASSABLE_MOVINGAI = frozenset(".GS")
 KNOWN_MOVINGAI = frozenset(".GS@OTW")
@@ -46,22 +57,36 @@ class MapFile(BaseModel):
 
     format: Literal["uav-aco-map"] = "uav-aco-map"
     version: Literal[1] = 1
-    name: str = Field(min_length=1, max_length=200)
-    rows: int = Field(ge=1, le=MAX_SIDE)
-    cols: int = Field(ge=1, le=MAX_SIDE)
-    cell_size: float = Field(default=1.0, gt=0, allow_inf_nan=False)
-    rule: str = Rule.CORNER.value
-    start: tuple[int, int]
-    goal: tuple[int, int]
-    grid: list[str]
-    description: str | None = None
-    source: str | None = None
+    name: StrictStr = Field(min_length=1, max_length=200)
+    rows: StrictInt = Field(ge=1, le=MAX_SIDE)
+    cols: StrictInt = Field(ge=1, le=MAX_SIDE)
+    cell_size: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
+    rule: StrictStr = Rule.CORNER.value
+    start: tuple[StrictInt, StrictInt]
+    goal: tuple[StrictInt, StrictInt]
+    grid: list[StrictStr]
+    description: StrictStr | None = None
+    source: StrictStr | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _name_printable(cls, value: str) -> str:
+        if not value.isprintable():  # a newline or escape sequence would reach terminals, titles and file names
+            raise ValueError("must not contain control characters (newlines, tabs, escapes)")
+        return value
+
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version_not_bool(cls, value: Any) -> Any:
+        if isinstance(value, bool) or not isinstance(value, int):  # Literal[1] alone lets true and 1.0 through
+            raise ValueError("must be the integer 1")
+        return value
 
     @field_validator("rule")
     @classmethod
     def _rule_known(cls, value: str) -> str:
         if value not in RULE_NAMES:
-            raise ValueError(f"unknown movement rule {value!r}; choose one of: {', '.join(RULE_NAMES)}")
+            raise ValueError(f"unknown movement rule {_shown(value)}; choose one of: {', '.join(RULE_NAMES)}")
         return value
 
     @field_validator("grid", mode="before")
@@ -115,11 +140,34 @@ class MapFile(BaseModel):
         return self.model_dump_json(indent=1, exclude_none=True) + "\n"
 
 
+def _shown(value: Any, limit: int = 40) -> str:
+    """A user's value for a one-line message: strings quoted and cut short, anything else by its JSON type."""
+    if isinstance(value, str):
+        return repr(value[:limit]) + ("..." if len(value) > limit else "")
+    names = {bool: "a boolean", int: "a number", float: "a number", list: "an array", dict: "an object", type(None): "null"}
+    return names.get(type(value), type(value).__name__)
+
+
+def _display(label: str) -> str:
+    """A file name or label safe to put in a one-line message (control characters escaped)."""
+    return label if label.isprintable() else repr(label)
+
+
+class _NonFinite(ValueError):
+    pass
+
+
+def _refuse_constant(name: str) -> Any:
+    raise _NonFinite(name)
+
+
 def _format_validation_error(err: ValidationError) -> str:
     parts = []
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
+        if e["type"].endswith("_type") and "input" in e:  # a wrong type: say which (true is not 1)
+            msg += f", got {_shown(e['input'])}"
         parts.append(f"{loc}: {msg}" if loc else msg)
     return "; ".join(parts)
 
@@ -130,6 +178,7 @@ def parse_map_json(data: bytes | str, label: str = "map") -> MapFile:
     Raises:
         MapError: with one message naming the field and the problem.
     """
+    label = _display(label)
     if isinstance(data, bytes):
         if len(data) > MAX_FILE_BYTES:
             raise MapError(f"{label}: file is {len(data)} bytes, over the {MAX_FILE_BYTES}-byte limit")
@@ -138,17 +187,25 @@ def parse_map_json(data: bytes | str, label: str = "map") -> MapFile:
         except UnicodeDecodeError:
             raise MapError(f"{label}: not a text file (not valid UTF-8)") from None
     try:
-        raw = json.loads(data)
+        raw = json.loads(data, parse_constant=_refuse_constant)
     except json.JSONDecodeError as exc:
         raise MapError(f"{label}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
+    except _NonFinite as exc:
+        raise MapError(f"{label}: not valid JSON ({exc} is not a JSON number)") from None
+    except RecursionError:
+        raise MapError(f"{label}: not valid JSON (arrays or objects nested too deeply)") from None
+    except ValueError as exc:  # e.g. an integer literal over Python's 4300-digit limit
+        raise MapError(f"{label}: not valid JSON ({str(exc).split(':')[0]})") from None
     if not isinstance(raw, dict):
         raise MapError(f"{label}: expected a JSON object with the map's fields")
     if raw.get("format", "uav-aco-map") != "uav-aco-map":
-        raise MapError(f"{label}: format: expected 'uav-aco-map', got {raw.get('format')!r}")
+        raise MapError(f"{label}: format: expected 'uav-aco-map', got {_shown(raw.get('format'))}")
     try:
         return MapFile.model_validate(raw)
     except ValidationError as exc:
         raise MapError(f"{label}: {_format_validation_error(exc)}") from None
+    except RecursionError:  # not reached by anything json.loads returns, but never a traceback
+        raise MapError(f"{label}: arrays or objects nested too deeply") from None
 
 
 def parse_movingai(data: bytes | str, name: str = "movingai", max_side: int = MAX_SIDE) -> tuple[np.ndarray, str]:
@@ -207,14 +264,50 @@ def parse_movingai(data: bytes | str, name: str = "movingai", max_side: int = MA
     return occ, name
 
 
-def parse_scenario_line(text: str, index: int) -> tuple[tuple[int, int], tuple[int, int], float]:
-    """Start, goal (as (row, col)) and optimal length of line ``index`` (0-based) of a .scen file."""
-    rows = [ln for ln in text.replace("\r\n", "\n").split("\n")[1:] if ln.strip()]
-    if not 0 <= index < len(rows):
-        raise MapError(f"scenario index {index} is out of range (the file has {len(rows)} problems)")
-    f = rows[index].split("\t") if "\t" in rows[index] else rows[index].split()
-    sx, sy, gx, gy = (int(v) for v in f[4:8])
-    return (sy, sx), (gy, gx), float(f[8])
+SCENARIO_FIELDS = ("bucket", "map", "map width", "map height", "start x", "start y", "goal x", "goal y", "optimal length")
+"""The fields of one problem line of a Moving AI ``.scen`` file, in order."""
+
+
+def _scenario_problem(
+    text: str, index: int, label: str
+) -> tuple[tuple[int, int], tuple[int, int], float, tuple[int, int], int]:
+    """Problem ``index`` of a .scen file: start, goal (row, col), optimal length, map (width, height), file line number."""
+    label = _display(label)
+    problems = [(n, ln) for n, ln in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), 1)
+                if n > 1 and ln.strip()]
+    if not 0 <= index < len(problems):
+        raise MapError(f"{label}: scenario index {index} is out of range (the file has {len(problems)} problems)")
+    lineno, line = problems[index]
+    f = line.split("\t") if "\t" in line else line.split()
+    where = f"{label}: line {lineno}"
+    if len(f) < len(SCENARIO_FIELDS):
+        raise MapError(f"{where}: expected {len(SCENARIO_FIELDS)} fields ({', '.join(SCENARIO_FIELDS)}), got {len(f)}")
+    ints = []
+    for name, v in zip(SCENARIO_FIELDS[2:8], f[2:8]):
+        v = v.strip()
+        if not (v.isascii() and v.isdigit() and len(v) <= 9):
+            raise MapError(f"{where}: {name} must be a non-negative integer, got {_shown(v, 20)}")
+        ints.append(int(v))
+    width, height, sx, sy, gx, gy = ints
+    try:
+        opt = float(f[8])
+    except ValueError:
+        opt = math.nan
+    if not (math.isfinite(opt) and opt >= 0):
+        raise MapError(f"{where}: optimal length must be a finite number >= 0, got {_shown(f[8].strip(), 20)}")
+    return (sy, sx), (gy, gx), opt, (width, height), lineno
+
+
+def parse_scenario_line(
+    text: str, index: int, label: str = "scenario"
+) -> tuple[tuple[int, int], tuple[int, int], float]:
+    """Start, goal (as (row, col)) and optimal length of problem ``index`` (0-based) of a .scen file.
+
+    Raises:
+        MapError: naming ``label`` and the file's line number if the line is malformed.
+    """
+    start, goal, opt, _, _ = _scenario_problem(text, index, label)
+    return start, goal, opt
 
 
 def first_free_corners(occ: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]]:
@@ -227,17 +320,30 @@ def first_free_corners(occ: np.ndarray) -> tuple[tuple[int, int], tuple[int, int
 
 
 def movingai_to_mapfile(
-    data: bytes | str, name: str, scenario: str | None = None, index: int = 0, source: str | None = None
+    data: bytes | str, name: str, scenario: str | None = None, index: int = 0, source: str | None = None,
+    scenario_label: str = "scenario",
 ) -> MapFile:
     """Convert a Moving AI map (and optionally one scenario line) to a :class:`MapFile`.
 
     Without a scenario the start is the first free cell from the top-left and
     the goal the last free cell; the rule is ``no-corner-cut`` (Moving AI's).
+    ``scenario_label`` (the scenario file's name) prefixes errors in the scenario.
     """
-    occ, _ = parse_movingai(data, name)
+    shown = _display(name)
+    occ, _ = parse_movingai(data, shown)
     desc = None
     if scenario is not None:
-        start, goal, opt = parse_scenario_line(scenario, index)
+        start, goal, opt, size, lineno = _scenario_problem(scenario, index, scenario_label)
+        height, width = occ.shape
+        if size != (width, height):
+            raise MapError(f"{_display(scenario_label)}: line {lineno}: the scenario is for a {size[0]}x{size[1]} map "
+                           f"but {shown} is {width}x{height} (width x height)")
+        for what, (r, c) in (("start", start), ("goal", goal)):
+            where = f"{_display(scenario_label)}: line {lineno}: {what} (x {c}, y {r})"
+            if not (r < height and c < width):
+                raise MapError(f"{where} is outside the {width}x{height} map {shown}")
+            if occ[r, c]:
+                raise MapError(f"{where} is on an obstacle of {shown}")
         desc = f"Moving AI scenario {index}: optimal length {opt} under no-corner-cut"
     else:
         start, goal = first_free_corners(occ)
@@ -247,7 +353,7 @@ def movingai_to_mapfile(
     try:
         return MapFile.model_validate(raw)
     except ValidationError as exc:
-        raise MapError(f"{name}: {_format_validation_error(exc)}") from None
+        raise MapError(f"{shown}: {_format_validation_error(exc)}") from None
 
 
 # ------------------------------------------------------------- bundled maps
@@ -285,10 +391,10 @@ def load_map(ref: str | Path) -> MapFile:
             path = bundled
         else:
             names = ", ".join(bundled_map_names())
-            raise MapError(f"{ref}: no such map file or bundled map (bundled: {names})")
+            raise MapError(f"{_display(str(ref))}: no such map file or bundled map (bundled: {names})")
     size = path.stat().st_size
     if size > MAX_FILE_BYTES:
-        raise MapError(f"{path}: file is {size} bytes, over the {MAX_FILE_BYTES}-byte limit")
+        raise MapError(f"{_display(str(path))}: file is {size} bytes, over the {MAX_FILE_BYTES}-byte limit")
     data = path.read_bytes()
     if path.suffix.lower() == ".map":
         return movingai_to_mapfile(data, path.stem)

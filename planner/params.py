@@ -81,7 +81,7 @@ class Spec:
             return value
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise ParamError(f"{self.name} must be a number, got {_show(value)}")
-        number = float(value) if not isinstance(value, numbers.Integral) else value
+        number: int | float = int(value) if isinstance(value, numbers.Integral) else float(value)
         if isinstance(number, float) and not math.isfinite(number):
             raise ParamError(f"{self.name} must be a finite number, got {_show(value)}")
         if not (self.lo <= number <= self.hi):

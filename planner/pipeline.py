@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -17,7 +17,11 @@ from numpy.typing import NDArray
 
 from planner.algorithms import make_stream
 from planner.grid import Grid
-from planner.stream import RunResult, Snapshot, run
+from planner.optimal import OptimalResult
+from planner.pool import UNBOUNDED, Cancelled, ComputePool
+from planner.stream import EMPTY_PATH, RunResult, Snapshot, run
+
+StreamFactory = Callable[[str, Grid, Any, np.random.Generator], Iterator[Snapshot]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,6 +40,8 @@ class PlanReport:
         smoothed_length: its length (nan if no path).
         smoothed_collision_free: whether the sampled curve stays out of every obstacle.
         smoothed_refined: whether any control point had to be tripled to get there.
+        optimal_path: ``(n, 2) int32`` one exact shortest path (empty if E is unreachable or the run was stopped
+            before the optimum was known).
     """
 
     algorithm: str
@@ -49,6 +55,7 @@ class PlanReport:
     smoothed_length: float
     smoothed_collision_free: bool
     smoothed_refined: bool
+    optimal_path: NDArray[np.int32] = field(default_factory=lambda: EMPTY_PATH)
 
     @property
     def best_path(self) -> NDArray[np.int32]:
@@ -101,8 +108,33 @@ def plan(
     map_name: str = "map",
     stop: threading.Event | None = None,
     on_snapshot: Callable[[Snapshot], None] | None = None,
+    *,
+    before_iteration: Callable[[], bool] | None = None,
+    optimum: OptimalResult | None = None,
+    on_optimum: Callable[[OptimalResult], None] | None = None,
+    pool: ComputePool = UNBOUNDED,
+    on_queue: Callable[[int], None] | None = None,
+    stream_factory: StreamFactory = make_stream,
 ) -> PlanReport:
     """Run ``algorithm`` on ``grid`` with a generator seeded by ``seed``, then smooth its best path.
+
+    The one consumer of the planners' streams: ``uav-aco plan``, the
+    benchmarks, the experiments and every run of the web app (single runs and
+    Compare) go through it, so they all report the same numbers.
+
+    Args:
+        grid, algorithm, config, seed: what to run.
+        map_name: for the report.
+        stop: set it to end the run before its next iteration (the result so far is still smoothed).
+        on_snapshot: called with every snapshot, in the consuming thread (the app records and draws it there).
+        before_iteration: called before each iteration; it may block (the app paces, pauses and steps a run
+            here) and returns False to stop the run.
+        optimum: the exact optimum if already known (a Compare computes it once for its three runs).
+        on_optimum: called with the exact optimum as soon as it is known, before the first iteration.
+        pool: bounds how many runs compute at once; every iteration, the A* search and the smoothing each
+            hold one of its slots. The default never waits.
+        on_queue: called with the number of runs ahead while this one waits for a slot (0 when it gets one).
+        stream_factory: builds the stream (tests pass a scripted one).
 
     Raises:
         UnreachableGoal: before anything runs, if E cannot be reached.
@@ -111,17 +143,31 @@ def plan(
     from planner.optimal import shortest_path
     from planner.smoothing import smooth_path
 
+    def cancelled() -> bool:
+        return stop is not None and stop.is_set()
+
+    def compute() -> Any:
+        return pool.slot(cancelled=cancelled, on_wait=on_queue)
+
     rng = np.random.default_rng(seed)
-    stream = make_stream(algorithm, grid, config, rng)
-    result = run(stream, stop=stop, on_snapshot=on_snapshot)
-    optimum = shortest_path(grid).length
+    stream = stream_factory(algorithm, grid, config, rng)
+    if optimum is None:
+        try:
+            with compute():
+                optimum = shortest_path(grid)
+        except Cancelled:
+            optimum = None
+    if optimum is not None and on_optimum is not None:
+        on_optimum(optimum)
+    result = run(stream, stop=stop, on_snapshot=on_snapshot, before_next=before_iteration, compute=compute)
+    pts, length, clear, refined = np.zeros((0, 2)), math.nan, True, False
     if len(result.best_path):
-        sm = smooth_path(grid, result.best_path)
+        with pool.slot(on_wait=on_queue):  # never cancelled: a stopped run's best path is smoothed too
+            sm = smooth_path(grid, result.best_path)
         pts, length, clear, refined = sm.points, sm.length, sm.collision_free, sm.refined
-    else:
-        pts, length, clear, refined = np.zeros((0, 2)), math.nan, True, False
     return PlanReport(
         algorithm=algorithm, map_name=map_name, rule=grid.rule.value, seed=int(seed),
-        parameters=config.as_dict(), optimal_length=optimum, result=result,
+        parameters=config.as_dict(), optimal_length=math.nan if optimum is None else optimum.length, result=result,
         smoothed_points=pts, smoothed_length=length, smoothed_collision_free=clear, smoothed_refined=refined,
+        optimal_path=EMPTY_PATH if optimum is None else optimum.path,
     )

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass, field
 from typing import TypeVar
 
@@ -122,6 +123,8 @@ def run(
     stream: Iterator[Snapshot],
     stop: threading.Event | None = None,
     on_snapshot: Callable[[Snapshot], None] | None = None,
+    before_next: Callable[[], bool] | None = None,
+    compute: Callable[[], AbstractContextManager[object]] | None = None,
 ) -> RunResult:
     """Consume a snapshot stream, collecting its history.
 
@@ -129,25 +132,43 @@ def run(
         stream: the planner's iterator.
         stop: if given and set, the run ends before the next iteration.
         on_snapshot: called with every snapshot as it arrives.
+        before_next: called before every iteration (it may block, to pace or pause a run);
+            returning False stops the run there.
+        compute: a context manager held while the next iteration is computed (a
+            :class:`planner.pool.ComputePool` slot); if it raises
+            :class:`planner.pool.Cancelled`, the run stops.
 
     Returns:
         The :class:`RunResult`.
     """
+    from planner.pool import Cancelled
+
     history: dict[str, list[float]] = {"best_so_far": [], "iteration_best": [], "mean": [], "successes": []}
     last: Snapshot | None = None
     stopped = False
-    for snap in stream:
-        last = snap
-        history["best_so_far"].append(snap.best_length)
-        history["iteration_best"].append(snap.iteration_best_length)
-        history["mean"].append(snap.mean_length)
-        history["successes"].append(snap.successes)
-        if on_snapshot is not None:
-            on_snapshot(snap)
-        if stop is not None and stop.is_set():
-            stopped = True
-            break
-    close = getattr(stream, "close", None)  # a generator stopped early releases its state now
-    if close is not None:
-        close()
+    iterator = iter(stream)
+    try:
+        while True:
+            if (stop is not None and stop.is_set()) or (before_next is not None and not before_next()):
+                stopped = True
+                break
+            try:
+                with compute() if compute is not None else nullcontext():
+                    snap = next(iterator, None)
+            except Cancelled:
+                stopped = True
+                break
+            if snap is None:
+                break
+            last = snap
+            history["best_so_far"].append(snap.best_length)
+            history["iteration_best"].append(snap.iteration_best_length)
+            history["mean"].append(snap.mean_length)
+            history["successes"].append(snap.successes)
+            if on_snapshot is not None:
+                on_snapshot(snap)
+    finally:
+        close = getattr(iterator, "close", None)  # a generator stopped early releases its state now
+        if close is not None:
+            close()
     return RunResult(last=last, history=history, best_found_at=best_found_at(history["best_so_far"]), stopped=stopped)

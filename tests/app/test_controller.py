@@ -255,7 +255,7 @@ def test_download_round_trips_and_the_cli_plans_it(ctrl: Controller, tmp_path: P
     ctrl.toggle_obstacle((4, 1))
     ctrl.set_goal((5, 6))
     name, data = ctrl.download()
-    assert name == "small.json"
+    assert name == "small_edited.json"  # an edited map is not saved under the opened map's name
     back = parse_map_json(data).to_grid()
     g = ctrl.grid
     assert np.array_equal(back.occupancy, g.occupancy) and (back.start, back.goal, back.rule) == (g.start, g.goal, g.rule)

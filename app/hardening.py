@@ -1,0 +1,114 @@
+"""A guard in front of viser's handling of GUI updates sent by browsers.
+
+viser 1.1 trusts what a browser sends about a control: it casts the value
+with ``type(old)(new)`` on its event loop (``int(nan)`` raises there, and a
+30-digit number becomes an int that msgpack cannot send to anyone again), and
+it lets a message overwrite *any* field of the control's server-side state
+(its callbacks, ``removed``, ``disabled``), and it fires a disabled or hidden
+button's callbacks. A modified client can do all of that.
+
+:func:`install_message_guard` replaces ``GuiApi._handle_gui_updates`` (viser
+is pinned to 1.1.x in ``pyproject.toml``; a test fails if the method moves)
+with a version that, before viser sees a message, accepts only:
+
+* an update of the ``value`` field alone, of a control that exists, is visible
+  and is not disabled;
+* a value of the control's own type: a bool for a checkbox, a string of at
+  most :data:`MAX_TEXT` characters for a text field or dropdown, a number for
+  a number or slider (an integer control takes only integral numbers);
+  magnitudes are clamped to :data:`~planner.params.SAFE_INT`, so nothing
+  unserializable is ever stored.
+
+Anything else is dropped with one warning line in the log (never a
+traceback), a notification naming the control for that browser, and the
+control's good value sent back to it. Range, finiteness of floats and
+membership in a dropdown's options are then checked by the app's own
+callbacks (:func:`app.panels.bind`), with the same notification.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import numbers
+from typing import Any
+
+from viser import _gui_api, _messages
+
+from planner.params import SAFE_INT
+
+log = logging.getLogger("uav-aco.app")
+
+MAX_TEXT = 10_000
+"""Longest string a browser may put in a control."""
+
+_ORIGINAL = _gui_api.GuiApi._handle_gui_updates
+
+
+def check_value(current: Any, value: Any) -> tuple[bool, Any]:
+    """Whether ``value`` may replace a control's ``current`` value, and the value to pass on.
+
+    Returns:
+        ``(True, value)`` (magnitudes clamped to the safe integer range) or ``(False, reason)``.
+    """
+    if isinstance(current, bool):
+        return (True, value) if isinstance(value, bool) else (False, "expected true or false")
+    if isinstance(current, numbers.Real):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            return False, "expected a number"
+        v = float(value) if isinstance(value, float) else value
+        if isinstance(current, numbers.Integral):
+            if isinstance(v, float) and not (math.isfinite(v) and v.is_integer()):
+                return False, "expected a whole number"
+            return True, max(-SAFE_INT, min(SAFE_INT, int(float(v)) if isinstance(v, float) else int(v)))  # type: ignore[call-overload]
+        if isinstance(v, float) and math.isnan(v):
+            return True, v  # refused, with the control's name, by the app's own check
+        return True, max(-float(SAFE_INT), min(float(SAFE_INT), float(v)))
+    if isinstance(current, str):
+        if not isinstance(value, str):
+            return False, "expected text"
+        if len(value) > MAX_TEXT:
+            return False, f"text longer than {MAX_TEXT} characters"
+        return True, value
+    if isinstance(current, tuple):
+        ok = isinstance(value, (list, tuple)) and len(value) == len(current) and all(
+            isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(float(x)) for x in value)
+        return (True, value) if ok else (False, "expected a list of numbers")
+    return False, "this control takes no value from a browser"
+
+
+async def _guarded_handle_gui_updates(self: Any, client_id: Any, message: _messages.GuiUpdateMessage) -> None:
+    try:
+        handle = self._gui_input_handle_from_uuid.get(message.uuid, None) if isinstance(message.uuid, str) else None
+        if handle is None or handle._impl.removed:
+            return
+        impl = handle._impl
+        label = str(getattr(handle, "label", None) or getattr(impl, "label", None) or "a control")[:60]
+        updates = message.updates
+        reason = ""
+        value: Any = None
+        if not isinstance(updates, dict) or set(updates) != {"value"}:
+            reason = "only a control's value may be sent"
+        elif getattr(impl, "disabled", False) or not getattr(impl, "visible", True):
+            reason = "the control is disabled or hidden"
+        else:
+            ok, value = check_value(impl.value, updates["value"])
+            if not ok:
+                reason, value = str(value), None
+        if reason:
+            log.warning("refused a GUI update of %r from client %s: %s", label, client_id, reason)
+            client = self._resolve_client(client_id)
+            if client is not None:
+                client.add_notification(label, f"refused: {reason}", color="red", auto_close_seconds=8.0,
+                                        with_close_button=True)
+                if not getattr(impl, "is_button", False):
+                    handle.value = impl.value  # send the good value back to the browser that sent the bad one
+            return
+        await _ORIGINAL(self, client_id, _messages.GuiUpdateMessage(message.uuid, {"value": value}))
+    except Exception:  # noqa: BLE001 - nothing a browser sends may raise on viser's event loop
+        log.warning("dropped a malformed GUI update from client %s", client_id, exc_info=log.isEnabledFor(logging.DEBUG))
+
+
+def install_message_guard() -> None:
+    """Put the guard in front of viser's GUI update handling (idempotent; before any server starts)."""
+    _gui_api.GuiApi._handle_gui_updates = _guarded_handle_gui_updates  # type: ignore[method-assign]
