@@ -6,6 +6,7 @@ PIP    := $(PY) -m pip
 HOST   ?= 127.0.0.1
 PORT   ?= 8080
 MAP    ?=
+SESSIONS ?= private
 
 .PHONY: serve test bench results install chromium clean
 
@@ -32,7 +33,7 @@ chromium:
 	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium >/dev/null; }
 
 serve: $(VENV)/.installed
-	$(VENV)/bin/uav-aco serve $(MAP) --host $(HOST) --port $(PORT)
+	$(VENV)/bin/uav-aco serve $(MAP) --host $(HOST) --port $(PORT) --sessions $(SESSIONS)
 
 test: $(VENV)/.installed-test chromium
 	$(PY) -m mypy planner app

@@ -93,14 +93,20 @@ def add_serve_parser(sub: Any) -> None:
     p.add_argument("--host", type=host_type, default="127.0.0.1",
                    help="IP address to bind, or localhost (default 127.0.0.1: this machine only; 0.0.0.0: every interface)")
     p.add_argument("--port", type=port_type, default=8080, help="port, 0..65535 (default 8080; 0: any free port)")
+    p.add_argument("--sessions", choices=("private", "shared"), default="private",
+                   help="private (default): every browser its own sandbox; shared: one map and run for all")
+    p.add_argument("--presenter-port", type=port_type, default=None,
+                   help="the presenter's port, always on 127.0.0.1 (default: --port + 1; 0: any free port)")
     p.set_defaults(func=cmd_serve)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
     check_can_listen(args.host, args.port)  # before any server thread starts: viser would hang on a bad address
+    presenter = args.presenter_port if args.presenter_port is not None else (args.port + 1 if args.port else 0)
+    check_can_listen("127.0.0.1", min(presenter, 65535))
     from app.server import serve  # viser is imported only for this command
 
-    serve(args.map, host=args.host, port=args.port)
+    serve(args.map, host=args.host, port=args.port, sessions=args.sessions, presenter_port=min(presenter, 65535))
     return 0
 
 

@@ -198,14 +198,15 @@ class Controller:
 
         The run is stopped and cleared; if one was going, every listener is told why.
         ``mapfile`` is the file just opened (its description and source go with the map until
-        it is edited); without it the map is an edited one, with no file behind it.
+        it is edited); ``name`` names a new map (blank or random); with neither, the map is an
+        edited one, with no file behind it.
         """
         with self._lock:
             grid = make(self._map.grid)
             if grid is None:
                 return
             self._map = MapState(grid=grid, name=name or self._map.name, version=self._map.version + 1,
-                                 mapfile=mapfile, edited=mapfile is None)
+                                 mapfile=mapfile, edited=mapfile is None and name is None)
             stopped = self.runner.clear()
             self.flight.set_path(None, grid.cell_size)
         if stopped:

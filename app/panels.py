@@ -17,10 +17,8 @@ as markup: :func:`md` escapes it.
 
 from __future__ import annotations
 
-import html
 import logging
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -65,15 +63,19 @@ def choice(name: str, options: tuple[str, ...]) -> Spec:
     return Spec(name, name, "choice", options[0], choices=options)
 
 
-_MD_SPECIAL = re.compile(r"([\\`*_{}\[\]()#+\-.!|~>])")
+_MD_SPECIAL = frozenset("\\`*_{}[]()#+-.!|~<>&\"'=:/")
 
 
 def md(text: object, limit: int = 120) -> str:
-    """User text as plain text inside markdown: HTML and markdown syntax escaped, one line, at most ``limit`` chars."""
-    t = " ".join(str(text).split())
+    """User text as plain text inside markdown: one line, at most ``limit`` characters, and every character
+    that HTML or markdown could read as syntax written as a numeric character reference (``&#46;``), which
+    the renderer shows as the character itself and never parses as a tag, link, image or emphasis."""
+    t = " ".join(str(text).replace("\u2060", "").split())
     if len(t) > limit:
         t = t[: limit - 1] + "…"
-    return _MD_SPECIAL.sub(r"\\\1", html.escape(t, quote=True))
+    # U+2060 (word joiner, invisible) before ".", ":" and "@" keeps GFM from turning a URL or an e-mail
+    # address in the text into a link.
+    return "".join(("\u2060" if c in ".:@" else "") + (f"&#{ord(c)};" if c in _MD_SPECIAL else c) for c in t)
 
 
 def plain(text: object, limit: int = 200) -> str:

@@ -49,13 +49,12 @@ def screen_xy(camera: Any, point: Any, viewport: dict[str, int]) -> tuple[float,
     return u * viewport["width"] / camera.image_width, v * viewport["height"] / camera.image_height
 
 
-def cell_xy(app: Any, client: Any, cell: tuple[int, int], viewport: dict[str, int]) -> tuple[float, float]:
-    """Page pixel of the top centre of a cell's tile or obstacle box."""
+def cell_xy(grid: Any, client: Any, cell: tuple[int, int], viewport: dict[str, int]) -> tuple[float, float]:
+    """Page pixel of the top centre of a cell's tile or obstacle box (``grid``: the map that browser shows)."""
     import numpy as np
 
     from app.scene import OBSTACLE_HEIGHT, TILE_HEIGHT
 
-    grid = app.ctrl.grid
     z = (OBSTACLE_HEIGHT if grid.occupancy[cell] else TILE_HEIGHT) * grid.cell_size
     x, y = grid.world(np.array([cell]))[0]
     return screen_xy(client.camera, (x, y, z), viewport)
@@ -107,13 +106,13 @@ def map_editing(app: Any, page: Any, out: Path) -> None:
     cells = ((11, 2), (11, 3), (11, 4), (4, 14), (5, 14), (6, 14))
     target = int(app.ctrl.grid.occupancy.sum()) + len(cells)
     for cell in cells:  # one at a time: quick clicks in a row would make a double click
-        _click(page, cell_xy(app, client, cell, VIEWPORT))
+        _click(page, cell_xy(app.ctrl.grid, client, cell, VIEWPORT))
         _wait(lambda: bool(app.ctrl.grid.occupancy[cell]))
     page.get_by_text(f"{target} obstacles").wait_for(timeout=30_000)
     page.get_by_label("Click tool").click()
     page.get_by_role("option", name="Set start", exact=True).click()
     _wait(lambda: app.ctrl.view().tool == "start")
-    _click(page, cell_xy(app, client, (8, 3), VIEWPORT))  # an obstacle: refused
+    _click(page, cell_xy(app.ctrl.grid, client, (8, 3), VIEWPORT))  # an obstacle: refused
     page.get_by_text("Edit refused").wait_for(timeout=30_000)
     _settle(page)
     page.screenshot(path=str(out / "map_editing.png"))
