@@ -15,8 +15,8 @@ with a version that, before viser sees a message, accepts only:
   and is not disabled;
 * a value of the control's own type: a bool for a checkbox, a string of at
   most :data:`MAX_TEXT` characters for a text field or dropdown, a number for
-  a number or slider (an integer control takes only integral numbers);
-  magnitudes are clamped to :data:`~planner.params.SAFE_INT`, so nothing
+  a number or slider (an integer control takes only integral numbers), of
+  magnitude at most :data:`~planner.params.SAFE_INT`, so nothing
   unserializable is ever stored.
 
 Anything else is dropped with one warning line in the log (never a
@@ -57,13 +57,17 @@ def check_value(current: Any, value: Any) -> tuple[bool, Any]:
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             return False, "expected a number"
         v = float(value) if isinstance(value, float) else value
-        if isinstance(current, numbers.Integral):
-            if isinstance(v, float) and not (math.isfinite(v) and v.is_integer()):
-                return False, "expected a whole number"
-            return True, max(-SAFE_INT, min(SAFE_INT, int(float(v)) if isinstance(v, float) else int(v)))  # type: ignore[call-overload]
         if isinstance(v, float) and math.isnan(v):
+            if isinstance(current, numbers.Integral):
+                return False, "expected a whole number"
             return True, v  # refused, with the control's name, by the app's own check
-        return True, max(-float(SAFE_INT), min(float(SAFE_INT), float(v)))
+        if abs(v) > SAFE_INT:  # type: ignore[arg-type]
+            return False, f"numbers beyond {SAFE_INT} are not accepted"
+        if isinstance(current, numbers.Integral):
+            if isinstance(v, float) and not v.is_integer():
+                return False, "expected a whole number"
+            return True, int(v)  # type: ignore[call-overload]
+        return True, float(v)
     if isinstance(current, str):
         if not isinstance(value, str):
             return False, "expected text"

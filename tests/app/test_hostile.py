@@ -1,0 +1,172 @@
+"""A hostile browser cannot hurt the server or anyone else: crafted websocket messages, and the session API fuzzed.
+
+The websocket tests speak viser's protocol with :class:`benchmarks.wsclient.SimClient`, as a modified client
+would, sending for every control of the panel values the real UI never sends (NaN, infinities, text, 30-digit
+numbers, unknown options, other fields than ``value``, clicks on hidden buttons). Afterwards the server has
+logged no traceback, the map is unchanged, and a new browser still gets its scene and panel.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from app.controller import Controller, Refused
+from app.panels import md
+from benchmarks.wsclient import SimClient
+from planner.grid import Grid
+from planner.mapfile import MapFile
+from planner.params import PARAMS, SAFE_INT
+
+BAD_VALUES: list[Any] = [math.nan, math.inf, -math.inf, "text", 1e30, -1e30, 123456789012345678901234567890.0, None,
+                         [1, 2], {"a": 1}, True, "Dijkstra"]
+
+
+def small() -> MapFile:
+    occ = np.zeros((6, 8), dtype=bool)
+    occ[1:4, 3] = True
+    return MapFile.from_grid(Grid(occ, (0, 0), (5, 7)), name="small")
+
+
+@pytest.fixture
+def served() -> Iterator[Any]:
+    from app.server import start_app
+
+    server, app = start_app(small(), host="127.0.0.1", port=0, presenter_port=0)
+    yield server, app
+    app.close()
+    server.stop()
+    app.presenter_server.stop()
+
+
+def connect(server: Any, app: Any, presenter: bool = False) -> tuple[SimClient, Any]:
+    before = set(app.views)
+    client = SimClient(server.get_port())
+    deadline = time.monotonic() + 20
+    while not set(app.views) - before:
+        assert time.monotonic() < deadline, "the server made no view for the client"
+        time.sleep(0.02)
+    view = app.views[max(set(app.views) - before, key=lambda k: k[1])]
+    client.wait_for_control("Algorithm")
+    return client, view
+
+
+def test_crafted_gui_messages_for_every_control_change_nothing_and_log_no_traceback(
+        served: Any, caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture[str]) -> None:
+    server, app = served
+    evil, view = connect(server, app)
+    own = view.own
+    before_map, before_params, before_seed = own.view().map, {a: own.params(a) for a in ("baca", "iaca", "ga")}, own.view().seed
+    caplog.set_level(logging.WARNING)
+    controls = [c for c in evil.controls() if c.type not in ("GuiFolderMessage", "GuiTabGroupMessage", "GuiMarkdownMessage",
+                                                              "GuiImageMessage", "GuiUplotMessage", "GuiProgressBarMessage")]
+    assert len(controls) > 40  # every control of the panel is attacked
+    skip = {"Random obstacles", "New blank map", "Clear all obstacles", "Open bundled map", "Paper defaults",
+            "Download map (JSON)", "Compare BACA / IACA / GA"}  # buttons: a click is their only value
+    for c in controls:
+        if c.label in skip:
+            continue
+        for value in BAD_VALUES:
+            evil.send_update(c.uuid, {"value": value})
+        evil.send_update(c.uuid, {"update_cb": []})  # a modified client rewriting the server-side state
+        evil.send_update(c.uuid, {"removed": True})
+        evil.send_update(c.uuid, {"value": 3, "disabled": False})
+    evil.click("Fork: copy to my sandbox", as_browser=False)  # a hidden button
+    time.sleep(1.5)
+    assert own.view().map is before_map and own.view().seed == before_seed
+    assert {a: own.params(a) for a in ("baca", "iaca", "ga")} == before_params
+    assert not own.runner.active
+    assert any("refused" in n["body"] or "must" in n["body"] for n in evil.notifications)
+    newcomer, _ = connect(server, app)  # the server still serves new browsers
+    newcomer.wait_for(lambda _c: "/map/cells" in newcomer.scene_names(), timeout=20)
+    assert newcomer.find("Algorithm") is not None
+    # the attacked controls still work for a real value afterwards
+    evil.set_value(evil.find("Seed").uuid, 7)
+    deadline = time.monotonic() + 10
+    while own.view().seed != 7:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    out = capfd.readouterr()
+    assert "Traceback" not in out.err + out.out
+    assert not [r for r in caplog.records if r.exc_info or r.levelno >= logging.ERROR]
+    evil.close()
+    newcomer.close()
+
+
+def test_a_student_sending_the_presenters_broadcast_uuid_changes_nothing(served: Any) -> None:
+    server, app = served
+    teacher = SimClient(app.presenter_server.get_port())
+    teacher.wait_for_control("Broadcast to every browser")
+    student, view = connect(server, app)
+    uuid = teacher.find("Broadcast to every browser").uuid
+    student.send_update(uuid, {"value": True})
+    time.sleep(0.5)
+    assert app.broadcaster is None and not view.following
+    teacher.close()
+    student.close()
+
+
+def test_markup_in_user_text_is_escaped() -> None:
+    text = '<img src=x onerror=alert(1)> [a](http://e.x) ![i](y) **b** `c` # h | t'
+    out = md(text)
+    for ch in "<>[]()*`|!":
+        assert ch not in out
+    assert "# h" not in out  # a heading marker only appears inside character references
+    assert "http:" not in out and "e.x" not in out  # no autolink either
+
+
+# ------------------------------------------------------------ session API
+CALLS = st.sampled_from(["param", "seed", "blank", "random", "toggle", "start_goal", "rule", "tool", "algorithm", "speed"])
+ANY = st.one_of(st.integers(-2**70, 2**70), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12),
+                st.booleans(), st.none(), st.sampled_from([0, 1, 2, 5, 50, 0.5, 0.3]))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(CALLS, st.sampled_from([p.name for p in PARAMS] + ["colour"]), ANY, ANY), max_size=12))
+def test_session_api_refuses_bad_values_and_stays_valid(calls: list[tuple[str, str, Any, Any]]) -> None:
+    c = Controller(small())
+    try:
+        for call, name, a, b in calls:
+            try:
+                if call == "param":
+                    c.set_param(str(a) if isinstance(a, str) and a in ("baca", "iaca", "ga") else "iaca", name, b)
+                elif call == "seed":
+                    c.set_seed(a)
+                elif call == "blank":
+                    c.new_blank(a, b)
+                elif call == "random":
+                    c.random_obstacles(a, b)
+                elif call == "toggle":
+                    c.toggle_obstacle((a, b))
+                elif call == "start_goal":
+                    c.set_start((a, b))
+                elif call == "rule":
+                    c.set_rule(a)
+                elif call == "tool":
+                    c.set_tool(a)
+                elif call == "algorithm":
+                    c.set_algorithm(a)
+                else:
+                    c.set_speed(a)
+            except Refused:
+                pass
+        v = c.view()
+        g = v.map.grid
+        assert 2 <= g.rows <= 256 and 2 <= g.cols <= 256
+        assert not g.occupancy[g.start] and not g.occupancy[g.goal] and g.start != g.goal
+        assert isinstance(v.seed, int) and 0 <= v.seed <= SAFE_INT
+        for algo in ("baca", "iaca", "ga"):
+            from planner.algorithms import make_config
+
+            make_config(algo, **c.params(algo))  # every held parameter set is valid
+        assert v.speed > 0
+    finally:
+        c.close()
