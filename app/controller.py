@@ -40,7 +40,7 @@ from app.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, RunView,
 from planner.algorithms import ALGORITHM_NAMES, make_config, make_stream
 from planner.grid import RULE_NAMES, Grid, Rule, UnreachableGoal
 from planner.mapfile import MAX_FILE_BYTES, MapError, MapFile, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json
-from planner.params import SAFE_INT, ParamError, spec
+from planner.params import SAFE_INT, ParamError, Spec, spec
 from planner.pool import UNBOUNDED, ComputePool
 
 __all__ = ["APP_MAX_SIDE", "COMPARE_ALGORITHMS", "CompareEntry", "Controller", "MapState", "Refused", "RunView",
@@ -53,6 +53,21 @@ APP_MAX_SIDE = 256
 
 MIN_SIDE = 2
 TOOLS = ("obstacle", "start", "goal")
+
+# The session's own values, checked like the algorithm parameters (the GUI's controls use them too).
+ROWS = Spec("rows", "Rows", "int", 20, MIN_SIDE, APP_MAX_SIDE)
+COLS = Spec("cols", "Columns", "int", 20, MIN_SIDE, APP_MAX_SIDE)
+DENSITY = Spec("density", "Density", "float", 0.25, 0.0, 0.6, 0.01)
+OBSTACLE_SEED = Spec("obstacle_seed", "Obstacle seed", "int", 1, 0, 2**31 - 1)
+SEED = Spec("seed", "Seed", "int", 0, 0, SAFE_INT)
+
+
+def checked(s: Spec, value: Any) -> Any:
+    """``value`` checked against ``s``, or :class:`Refused` naming it."""
+    try:
+        return s.check(value)
+    except ParamError as exc:
+        raise Refused(str(exc)) from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,6 +229,10 @@ class Controller:
         self._notify()
 
     def _cell(self, grid: Grid, cell: tuple[int, int]) -> tuple[int, int]:
+        ok = isinstance(cell, (tuple, list)) and len(cell) == 2 and all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell)
+        if not ok:
+            raise Refused(f"a cell is two whole numbers (row, column), got {str(cell)[:40]}")
         rc = (int(cell[0]), int(cell[1]))
         if not grid.in_bounds(rc):
             raise Refused(f"cell {list(rc)} is outside the {grid.rows}x{grid.cols} map")
@@ -268,7 +287,7 @@ class Controller:
         {"obstacle": self.toggle_obstacle, "start": self.set_start, "goal": self.set_goal}[tool](cell)
 
     def set_tool(self, tool: str) -> None:
-        if tool not in TOOLS:
+        if not isinstance(tool, str) or tool not in TOOLS:
             raise Refused(f"unknown edit tool {tool!r}; choose one of {', '.join(TOOLS)}")
         with self._lock:
             self._tool = tool
@@ -276,9 +295,7 @@ class Controller:
 
     def new_blank(self, rows: int, cols: int) -> None:
         """A blank map of ``rows`` x ``cols``, start top-left, goal bottom-right."""
-        rows, cols = int(rows), int(cols)
-        if not (MIN_SIDE <= rows <= APP_MAX_SIDE and MIN_SIDE <= cols <= APP_MAX_SIDE):
-            raise Refused(f"a new map must have {MIN_SIDE}..{APP_MAX_SIDE} rows and columns, got {rows}x{cols}")
+        rows, cols = checked(ROWS, rows), checked(COLS, cols)
 
         def make(grid: Grid) -> Grid:
             return Grid(np.zeros((rows, cols), bool), (0, 0), (rows - 1, cols - 1), grid.rule, grid.cell_size)
@@ -291,8 +308,7 @@ class Controller:
         Returns:
             Whether the goal can be reached on the new map.
         """
-        if not (math.isfinite(density) and 0.0 <= density <= 0.9):
-            raise Refused(f"obstacle density must be between 0 and 0.9, got {density}")
+        density, seed = checked(DENSITY, density), checked(OBSTACLE_SEED, seed)
 
         def make(grid: Grid) -> Grid:
             occ = np.random.default_rng(int(seed)).random((grid.rows, grid.cols)) < density
@@ -314,7 +330,7 @@ class Controller:
 
     def set_rule(self, rule: str) -> None:
         """Change the movement rule (the map's cells stay)."""
-        if rule not in RULE_NAMES:
+        if not isinstance(rule, str) or rule not in RULE_NAMES:
             raise Refused(f"unknown movement rule {rule!r}; choose one of {', '.join(RULE_NAMES)}")
         self._edit(lambda g: None if g.rule is Rule(rule) else g.with_rule(rule))
 
@@ -390,7 +406,7 @@ class Controller:
     # ----------------------------------------------------------- parameters
     def set_algorithm(self, name: str) -> None:
         with self._lock:
-            if name not in self._params:
+            if not isinstance(name, str) or name not in self._params:
                 raise Refused(f"algorithm {name!r} is not available")
             self._algorithm = name
         self._notify()
@@ -398,10 +414,10 @@ class Controller:
     def set_param(self, algorithm: str, name: str, value: Any) -> None:
         """Change one parameter; refused (and kept) if its spec or the config rejects it."""
         with self._lock:
-            if algorithm not in self._params:
+            if not isinstance(algorithm, str) or algorithm not in self._params:
                 raise Refused(f"algorithm {algorithm!r} is not available")
             current = self._params[algorithm]
-            if name not in current:
+            if not isinstance(name, str) or name not in current:
                 raise Refused(f"{algorithm} has no parameter {name!r}")
             try:
                 checked = spec(name).check(value)
@@ -425,8 +441,7 @@ class Controller:
             return dict(self._params[algorithm])
 
     def set_seed(self, seed: int) -> None:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= SAFE_INT:
-            raise Refused(f"seed must be an integer in 0..{SAFE_INT}, got {seed!r}"[:120])
+        seed = checked(SEED, seed)
         with self._lock:
             self._seed = int(seed)
         self._notify()

@@ -61,7 +61,7 @@ def check_value(current: Any, value: Any) -> tuple[bool, Any]:
             if isinstance(current, numbers.Integral):
                 return False, "expected a whole number"
             return True, v  # refused, with the control's name, by the app's own check
-        if abs(v) > SAFE_INT:  # type: ignore[arg-type]
+        if abs(float(v)) > SAFE_INT:
             return False, f"numbers beyond {SAFE_INT} are not accepted"
         if isinstance(current, numbers.Integral):
             if isinstance(v, float) and not v.is_integer():

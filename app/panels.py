@@ -28,7 +28,9 @@ import viser
 from numpy.typing import NDArray
 
 from app.colormap import SCALES, legend_image
-from app.controller import APP_MAX_SIDE, COMPARE_ALGORITHMS, TOOLS, Controller, Refused, RunView, Status, View
+from app.controller import (
+    APP_MAX_SIDE, COLS, COMPARE_ALGORITHMS, DENSITY, OBSTACLE_SEED, ROWS, SEED, TOOLS, Controller, Refused, RunView, Status, View,
+)
 from app.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
 from app.scene import BEST_RGB, COMPARE_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions
 from planner.grid import RULE_NAMES
@@ -47,11 +49,6 @@ SPEED_MAX = 200
 """The Iterations / s slider's top: as fast as the planner goes."""
 
 # The app's own controls, checked like the algorithm parameters.
-ROWS = Spec("rows", "Rows", "int", 20, 2, APP_MAX_SIDE)
-COLS = Spec("cols", "Columns", "int", 20, 2, APP_MAX_SIDE)
-DENSITY = Spec("density", "Density", "float", 0.25, 0.0, 0.6, 0.01)
-OBSTACLE_SEED = Spec("obstacle_seed", "Obstacle seed", "int", 1, 0, 2**31 - 1)
-SEED = Spec("seed", "Seed", "int", 0, 0, SAFE_INT)
 SPEED = Spec("speed", "Iterations / s", "int", 25, 1, SPEED_MAX)
 FLY_SPEED = Spec("flight_speed", "Speed (cells / s)", "float", FLIGHT_SPEED[2], FLIGHT_SPEED[0], FLIGHT_SPEED[1], 0.5)
 FLY_ALTITUDE = Spec("altitude", "Altitude (cells)", "float", FLIGHT_ALTITUDE[2], FLIGHT_ALTITUDE[0], FLIGHT_ALTITUDE[1], 0.1)
