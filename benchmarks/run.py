@@ -130,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--lddya-runs", type=int, default=3)
     p.add_argument("--skip-frames", action="store_true")
+    p.add_argument("--skip-sessions", action="store_true")
     args = p.parse_args(argv)
     print(f"# uav-aco benchmarks\nmachine: {machine()}")
     t0 = time.perf_counter()
@@ -150,6 +151,13 @@ def main(argv: list[str] | None = None) -> int:
             print("\n(benchmarks.frames not available)")
         else:
             frames.main([])
+    if not args.skip_sessions:
+        try:
+            from benchmarks import sessions
+
+            sessions.main([])
+        except Exception as exc:  # noqa: BLE001 - the figures above are printed already; say why this one is missing
+            print(f"\n(sessions benchmark failed: {type(exc).__name__}: {exc})")
     print(f"\ntotal bench time {time.perf_counter() - t0:.0f} s")
     return 0
 

@@ -67,8 +67,6 @@ PREFIX = "BENCH "
 ROOT = Path(__file__).resolve().parent.parent
 SERVER_LIFETIME_S = 240.0
 """The serving process ends itself after this long, whatever happens to the benchmark."""
-TOTAL_LIMIT_S = 200.0
-"""The benchmark gives up waiting (and stops the server) after this long."""
 CLICK_TIMEOUT_S = 10.0
 
 
@@ -126,7 +124,9 @@ def serve(lifetime_s: float) -> int:
             peaks["running"] = max(peaks["running"], app.pool.running)
 
     threading.Thread(target=sample, name="pool-sampler", daemon=True).start()
-    threading.Timer(lifetime_s, lambda: os._exit(3)).start()  # a hard stop, whatever the benchmark does
+    hard_stop = threading.Timer(lifetime_s, lambda: os._exit(3))  # whatever the benchmark does
+    hard_stop.daemon = True
+    hard_stop.start()
 
     def stats() -> dict[str, Any]:
         with app._lock:
@@ -218,7 +218,6 @@ class ServerProcess:
             time.sleep(0.2)
 
     def log_text(self) -> str:
-        self.log.flush()
         return Path(self.log.name).read_text(errors="replace")
 
     def close(self) -> int | None:
@@ -234,11 +233,16 @@ class ServerProcess:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             return self.proc.wait(timeout=5)
+        finally:
+            self.log.close()
 
 
 # ---------------------------------------------------------------------------- the clients
 def open_clients(port: int, n: int, timeout: float = 45.0) -> tuple[list[Any], list[float], list[str]]:
-    """Connect ``n`` clients at once; return those whose "Planner" control arrived, their waits, and failures."""
+    """Connect ``n`` clients at once; return those whose whole GUI arrived, their waits, and failures.
+
+    The GUI counts as arrived when the last panel's last control ("Follow camera", Fly tab) is there.
+    """
     from benchmarks.wsclient import SimClient
 
     out: list[Any] = [None] * n
@@ -250,7 +254,7 @@ def open_clients(port: int, n: int, timeout: float = 45.0) -> tuple[list[Any], l
         c = None
         try:
             c = SimClient(port, keep_binary=False, history=2000, wait_ready=timeout)
-            c.wait_for_control("Planner", timeout=timeout)
+            c.wait_for_control("Follow camera", timeout=timeout)
             out[i], waits[i] = c, time.perf_counter() - t0
         except Exception as exc:  # noqa: BLE001 - count it and go on with the others
             failures.append(f"client {i}: {type(exc).__name__}: {exc}")
@@ -274,6 +278,7 @@ class ClientResult:
         self.roundtrips: list[float] = []
         self.first_iteration: float = math.nan
         self.fps: float = math.nan
+        self.delays: list[float] = []
         self.timeouts = 0
         self.skipped = 0
         self.errors: list[str] = []
@@ -281,7 +286,8 @@ class ClientResult:
 
 def drive(c: Any, iterations: int, speed: int | None, t0: float, window: float, cycles: int, rng: random.Random,
           res: ClientResult) -> None:
-    """One browser: set the iterations, Run, then Pause/Resume ``cycles`` times spread over the window."""
+    """One browser: set the iterations, Run, then Pause/Resume ``cycles`` times spread over the window
+    (at a random moment in each of ``cycles`` equal slots), counting frames and their delays."""
     try:
         planner = c.find("Planner")
         readout = c.find_text("Press **Run**")
@@ -303,10 +309,25 @@ def drive(c: Any, iterations: int, speed: int | None, t0: float, window: float, 
 
     time.sleep(max(0.0, t0 - time.perf_counter()))
     frames0, at0 = c.stats()["frames"], time.perf_counter()
+    seen = [0, at0]  # last frame number harvested, harvest time
+
+    def harvest() -> None:
+        # The one-way delay of each frame since the last harvest (the history is bounded, so harvest often).
+        now = time.perf_counter()
+        for m in c.messages(since=seen[1]):
+            if m.frame > seen[0]:
+                seen[0] = m.frame
+                res.delays.append(m.t - m.server_t)
+        seen[1] = now - 0.001
+
+    def sleep_until(when: float) -> None:
+        while (left := when - time.perf_counter()) > 0:
+            time.sleep(min(left, 0.5))
+            harvest()
+
     slot = window / cycles
     for k in range(cycles):
-        when = t0 + slot * (k + rng.uniform(0.05, 0.55))
-        time.sleep(max(0.0, when - time.perf_counter()))
+        sleep_until(t0 + slot * (k + rng.uniform(0.05, 0.55)))
         if not running():
             res.skipped += 1
             continue
@@ -323,20 +344,9 @@ def drive(c: Any, iterations: int, speed: int | None, t0: float, window: float, 
             except Exception as exc:  # noqa: BLE001
                 res.errors.append(f"cycle {k} {option}: {type(exc).__name__}: {exc}")
                 break
-    time.sleep(max(0.0, t0 + window - time.perf_counter()))
+    sleep_until(t0 + window)
     res.fps = (c.stats()["frames"] - frames0) / (time.perf_counter() - at0)
-
-
-def frame_delays(clients: list[Any], since: float, until: float) -> list[float]:
-    """One-way delay (s) of the frames received in ``[since, until]`` (both processes use CLOCK_MONOTONIC)."""
-    out: list[float] = []
-    for c in clients:
-        seen: set[int] = set()
-        for m in c.messages(since=since):
-            if m.t <= until and m.frame not in seen:
-                seen.add(m.frame)
-                out.append(m.t - m.server_t)
-    return out
+    harvest()
 
 
 def run_phase(srv: ServerProcess, clients: list[Any], args: argparse.Namespace) -> dict[str, Any]:
@@ -366,7 +376,6 @@ def run_phase(srv: ServerProcess, clients: list[Any], args: argparse.Namespace) 
     cpu = srv.cpu_s() - cpu0
     me1 = resource.getrusage(resource.RUSAGE_SELF)
     stats = srv.ask("stats")
-    delays = frame_delays(clients, t0, t0 + args.window)
     # Iterations each run made over the window (short pauses included), from the server's own counts.
     span = max(last_t - first_t, 1e-9)
     iter_rate = [(b["iteration"] - a["iteration"]) / span for a, b in zip(first["runs"], last["runs"])]
@@ -386,7 +395,7 @@ def run_phase(srv: ServerProcess, clients: list[Any], args: argparse.Namespace) 
         "errors": [e for r in results for e in r.errors],
         "first_iteration": [r.first_iteration for r in results if math.isfinite(r.first_iteration)],
         "fps": fps,
-        "delays": delays,
+        "delays": [d for r in results for d in r.delays],
         "iter_rate": iter_rate,
         "totals": sorted({r["total"] for r in stats["runs"]}),
         "server": stats,
@@ -417,7 +426,8 @@ def print_report(phases: list[dict[str, Any]], mem: dict[str, Any], args: argpar
 
     row("GUI round-trip p50 / p95 / max (ms)", lambda p: f"{_ms(pct(p['roundtrips'], 50))} / "
         f"{_ms(pct(p['roundtrips'], 95))} / {_ms(max(p['roundtrips'], default=math.nan))}")
-    row("round-trips measured / timed out (>10 s)", lambda p: f"{len(p['roundtrips'])} / {p['timeouts']}")
+    row("round-trips measured / timed out (>10 s) / cycles skipped", lambda p: f"{len(p['roundtrips'])} / {p['timeouts']} / "
+        f"{p['skipped']}")
     row("Run -> first iteration shown p50 / max (ms)", lambda p: f"{_ms(pct(p['first_iteration'], 50))} / "
         f"{_ms(max(p['first_iteration'], default=math.nan))}")
     row("frames/s per client, mean / min", lambda p: f"{_f(statistics.fmean(p['fps']) if p['fps'] else math.nan)} / "
@@ -438,9 +448,10 @@ def print_report(phases: list[dict[str, Any]], mem: dict[str, Any], args: argpar
 
     print(f"\nServer memory: RSS {mem['rss0']:.1f} MB with no client, {mem['rss_n']:.1f} MB with {mem['n']} idle clients "
           f"(GUI built) -> {mem['per_session']:.2f} MB per idle session; "
-          f"{mem['rss_after']:.1f} MB after the {mem['n']}-client runs.")
+          f"{mem['rss_after']:.1f} MB after the {mem['n']}-client runs, sessions still open "
+          f"({(mem['rss_after'] - mem['rss0']) / max(mem['n'], 1):.2f} MB per session that has run once).")
     w = mem["waits"]
-    print(f"{mem['n']} clients connecting at once waited for their GUI: p50 {_ms(pct(w, 50))} ms, max {_ms(max(w, default=math.nan))} ms"
+    print(f"{mem['n']} clients connecting at once waited for their whole GUI: p50 {_ms(pct(w, 50))} ms, max {_ms(max(w, default=math.nan))} ms"
           + (f"; {len(mem['failures'])} never got it: {mem['failures'][:3]}" if mem["failures"] else "") + ".")
     last = phases[-1]
     p95 = pct(last["roundtrips"], 95)
@@ -455,9 +466,13 @@ def print_report(phases: list[dict[str, Any]], mem: dict[str, Any], args: argpar
         print(f"client-side problems ({len(problems)}): {problems[:5]}")
     errors = phases[-1]["server"]["errors"]
     log = srv.log_text()
-    tracebacks = log.count("Traceback")
-    print(f"server log: {errors} error record(s), {tracebacks} traceback(s), {len(log.splitlines())} line(s)"
-          + (f"; first: {phases[-1]['server']['first_errors'][:3]}" if errors else "") + f" ({srv.log.name})")
+    lines = log.splitlines()
+    notable = list(dict.fromkeys(line.strip() for line in lines
+                                 if re.search(r"Warning|ERROR|CRITICAL|Traceback|Error:", line)))
+    print(f"server log: {errors} error record(s), {log.count('Traceback')} traceback(s), {len(lines)} line(s)"
+          + (f" ({srv.log.name})" if lines else ""))
+    for line in notable[:6]:
+        print(f"    {line[:240]}")
     print(f"total sessions benchmark time {total_s:.0f} s")
 
 
@@ -481,9 +496,6 @@ def main(argv: list[str] | None = None) -> int:
 
     t_begin = time.perf_counter()
     load = " ".join(Path("/proc/loadavg").read_text().split()[:3])
-    guard = threading.Timer(TOTAL_LIMIT_S, lambda: os._exit(4))  # everything stops by itself
-    guard.daemon = True
-    guard.start()
     srv = ServerProcess()
     try:
         phases = []
@@ -509,9 +521,10 @@ def main(argv: list[str] | None = None) -> int:
         print_report(phases, mem, args, srv, time.perf_counter() - t_begin)
     finally:
         code = srv.close()
-        guard.cancel()
-    if code not in (0, None):
-        print(f"the server process exited with code {code}; its log: {srv.log.name}")
+        if code not in (0, None):
+            print(f"the server process exited with code {code}; its log: {srv.log.name}")
+        elif not srv.log_text().strip():
+            os.unlink(srv.log.name)
     return 0
 
 

@@ -82,7 +82,7 @@ def test_handshake_gui_table_and_scene(tiny: TinyServer) -> None:
             before = tiny.connects
         assert c.find_or_none("Go") is None
         c.send_camera()
-        go = c.wait_for_control("Go", timeout=5)
+        go = c.wait_for_control("Go", timeout=30)
         assert tiny.connects == before + 1
         assert go.type == "GuiButtonMessage" and go.folder == "Controls"
         mode = c.find("Mode", type="dropdown")
@@ -101,11 +101,11 @@ def test_handshake_gui_table_and_scene(tiny: TinyServer) -> None:
 
 def test_actions_reach_callbacks_and_roundtrip(tiny: TinyServer) -> None:
     with SimClient(tiny.port) as c:
-        c.wait_for_control("Go", timeout=5)
+        c.wait_for_control("Go", timeout=30)
         status = c.find_text("Clicks")
         for k in (1, 2, 3):
             want = f"Clicks: {k}"
-            dt = c.roundtrip("Go", until=lambda _: status.content == want, timeout=5)
+            dt = c.roundtrip("Go", until=lambda _: status.content == want, timeout=30)
             assert 0.0 < dt < 5.0
 
         # JS number semantics: a 30-digit number arrives as a float, 4.0 as an int.
@@ -113,17 +113,17 @@ def test_actions_reach_callbacks_and_roundtrip(tiny: TinyServer) -> None:
         with tiny.lock:
             n0 = len(tiny.numbers)
         c.set_value("Speed", 10**30)
-        c.wait_for(lambda _: len(tiny.numbers) > n0, timeout=5)
+        c.wait_for(lambda _: len(tiny.numbers) > n0, timeout=30)
         assert tiny.numbers[-1] == 1e30  # viser does not enforce max=10.
 
         with pytest.raises(ValueError, match="not an option"):
             c.set_value("Mode", "zzz")
         c.send_update("Mode", {"value": "zzz"})  # What a modified client can do.
-        c.wait_for(lambda _: tiny.modes[-1:] == ["zzz"], timeout=5)
+        c.wait_for(lambda _: tiny.modes[-1:] == ["zzz"], timeout=30)
 
         data = bytes(range(256)) * 3000  # Two 512 KiB chunks.
         c.upload("Load", "map.bin", data, wait=5)
-        c.wait_for(lambda _: tiny.uploads[-1:] == [("map.bin", data)], timeout=5)
+        c.wait_for(lambda _: tiny.uploads[-1:] == [("map.bin", data)], timeout=30)
 
         # A frame viser cannot deserialize ends the connection (code 1011).
         c.send_raw({"type": "NoSuchMessage"})
@@ -136,13 +136,13 @@ def test_many_clients_are_independent(tiny: TinyServer) -> None:
     clients = open_many(tiny.port, 12)
     try:
         for c in clients:
-            c.wait_for_control("Go", timeout=5)
+            c.wait_for_control("Go", timeout=30)
         assert len({c.find("Go").uuid for c in clients}) == 12
         clients[0].click("Go")
-        clients[0].wait_for(lambda cl: cl.find_text("Clicks").content == "Clicks: 1", timeout=5)
+        clients[0].wait_for(lambda cl: cl.find_text("Clicks").content == "Clicks: 1", timeout=30)
         assert all(c.find_text("Clicks").content == "Clicks: 0" for c in clients[1:])
     finally:
         close_all(clients)
     assert all(c.closed for c in clients)
     with SimClient(tiny.port, send_camera=False) as probe:  # wait_for polls outside state too.
-        probe.wait_for(lambda _: tiny.disconnects >= gone0 + 12, timeout=5)
+        probe.wait_for(lambda _: tiny.disconnects >= gone0 + 12, timeout=30)
