@@ -146,3 +146,16 @@ def test_many_clients_are_independent(tiny: TinyServer) -> None:
     assert all(c.closed for c in clients)
     with SimClient(tiny.port, send_camera=False) as probe:  # wait_for polls outside state too.
         probe.wait_for(lambda _: tiny.disconnects >= gone0 + 12, timeout=30)
+
+
+@pytest.fixture(autouse=True)
+def _plain_viser(monkeypatch: pytest.MonkeyPatch) -> None:
+    """These tests check the client against viser itself: without the app's guard (app/hardening.py),
+    which another test in the same process may have installed and which refuses what these tests send."""
+    try:
+        from app import hardening
+    except ImportError:  # pragma: no cover
+        return
+    from viser import _gui_api
+
+    monkeypatch.setattr(_gui_api.GuiApi, "_handle_gui_updates", hardening._ORIGINAL)
