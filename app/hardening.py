@@ -116,3 +116,22 @@ async def _guarded_handle_gui_updates(self: Any, client_id: Any, message: _messa
 def install_message_guard() -> None:
     """Put the guard in front of viser's GUI update handling (idempotent; before any server starts)."""
     _gui_api.GuiApi._handle_gui_updates = _guarded_handle_gui_updates  # type: ignore[method-assign]
+    skip_missing_cv2()
+
+
+def skip_missing_cv2() -> None:
+    """Make viser's per-image ``import cv2`` fail at once when OpenCV is not installed.
+
+    viser encodes every image with OpenCV if it can import it, else with
+    imageio, and tries the import again for every image. A failed import is
+    not cached, so without OpenCV every heat image paid a full search of
+    ``sys.path`` (14 % of the server's busy time with 30 browsers running,
+    measured with py-spy). A ``None`` entry in ``sys.modules`` is Python's
+    documented way to make an import fail immediately; it is set only when
+    OpenCV is really absent.
+    """
+    import importlib.util
+    import sys
+
+    if "cv2" not in sys.modules and importlib.util.find_spec("cv2") is None:
+        sys.modules["cv2"] = None  # type: ignore[assignment]

@@ -612,14 +612,14 @@ def progress_value(run: RunView) -> float:
     return min(100.0, 100.0 * run.snapshot.iteration / run.total)
 
 
-def update_run_panel(panel: RunPanel, view: View) -> None:
+def update_run_panel(panel: RunPanel, view: View, chart: bool = True) -> None:
     run = view.run
     panel.gui_readout.content = readout_markdown(view)
     panel.gui_progress.value = progress_value(run)
     panel.gui_progress.animated = run.status is Status.RUNNING
     panel.gui_buttons.options = ("Run", "Resume" if run.status is Status.PAUSED else "Pause", "Step", "Stop")
     panel.gui_speed.value = _speed_value(view.speed)  # type: ignore[misc]  # viser's setter; mypy sees the props field
-    if run.mode != "compare":
+    if chart and run.mode != "compare":
         data = chart_data(run)
         panel.gui_chart.scales = chart_scales(max(run.total, len(run.best_so_far)), data[1:])
         panel.gui_chart.data = data

@@ -28,7 +28,7 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from app.colormap import Scale, cell_image, normalize, pixels_per_cell, viridis
+from app.colormap import Scale, cell_image, encode_png, normalize, pixels_per_cell, viridis
 from app.controller import MapState, RunView
 from app.models import goal_marker_mesh, quadrotor_mesh, start_marker_mesh, unit_box
 from planner.grid import Grid
@@ -130,6 +130,22 @@ def _expanded_count(snap: Snapshot) -> int:
     """How many cells A* closed (0 for the other planners)."""
     expanded = snap.extra.get("expanded")
     return 0 if expanded is None else len(np.asarray(expanded))
+
+
+def set_png_image(handle: viser.ImageHandle, image: NDArray[np.uint8]) -> None:
+    """Show ``image`` on an image node, encoded by :func:`app.colormap.encode_png` instead of viser's encoder.
+
+    viser 1.1 keeps an image node's encoded bytes in its ``_data`` and ``_format``
+    props (``ImageHandle.image``'s setter); ``tests/app/test_scene.py`` checks
+    that this still holds. Should it not, viser's own encoder is used.
+    """
+    if not (hasattr(handle, "_data") and hasattr(handle, "_format")):
+        handle.image = image
+        return
+    data = encode_png(image)
+    handle._image = image  # noqa: SLF001 - see the docstring
+    handle._format = "png"  # noqa: SLF001
+    handle._data = data  # noqa: SLF001
 
 
 def marker_scale(grid: Grid) -> float:
@@ -301,7 +317,7 @@ class MapScene:
             return
         if key != self._heat_key:
             grid = self.grid
-            self.heat.image = cell_image(make(grid), pixels_per_cell(grid.rows, grid.cols))
+            set_png_image(self.heat, cell_image(make(grid), pixels_per_cell(grid.rows, grid.cols)))
             self._heat_key = key
         self.heat.visible = True
 

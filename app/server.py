@@ -28,7 +28,7 @@ import viser
 from app.controller import Controller, Refused
 from app.hardening import install_message_guard
 from app.runs import StreamFactory
-from app.view import ClientView
+from app.view import ClientView, FrameBudget
 from planner.algorithms import make_stream
 from planner.mapfile import DEFAULT_MAP, MapError, MapFile, load_map
 from planner.pool import ComputePool
@@ -57,6 +57,7 @@ class App:
                  stream_factory: StreamFactory = make_stream, drawer: bool = True) -> None:
         if sessions not in SESSION_MODES:
             raise ValueError(f"sessions must be one of {', '.join(SESSION_MODES)}, got {sessions!r}")
+        install_message_guard()  # idempotent; start_app installs it before the first server exists
         self.server = server
         self.presenter_server = presenter_server
         self.mapfile = mapfile
@@ -67,6 +68,7 @@ class App:
         self._lock = threading.RLock()
         self.views: dict[tuple[bool, int], ClientView] = {}
         self.broadcaster: ClientView | None = None
+        self.budget = FrameBudget()
         self.shared: Controller | None = self._new_controller() if sessions == "shared" else None
         self._closed = False
         for srv, is_presenter in ((server, False), (presenter_server, True)):
@@ -97,7 +99,7 @@ class App:
                     if self._closed:
                         return
                 own = self.shared if self.shared is not None else self._new_controller()
-                view = ClientView(self, client, own, presenter=presenter, drawer=self._drawer)
+                view = ClientView(self, client, own, presenter=presenter, drawer=self._drawer, budget=self.budget)
                 with self._lock:
                     self.views[(presenter, client.client_id)] = view
                     broadcaster = self.broadcaster

@@ -7,7 +7,9 @@ draws in a drawer thread of its own: whenever the session changes, at most
 :data:`MAX_FPS` frames a second, each frame's updates in one
 ``client.atomic()`` block. That per-browser drawer is also the throttle: a
 slow browser makes only its own drawer skip frames (the latest state is
-always drawn, the stale ones are dropped), never anyone else's.
+always drawn, the stale ones are dropped), never anyone else's; and a
+:class:`FrameBudget` shared by all drawers spreads the frames of a busy room
+so that drawing never takes the CPU that clicks and runs need.
 
 While it follows the presenter (:meth:`follow`), it shows the presenter's
 session read-only: every action is refused with a pointer to Fork and Stop
@@ -46,6 +48,48 @@ log = logging.getLogger("uav-aco.app")
 
 MAX_FPS = 30.0
 """Most frames a second one browser's drawer sends, whatever the planner's speed."""
+URGENT_S = 0.25
+"""For this long after a browser's own action, its frames skip the shared budget (so a click answers at once)."""
+
+
+class FrameBudget:
+    """The drawing time all browsers' drawers may spend together, shared out evenly.
+
+    Drawing a frame costs a few milliseconds of Python (the heat image's PNG
+    encoding is most of it), and every drawer competes for the same
+    interpreter lock as the runs and viser's callbacks. Each drawer waits
+    ``interval()`` between frames: 1/:data:`MAX_FPS` while few browsers are
+    busy, and ``busy browsers x mean frame time / share`` once their frames
+    would take more than ``share`` of one core, so that a room of 30 browsers
+    gets fewer frames each instead of slowing every click and every run.
+    A browser's own actions are answered at once (:data:`URGENT_S`).
+
+    Args:
+        share: the fraction of one core that drawing may use.
+    """
+
+    def __init__(self, share: float = 0.5) -> None:
+        self.share = share
+        self._lock = threading.Lock()
+        self._mean_s = 0.004
+        self._busy: dict[int, float] = {}
+
+    def record(self, who: int, seconds: float) -> None:
+        """A frame of drawer ``who`` took ``seconds``."""
+        with self._lock:
+            self._mean_s = 0.9 * self._mean_s + 0.1 * seconds
+            self._busy[who] = time.monotonic()
+
+    def interval(self) -> float:
+        """Seconds a drawer waits between two frames now."""
+        now = time.monotonic()
+        with self._lock:
+            for who, at in list(self._busy.items()):
+                if now - at > 1.0:
+                    del self._busy[who]
+            busy = len(self._busy)
+            mean = self._mean_s
+        return max(1.0 / MAX_FPS, busy * mean / self.share)
 
 FOLLOWING_BANNER = ("### Following the presenter\n"
                     "You see the presenter's map and run, read-only. **Fork** copies them into your own sandbox; "
@@ -64,8 +108,10 @@ class ClientView:
     """
 
     def __init__(self, app: App, client: viser.ClientHandle, own: Controller, presenter: bool = False,
-                 drawer: bool = True) -> None:
+                 drawer: bool = True, budget: FrameBudget | None = None) -> None:
         self.app = app
+        self.budget = budget or FrameBudget()
+        self._urgent_until = 0.0
         self.client = client
         self.own = own
         self.presenter = presenter
@@ -92,6 +138,7 @@ class ClientView:
     # ------------------------------------------------------------ context
     def act(self) -> Controller:
         """The session a user action of this browser changes (refused while it follows the presenter)."""
+        self._urgent_until = time.monotonic() + URGENT_S  # answer this browser's own action at once
         with self._lock:
             if self._followed is not None:
                 raise Refused("you are following the presenter (read-only): press Fork to get an editable copy, "
@@ -211,18 +258,31 @@ class ClientView:
         self._dirty.set()
 
     def _draw_loop(self) -> None:
+        """Draw the latest state when it is due: every 1/MAX_FPS s, or at the shared budget's pace.
+
+        While the room is busy, a change that follows this browser's own action is answered at once
+        with a light frame (the panels), and the scene follows at the budget's pace.
+        """
         last = 0.0
+        pending = False
         while not self._closing.is_set():
-            if not self._dirty.wait(timeout=0.5):
-                continue
-            wait = last + 1.0 / MAX_FPS - time.monotonic()
-            if wait > 0 and self._closing.wait(wait):
+            woke = self._dirty.wait(timeout=0.02 if pending else 0.5)
+            if self._closing.is_set():
                 break
-            self._dirty.clear()
-            last = time.monotonic()
+            now = time.monotonic()
+            urgent = now < self._urgent_until
+            gap = 1.0 / MAX_FPS if urgent else self.budget.interval()
             try:
-                self.draw_frame()
+                if woke:
+                    self._dirty.clear()
+                    pending = True
+                    if urgent and self.budget.interval() > 1.0 / MAX_FPS and now - last < gap:
+                        self.draw_frame(light=True)
+                if pending and now - last >= gap:
+                    pending, last = False, now
+                    self.draw_frame()
             except Exception as exc:  # noqa: BLE001 - keep drawing later frames
+                pending = False
                 self._frame_failed(exc)
 
     def _frame_failed(self, exc: Exception) -> None:
@@ -237,13 +297,24 @@ class ClientView:
             ctrl.stop()
         notify_client(self.client, "Display failed", f"drawing failed ({type(exc).__name__}); the run was stopped")
 
-    def draw_frame(self) -> None:
-        """Send what changed since the last frame, in one ``client.atomic()`` block."""
+    def draw_frame(self, light: bool = False) -> None:
+        """Send what changed since the last frame, in one ``client.atomic()`` block.
+
+        A ``light`` frame (the answer to this browser's own action while the room is busy) sends
+        the panels only: the scene follows with the next full frame, within the shared budget.
+        """
         with self._draw_lock:
             t0 = time.perf_counter()
             ctrl = self.shown()
             view = ctrl.view()
             who = id(ctrl)
+            if light and self._drawn.get("map") == (who, view.map.version):
+                with self.client.atomic():
+                    self._draw_settings(view, ctrl, who)
+                    if self._drawn.get("light") != (who, view.run.version):
+                        update_run_panel(self.run_panel, view, chart=False)
+                        self._drawn["light"] = (who, view.run.version)
+                return
             options = draw_options(self.display_panel)
             grid = view.map.grid
             ctrl.flight.set_path(view.run.smoothed if len(view.run.smoothed) >= 2 else None, grid.cell_size,
@@ -264,7 +335,9 @@ class ClientView:
             if resized or not self._framed:
                 self.scene.frame_camera(self.client)
                 self._framed = True
-            self.frame_times.append(time.perf_counter() - t0)
+            elapsed = time.perf_counter() - t0
+            self.frame_times.append(elapsed)
+            self.budget.record(id(self), elapsed)
 
     def _draw_map(self, view: View, who: int) -> bool:
         """Re-send the grid if the map changed. Returns True if its size changed."""
@@ -280,8 +353,7 @@ class ClientView:
         return old is not None and (old.rows, old.cols, old.cell_size) != (grid.rows, grid.cols, grid.cell_size)
 
     def _draw_settings(self, view: View, ctrl: Controller, who: int) -> None:
-        key = (who, view.tool, view.algorithm, view.seed, view.speed, tuple(sorted(view.params.items())), view.map.version,
-               view.run.version)
+        key = (who, view.tool, view.algorithm, view.seed, view.speed, tuple(sorted(view.params.items())), view.map.version)
         if self._drawn.get("settings") == key:
             return
         update_tool_panel(self.tool_panel, view)

@@ -437,3 +437,35 @@ def test_map_text_is_shown_as_text_and_the_page_requests_nothing(
         assert outside == []
     name, _ = shared_app.ctrl.download()
     assert set(name) <= set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._+-")
+
+
+def test_readouts_name_what_they_show(app: Any, open_page: Callable[..., Page]) -> None:
+    """Regressions found by use: the idle readout names the dropdown's algorithm, A* keeps its asterisk,
+    A* says it is searching while its frontier grows, the Bundled map list follows the map, and the Fly tab
+    says whose path it flies."""
+    p = open_page()
+    p.tab("Plan")
+    p.choose("Algorithm", "BACA")
+    p.page.get_by_text("Press Run to plan with BACA").wait_for(timeout=30_000)
+    p.choose("Algorithm", "Optimal (A*)")
+    p.page.get_by_text("Press Run to plan with Optimal (A*)").wait_for(timeout=30_000)  # not "Optimal (A)" in italics
+    p.ctrl.set_speed(2.0)  # the frontier grows over 30 frames at 25 a second; a paused run shows each step
+    p.ctrl.step()
+    wait_for(lambda: p.ctrl.view().run.frontier is not None, what="the A* frontier")
+    p.page.get_by_text("A* search:", exact=False).wait_for(timeout=30_000)
+    assert p.page.get_by_text("finished", exact=False).count() == 0  # not "done" while it animates
+    p.ctrl.stop()
+    p.ctrl.wait_idle(30)
+    p.tab("Map")
+    p.choose("Bundled map", "classic_matlab_aco_20x20_G")
+    p.page.get_by_role("button", name="Open bundled map").click()
+    wait_for(lambda: p.ctrl.view().map.name == "classic_matlab_aco_20x20_G", what="the bundled map")
+    p.ctrl.toggle_obstacle((0, 5))  # edited: no longer the bundled map as bundled
+    wait_for(lambda: p.view.map_panel.gui_bundled.value == "(another map)", what="the Bundled map list to follow")
+    p.ctrl.set_algorithm("iaca")
+    p.ctrl.set_param("iaca", "iterations", 5)
+    p.ctrl.set_speed(200.0)
+    p.ctrl.start()
+    assert p.ctrl.wait_idle(60)
+    p.tab("Fly")
+    p.page.get_by_text("Flies the smoothed path of IACA", exact=False).wait_for(timeout=30_000)

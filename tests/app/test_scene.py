@@ -184,3 +184,107 @@ def test_chart_y_range_ignores_missing_lengths_and_holds_every_value() -> None:
     # a small change of the data keeps the same (rounded) range, so the chart is not rebuilt every frame
     assert chart_scales(100, (best - 1.0, it_best, optimum))["y"]["range"] == (lo, hi)
     assert chart_scales(100, (np.array([np.nan]),))["y"] == {"auto": True}
+
+
+# ------------------------------------------------------------- added for classroom sessions
+def test_our_png_encoder_round_trips_and_viser_still_keeps_image_bytes_where_we_put_them() -> None:
+    import imageio.v3 as iio
+    import viser
+
+    from app.colormap import encode_png
+    from app.scene import set_png_image
+
+    rng = np.random.default_rng(1)
+    img = cell_image(rng.integers(0, 256, (7, 9, 3), dtype=np.uint8), 4)
+    assert np.array_equal(iio.imread(encode_png(img)), img)
+    with pytest.raises(ValueError):
+        encode_png(np.zeros((4, 4), np.uint8))
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        handle = server.scene.add_image("/t", np.zeros((2, 2, 3), np.uint8), 1.0, 1.0, format="png")
+        set_png_image(handle, img)
+        assert handle._data == encode_png(img) and handle._format == "png"  # noqa: SLF001 - viser 1.1's props
+        assert np.array_equal(handle.image, img)
+        handle.image = img  # viser's own path writes the same props
+        assert np.array_equal(iio.imread(handle._data), img)  # noqa: SLF001
+    finally:
+        server.stop()
+
+
+def test_a_click_ray_picks_the_first_box_it_hits() -> None:
+    from app.scene import ray_pick
+
+    occ = np.zeros((5, 5), bool)
+    occ[2, 2] = True
+    g = Grid(occ, (0, 0), (4, 4))
+    x, y = g.world(np.array([[2, 2]]))[0]
+    assert ray_pick(g, np.array([x, y, 10.0]), np.array([0.0, 0.0, -1.0])) == (2, 2)  # straight down onto the box
+    # A ray aimed at the free cell just behind the obstacle (row 1, seen from the south, low) hits the box's side first.
+    bx, by = g.world(np.array([[1, 2]]))[0]
+    origin = np.array([bx, by - 3.0, OBSTACLE_HEIGHT * 0.5])
+    target = np.array([bx, by, TILE_HEIGHT])
+    assert ray_pick(g, origin, target - origin) == (2, 2)
+    # From above, the same free cell is hit directly.
+    assert ray_pick(g, np.array([bx, by, 10.0]), np.array([0.0, 0.0, -1.0])) == (1, 2)
+    assert ray_pick(g, np.array([x, y, 10.0]), np.array([0.0, 0.0, 1.0])) is None  # pointing away
+    assert ray_pick(g, np.array([np.nan, 0, 0]), np.array([0.0, 0.0, -1.0])) is None
+
+
+def test_path_colours_stand_out_on_every_viridis_colour_and_from_each_other() -> None:
+    from app.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB
+
+    def lab(rgb: np.ndarray) -> np.ndarray:
+        c = np.asarray(rgb, dtype=float) / 255
+        c = np.where(c > 0.04045, ((c + 0.055) / 1.055) ** 2.4, c / 12.92)
+        xyz = c @ np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]).T
+        xyz = xyz / np.array([0.9505, 1.0, 1.089])
+        f = np.where(xyz > 0.008856, np.cbrt(xyz), 7.787 * xyz + 16 / 116)
+        return np.stack([116 * f[..., 1] - 16, 500 * (f[..., 0] - f[..., 1]), 200 * (f[..., 1] - f[..., 2])], -1)
+
+    heat = lab(VIRIDIS_LUT)
+    lines = {"best": BEST_RGB, "iteration": ITERATION_RGB, "smoothed": SMOOTHED_RGB}
+    for name, rgb in lines.items():
+        closest = np.linalg.norm(heat - lab(np.array(rgb)), axis=1).min()
+        assert closest > 30, (name, closest)  # CIE76: ~2.3 is just noticeable; 30 is clearly another colour
+    names = list(lines)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            assert np.linalg.norm(lab(np.array(lines[a])) - lab(np.array(lines[b]))) > 40, (a, b)
+    assert np.linalg.norm(lab(np.array(OPTIMAL_RGB)) - lab(np.array(ITERATION_RGB))) > 40  # the dashed optimum
+
+
+def test_the_frame_budget_spreads_frames_once_the_room_is_busy() -> None:
+    from app.view import MAX_FPS, FrameBudget
+
+    budget = FrameBudget(share=0.5)
+    budget.record(1, 0.004)
+    assert budget.interval() == pytest.approx(1 / MAX_FPS)  # one busy browser: full rate
+    for who in range(30):
+        for _ in range(30):
+            budget.record(who, 0.004)
+    assert budget.interval() == pytest.approx(30 * 0.004 / 0.5, rel=0.05)  # 30 busy browsers: 0.24 s each
+
+
+def test_readout_names_the_chosen_algorithm_escapes_a_star_and_shows_q0_only_for_iaca() -> None:
+    from app.runs import Status
+
+    occ = np.zeros((4, 5), bool)
+    c = Controller(MapFile.from_grid(Grid(occ, (0, 0), (3, 4)), name="m"))
+    c.set_algorithm("optimal")
+    text = readout_markdown(c.view())
+    assert "Optimal &#40;A&#42;&#41;" in text and "A*" not in text  # the asterisk is not read as emphasis
+    c.set_algorithm("baca")
+    c.set_param("baca", "iterations", 3)
+    c.set_speed(math.inf)
+    c.start()
+    assert c.wait_idle(30)
+    view = c.view()
+    assert view.run.status is Status.DONE
+    text = readout_markdown(view)
+    assert "q0" not in text and "| rho |" in text
+    c.set_algorithm("iaca")
+    c.set_param("iaca", "iterations", 3)
+    c.start()
+    assert c.wait_idle(30)
+    assert "rho / q0" in readout_markdown(c.view())
+    c.close()
