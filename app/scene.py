@@ -44,13 +44,16 @@ HEAT_Z = 0.06
 FREE_RGB = np.array((214, 218, 224), dtype=np.uint8)
 OBSTACLE_RGB = np.array((62, 66, 78), dtype=np.uint8)
 
-# Line colours chosen to stand out on every viridis colour and from each other (tests/app/test_scene.py
-# checks their CIE76 distances): red, white, orange; the optimum is a dashed black line.
+# Line colours chosen to stand out on every viridis colour, on the plain tiles, and from each other
+# (tests/app/test_scene.py checks their CIE76 distances): red, white, orange; the optimum is a dashed
+# black line. On the plain tiles (heatmap off) this iteration's best is drawn dark instead of white.
 ITERATION_RGB = (255, 255, 255)
+ITERATION_PLAIN_RGB = (40, 40, 48)
 BEST_RGB = (230, 30, 40)
 OPTIMAL_RGB = (20, 20, 20)
 SMOOTHED_RGB = (255, 140, 0)
-COMPARE_RGB = {"baca": (255, 140, 0), "iaca": (230, 30, 40), "ga": (255, 255, 255)}
+COMPARE_RGB = {"baca": (255, 140, 0), "iaca": (230, 30, 40), "ga": (30, 90, 230)}
+"""Compare draws on the plain tiles (no heatmap)."""
 COMPARE_OFFSET = {"baca": (-0.14, 0.14), "iaca": (0.0, 0.0), "ga": (0.14, -0.14)}
 """Compare paths are shifted a little (cells), so paths that share cells stay visible side by side."""
 FLIGHT_RGB = (255, 200, 120)
@@ -236,6 +239,7 @@ class MapScene:
             "smoothed": self._line("/plan/smoothed", SMOOTHED_RGB, LINE_WIDTH["smoothed"]),
             "flight": self._line("/plan/flight", FLIGHT_RGB, LINE_WIDTH["flight"]),
         }
+        self._iteration_on_heat = True
         self.compare_lines = {name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"])
                               for name, rgb in COMPARE_RGB.items()}
         scene.on_click()(self._click)
@@ -340,6 +344,10 @@ class MapScene:
         r = grid.cell_size
         self._draw_tiles(run, options)
         self._draw_optimal(run, options)
+        on_heat = bool(self.heat.visible)
+        if on_heat != self._iteration_on_heat:
+            self.lines["iteration"].colors = np.array(ITERATION_RGB if on_heat else ITERATION_PLAIN_RGB, dtype=np.uint8)
+            self._iteration_on_heat = on_heat
         self._draw_single(run, r) if run.mode == "single" else self._draw_compare(run, r)
         show_smooth = run.mode == "single" and len(run.smoothed) >= 2
         self._show_line("smoothed", polyline_segments(run.smoothed, LINE_Z["smoothed"] * r) if show_smooth else None)

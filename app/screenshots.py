@@ -4,7 +4,8 @@
 drives it with Debian's Chromium (``/usr/bin/chromium``) through the
 ``playwright`` package (a test dependency; no browser is downloaded) and
 writes ``map_editing.png``, ``run_heatmap.png``, ``compare.png``,
-``optimal_search.png`` and ``flight.png`` into OUTDIR.
+``optimal_search.png``, ``flight.png`` and ``classroom.png`` (a student's
+browser following the presenter) into OUTDIR.
 """
 
 from __future__ import annotations
@@ -168,20 +169,56 @@ def optimal_search(app: Any, page: Any, out: Path) -> None:
 
 def flight(app: Any, page: Any, out: Path) -> None:
     """The UAV flying the smoothed IACA path, seen by the follow camera."""
-    app.ctrl.set_algorithm("iaca")
-    app.ctrl.set_speed(math.inf)
-    app.ctrl.start()
-    app.ctrl.wait_idle(60)
+    ctrl = app.ctrl
+    ctrl.set_algorithm("iaca")
+    ctrl.set_speed(math.inf)
+    ctrl.start()
+    ctrl.wait_idle(60)
     page.get_by_role("tab", name="Fly").click()
-    app.flight_panel.gui_follow.value = True
-    app.flight_panel.gui_speed.value = 5.0
-    app.flight_panel.gui_altitude.value = 2.0
+    page.get_by_text("Flies the smoothed path of", exact=False).wait_for(timeout=30_000)
+    page.get_by_text("Follow camera").click()
+    ctrl.flight.set_options(speed=5.0, altitude=2.0)
     page.get_by_role("button", name="Fly", exact=True).click()
-    path = app.flight._path
-    _wait(lambda: app.flight._distance >= 0.42 * path.length)
+    _wait(lambda: ctrl.flight.view().path is not None and ctrl.flight.view().playing)
+    length = ctrl.flight.view().path.length
+    _wait(lambda: ctrl.flight.view().distance >= 0.42 * length)
     page.get_by_role("button", name="Pause", exact=True).click()
     _settle(page)
     page.screenshot(path=str(out / "flight.png"))
+    page.get_by_text("Follow camera").click()
+
+
+def classroom(browser: Any, out: Path) -> None:
+    """A student's browser following the presenter's IACA run (private sessions, presenter broadcasting)."""
+    from app.server import start_app
+    from planner.mapfile import load_map
+
+    server, app = start_app(load_map("project_30x30_blocks"), host="127.0.0.1", port=0, sessions="private",
+                            presenter_port=0)
+    try:
+        assert app.presenter_server is not None
+        teacher = _open(browser, f"http://127.0.0.1:{app.presenter_server.get_port()}/")
+        _wait(lambda: any(k[0] for k in app.views))
+        presenter = next(v for k, v in app.views.items() if k[0])
+        student = _open(browser, f"http://127.0.0.1:{server.get_port()}/")
+        _wait(lambda: len(app.views) == 2)
+        presenter.own.set_speed(8.0)
+        presenter.own.set_param("iaca", "iterations", 400)
+        presenter.own.start()
+        teacher.get_by_text("Broadcast to every browser").click()
+        student.get_by_text("Following the presenter").wait_for(timeout=30_000)
+        student.get_by_role("tab", name="Plan").click()
+        _wait(lambda: len(presenter.own.view().run.best_so_far) >= 30)
+        _settle(student)
+        student.screenshot(path=str(out / "classroom.png"))
+        presenter.own.stop()
+        teacher.close()
+        student.close()
+    finally:
+        app.close()
+        server.stop()
+        if app.presenter_server is not None:
+            app.presenter_server.stop()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -210,6 +247,8 @@ def main(argv: list[str] | None = None) -> int:
             for shot in (map_editing, run_heatmap, compare, optimal_search, flight):
                 shot(app, page, args.outdir)
                 print(f"wrote {args.outdir / (shot.__name__ + '.png')}", flush=True)
+            classroom(browser, args.outdir)
+            print(f"wrote {args.outdir / 'classroom.png'}", flush=True)
             browser.close()
     finally:
         app.close()

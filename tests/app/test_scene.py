@@ -251,6 +251,13 @@ def test_path_colours_stand_out_on_every_viridis_colour_and_from_each_other() ->
         for b in names[i + 1:]:
             assert np.linalg.norm(lab(np.array(lines[a])) - lab(np.array(lines[b]))) > 40, (a, b)
     assert np.linalg.norm(lab(np.array(OPTIMAL_RGB)) - lab(np.array(ITERATION_RGB))) > 40  # the dashed optimum
+    from app.scene import COMPARE_RGB, FREE_RGB, ITERATION_PLAIN_RGB
+
+    plain = lab(np.array(FREE_RGB))
+    for rgb in (*COMPARE_RGB.values(), ITERATION_PLAIN_RGB, BEST_RGB, SMOOTHED_RGB):  # on the plain tiles
+        assert np.linalg.norm(lab(np.array(rgb)) - plain) > 30, rgb
+    cmp = [lab(np.array(c)) for c in COMPARE_RGB.values()]
+    assert min(np.linalg.norm(a - b) for i, a in enumerate(cmp) for b in cmp[i + 1:]) > 40
 
 
 def test_the_frame_budget_spreads_frames_once_the_room_is_busy() -> None:
