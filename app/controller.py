@@ -142,45 +142,38 @@ class Controller:
         Returns:
             A function that unsubscribes it.
         """
-        with self._lock:
-            self._listeners.append(listener)
-
-        def unsubscribe() -> None:
-            with self._lock:
-                if listener in self._listeners:
-                    self._listeners.remove(listener)
-
-        return unsubscribe
+        return self._add(self._listeners, listener)
 
     def subscribe_events(self, listener: Callable[[str, str], None]) -> Callable[[], None]:
         """Call ``listener(title, body)`` for things every viewer must be told (a run stopped by an edit)."""
+        return self._add(self._event_listeners, listener)
+
+    def _add(self, listeners: list[Any], listener: Any) -> Callable[[], None]:
         with self._lock:
-            self._event_listeners.append(listener)
+            listeners.append(listener)
 
         def unsubscribe() -> None:
             with self._lock:
-                if listener in self._event_listeners:
-                    self._event_listeners.remove(listener)
+                if listener in listeners:
+                    listeners.remove(listener)
 
         return unsubscribe
 
-    def _notify(self) -> None:
+    def _call(self, listeners: list[Any], *args: str) -> None:
+        """Call every listener outside the lock; a broken one must not stop a run, an edit or the others."""
         with self._lock:
-            listeners = list(self._listeners)
-        for fn in listeners:
+            targets = list(listeners)
+        for fn in targets:
             try:
-                fn()
-            except Exception:  # noqa: BLE001 - a broken listener must not stop a run or an edit
+                fn(*args)
+            except Exception:  # noqa: BLE001
                 log.exception("a controller listener failed")
 
+    def _notify(self) -> None:
+        self._call(self._listeners)
+
     def _announce(self, title: str, body: str) -> None:
-        with self._lock:
-            listeners = list(self._event_listeners)
-        for fn in listeners:
-            try:
-                fn(title, body)
-            except Exception:  # noqa: BLE001 - see _notify
-                log.exception("a controller event listener failed")
+        self._call(self._event_listeners, title, body)
 
     def view(self) -> View:
         """A consistent, immutable picture of the whole state."""
