@@ -465,3 +465,26 @@ def test_a_colony_that_never_reaches_the_goal_says_what_to_try() -> None:
         message = c.view().run.message
         assert "no ant reached the goal" in message and ("backtrack" in message) is hinted
     c.close()
+
+
+def test_single_runs_and_compare_go_through_the_one_engine(monkeypatch: pytest.MonkeyPatch) -> None:
+    import app.runs
+    from planner.pipeline import plan as real_plan
+
+    calls: list[str] = []
+
+    def counting(grid, algorithm, *args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(algorithm)
+        return real_plan(grid, algorithm, *args, **kwargs)
+
+    monkeypatch.setattr(app.runs, "plan", counting)
+    c = Controller(small_map())
+    c.set_speed(math.inf)
+    for algo, key in (("baca", "iterations"), ("iaca", "iterations"), ("ga", "generations")):
+        c.set_param(algo, key, 3)
+    c.start()
+    assert c.wait_idle(30)
+    c.compare()
+    assert c.wait_idle(60)
+    assert calls == ["iaca", "baca", "iaca", "ga"]
+    c.close()

@@ -55,7 +55,7 @@ def connect(server: Any, app: Any, presenter: bool = False) -> tuple[SimClient, 
         assert time.monotonic() < deadline, "the server made no view for the client"
         time.sleep(0.02)
     view = app.views[max(set(app.views) - before, key=lambda k: k[1])]
-    client.wait_for_control("Algorithm")
+    client.wait_for_control("Follow camera")  # the last control of the panel: the whole GUI has arrived
     return client, view
 
 
@@ -170,3 +170,23 @@ def test_session_api_refuses_bad_values_and_stays_valid(calls: list[tuple[str, s
         assert v.speed > 0
     finally:
         c.close()
+
+
+def test_the_gui_controls_take_the_parameter_tables_ranges(served: Any) -> None:
+    from app.panels import ALGORITHM_LABELS
+    from planner.params import specs_for
+
+    server, app = served
+    client, _ = connect(server, app)
+    client.wait_for_control("Follow camera")  # the last control of the panel: the whole GUI has arrived
+    checked = 0
+    for algo in ("baca", "iaca", "ga"):
+        for s in specs_for(algo):
+            if s.kind == "choice":
+                continue
+            folder = f"{ALGORITHM_LABELS[algo]} parameters" if s.slider else f"More {ALGORITHM_LABELS[algo]} parameters"
+            c = client.find(s.label, folder=folder)
+            assert (c.props["min"], c.props["max"]) == (s.lo, s.hi), (algo, s.name)
+            checked += 1
+    assert checked >= 20
+    client.close()
