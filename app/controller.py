@@ -383,7 +383,7 @@ class Controller:
                     "params": {k: dict(v) for k, v in self._params.items()}, "seed": self._seed}
 
     def fork_from(self, other: Controller) -> None:
-        """Become a copy of ``other``'s map and parameters (its run is not copied)."""
+        """Become a copy of ``other``'s map, parameters and speed (its run is not copied: press Run)."""
         state = other.snapshot_state()
         m: MapState = state["map"]
         with self._lock:
@@ -394,6 +394,7 @@ class Controller:
                                  mapfile=m.mapfile, edited=m.edited)
             self.runner.clear()
             self.flight.set_path(None, m.grid.cell_size)
+        self.runner.set_speed(other.runner.speed)  # the pace the class just watched
         self._notify()
 
     # ----------------------------------------------------------- parameters

@@ -106,7 +106,9 @@ async def _guarded_handle_gui_updates(self: Any, client_id: Any, message: _messa
                 client.add_notification(label, f"refused: {reason}", color="red", auto_close_seconds=8.0,
                                         with_close_button=True)
                 if not getattr(impl, "is_button", False):
-                    handle.value = impl.value  # send the good value back to the browser that sent the bad one
+                    # Send the good value back to the browser that sent the bad one (the handle's setter would
+                    # skip it: the server's value did not change, but the browser shows what was typed).
+                    impl.gui_api._websock_interface.queue_message(_messages.GuiUpdateMessage(impl.uuid, {"value": impl.value}))
             return
         await _ORIGINAL(self, client_id, _messages.GuiUpdateMessage(message.uuid, {"value": value}))
     except Exception:  # noqa: BLE001 - nothing a browser sends may raise on viser's event loop

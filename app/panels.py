@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -70,9 +71,13 @@ def md(text: object, limit: int = 120) -> str:
     t = " ".join(str(text).replace("\u2060", "").split())
     if len(t) > limit:
         t = t[: limit - 1] + "…"
-    # U+2060 (word joiner, invisible) before ".", ":" and "@" keeps GFM from turning a URL or an e-mail
-    # address in the text into a link.
-    return "".join(("\u2060" if c in ".:@" else "") + (f"&#{ord(c)};" if c in _MD_SPECIAL else c) for c in t)
+    # GFM turns "www.", "http(s)://" and e-mail addresses in plain text into links: an invisible word joiner
+    # (U+2060) inside each of those keeps them text, and leaves every other character (numbers too) alone.
+    t = _AUTOLINK.sub(lambda m: m.group(0)[:-1] + "\u2060" + m.group(0)[-1], t)
+    return "".join(f"&#{ord(c)};" if c in _MD_SPECIAL else c for c in t)
+
+
+_AUTOLINK = re.compile(r"(?i)(?:www\.|https?:|ftp:|mailto:|\w@)")
 
 
 def plain(text: object, limit: int = 200) -> str:

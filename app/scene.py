@@ -58,6 +58,11 @@ COMPARE_OFFSET = {"baca": (-0.14, 0.14), "iaca": (0.0, 0.0), "ga": (0.14, -0.14)
 """Compare paths are shifted a little (cells), so paths that share cells stay visible side by side."""
 FLIGHT_RGB = (255, 200, 120)
 
+CASING_RGB = (25, 25, 30)
+CASING_EXTRA = 3.0
+"""Pixels by which a line's casing is wider than the line."""
+CASING_DROP = 0.01
+"""How far (cells) a casing lies below its line."""
 LINE_Z = {"iteration": 0.12, "optimal": 0.15, "best": 0.18, "smoothed": 0.22, "compare": 0.2}
 LINE_WIDTH = {"iteration": 2.5, "optimal": 2.0, "best": 4.5, "smoothed": 3.5, "flight": 2.0, "compare": 3.5}
 """Line widths in screen pixels, so paths stay readable on a 128x128 map as on a 20x20 one."""
@@ -239,6 +244,10 @@ class MapScene:
             "smoothed": self._line("/plan/smoothed", SMOOTHED_RGB, LINE_WIDTH["smoothed"]),
             "flight": self._line("/plan/flight", FLIGHT_RGB, LINE_WIDTH["flight"]),
         }
+        # A dark casing under the path lines (as maps draw roads), so they stand out on the brightest
+        # heat colours too; the casing is a little wider and a little lower than its line.
+        self.casings = {name: self._line(f"/plan/{name}_casing", CASING_RGB, LINE_WIDTH[name] + CASING_EXTRA)
+                        for name in ("iteration", "best", "smoothed")}
         self._iteration_on_heat = True
         self.compare_lines = {name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"])
                               for name, rgb in COMPARE_RGB.items()}
@@ -309,7 +318,7 @@ class MapScene:
     # ------------------------------------------------------------------ run
     def clear_run(self) -> None:
         """Hide every run overlay and show the plain tiles."""
-        for handle in (*self.lines.values(), *self.compare_lines.values()):
+        for handle in (*self.lines.values(), *self.compare_lines.values(), *self.casings.values()):
             handle.visible = False
         self._set_heat(None, lambda g: base_colors(g))
 
@@ -326,7 +335,15 @@ class MapScene:
         self.heat.visible = True
 
     def _show_line(self, name: str, segments: NDArray[np.float32] | None, handle: viser.LineSegmentsHandle | None = None) -> None:
+        casing = self.casings.get(name) if handle is None else None
         handle = handle or self.lines[name]
+        if casing is not None:
+            if segments is None or len(segments) == 0:
+                casing.visible = False
+            else:
+                drop = np.array([0.0, 0.0, CASING_DROP * (self.grid.cell_size if self.grid is not None else 1.0)], np.float32)
+                casing.points = segments - drop
+                casing.visible = True
         if segments is None or len(segments) == 0:
             handle.visible = False
             return

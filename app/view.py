@@ -123,6 +123,8 @@ class ClientView:
         self._drawn: dict[str, Any] = {}
         self._failed_at: object = None
         self._framed = False
+        self._own_camera: tuple[Any, Any, Any] | None = None
+        self._restore_camera: tuple[Any, Any, Any] | None = None
         self.frame_times: deque[float] = deque(maxlen=500)
         client.scene.set_up_direction("+z")
         # No environment map: it washes the tile colours out (and costs ~100 KB per client).
@@ -172,11 +174,20 @@ class ClientView:
         with self._lock:
             if ctrl is self._followed or ctrl is self.own:
                 return
+            starting = self._followed is None
             self._unsubscribe()
             self._followed = ctrl
             self._unsubscribe = self._watch(self.shown())
             self._drawn.clear()
-            self._framed = False
+            if starting:  # keep this browser's own view of its own map, to give it back afterwards
+                cam = self.client.camera
+                self._own_camera = (np.array(cam.position), np.array(cam.look_at), np.array(cam.up_direction))
+                self._framed = False
+            elif ctrl is None and self._own_camera is not None:
+                position, look_at, up = self._own_camera
+                self._own_camera = None
+                self._restore_camera = (position, look_at, up)
+                self._framed = True
         self.gui_banner.visible = ctrl is not None
         self.gui_fork.visible = ctrl is not None
         self.gui_unfollow.visible = ctrl is not None
@@ -332,7 +343,14 @@ class ClientView:
                 if self._drawn.get("flight") != (who, flight.version) or resized:
                     self._draw_flight(flight)
                     self._drawn["flight"] = (who, flight.version)
-            if resized or not self._framed:
+            if self._restore_camera is not None:
+                position, look_at, up = self._restore_camera
+                self._restore_camera = None
+                with self.client.atomic():
+                    self.client.camera.up_direction = up
+                    self.client.camera.position = position
+                    self.client.camera.look_at = look_at
+            elif resized or not self._framed:
                 self.scene.frame_camera(self.client)
                 self._framed = True
             elapsed = time.perf_counter() - t0

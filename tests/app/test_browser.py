@@ -349,6 +349,10 @@ def test_broadcast_reaches_every_browser_mid_run_fork_copies_and_the_end_restore
     b, c = open_page(), open_page()
     c.ctrl.toggle_obstacle((6, 2))  # C's own edit, to be found again after the broadcast
     c_map = c.ctrl.view().map
+    own_view = np.array([2.0, -6.0, 9.0])  # C looks at its map from its own angle
+    c.client.camera.position = own_view
+    c.client.camera.look_at = np.array([5.0, 4.0, 0.0])
+    wait_for(lambda: np.allclose(c.client.camera.position, own_view, atol=1e-3), what="C's own camera")
     teacher.ctrl.toggle_obstacle((1, 1))
     teacher.ctrl.set_speed(5.0)
     teacher.ctrl.set_param("iaca", "iterations", 1000)
@@ -375,6 +379,7 @@ def test_broadcast_reaches_every_browser_mid_run_fork_copies_and_the_end_restore
     teacher.page.get_by_text("Broadcast to every browser").click()  # end the broadcast
     wait_for(lambda: app.broadcaster is None and not c.view.following, what="the end of the broadcast")
     assert c.ctrl.view().map is c_map  # exactly as C left it
+    wait_for(lambda: np.allclose(c.client.camera.position, own_view, atol=1e-3), what="C's camera given back")
     c.page.get_by_text(f"{int(c_map.grid.occupancy.sum())} obstacles").first.wait_for(timeout=30_000)
     c.page.get_by_text("Following the presenter").wait_for(state="hidden", timeout=30_000)
     teacher.ctrl.stop()

@@ -190,3 +190,15 @@ def test_the_gui_controls_take_the_parameter_tables_ranges(served: Any) -> None:
             checked += 1
     assert checked >= 20
     client.close()
+
+
+def test_a_refused_value_is_sent_back_to_the_browser_that_typed_it(served: Any) -> None:
+    server, app = served
+    client, view = connect(server, app)
+    seed = client.find("Seed")
+    since = time.perf_counter()
+    client.send_update(seed.uuid, {"value": 1e20})  # a 21-digit number typed into Seed
+    client.wait_for(lambda c: any(m.data.get("uuid") == seed.uuid and m.data.get("updates", {}).get("value") == 0
+                                  for m in c.messages("GuiUpdateMessage", since=since)), timeout=10)
+    assert view.own.view().seed == 0
+    client.close()
