@@ -61,7 +61,7 @@ FLIGHT_RGB = (255, 200, 120)
 CASING_RGB = (25, 25, 30)
 CASING_EXTRA = 3.0
 """Pixels by which a line's casing is wider than the line."""
-CASING_DROP = 0.01
+CASING_DROP = 0.03
 """How far (cells) a casing lies below its line."""
 LINE_Z = {"iteration": 0.12, "optimal": 0.15, "best": 0.18, "smoothed": 0.22, "compare": 0.2}
 LINE_WIDTH = {"iteration": 2.5, "optimal": 2.0, "best": 4.5, "smoothed": 3.5, "flight": 2.0, "compare": 3.5}
@@ -237,6 +237,11 @@ class MapScene:
         self.heat = scene.add_image("/plan/heat", np.zeros((1, 1, 3), np.uint8), 1.0, 1.0, format="png",
                                     wxyz=(0.0, 1.0, 0.0, 0.0), cast_shadow=False, receive_shadow=False, visible=False)
         self._heat_key: object = None
+        # A dark casing under the path lines (as maps draw roads), so they stand out on the brightest
+        # heat colours too; the casing is a little wider and a little lower than its line, and added
+        # first, so the renderer draws it first.
+        self.casings = {name: self._line(f"/plan/{name}_casing", CASING_RGB, LINE_WIDTH[name] + CASING_EXTRA)
+                        for name in ("iteration", "best", "smoothed")}
         self.lines = {
             "iteration": self._line("/plan/iteration", ITERATION_RGB, LINE_WIDTH["iteration"]),
             "optimal": self._line("/plan/optimal", OPTIMAL_RGB, LINE_WIDTH["optimal"]),
@@ -244,10 +249,6 @@ class MapScene:
             "smoothed": self._line("/plan/smoothed", SMOOTHED_RGB, LINE_WIDTH["smoothed"]),
             "flight": self._line("/plan/flight", FLIGHT_RGB, LINE_WIDTH["flight"]),
         }
-        # A dark casing under the path lines (as maps draw roads), so they stand out on the brightest
-        # heat colours too; the casing is a little wider and a little lower than its line.
-        self.casings = {name: self._line(f"/plan/{name}_casing", CASING_RGB, LINE_WIDTH[name] + CASING_EXTRA)
-                        for name in ("iteration", "best", "smoothed")}
         self._iteration_on_heat = True
         self.compare_lines = {name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"])
                               for name, rgb in COMPARE_RGB.items()}

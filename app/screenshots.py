@@ -117,7 +117,10 @@ def map_editing(app: Any, page: Any, out: Path) -> None:
     page.get_by_text("Edit refused").wait_for(timeout=30_000)
     _settle(page)
     page.screenshot(path=str(out / "map_editing.png"))
-    page.locator(".mantine-Notification-root button").first.click()
+    try:  # the notification may close itself first
+        page.locator(".mantine-Notification-root button").first.click(timeout=3_000)
+    except Exception:  # noqa: BLE001
+        pass
     page.get_by_label("Click tool").click()
     page.get_by_role("option", name="Toggle obstacle", exact=True).click()
 
