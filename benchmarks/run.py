@@ -158,6 +158,12 @@ def main(argv: list[str] | None = None) -> int:
             sessions.main([])
         except Exception as exc:  # noqa: BLE001 - the figures above are printed already; say why this one is missing
             print(f"\n(sessions benchmark failed: {type(exc).__name__}: {exc})")
+        try:
+            from benchmarks import slow_client
+
+            slow_client.main([])
+        except Exception as exc:  # noqa: BLE001 - as above
+            print(f"\n(slow-client benchmark failed: {type(exc).__name__}: {exc})")
     print(f"\ntotal bench time {time.perf_counter() - t0:.0f} s")
     return 0
 
