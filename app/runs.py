@@ -198,6 +198,8 @@ class Runner:
         self._worker: threading.Thread | None = None  # the last worker, even after an edit cleared its run
         self._version = 0
         self._closed = False
+        self.runs_started = 0
+        """How many runs (single or Compare) this runner has started."""
 
     # ---------------------------------------------------------------- state
     @property
@@ -267,6 +269,7 @@ class Runner:
         self._run = run
         self._worker = run.thread
         self._version += 1
+        self.runs_started += 1
 
     def pause(self) -> None:
         with self._cond:

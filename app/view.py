@@ -299,7 +299,7 @@ class ClientView:
     def _frame_failed(self, exc: Exception) -> None:
         """Stop this browser's own run once, with one notification; log the first failure of each run only."""
         ctrl = self.shown()
-        key = (id(ctrl), ctrl.view().run.version if not ctrl.runner.active else "active")
+        key = (id(ctrl), ctrl.runner.runs_started)  # once per run (and once for the map between runs)
         if key == self._failed_at:
             return
         self._failed_at = key

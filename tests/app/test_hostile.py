@@ -202,3 +202,36 @@ def test_a_refused_value_is_sent_back_to_the_browser_that_typed_it(served: Any) 
                                   for m in c.messages("GuiUpdateMessage", since=since)), timeout=10)
     assert view.own.view().seed == 0
     client.close()
+
+
+def test_a_frame_that_fails_stops_that_browsers_run_once_and_no_one_elses(
+        served: Any, caplog: pytest.LogCaptureFixture) -> None:
+    from app.runs import Status
+
+    server, app = served
+    broken, view = connect(server, app)
+    other, other_view = connect(server, app)
+
+    def explode(*args: Any, **kwargs: Any) -> None:
+        raise RuntimeError("a drawing bug")
+
+    view.scene.draw_run = explode  # type: ignore[method-assign]
+    for v in (view, other_view):
+        v.own.set_speed(50.0)
+        v.own.set_param("iaca", "iterations", 200)
+    caplog.set_level(logging.ERROR)
+    broken.click("Planner", "Run")
+    other.click("Planner", "Run")
+    deadline = time.monotonic() + 20
+    while view.own.view().run.status is not Status.STOPPED:
+        assert time.monotonic() < deadline, view.own.view().run.status
+        time.sleep(0.02)
+    time.sleep(1.0)  # the run would have made many more frames by now
+    failed = [n for n in broken.notifications if n["title"] == "Display failed"]
+    assert len(failed) == 1  # one notification, not one per iteration
+    assert len([r for r in caplog.records if "drawing a frame" in r.getMessage()]) == 1
+    assert other_view.own.view().run.status is Status.RUNNING  # the other browser's run goes on
+    assert not [n for n in other.notifications if n["title"] == "Display failed"]
+    other_view.own.stop()
+    broken.close()
+    other.close()
