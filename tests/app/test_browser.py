@@ -450,15 +450,28 @@ def test_readouts_name_what_they_show(app: Any, open_page: Callable[..., Page]) 
     says whose path it flies."""
     p = open_page()
     p.tab("Plan")
+    axes = p.page.evaluate("""() => Object.values(window.__viserTestpoints?.uplots ?? {}).map(
+        (t) => t.chart.axes.map((a) => a.label ?? null))""")
+    assert ["iteration", "path length"] in axes  # the convergence chart's axes are titled
     p.choose("Algorithm", "BACA")
     p.page.get_by_text("Press Run to plan with BACA").wait_for(timeout=30_000)
     p.choose("Algorithm", "Optimal (A*)")
     p.page.get_by_text("Press Run to plan with Optimal (A*)").wait_for(timeout=30_000)  # not "Optimal (A)" in italics
+    p.ctrl.set_algorithm("iaca")
+    p.ctrl.set_param("iaca", "iterations", 5)
+    p.ctrl.set_speed(200.0)
+    p.ctrl.start()
+    assert p.ctrl.wait_idle(60)
+    smoothed = "() => window.__viserMutable.nodeRefFromName['/plan/smoothed']?.visible === true"
+    p.page.wait_for_function(smoothed, timeout=30_000)  # IACA's smoothed path is on the map
+    p.ctrl.set_algorithm("optimal")
     p.ctrl.set_speed(2.0)  # the frontier grows over 30 frames at 25 a second; a paused run shows each step
     p.ctrl.step()
     wait_for(lambda: p.ctrl.view().run.frontier is not None, what="the A* frontier")
     p.page.get_by_text("A* search:", exact=False).wait_for(timeout=30_000)
     assert p.page.get_by_text("finished", exact=False).count() == 0  # not "done" while it animates
+    p.wait_frames()
+    assert not p.page.evaluate(smoothed)  # no stale smoothed path from the previous run while A* searches
     p.ctrl.stop()
     p.ctrl.wait_idle(30)
     p.tab("Map")

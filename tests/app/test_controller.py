@@ -488,3 +488,23 @@ def test_single_runs_and_compare_go_through_the_one_engine(monkeypatch: pytest.M
     assert c.wait_idle(60)
     assert calls == ["iaca", "baca", "iaca", "ga"]
     c.close()
+
+
+def test_a_run_waiting_for_the_pool_says_queued_and_stops_while_queued() -> None:
+    from app.panels import readout_markdown
+    from planner.pool import ComputePool
+
+    pool = ComputePool(slots=1)
+    c = Controller(small_map(), pool=pool)
+    c.set_speed(math.inf)
+    with pool.slot():  # another session holds the only slot
+        c.start()
+        wait_for(lambda: c.view().run.queued >= 1)
+        view = c.view()
+        assert view.run.status is Status.QUEUED and "queued (1 ahead)" in readout_markdown(view)
+        c.stop()
+        assert c.wait_idle(10)  # it ended without ever getting the slot
+        assert c.view().run.status is Status.STOPPED and c.view().run.snapshot is None
+    c.start()  # with the slot free it runs
+    assert c.wait_idle(30) and c.view().run.status is Status.DONE
+    c.close()
