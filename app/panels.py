@@ -679,8 +679,27 @@ def compare_chart_data(run: RunView) -> tuple[NDArray[np.float64], ...]:
     return (np.arange(1, n + 1, dtype=np.float64), *cols, np.full(n, run.optimum))
 
 
-def compare_table_markdown(run: RunView | None) -> str:
-    """The columns of the paper's Table 4 plus the smoothed length."""
+def paper_compare_row(algorithm: str, map_name: str | None) -> str | None:
+    """The paper's Table 4 row of ``algorithm`` as a Compare-table row, on the classic 20x20 map only (else None)."""
+    from planner.experiments.paper import CLASSIC_20, paper_value
+
+    if map_name != CLASSIC_20:
+        return None
+    v = {m: paper_value(CLASSIC_20, algorithm, m) for m in ("length", "time", "cells", "iterations")}
+    if any(x is None for x in v.values()):
+        return None
+    return (f"| _paper {algorithm_label(algorithm)}_ | {v['length']:g} | {v['time']:g} s (MATLAB) | {v['cells']:.0f} | "
+            f"{v['iterations']:.0f} | not printed |")
+
+
+def compare_table_markdown(run: RunView | None, map_name: str | None = None) -> str:
+    """The columns of the paper's Table 4 plus the smoothed length.
+
+    ``map_name``: the bundled map the run is on (None for an edited or uploaded map); on the classic 20x20 map
+    (``classic_matlab_aco_20x20_G``) a row with the paper's Table 4 numbers follows each algorithm's row.
+    """
+    from planner.experiments.paper import CLASSIC_20, CLASSIC_20_ANY_ANGLE, paper_value
+
     head = "| | Length | ms | Cells | Conv. at | Smoothed |\n|---|---|---|---|---|---|\n"
     if run is None or run.mode != "compare":
         return head + "| _press Compare_ | | | | | |"
@@ -689,22 +708,34 @@ def compare_table_markdown(run: RunView | None) -> str:
         name = algorithm_label(e.algorithm)
         if not e.done:
             rows.append(f"| {name} | {'running' if len(e.best_so_far) else 'waiting'} | | | | |")
-            continue
-        rows.append(f"| {name} | {_fmt(e.length)} | {1000 * e.time_s:.1f} | {e.cells} | {e.found_at or '-'} | {_fmt(e.smoothed_length)} |")
+        else:
+            rows.append(f"| {name} | {_fmt(e.length)} | {1000 * e.time_s:.1f} | {e.cells} | {e.found_at or '-'} | "
+                        f"{_fmt(e.smoothed_length)} |")
+        paper = paper_compare_row(e.algorithm, map_name)
+        if paper:
+            rows.append(paper)
+    note = ""
+    if any(paper_compare_row(e.algorithm, map_name) for e in run.compare):
+        note = (" _paper_ rows: the paper's Table 4, whose times are MATLAB seconds on the authors' laptop (not "
+                f"comparable); its IACA length {paper_value(CLASSIC_20, 'iaca', 'length'):g} is below this map's "
+                f"any-angle bound {CLASSIC_20_ANY_ANGLE}, so it "
+                "is not a path length on this map.")
     return (head + "\n".join(rows) + f"\n\nOptimum (A\\*): {_fmt(run.optimum)}. Columns of the paper's Table 4: "
-            "path length, planner time, path cells, the iteration the best was first found; plus the smoothed length.")
+            "path length, planner time, path cells, the iteration the best was first found; plus the smoothed length."
+            + note)
 
 
-def update_compare_panel(panel: ComparePanel, run: RunView) -> None:
+def update_compare_panel(panel: ComparePanel, run: RunView, map_name: str | None = None) -> None:
+    """Redraw the Compare tab; ``map_name`` (None for an edited map) adds the paper's rows on its 20x20 map."""
     if run.mode == "compare":
         total = max([len(e.best_so_far) for e in run.compare] + [run.total])
         data = compare_chart_data(run)
         panel.gui_chart.scales = chart_scales(total, data[1:])
         panel.gui_chart.data = data
-        panel.gui_table.content = compare_table_markdown(run)
+        panel.gui_table.content = compare_table_markdown(run, map_name)
     elif run.mode is None:
         panel.gui_chart.data = empty_chart(len(COMPARE_SERIES))
-        panel.gui_table.content = compare_table_markdown(None)
+        panel.gui_table.content = compare_table_markdown(None, map_name)
 
 
 # ---------------------------------------------------------------- flight

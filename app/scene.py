@@ -192,7 +192,10 @@ def ray_pick(grid: Grid, origin: NDArray[np.floating], direction: NDArray[np.flo
 
 
 def world_to_cell(grid: Grid, x: float, y: float) -> tuple[int, int] | None:
-    """The ``(row, col)`` under world point ``(x, y)`` (the inverse of eq. (1)), or None off the map."""
+    """The ``(row, col)`` under world point ``(x, y)``, or None off the map.
+
+    The inverse of the cell centres of :mod:`planner.grid` (eq. (1) as corrected there).
+    """
     col = int(math.floor(x / grid.cell_size))
     row = int(math.floor(grid.rows - y / grid.cell_size))
     return (row, col) if grid.in_bounds((row, col)) else None

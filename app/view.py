@@ -338,7 +338,7 @@ class ClientView:
                         or resized):
                     self.scene.draw_run(view.run, options)
                     update_run_panel(self.run_panel, view)
-                    update_compare_panel(self.compare_panel, view.run)
+                    update_compare_panel(self.compare_panel, view.run, None if view.map.edited else view.map.name)
                     self._drawn["run"], self._drawn["options"] = (who, view.run.version), options
                 if self._drawn.get("flight") != (who, flight.version) or resized:
                     self._draw_flight(flight)

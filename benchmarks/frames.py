@@ -45,10 +45,26 @@ def bench_map(side: int) -> MapFile:
     raise RuntimeError("no reachable random map")  # pragma: no cover
 
 
+def quiet_viser() -> None:
+    """Keep viser's own console lines out of the benchmark's output, in this process.
+
+    viser 1.1 prints a boxed banner (its HTTP and websocket URLs) when a
+    ``ViserServer`` starts and "(viser) Server stopped" when it stops, with
+    ``rich.print`` on rich's global console, whatever ``verbose`` says
+    (``verbose=False`` only silences its per-connection lines; the server has
+    no other switch). Nothing of ours prints through rich, so making that
+    console quiet hides viser's lines and none of the benchmark's.
+    """
+    import rich
+
+    rich.get_console().quiet = True
+
+
 def measure(side: int, iterations: int, profile: bool = False) -> dict[str, float]:
     """One browser (a simulated websocket client) on a shared session; its view draws every frame by hand."""
     from benchmarks.wsclient import SimClient
 
+    quiet_viser()
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     app = App(server, bench_map(side), sessions="shared", drawer=False)
     ctrl = app.ctrl

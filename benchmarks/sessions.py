@@ -111,9 +111,11 @@ def serve(lifetime_s: float) -> int:
 
     logging.getLogger().addHandler(Count())
     from app.server import start_app
+    from benchmarks.frames import quiet_viser
     from planner.warmup import warm_up
 
     warmup_s = warm_up()
+    quiet_viser()  # this process's standard output is the benchmark's line protocol
     server, app = start_app(bench_map(), host="127.0.0.1", port=0, sessions="private")
     peaks = {"waiting": 0, "running": 0, "queued_ahead": 0}
     stop = threading.Event()

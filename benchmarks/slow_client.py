@@ -110,9 +110,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--window", type=float, default=8.0)
     args = p.parse_args(argv)
     from app.server import start_app
+    from benchmarks.frames import quiet_viser
     from planner.warmup import warm_up
 
     warm_up()
+    quiet_viser()
     server, app = start_app(bench_map(), host="127.0.0.1", port=0, sessions="private")
     normal: list[SimClient] = []
     slow: list[SlowClient] = []

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-from planner.algorithms import ALGORITHM_NAMES, make_config
+from planner.algorithms import ALGORITHM_NAMES, make_config, parameter_names
 from planner.grid import RULE_NAMES, UnreachableGoal
-from planner.mapfile import MAX_FILE_BYTES, MapError, load_map, movingai_to_mapfile
+from planner.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, MapError, load_map, movingai_to_mapfile
 from planner.params import PARAMS, ParamError, Spec, spec
 
 class CLIError(Exception):
@@ -150,22 +150,50 @@ def config_from_args(algorithm: str, args: argparse.Namespace) -> Any:
         if algorithm == "baca":
             params["rho"] = args.rho
         else:
+            if getattr(args, "rho0", None) not in (None, args.rho):
+                raise CLIError(f"--rho {args.rho} and --rho0 {args.rho0} disagree: give one")
+            if getattr(args, "rho_mode", None) == "adaptive":
+                raise CLIError(f"--rho {args.rho} is a fixed rho, so it contradicts --rho-mode adaptive: give one")
             params.update(rho_mode="fixed", rho0=args.rho)
-    if args.q0 is not None and args.q0 != "dynamic":
-        try:
-            q0 = spec("q0").check(float(args.q0))
-        except ValueError:
-            raise CLIError(f"--q0 must be 'dynamic' or a number in [0, 1], got {args.q0!r}") from None
-        params.update(q0_mode="fixed", q0=q0)
+    if args.q0 is not None:
+        mode = getattr(args, "q0_mode", None)
+        if args.q0 == "dynamic":
+            if mode == "fixed":
+                raise CLIError("--q0 dynamic contradicts --q0-mode fixed: give one")
+        else:
+            try:
+                q0 = spec("q0").check(float(args.q0))
+            except ValueError:
+                raise CLIError(f"--q0 must be 'dynamic' or a number in [0, 1], got {args.q0!r}") from None
+            if mode == "dynamic":
+                raise CLIError(f"--q0 {args.q0} is a fixed q0, so it contradicts --q0-mode dynamic: give one")
+            params.update(q0_mode="fixed", q0=q0)
     try:
         return make_config(algorithm, **params)
     except (ValueError, TypeError) as exc:
-        raise CLIError(str(exc)) from None
+        # The configs name their fields ("rho0 must be ..."); name the flag the user typed instead.
+        message = str(exc)
+        field, _, rest = message.partition(" ")
+        if rest and algorithm in ALGORITHM_NAMES and field in parameter_names(algorithm):
+            message = f"{_typed_flag(field, args)} {rest}"
+        raise CLIError(message) from None
+
+
+def _typed_flag(field: str, args: argparse.Namespace) -> str:
+    """The flag that set config field ``field``: the alias where one was given (``--rho`` for IACA's rho0)."""
+    if field in ("rho0", "rho_mode") and getattr(args, "rho", None) is not None:
+        return "--rho"
+    if field in ("q0", "q0_mode") and getattr(args, "q0", None) is not None:
+        return "--q0"
+    if field in ("iterations", "generations") and getattr(args, "iterations", None) is not None:
+        return "--iterations"
+    return "--" + field.replace("_", "-")
 
 
 def add_plan_parser(sub: Any) -> None:
     p = sub.add_parser("plan", help="plan a path on a map, headless", description="Plan a path on a map file or bundled map.")
-    p.add_argument("map", help="map file (.json or Moving AI .map) or bundled map name")
+    p.add_argument("map", nargs="?", default=DEFAULT_MAP,
+                   help=f"map file (.json or Moving AI .map) or bundled map name (default: {DEFAULT_MAP}, as for serve)")
     p.add_argument("--algorithm", "-a", choices=ALGORITHM_NAMES, default="iaca")
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the run's random generator (default 0)")
     p.add_argument("--rule", choices=RULE_NAMES, help="movement rule (default: the map's)")

@@ -5,9 +5,14 @@ Coordinate convention, used everywhere in the project:
 * A cell is ``(row, col)``; row 0 is the top row, col 0 the left column.
 * Its index is ``row * cols + col`` (the paper numbers cells from 1, left to
   right, top to bottom; we count from 0).
-* World coordinates of a cell centre follow eq. (1) of the paper:
-  ``x = (col + 0.5) * r`` and ``y = (rows - row - 0.5) * r`` with ``r`` the
-  cell size, so x grows with col and y grows upward.
+* World coordinates of a cell centre correct eq. (1) of the paper. As
+  printed, ``x_i = r mod(i, R) - 0.5`` and ``y_i = r (R + 0.5 - ceil(i/R)) - 0.5``
+  (cell number ``i`` from 1) are not the centre: with ``r = 1`` every y is
+  half a cell low and the last column, where ``mod(i, R) = 0``, gets
+  ``x = -0.5``; for other ``r`` its 0.5 is not scaled by ``r`` either. The
+  code uses the centre, ``x = (col + 0.5) * r`` and ``y = (rows - row - 0.5) * r``
+  with ``r`` the cell size (0-based row and col), so x grows with col and y
+  grows upward.
 
 Moves go to the 8 neighbours with length 1 or sqrt(2) (times ``r``). Which
 moves are legal depends on the movement rule:
@@ -161,7 +166,7 @@ class Grid:
         return np.stack([idx // self.cols, idx % self.cols], axis=-1).astype(np.int32)
 
     def world(self, cells: NDArray[np.integer]) -> NDArray[np.float64]:
-        """World (x, y) of cell centres by eq. (1).
+        """World (x, y) of cell centres: eq. (1) corrected (as printed it is half a cell off; see the module docstring).
 
         Args:
             cells: ``(n, 2)`` (row, col) pairs.

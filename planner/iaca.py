@@ -6,7 +6,10 @@ Three changes to BACA:
   ``eta_ij = xi / (d_ij + d_jE)**2`` with ``xi = exp(-5 iter / iter_max)``
   (``1 / iter_max`` at ``iter = iter_max``). ``xi`` multiplies every candidate
   of one step alike, so it changes neither the probabilities of eq. (2) nor
-  the argmax of eq. (6); it is applied faithfully anyway.
+  the argmax of eq. (6); it is applied faithfully anyway. ``eta_mode="goal"``
+  switches eq. (5) off: BACA's default heuristic ``1 / d_jE`` without ``xi``
+  (for the ablation; with ``q0`` fixed at 0 and ``rho`` fixed at 0.3 the run is
+  BACA's, bit for bit).
 * Pseudo-random transition, eq. (6): with ``q`` uniform in (0, 1), take the
   allowed move maximizing ``tau**alpha * eta**beta`` if ``q < q0``, else
   roulette by eq. (2). ``q0`` is dynamic by eq. (7),
@@ -27,7 +30,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.colony import ColonySetup, Schedule, colony_stream
+from planner.colony import ColonySetup, Schedule, colony_stream, goal_distance_eta
 from planner.grid import Grid
 from planner.params import default, validate_config
 from planner.stream import Snapshot
@@ -81,6 +84,7 @@ class IACAConfig:
     tau0: float = default("tau0")
     iterations: int = default("iterations")
     stuck: str = default("stuck")
+    eta_mode: str = default("eta_mode")
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad parameter (ranges: :data:`planner.params.PARAMS`)."""
@@ -90,14 +94,14 @@ class IACAConfig:
         return asdict(self)
 
     def schedule(self) -> list[Schedule]:
-        """The (rho, q0, xi) of every iteration, 1..iterations."""
+        """The (rho, q0, xi) of every iteration, 1..iterations (xi nan, i.e. not applied, when eq. 5 is off)."""
         n = self.iterations
         rhos = rho_schedule(self.rho0, n) if self.rho_mode == "adaptive" else [self.rho0] * n
         return [
             Schedule(
                 rho=rhos[it - 1],
                 q0=q0_dynamic(it) if self.q0_mode == "dynamic" else self.q0,
-                xi=xi_factor(it, n),
+                xi=xi_factor(it, n) if self.eta_mode == "eq5" else math.nan,
             )
             for it in range(1, n + 1)
         ]
@@ -113,6 +117,7 @@ def iaca(grid: Grid, config: IACAConfig, rng: np.random.Generator) -> Iterator[S
     plan = config.schedule()
     setup = ColonySetup(
         n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
-        iterations=config.iterations, stuck=config.stuck, eta=iaca_eta(grid), schedule=lambda it: plan[it - 1],
+        iterations=config.iterations, stuck=config.stuck,
+        eta=iaca_eta(grid) if config.eta_mode == "eq5" else goal_distance_eta(grid), schedule=lambda it: plan[it - 1],
     )
     return colony_stream(grid, setup, rng)

@@ -144,6 +144,8 @@ PARAMS: tuple[Spec, ...] = (
          help="initial pheromone on every move (the classic code's 8)"),
     Spec("heuristic", "heuristic", "choice", "goal", choices=("goal", "step"), algorithms=("baca",),
          help="BACA: goal = 1/d_jE (the classic code); step = 1/d_ij (eq. 3 as printed)"),
+    Spec("eta_mode", "heuristic (eq. 5)", "choice", "eq5", choices=("eq5", "goal"), algorithms=("iaca",),
+         help="IACA: eq5 = xi / (d_ij + d_jE)^2 of eq. (5); goal = BACA's 1/d_jE without xi (eq. 5 off)"),
     Spec("stuck", "stuck ants", "choice", "die", choices=("die", "backtrack"), algorithms=COLONY,
          help="an ant with no free unvisited neighbour dies, or backtracks"),
     Spec("population", "Population", "int", 50, 1, 5000, 1, algorithms=("ga",), slider=True,

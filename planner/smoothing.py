@@ -1,6 +1,7 @@
 """Collision-free cubic B-spline smoothing of a grid path (paper section 4.4).
 
-The path's cell centres (world coordinates by eq. 1) are the control points
+The path's cell centres (world coordinates by eq. 1 as corrected in
+:mod:`planner.grid`: the printed one is half a cell off) are the control points
 of a uniform cubic B-spline (eqs. 9, 10, 12): segment i is
 ``P(t) = sum_k F_k(t) P_{i+k}``, ``t in [0, 1]``, with the basis of eq. (11)
 (typo corrected, see :func:`bspline_basis`). The first and last control points

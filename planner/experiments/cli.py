@@ -33,9 +33,12 @@ def _executor_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_bench(sub: Any) -> None:
-    p = sub.add_parser("bench", help="run the paper's experiments (Tables 4/5, or Table 3 with --functions)",
+    p = sub.add_parser("bench", help="run the paper's experiments (Tables 4/5, Table 3 with --functions, "
+                                     "an ablation of IACA with --ablation)",
                        description="Run every (map, algorithm, seed) with the paper's parameters and write "
-                                   "runs.csv, summary.md, convergence.png and paths.png.")
+                                   "runs.csv, summary.md, convergence.png and paths.png; with --functions, Table 3; "
+                                   "with --ablation, IACA with each of its three changes on or off (8 variants) "
+                                   "beside BACA, written to ablation.md, ablation.csv and ablation_runs.csv.")
     p.add_argument("--maps", nargs="+", metavar="NAME|FILE", default=list(DEFAULT_BENCH_MAPS),
                    help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)})")
     p.add_argument("--algorithms", default=None,
@@ -47,7 +50,11 @@ def _add_bench(sub: Any) -> None:
                    help="iterations (GA: generations); default 100 on 20x20 maps, 300 on larger ones; "
                         "with --functions, ACO_R iterations (default 3000)")
     p.add_argument("--rule", help="movement rule for every map (default: each map's own)")
-    p.add_argument("--functions", action="store_true", help="run Table 3 (Sphere and Alpine, ACO_R) instead of the maps")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--functions", action="store_true", help="run Table 3 (Sphere and Alpine, ACO_R) instead of the maps")
+    mode.add_argument("--ablation", action="store_true",
+                      help="ablation of IACA on the maps: eq. (5), eqs. (6)-(7) and eq. (8) each on or off "
+                           "(off: BACA's heuristic 1/d_jE, q0 = 0, fixed rho = 0.3), beside BACA")
     p.add_argument("--dim", type=int, default=30, help="dimension of the test functions (default 30)")
     p.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder (default bench_out)")
     _executor_arguments(p)
@@ -88,6 +95,43 @@ def _add_results(sub: Any) -> None:
 
 
 # -------------------------------------------------------------- handlers
+def _require_bench_extra(args: argparse.Namespace) -> None:
+    """Refuse at once, before any run, when a module of the ``bench`` extra that the command imports is missing.
+
+    Every command needs matplotlib (figures) and tqdm (progress); ``--dask``
+    also needs dask.distributed (lddya, also in the extra, is only for ``make bench``).
+
+    Raises:
+        CLIError: one line with the install command.
+    """
+    import importlib.util
+
+    wanted = ["matplotlib", "tqdm"] + (["dask.distributed"] if getattr(args, "dask", None) else [])
+    missing = []
+    for name in wanted:
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):  # a missing parent package, or a module set to None
+            found = False
+        if not found:
+            missing.append(name)
+    if missing:
+        pip = Path(sys.executable).with_name("pip")
+        shown = _relative(pip) if pip.exists() else f"{_relative(Path(sys.executable))} -m pip"
+        root = Path(__file__).resolve().parents[2]
+        target = f"-e '{_relative(root)}[bench]'" if (root / "pyproject.toml").is_file() else "'uav-aco[bench]'"
+        raise CLIError(f"this command needs the bench extra ({', '.join(missing)} not installed): "
+                       f"{shown} install {target}")
+
+
+def _relative(path: Path) -> str:
+    """``path`` relative to the working directory when it lies below it (``.`` for the directory itself)."""
+    try:
+        return str(path.absolute().relative_to(Path.cwd().absolute()))
+    except ValueError:
+        return str(path)
+
+
 def _check_counts(args: argparse.Namespace) -> None:
     for name in ("runs", "iterations", "workers", "sweep_runs", "function_iterations", "dim"):
         value = getattr(args, name, None)
@@ -118,12 +162,22 @@ def _load_maps(refs: list[str], rule: str | None) -> list[Any]:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    _require_bench_extra(args)  # before anything runs
     from planner.experiments.acor import VARIANTS
     from planner.experiments.bench import PATH_ALGORITHMS, run_bench, run_functions
 
     _check_counts(args)
     opts = dict(workers=args.workers, dask=args.dask, progress=not args.no_progress)
-    if args.functions:
+    if args.ablation:
+        from planner.experiments.ablation import run_ablation
+
+        if args.algorithms is not None:
+            raise CLIError("--algorithms does not apply to --ablation (it runs BACA and the 8 IACA variants)")
+        maps = _load_maps(args.maps, args.rule)
+        ao = run_ablation(maps, args.runs, args.seed, args.out, iterations=args.iterations, **opts)  # type: ignore[arg-type]
+        print(ao.files[2].read_text())
+        files = ao.files
+    elif args.functions:
         variants = _split(args.algorithms or ",".join(VARIANTS), tuple(VARIANTS), FUNCTION_ALIASES)
         fo = run_functions(["sphere", "alpine"], variants, args.runs, args.seed, args.out,
                            iterations=args.iterations, dim=args.dim, **opts)  # type: ignore[arg-type]
@@ -140,6 +194,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    _require_bench_extra(args)  # before anything runs
     from planner.experiments.sweep import parse_values, run_sweep, sweep_markdown, sweepable_actions
 
     _check_counts(args)
@@ -166,6 +221,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_results(args: argparse.Namespace) -> int:
+    _require_bench_extra(args)  # before anything runs
     from planner.experiments.results import ResultsSetup, generate_results
 
     _check_counts(args)

@@ -4,8 +4,9 @@ The tables follow the paper: Tables 4 and 5 (per map: length of the path,
 time consuming, number of path grids, number of convergent iterations, here
 as mean, best, worst and standard deviation over the runs, plus the smoothed
 length) and Table 3 (average, worst and best of each test function). The
-paper's own values stand beside ours where the project's issues quote them
-(:mod:`planner.experiments.paper`); everything else reads "n/a".
+paper's own values (:mod:`planner.experiments.paper`, every cell of its
+tables) stand beside ours on the maps it has a table for; a cell the paper
+does not print (the smoothed length) reads "not printed".
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from planner.experiments.paper import PAPER_MAPS, paper_table3, paper_value
+from planner.experiments.paper import (
+    CLAIM_NOTES, CLASSIC_20, PAPER_MAPS, TIME_NOTE, paper_change, paper_claim, paper_table3, paper_value, table_number,
+)
 from planner.experiments.runner import FunctionRecord, MapSpec, PathRecord
 from planner.experiments.stats import Stats, describe, hit_rate, mann_whitney_p, relative_change
 
@@ -36,13 +39,20 @@ def label(algorithm: str) -> str:
     return LABELS.get(algorithm, algorithm)
 
 
+NOT_PRINTED = "not printed"
+"""What a paper column shows where the paper prints no such figure (never one it does print)."""
+
+
 def fmt(value: float | None, spec: str) -> str:
-    """Format a number; None is 'n/a' (not quoted by the paper), nan is '-'."""
-    if value is None:
-        return "n/a"
-    if not math.isfinite(value):
+    """Format a number; nan (or None) is '-'."""
+    if value is None or not math.isfinite(value):
         return "-"
     return format(value, spec)
+
+
+def paper_fmt(value: float | None, spec: str) -> str:
+    """Format one of the paper's numbers; None (the paper prints none there) is :data:`NOT_PRINTED`."""
+    return NOT_PRINTED if value is None else format(value, spec)
 
 
 # ------------------------------------------------------------------ CSV
@@ -99,7 +109,8 @@ def map_table(spec: MapSpec, records: Sequence[PathRecord]) -> str:
     """Markdown: the Table 4/5 columns of one map, ours beside the paper's."""
     groups = by_algorithm(records, spec.name)
     show_paper = spec.name in PAPER_MAPS
-    head = "| algorithm | metric | mean | best | worst | std |" + (" paper |" if show_paper else "")
+    head = "| algorithm | metric | mean | best | worst | std |" + (
+        f" paper (Table {table_number(spec.name)}) |" if show_paper else "")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for alg, runs in groups.items():
         for i, (key, (name, _, f_mean, f_ext)) in enumerate(METRICS.items()):
@@ -107,7 +118,7 @@ def map_table(spec: MapSpec, records: Sequence[PathRecord]) -> str:
             row = f"| {label(alg) if i == 0 else ''} | {name} | {fmt(s.mean, f_mean)} | {fmt(s.best, f_ext)} | " \
                   f"{fmt(s.worst, f_ext)} | {fmt(s.std, f_mean)} |"
             if show_paper:
-                row += f" {fmt(paper_value(spec.name, alg, key), 'g')} |"
+                row += f" {paper_fmt(paper_value(spec.name, alg, key), 'g')} |"
             lines.append(row)
     return "\n".join(lines)
 
@@ -146,8 +157,8 @@ def comparison_table(spec: MapSpec, records: Sequence[PathRecord], target: str =
         return ""
     bases = [a for a in groups if a != target]
     head = "| metric |" + "".join(f" {label(target)} vs {label(b)}: change of mean | p (Mann-Whitney) |" for b in bases)
-    paper_cols = [b for b in bases if spec.name in PAPER_MAPS]
-    head += "".join(f" paper, {label(target)} vs {label(b)} |" for b in paper_cols)
+    paper_cols = [b for b in bases if spec.name in PAPER_MAPS and paper_value(spec.name, b, "length") is not None]
+    head += "".join(f" paper (Table {table_number(spec.name)}; its text), {label(target)} vs {label(b)} |" for b in paper_cols)
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for key, (name, getter, _, _) in METRICS.items():
         mine = [getter(r) for r in groups[target]]
@@ -157,10 +168,76 @@ def comparison_table(spec: MapSpec, records: Sequence[PathRecord], target: str =
             change = relative_change(_mean(mine), _mean(theirs))
             row += f" {fmt(change, '+.2f')}% | {fmt(mann_whitney_p(mine, theirs), '.3g')} |"
         for b in paper_cols:
-            pa, pb = paper_value(spec.name, target, key), paper_value(spec.name, b, key)
-            row += f" {fmt(relative_change(pa, pb), '+.2f') + '%' if pa is not None and pb is not None else 'n/a'} |"
+            row += f" {paper_change_text(spec.name, target, b, key)} |"
         lines.append(row)
     return "\n".join(lines)
+
+
+def our_changes(records: Sequence[PathRecord], target: str = "iaca") -> dict[tuple[str, str, str], float]:
+    """(map, baseline, metric) -> our change of ``target``'s mean against the baseline's, in percent, for every
+    claim of the paper's text (:data:`planner.experiments.paper.CLAIMS`) whose map and algorithms we ran."""
+    from planner.experiments.paper import CLAIMS
+
+    out = {}
+    for (map_name, base, metric) in CLAIMS:
+        groups = by_algorithm(records, map_name)
+        if target in groups and base in groups:
+            getter = METRICS[metric][1]
+            out[(map_name, base, metric)] = relative_change(_mean([getter(r) for r in groups[target]]),
+                                                            _mean([getter(r) for r in groups[base]]))
+    return out
+
+
+def paper_change_text(map_name: str, target: str, baseline: str, metric: str) -> str:
+    """The paper's change of ``target`` against ``baseline`` from its table's cells, and its text's claim if any."""
+    change = paper_change(map_name, target, baseline, metric)
+    if change is None:
+        return NOT_PRINTED
+    claim = paper_claim(map_name, baseline, metric)
+    return f"{change:+.2f}%" + (f" (text: {claim:+.1f}%)" if claim is not None else "")
+
+
+def paper_note(spec: MapSpec) -> str:
+    """What the paper column of ``spec``'s tables is, and what it cannot be."""
+    if spec.name not in PAPER_MAPS:
+        return ""
+    text = f"The paper column is {PAPER_MAPS[spec.name]}. {TIME_NOTE}"
+    if spec.name == CLASSIC_20:
+        from planner.experiments.anyangle import any_angle_length
+
+        grid = spec.grid()
+        bound, fewest = any_angle_length(grid), fewest_cells(grid)
+        for a in ("baca", "ga", "iaca"):
+            v, c = paper_value(spec.name, a, "length"), paper_value(spec.name, a, "cells")
+            wrong = []
+            if v is not None and v < bound:
+                wrong.append(f"its length {v:g} is below this map's any-angle bound, {bound:.4f} (the shortest "
+                             "collision-free curve between the centres of S and E: no path on this map is shorter)")
+            if c is not None and c < fewest:
+                wrong.append(f"its {c:.0f} path cells are fewer than any S-E path of this map has ({fewest})")
+            if wrong:
+                text += (f" The paper's {label(a)} row is not a path on this map: " + "; ".join(wrong) + ".")
+    text += (" " + CLAIM_NOTES[spec.name]) if spec.name in CLAIM_NOTES else ""
+    text += f" \"{NOT_PRINTED}\": the paper prints no such figure."
+    return text
+
+
+def fewest_cells(grid: Any) -> int:
+    """The fewest cells (S and E included) of any S-E path under the grid's movement rule (0 if none)."""
+    from collections import deque
+
+    nbr = grid.tables.neighbors
+    depth = {grid.start_index: 1}
+    queue = deque([grid.start_index])
+    while queue:
+        c = queue.popleft()
+        if c == grid.goal_index:
+            return depth[c]
+        for n in map(int, nbr[c]):
+            if n >= 0 and n not in depth:
+                depth[n] = depth[c] + 1
+                queue.append(n)
+    return 0
 
 
 def summary_markdown(maps: Sequence[MapSpec], records: Sequence[PathRecord], header: str = "") -> str:
@@ -175,12 +252,14 @@ def summary_markdown(maps: Sequence[MapSpec], records: Sequence[PathRecord], hea
         parts.append(f"## {spec.name} ({spec.rows}x{spec.cols}, rule `{spec.rule}`, "
                      f"{'/'.join(map(str, iters))} iterations, {n_runs} runs per algorithm)")
         if spec.name in PAPER_MAPS:
-            parts.append(f"The paper column: {PAPER_MAPS[spec.name]}. \"n/a\": not quoted in the project's sources.")
+            parts.append(paper_note(spec))
         parts += [map_table(spec, runs), map_notes(spec, runs)]
         comp = comparison_table(spec, runs)
         if comp:
             parts += ["Relative change of IACA's mean against each baseline (negative: IACA lower), "
-                      "and the two-sided Mann-Whitney U p-value of the two samples:", comp]
+                      "and the two-sided Mann-Whitney U p-value of the two samples"
+                      + ("; beside them the paper's change, from its table's cells, and the percentage its text "
+                         "claims" if spec.name in PAPER_MAPS else "") + ":", comp]
     return "\n\n".join(parts) + "\n"
 
 
@@ -202,7 +281,7 @@ def table3_markdown(records: Sequence[FunctionRecord], analogue: dict[str, str] 
         s = describe(r.best_value for r in runs)
         paper_alg = analogue.get(variant)
         paper = [paper_table3(function, paper_alg, k) if paper_alg else None for k in ("mean", "worst", "best")]
-        paper_txt = [fmt(p, ".3g") if paper_alg else "" for p in paper]
+        paper_txt = [paper_fmt(p, ".3g") if paper_alg else "" for p in paper]
         name = variant + (f" ({label(paper_alg)} analogue)" if paper_alg else "")
         lines.append(f"| {function} ({runs[0].dim}-D) | {name} | {len(runs)} | {fmt(s.mean, '.3e')} | "
                      f"{fmt(s.worst, '.3e')} | {fmt(s.best, '.3e')} | {fmt(s.std, '.2e')} | " + " | ".join(paper_txt) + " |")

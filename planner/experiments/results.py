@@ -1,11 +1,12 @@
 """``uav-aco results`` (``make results``): rerun every experiment and rewrite ``docs/RESULTS.md`` from scratch.
 
-Four steps, each equivalent to one command printed in the report: the grid
-bench (Tables 4 and 5), the test functions (Table 3) and two IACA sweeps on
-the classic map (alpha x beta x ants; q0 x rho0). Their outputs go to
-``docs/results/{bench,functions,sweep,sweep_q0}`` (deleted first), and ``docs/RESULTS.md`` is written with the tables, figures,
-exact optima, the machine, the time each step took and a discussion whose
-numbers all come from this run.
+Five steps, each equivalent to one command printed in the report: the grid
+bench (Tables 4 and 5), the ablation of IACA (its three changes on and off,
+beside BACA), the test functions (Table 3) and two IACA sweeps on the classic
+map (alpha x beta x ants; q0 x rho0). Their outputs go to
+``docs/results/{bench,ablation,functions,sweep,sweep_q0}`` (deleted first), and ``docs/RESULTS.md`` is written with
+the tables (every number of the paper's Tables 1-5 beside ours), figures, exact optima, the machine, the time each
+step took and a discussion whose numbers all come from this run.
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from planner.experiments.ablation import AblationOutput, ablation_markdown, run_ablation
 from planner.experiments.bench import TABLE3_ANALOGUE, BenchOutput, FunctionsOutput, run_bench, run_functions
 from planner.experiments.discussion import discussion
-from planner.experiments.paper import CLASSIC_20, MAP_30
+from planner.experiments.paper import CLASSIC_20, MAP_30, RHO0, TABLE1, TABLE2, paper_change, printed_tables_markdown
 from planner.experiments.runner import MapSpec
 from planner.experiments.sweep import SweepOutput, run_sweep, sweep_markdown
 
@@ -85,6 +87,8 @@ def _commands(setup: ResultsSetup, docs: Path) -> dict[str, str]:
     return {
         "bench": f"uav-aco bench --maps {CLASSIC_20} {MAP_30} --algorithms baca,iaca,ga --runs {setup.runs} "
                  f"--seed {setup.seed}{it} --out {out / 'bench'}",
+        "ablation": f"uav-aco bench --ablation --maps {CLASSIC_20} {MAP_30} --runs {setup.runs} "
+                    f"--seed {setup.seed}{it} --out {out / 'ablation'}",
         "functions": f"uav-aco bench --functions --algorithms {','.join(FUNCTION_VARIANTS)} --runs {setup.runs} "
                      f"--seed {setup.seed} --iterations {setup.function_iterations} --out {out / 'functions'}",
         **sweeps,
@@ -95,7 +99,7 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     """Run the three steps and write ``docs/RESULTS.md``. Returns its path and the seconds it all took."""
     t_start = time.perf_counter()
     out = docs / "results"
-    for sub in ("bench", "functions", *SWEEPS):
+    for sub in ("bench", "ablation", "functions", *SWEEPS):
         shutil.rmtree(out / sub, ignore_errors=True)
     opts = dict(workers=setup.workers, dask=setup.dask, progress=setup.progress)
     maps = [MapSpec.load(CLASSIC_20), MapSpec.load(MAP_30)]
@@ -103,6 +107,9 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     t = time.perf_counter()
     bench = run_bench(maps, ["baca", "iaca", "ga"], setup.runs, setup.seed, out / "bench", iterations=setup.iterations, **opts)  # type: ignore[arg-type]
     times["bench"] = time.perf_counter() - t
+    t = time.perf_counter()
+    ablation = run_ablation(maps, setup.runs, setup.seed, out / "ablation", iterations=setup.iterations, **opts)  # type: ignore[arg-type]
+    times["ablation"] = time.perf_counter() - t
     t = time.perf_counter()
     funcs = run_functions(["sphere", "alpine"], FUNCTION_VARIANTS, setup.runs, setup.seed, out / "functions",
                           iterations=setup.function_iterations, **opts)  # type: ignore[arg-type]
@@ -117,7 +124,7 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     refs = reference_lengths(maps)
     times["references"] = time.perf_counter() - t
     total = time.perf_counter() - t_start
-    text = render(docs, setup, bench, funcs, sweeps, refs, times, total)
+    text = render(docs, setup, bench, funcs, sweeps, refs, times, total, ablation)
     path = docs / "RESULTS.md"
     path.write_text(text)
     return path, time.perf_counter() - t_start
@@ -174,9 +181,10 @@ def _mmss(seconds: float) -> str:
 
 
 def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: FunctionsOutput, sweeps: dict[str, SweepOutput],
-           refs: dict[str, dict[str, float]], times: dict[str, float], total: float) -> str:
+           refs: dict[str, dict[str, float]], times: dict[str, float], total: float,
+           ablation: AblationOutput | None = None) -> str:
     """The whole RESULTS.md."""
-    from planner.experiments.report import parameters_line, summary_markdown, table3_markdown
+    from planner.experiments.report import our_changes, parameters_line, summary_markdown, table3_markdown
 
     cmds = _commands(setup, docs)
     now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
@@ -194,7 +202,14 @@ def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: Functions
         "`uav-aco plan MAP --algorithm ALG --seed SEED`.",
         "## Tables 4 and 5: path planning on the 20x20 and 30x30 maps",
         "Parameters (the paper's Tables 1 and 2; 100 iterations on 20x20, 300 on 30x30, section 5.2):\n\n"
-        + parameters_line(bench.records),
+        + parameters_line(bench.records)
+        + "\n\nThe paper's Table 1 (BACA and IACA): " + ", ".join(f"{k} = {v:g}" for k, v in TABLE1.items())
+        + f"; rho(0) = {RHO0:g} for IACA (Figure 2); no rho or tau0 for BACA. Table 2 (GA): "
+        + ", ".join(f"{k.replace('_', ' ')} = {v:g}" for k, v in TABLE2.items()) + ".",
+        "### The paper's Tables 4 and 5, as printed\n\n" + printed_tables_markdown(our_changes(bench.records))
+        + "\n\n" + PAPER_TABLES_NOTE.format(
+            bound=opt20["any_angle"], ga_length=paper_change(MAP_30, "iaca", "ga", "length"),
+            ga_time=-(paper_change(MAP_30, "iaca", "ga", "time") or 0.0)),
         _demote(summary_markdown(bench.maps, bench.records)),
         "### Reference lengths (not in the paper)\n\n" + reference_table(refs),
         "![convergence](results/bench/convergence.png)\n\n*Best-so-far length per iteration: mean over the runs "
@@ -202,6 +217,7 @@ def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: Functions
         "![paths](results/bench/paths.png)\n\n*Each algorithm's best run (solid) and its smoothed curve (dashed); "
         "dotted: an exact optimum (A*).*",
         "### Exact optima of every bundled map\n\n" + optima_table(),
+        *(ablation_section(ablation) if ablation else []),
         "## Table 3: continuous test functions (30-D, ACO_R)",
         TABLE3_NOTE.format(iters=funcs.records[0].parameters["iterations"], evals=funcs.records[0].evaluations,
                            runs=setup.runs),
@@ -213,9 +229,41 @@ def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: Functions
         "as BACA) or dynamic (eq. 7) and varies rho(0) of eq. (8).",
         *(sweep_section(name, so, opt20["grid"]) for name, so in sweeps.items()),
         "## Discussion",
-        discussion(bench, funcs, sweeps, refs),
+        discussion(bench, funcs, sweeps, refs, ablation),
     ]
     return "\n\n".join(p for p in parts if p) + "\n"
+
+
+PAPER_TABLES_NOTE = (
+    "Table 4's map is most likely our `classic_matlab_aco_20x20_G`, but its IACA row cannot be a path on it: 30.47 is "
+    "below that map's any-angle bound, {bound:.4f} (the shortest collision-free curve between the centres of S and E), "
+    "and 26 cells are fewer than any S-E path of that map has (30). Table 5's 30x30 map is unpublished: our "
+    "`project_30x30_blocks` is another map, so the paper's Table 5 stands beside our runs only as the paper's numbers. "
+    "The times are MATLAB 2017b seconds on the authors' laptop (Intel Core i7-8565U, Windows 10) and do not compare "
+    "with ours. The text's 30x30 comparison with GA does not follow from Table 5: its 13.8% is "
+    "(51.94 - 45.62) / 45.62, relative to IACA (relative to GA: {ga_length:+.1f}%), and Table 5 has IACA "
+    "{ga_time:.1f}% faster than GA, not 6.4% slower."
+)
+
+ABLATION_INTRO = (
+    "IACA changes BACA in three ways; each is switched on or off on its own (8 variants, {runs} runs each, the same "
+    "seeds as the bench above, every other parameter the paper's). A change that is off is replaced by BACA's own "
+    "choice: eq. (5) off is BACA's default heuristic eta_j = 1 / d_jE (the classic code's) instead of "
+    "xi / (d_ij + d_jE)^2, with no xi (`--eta-mode goal`; xi is common to every move of a step, so what eq. (5) "
+    "changes is the squared distance d_ij + d_jE); eqs. (6)-(7) off is q0 = 0, roulette only (`--q0 0`); eq. (8) off "
+    "is a fixed rho = 0.3, BACA's (`--rho 0.3`). The all-off variant `none` is thus BACA's configuration, and BACA's "
+    "own runs are its baseline. p: two-sided Mann-Whitney U against BACA's {runs} runs."
+)
+
+
+def ablation_section(ablation: AblationOutput) -> list[str]:
+    from planner.experiments.ablation import conclusions
+
+    runs = max((r.seed_index for r in ablation.records), default=-1) + 1
+    return ["## Ablation of IACA: what each of its three changes does",
+            ABLATION_INTRO.format(runs=runs),
+            ablation_markdown(ablation.maps, ablation.records, level=3),
+            "\n\n".join(conclusions(ablation.maps, ablation.records))]
 
 
 def sweep_section(name: str, so: SweepOutput, optimum: float) -> str:
@@ -232,8 +280,9 @@ TABLE3_NOTE = (
     "the probability q0 = 0.25 e^(1/iter) of sampling around the best archive solution instead of a "
     "roulette-chosen one (`acor+eq7`); eq. (8) becomes the schedule of ACO_R's spread factor xi, which plays "
     "the evaporation rate's role (`acor+eq8`: xi = rho(t), rho(0) = 0.8); `iacor` has both and stands for IACA. "
-    "Eq. (5) (the heuristic's dynamic factor) has no analogue, ACO_R having no heuristic. {runs} runs each; "
-    "\"n/a\": not quoted in the project's sources."
+    "Eq. (5) (the heuristic's dynamic factor) has no analogue, ACO_R having no heuristic. {runs} runs each. The paper "
+    "columns are its Table 3 (BACA and IACA, 20 runs each, 30-D; it states neither its method nor its budget); they "
+    "are blank for the variants the paper does not have."
 )
 
 

@@ -66,8 +66,10 @@ def test_results_regenerates_the_report(tmp_path):
                "--function-iterations", "3", "--workers", "1", "--no-progress"])
     assert rc == 0
     text = (docs / "RESULTS.md").read_text()
-    for heading in ("## Machine", "## Commands", "## Tables 4 and 5", "## Table 3", "## Parameter sensitivity", "## Discussion"):
+    for heading in ("## Machine", "## Commands", "## Tables 4 and 5", "### The paper's Tables 4 and 5, as printed",
+                    "## Ablation of IACA", "## Table 3", "## Parameter sensitivity", "## Discussion"):
         assert heading in text
+    assert "n/a" not in text and "bit for bit" in text and (docs / "results" / "ablation" / "ablation.csv").is_file()
     assert not (docs / "results" / "bench" / "stale.png").exists()
     import re
 

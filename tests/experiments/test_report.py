@@ -61,7 +61,7 @@ def test_table3_hand_checked():
             for i, v in enumerate([1e-3, 3e-3])]
     table = table3_markdown(recs, {"iacor": "iaca"})
     assert "| sphere (30-D) | iacor (IACA analogue) | 2 | 2.000e-03 | 3.000e-03 | 1.000e-03 |" in table
-    assert "| 7.64e-82 | n/a | n/a |" in table
+    assert "| 7.64e-82 | 6.49e-69 | 0 |" in table  # the paper's Table 3, every cell
 
 
 def test_figures_are_written(tmp_path):

@@ -19,7 +19,7 @@ def test_cell_index_and_world_coordinates_eq1() -> None:
     g = Grid(np.zeros((4, 5), bool), (0, 0), (3, 4), cell_size=2.0)
     assert g.index((2, 3)) == 2 * 5 + 3
     assert g.cell(13) == (2, 3)
-    # eq. (1): x = (col + 0.5) r, y = (rows - row - 0.5) r
+    # eq. (1) corrected (as printed it is half a cell off): x = (col + 0.5) r, y = (rows - row - 0.5) r
     xy = g.world(np.array([[0, 0], [3, 4], [2, 3]]))
     np.testing.assert_allclose(xy, [[1.0, 7.0], [9.0, 1.0], [7.0, 3.0]])
 
