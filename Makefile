@@ -8,7 +8,7 @@ PORT   ?= 8080
 MAP    ?=
 SESSIONS ?= private
 
-.PHONY: serve test bench results install chromium clean
+.PHONY: serve test bench results install chromium clean mutation
 
 $(VENV)/bin/python:
 	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "uav-aco needs Python 3.11+"'
@@ -38,6 +38,10 @@ serve: $(VENV)/.installed
 test: $(VENV)/.installed-test chromium
 	$(PY) -m mypy planner app
 	$(PY) -m pytest -n 2 --dist loadgroup -q
+
+# Mutation testing of the planner core: hand-written wrong equations must fail the tests (see tests/mutation/mutate.py).
+mutation: $(VENV)/.installed-test
+	$(PY) tests/mutation/mutate.py
 
 bench: $(VENV)/.installed-test
 	$(PY) -m benchmarks.run

@@ -55,7 +55,17 @@ def test_acor_stays_in_the_box_and_is_deterministic():
 
 
 def test_variants_differ_only_in_the_mapped_improvements():
+    # Each variant switches on exactly the improvements its name says, and nothing else differs from ACO_R:
+    # eq. (7) is q0_mode "dynamic" (ACO_R: "none"), eq. (8) is xi_mode "adaptive" (ACO_R: "fixed").
     base = VARIANTS["acor"].as_dict()
+    assert (base["q0_mode"], base["xi_mode"]) == ("none", "fixed")
+    expected = {
+        "acor": {},
+        "acor+eq7": {"q0_mode": "dynamic"},
+        "acor+eq8": {"xi_mode": "adaptive"},
+        "iacor": {"q0_mode": "dynamic", "xi_mode": "adaptive"},
+    }
+    assert set(VARIANTS) == set(expected)
     for name, cfg in VARIANTS.items():
-        diff = {k for k, v in cfg.as_dict().items() if base[k] != v}
-        assert diff <= {"q0_mode", "xi_mode"}, name
+        diff = {k: v for k, v in cfg.as_dict().items() if base[k] != v}
+        assert diff == expected[name], name

@@ -200,10 +200,32 @@ def test_evolution_improves_on_the_initial_population() -> None:
     assert snaps[-1].best_length >= grid.path_length([(i, i) for i in range(16)])  # never below the optimum
 
 
-def test_elapsed_time_is_counted_and_grows() -> None:
-    snaps = list(ga(open_grid(6, 6), GAConfig(generations=5), np.random.default_rng(0)))
-    times = [s.elapsed_s for s in snaps]
-    assert times[0] >= 0 and all(b >= a for a, b in pairwise(times))
+def test_elapsed_time_counts_the_planner_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    # A fake clock instead of real timing: setting up a run "takes" 0.5, each generation 1.0, and the
+    # consumer holds every snapshot for 100. elapsed_s is planner time only, so generation g reports
+    # 0.5 + g exactly (sums of halves are exact floats); counting the consumer too would add 100 per snapshot.
+    import planner.ga as ga_module
+
+    class Clock:
+        now = 0.0
+
+        def perf_counter(self) -> float:
+            return self.now
+
+    clock = Clock()
+    monkeypatch.setattr(ga_module, "time", clock)
+    state = ga_module._State
+    for name, cost in (("__init__", 0.5), ("seed", 1.0), ("breed", 1.0)):
+        def timed(self, *args, _real=getattr(state, name), _cost=cost):
+            clock.now += _cost
+            return _real(self, *args)
+
+        monkeypatch.setattr(state, name, timed)
+    times = []
+    for snap in ga(open_grid(6, 6), GAConfig(generations=5), np.random.default_rng(0)):
+        times.append(snap.elapsed_s)
+        clock.now += 100.0
+    assert times == [0.5 + g for g in range(1, 6)]
 
 
 def test_unreachable_goal_raises_at_once() -> None:

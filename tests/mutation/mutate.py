@@ -1,0 +1,516 @@
+"""Mutation testing of the planner core: would the tests notice a wrong equation?
+
+Run as ``.venv/bin/python tests/mutation/mutate.py`` (or ``make mutation``).
+
+Every mutant below is one hand-written change to one source file: an exact
+snippet of the original and its replacement. For each mutant the harness
+
+1. copies ``planner/``, ``static_maps/``, ``pyproject.toml`` and the planner
+   tests into a fresh temporary tree and applies the change there (the real
+   tree is never written);
+2. runs the tests chosen for the mutated file (``pytest -x -q``) in that tree,
+   with the tree first on ``PYTHONPATH`` and ``NUMBA_CACHE_DIR`` in a fresh
+   temporary folder, so numba compiles the mutated kernels from scratch and
+   never reads or writes the real cache (a small pytest plugin checks that
+   ``planner`` is imported from the copy);
+3. counts the mutant *killed* if the tests fail (or time out), *survived* if
+   they pass.
+
+Before any mutant runs, the harness checks that each mutant's original snippet
+occurs exactly once in its file (so a mutant cannot silently become a no-op
+when the code changes) and that the unmutated copy passes every test
+selection used. A mutant with a ``survives`` reason is expected to pass the
+tests (an equivalent mutant, or one that changes only what the code leaves
+unspecified); it is reported apart from the real survivors.
+
+Exit status: 0 if every mutant without a ``survives`` reason is killed, 1 if
+one survives, 2 if the setup is broken (a snippet not found exactly once, or
+the unmutated tree fails its tests).
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PYTHON = sys.executable
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One change: in ``file`` (relative to the repository root), ``original`` becomes ``replacement``."""
+
+    name: str
+    file: str
+    original: str
+    replacement: str
+    description: str
+    survives: str = ""  # why the tests are expected to pass anyway; empty: the tests must kill it
+
+
+# Tests run for a mutant of each file, fastest killers first (-x stops at the first failure).
+TESTS: dict[str, list[str]] = {
+    "planner/iaca.py": ["tests/planner/test_colony_equations.py", "tests/planner/test_colony.py"],
+    "planner/colony.py": ["tests/planner/test_colony_equations.py", "tests/planner/test_colony.py"],
+    "planner/baca.py": ["tests/planner/test_colony_equations.py", "tests/planner/test_colony.py"],
+    "planner/grid.py": [
+        "tests/planner/test_grid.py", "tests/planner/test_colony_equations.py", "tests/planner/test_colony.py",
+        "tests/planner/test_optimal.py",
+    ],
+    "planner/optimal.py": ["tests/planner/test_optimal.py"],
+    "planner/smoothing.py": ["tests/planner/test_smoothing_spline.py", "tests/planner/test_smoothing.py"],
+    "planner/ga.py": ["tests/planner/test_ga_rules.py", "tests/planner/test_ga.py"],
+}
+
+M = Mutant
+MUTANTS: list[Mutant] = [
+    # ------------------------------------------------------------ eq. (5), planner/iaca.py
+    M("eq5-dij-one", "planner/iaca.py",
+      "denom = (tables.step + d_je) ** 2", "denom = (1.0 + d_je) ** 2",
+      "eq. (5): d_ij taken as 1 for every move (a diagonal step costed like a straight one)"),
+    M("eq5-no-square", "planner/iaca.py",
+      "denom = (tables.step + d_je) ** 2", "denom = (tables.step + d_je)",
+      "eq. (5): eta = 1 / (d_ij + d_jE), the square dropped"),
+    M("eq5-dje-from-i", "planner/iaca.py",
+      "d_je = grid.goal_distance[np.maximum(tables.neighbors, 0)]", "d_je = grid.goal_distance[:, None]",
+      "eq. (5): d_jE measured from the current cell i instead of the candidate j"),
+    M("eq5-xi-rate", "planner/iaca.py",
+      "return math.exp(-5.0 * iteration / iter_max)", "return math.exp(-1.0 * iteration / iter_max)",
+      "eq. (5): xi = exp(-iter / iter_max), the factor 5 lost"),
+    M("eq5-xi-last", "planner/iaca.py",
+      "    if iteration == iter_max:\n        return 1.0 / iter_max\n", "",
+      "eq. (5): xi at iter = iter_max is exp(-5), not 1 / iter_max"),
+    # ------------------------------------------------------------ eq. (7)
+    M("eq7-formula-off-by-one", "planner/iaca.py",
+      "return 0.25 * math.exp(-1.0 / iteration) ** -1", "return 0.25 * math.exp(-1.0 / (iteration + 1)) ** -1",
+      "eq. (7): q0 computed for iteration t + 1"),
+    M("eq7-index-off-by-one", "planner/iaca.py",
+      'q0=q0_dynamic(it) if self.q0_mode == "dynamic"', 'q0=q0_dynamic(it + 1) if self.q0_mode == "dynamic"',
+      "eq. (7): the schedule gives iteration t the q0 of iteration t + 1"),
+    M("eq7-sign", "planner/iaca.py",
+      "return 0.25 * math.exp(-1.0 / iteration) ** -1", "return 0.25 * math.exp(-1.0 / iteration)",
+      "eq. (7): q0 = 0.25 e^(-1/iter), the outer power -1 dropped"),
+    M("q0-mode-ignored", "planner/iaca.py",
+      'q0=q0_dynamic(it) if self.q0_mode == "dynamic" else self.q0', "q0=q0_dynamic(it)",
+      "eq. (6): a fixed q0 is ignored, eq. (7) always used"),
+    # ------------------------------------------------------------ eq. (8)
+    M("eq8-factor", "planner/iaca.py",
+      "return iter_max / (iter_max + iteration) * 1.0 / math.exp(1.0 - rho)",
+      "return iter_max / (iter_max + iteration) * math.exp(1.0 - rho)",
+      "eq. (8): rho(t+1) multiplied by e^(1 - rho) instead of divided"),
+    M("eq8-iter-off-by-one", "planner/iaca.py",
+      "out.append(rho_next(out[-1], it, iter_max))", "out.append(rho_next(out[-1], it + 1, iter_max))",
+      "eq. (8): rho(t+1) computed with iter = t + 1"),
+    M("eq8-index-off-by-one", "planner/iaca.py",
+      "rho=rhos[it - 1],", "rho=rhos[min(it, n - 1)],",
+      "eq. (8): iteration t evaporates with rho(t) instead of rho(t - 1)"),
+    M("eq8-start", "planner/iaca.py",
+      "    out = [rho0]\n    for it in range(1, iter_max):",
+      "    out = [rho_next(rho0, 0, iter_max)]\n    for it in range(1, iter_max):",
+      "eq. (8): the first iteration uses rho(1), not rho(0) = 0.8"),
+    M("rho-mode-ignored", "planner/iaca.py",
+      'rhos = rho_schedule(self.rho0, n) if self.rho_mode == "adaptive" else [self.rho0] * n',
+      "rhos = rho_schedule(self.rho0, n)",
+      "eq. (8): a fixed rho is ignored, the adaptive schedule always used"),
+    # ------------------------------------------------------------ eqs. (2), (6), planner/colony.py
+    M("eq6-argmax-no-pheromone", "planner/colony.py",
+      "        if w > best_w:\n            best_w = w\n            best_k = k\n",
+      "        if eta_pow[cur, k] > best_w:\n            best_w = eta_pow[cur, k]\n            best_k = k\n",
+      "eq. (6): the best move maximizes eta**beta only, ignoring the pheromone"),
+    M("eq6-argmax-first", "planner/colony.py",
+      "        if w > best_w:\n", "        if best_w < 0.0:\n",
+      "eq. (6): the 'best' move is the first allowed one"),
+    M("eq6-q0-inverted", "planner/colony.py",
+      "if q0 > 0.0 and rng.random() < q0:", "if q0 > 0.0 and rng.random() > q0:",
+      "eq. (6): the best move taken with probability 1 - q0"),
+    M("eq2-no-alpha", "planner/colony.py",
+      "w = (t if alpha == 1.0 else t**alpha) * (eta_pow[cur, k] * eta_scale)",
+      "w = t * (eta_pow[cur, k] * eta_scale)",
+      "eq. (2): alpha dropped (tau**1)"),
+    M("eq2-alpha-times", "planner/colony.py",
+      "w = (t if alpha == 1.0 else t**alpha) * (eta_pow[cur, k] * eta_scale)",
+      "w = (t if alpha == 1.0 else t * alpha) * (eta_pow[cur, k] * eta_scale)",
+      "eq. (2): tau * alpha instead of tau**alpha"),
+    M("eq2-no-pheromone", "planner/colony.py",
+      "w = (t if alpha == 1.0 else t**alpha) * (eta_pow[cur, k] * eta_scale)",
+      "w = eta_pow[cur, k] * eta_scale",
+      "eq. (2): the roulette ignores the pheromone"),
+    M("eq2-no-beta", "planner/colony.py",
+      "eta_pow = setup.eta**setup.beta", "eta_pow = setup.eta",
+      "eq. (2): beta dropped (eta**1)"),
+    M("eq2-xi-on-alpha", "planner/colony.py",
+      "float(sch.xi**setup.beta) if math.isfinite(sch.xi)", "float(sch.xi**setup.alpha) if math.isfinite(sch.xi)",
+      "eq. (5)/(2): xi raised to alpha instead of beta",
+      survives="equivalent: xi**anything multiplies every weight of a step alike, so it cancels in eq. (2)'s "
+               "ratios and in eq. (6)'s argmax (README eq. (5) note), and snapshots report xi itself. Only if "
+               "every weight of a step underflowed to 0 (which needs beta of several tens late in a run) would "
+               "the uniform fallback see a difference"),
+    M("eq2-roulette-unscaled", "planner/colony.py",
+      "r = rng.random() * total", "r = rng.random()",
+      "eq. (2): the roulette draw not scaled by the total weight"),
+    M("eq2-roulette-last", "planner/colony.py",
+      "                if acc > r:\n                    break\n", "",
+      "eq. (2): the roulette always ends on the last allowed move"),
+    M("walk-visited-kept", "planner/colony.py",
+      "        for i in range(n_marked):\n            visited[marked[i]] = False\n", "",
+      "ants: the cells visited by one ant stay forbidden for the next ants"),
+    M("length-diagonal-one", "planner/colony.py",
+      "return (n - 1 - n_diag) + n_diag * SQRT2", "return (n - 1 - n_diag) + n_diag * 1.0",
+      "L_k: a diagonal step counted as length 1"),
+    # ------------------------------------------------------------ eq. (4)
+    M("eq4-one-way-back", "planner/colony.py",
+      "            tau[paths[a, i], 7 - k] += dep\n", "",
+      "eq. (4): pheromone deposited on the forward move only"),
+    M("eq4-one-way-forward", "planner/colony.py",
+      "            tau[prev, k] += dep\n", "",
+      "eq. (4): pheromone deposited on the backward move only"),
+    M("eq4-sign", "planner/colony.py",
+      "dep = q / lengths[a]", "dep = -q / lengths[a]",
+      "eq. (4): the deposit subtracted"),
+    M("eq4-no-length", "planner/colony.py",
+      "dep = q / lengths[a]", "dep = q",
+      "eq. (4): Q deposited, not Q / L_k"),
+    M("eq4-skip-first-move", "planner/colony.py",
+      "        for i in range(1, n):\n            k = dirs[a, i]",
+      "        for i in range(2, n):\n            k = dirs[a, i]",
+      "eq. (4): the first move of each path gets no deposit"),
+    M("eq4-evaporate-rho", "planner/colony.py",
+      "keep = 1.0 - rho", "keep = rho",
+      "eq. (4): tau <- rho tau (rho used as the persistence)"),
+    M("eq4-evaporate-after", "planner/colony.py",
+      "    keep = 1.0 - rho\n    n_cells = tau.shape[0]\n    for c in range(n_cells):\n        for k in range(8):\n"
+      "            tau[c, k] *= keep\n    for a in range(paths.shape[0]):",
+      "    keep = 1.0 - rho\n    n_cells = tau.shape[0]\n    for a in range(paths.shape[0]):",
+      "eq. (4): evaporation applied after the deposit (the new deposit evaporates too)"),
+    M("eq4-evaporate-partial", "planner/colony.py",
+      "    for c in range(n_cells):\n        for k in range(8):\n            tau[c, k] *= keep",
+      "    for c in range(n_cells - 1):\n        for k in range(8):\n            tau[c, k] *= keep",
+      "eq. (4): the last cell's moves never evaporate"),
+    M("best-so-far-worse", "planner/colony.py",
+      "if it_len < best_len - 1e-12:", "if it_len > best_len - 1e-12 or best_len == math.inf:",
+      "stream: best-so-far replaced by any longer iteration best"),
+    # ------------------------------------------------------------ BACA, planner/baca.py
+    M("baca-q0", "planner/baca.py",
+      "fixed = Schedule(rho=config.rho, q0=0.0, xi=math.nan)", "fixed = Schedule(rho=config.rho, q0=0.5, xi=math.nan)",
+      "BACA: pseudo-random best moves (eq. 6) leak into the basic algorithm"),
+    M("baca-heuristic-swapped", "planner/baca.py",
+      'eta = goal_distance_eta(grid) if config.heuristic == "goal" else step_eta(grid)',
+      'eta = step_eta(grid) if config.heuristic == "goal" else goal_distance_eta(grid)',
+      "BACA: the two heuristics swapped"),
+    # ------------------------------------------------------------ planner/grid.py
+    M("grid-diagonal-step-one", "planner/grid.py",
+      "STEP_UNIT: NDArray[np.float64] = np.where(DIAGONAL, SQRT2, 1.0)",
+      "STEP_UNIT: NDArray[np.float64] = np.where(DIAGONAL, 1.0, 1.0)",
+      "move tables: a diagonal step costed 1"),
+    M("grid-path-cost-diagonal-one", "planner/grid.py",
+      "return float(n_straight) + float(n_diagonal) * SQRT2", "return float(n_straight) + float(n_diagonal)",
+      "path_cost: a diagonal step costed 1"),
+    M("grid-no-corner-cut-side-a", "planner/grid.py",
+      "ok &= side_a_free & side_b_free", "ok &= side_a_free",
+      "no-corner-cut: only the (r + dr, c) side cell checked"),
+    M("grid-no-corner-cut-side-b", "planner/grid.py",
+      "ok &= side_a_free & side_b_free", "ok &= side_b_free",
+      "no-corner-cut: only the (r, c + dc) side cell checked"),
+    M("grid-no-squeeze-and", "planner/grid.py",
+      "ok &= side_a_free | side_b_free", "ok &= side_a_free & side_b_free",
+      "no-squeeze: behaves as no-corner-cut"),
+    M("grid-side-wrong-cell", "planner/grid.py",
+      "side_a_free = ~pad[1 + dr : 1 + dr + rows, 1 : 1 + cols]",
+      "side_a_free = ~pad[1 - dr : 1 - dr + rows, 1 : 1 + cols]",
+      "diagonal rules: side cell a looked up behind the cell instead of beside the move"),
+    M("grid-goal-distance-manhattan", "planner/grid.py",
+      "return np.hypot(r - self.goal[0], c - self.goal[1])",
+      "return np.abs(r - self.goal[0]) + np.abs(c - self.goal[1])",
+      "d_jE: Manhattan instead of Euclidean distance"),
+    M("grid-four-allows-diagonals", "planner/grid.py",
+      "            if rule is Rule.FOUR:\n                ok[:] = False\n            elif",
+      "            if rule is Rule.FOUR:\n                pass\n            elif",
+      "rule 4: diagonal moves allowed"),
+    # ------------------------------------------------------------ A*, planner/optimal.py
+    M("astar-h-manhattan", "planner/optimal.py",
+      "                a += max(dr, dc) - min(dr, dc)\n                b += min(dr, dc)\n",
+      "                a += dr + dc\n",
+      "A*: Manhattan heuristic on 8-connected grids (inadmissible)"),
+    M("astar-h-zero", "planner/optimal.py",
+      "            hf[i], hg[i] = a + b * _SQRT2, gv", "            hf[i], hg[i] = gv, gv",
+      "A*: heuristic dropped (Dijkstra order)"),
+    M("astar-h-double", "planner/optimal.py",
+      "            hf[i], hg[i] = a + b * _SQRT2, gv", "            hf[i], hg[i] = 2.0 * (a + b * _SQRT2) - gv, gv",
+      "A*: heuristic weighted 2 (inadmissible)"),
+    M("astar-h-start-manhattan", "planner/optimal.py",
+      "hf[0] = float(dr + dc) if manhattan else", "hf[0] = float(dr + dc) if True else",
+      "A*: the start's f uses the Manhattan heuristic on 8-connected grids",
+      survives="equivalent: the start is the only open cell when it is popped, so its f never orders anything"),
+    M("astar-no-decrease-key", "planner/optimal.py",
+      "                if not gv < n_straight[v] + n_diag[v] * _SQRT2:\n", "                if True:\n",
+      "A*: an open cell's cost is never lowered (no relaxation)"),
+    M("astar-relax-le", "planner/optimal.py",
+      "                if not gv < n_straight[v] + n_diag[v] * _SQRT2:\n",
+      "                if not gv <= n_straight[v] + n_diag[v] * _SQRT2:\n",
+      "A*: an open cell is re-parented on an equal cost too",
+      survives="changes only which of several equally short paths is returned (the parent of a cell reached at "
+               "the same cost twice); its f and g, hence the closed order, the length and the path's legality are "
+               "unchanged, and the module promises no particular optimum"),
+    M("astar-diagonal-cost-one", "planner/optimal.py",
+      "a, b = n_straight[u] + 1 - _DIAG[d], n_diag[u] + _DIAG[d]", "a, b = n_straight[u] + 1, n_diag[u]",
+      "A*: a diagonal move costs 1"),
+    M("astar-reopen-closed", "planner/optimal.py",
+      "            if v < 0 or state[v] == is_closed:\n", "            if v < 0:\n",
+      "A*: closed cells are opened again"),
+    M("astar-tie-smaller-g", "planner/optimal.py",
+      "if not (fk < fu or (fk == fu and gk > hg[up])):", "if not (fk < fu or (fk == fu and gk < hg[up])):",
+      "A*: ties on f broken towards the smaller g when sifting up"),
+    M("astar-sift-down-child", "planner/optimal.py",
+      "if c + 1 < size and (hf[c + 1] < hf[c] or", "if c + 1 < size and (hf[c + 1] > hf[c] or",
+      "A*: the heap sifts down towards the larger child"),
+    M("astar-rule4-octile", "planner/optimal.py",
+      "        tables.neighbors, grid.cols, grid.rule is Rule.FOUR, grid.start_index, grid.goal_index,",
+      "        tables.neighbors, grid.cols, False, grid.start_index, grid.goal_index,",
+      "A*: the octile heuristic used under rule 4 (admissible, weaker): same lengths, more cells closed"),
+    # ------------------------------------------------------------ eq. (11), planner/smoothing.py
+    M("eq11-printed-F23", "planner/smoothing.py",
+      "-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0", "-3.0 * t3 + 3.0 * t2 - 3.0 * t + 1.0",
+      "eq. (11): F_{2,3} as printed in the paper (-3t^3 + 3t^2 - 3t + 1)/6, the basis no longer sums to 1"),
+    M("eq11-F0-F3-swapped", "planner/smoothing.py",
+      "[(1.0 - t) ** 3, 3.0 * t3 - 6.0 * t2 + 4.0, -3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0, t3]",
+      "[t3, 3.0 * t3 - 6.0 * t2 + 4.0, -3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0, (1.0 - t) ** 3]",
+      "eq. (11): F_{0,3} and F_{3,3} swapped (still a partition of unity)"),
+    M("smooth-not-clamped", "planner/smoothing.py",
+      "    mult[[0, -1]] = 3\n", "    mult[[0, -1]] = 2\n",
+      "smoothing: end points doubled, not tripled (the curve no longer starts at S)"),
+    M("smooth-triple-outer-first", "planner/smoothing.py",
+      "fresh = np.unique(win[:, 1:3][mult[win[:, 1:3]] < 3])", "fresh = np.unique(win[mult[win] < 3])",
+      "smoothing: all four control points of a colliding segment tripled at once"),
+    M("smooth-touch-is-hit", "planner/smoothing.py",
+      "lo = np.stack([col, row], axis=-1) + TOL", "lo = np.stack([col, row], axis=-1) - TOL",
+      "collision test: the obstacle square grown by TOL, so touching an edge or a corner is a collision"),
+    M("smooth-y-flipped", "planner/smoothing.py",
+      "return np.stack([xy[:, 0] / grid.cell_size, grid.rows - xy[:, 1] / grid.cell_size], axis=-1)",
+      "return np.stack([xy[:, 0] / grid.cell_size, xy[:, 1] / grid.cell_size], axis=-1)",
+      "collision test: world y not flipped to rows (obstacles checked upside down)"),
+    # ------------------------------------------------------------ GA, planner/ga.py
+    M("ga-crossover-tail-skips-cut", "planner/ga.py",
+      "    for t in range(j, nb):\n        m1 = _push(child1, m1, pos, b[t])",
+      "    for t in range(j + 1, nb):\n        m1 = _push(child1, m1, pos, b[t])",
+      "GA crossover: the first child skips the shared cell (an illegal jump)"),
+    M("ga-crossover-same-parent", "planner/ga.py",
+      "    for t in range(i, na):\n        m2 = _push(child2, m2, pos, a[t])",
+      "    for t in range(j, nb):\n        m2 = _push(child2, m2, pos, b[t])",
+      "GA crossover: the second child is its parent b again"),
+    M("ga-tournament-longest", "planner/ga.py",
+      "        if lengths[c] < lengths[best]:", "        if lengths[c] > lengths[best]:",
+      "GA selection: the tournament picks the longest path"),
+    M("ga-mutation-inverted", "planner/ga.py",
+      "        if rng.random() < pm:", "        if rng.random() > pm:",
+      "GA: a child is mutated with probability 1 - pm"),
+    M("ga-mutate-elites", "planner/ga.py",
+      "    for r in range(len(elite), size):", "    for r in range(0, size):",
+      "GA: elites are mutated too"),
+    M("ga-mutation-same-position", "planner/ga.py",
+      "    if j >= i:\n        j += 1\n", "",
+      "GA mutation: the two positions may coincide (a no-op mutation)"),
+    M("ga-length-any-change-diagonal", "planner/ga.py",
+      "diagonal = a // cols != b // cols and a % cols != b % cols",
+      "diagonal = a // cols != b // cols or a % cols != b % cols",
+      "GA fitness: every move costed sqrt(2)"),
+    M("ga-elapsed-wall", "planner/ga.py",
+      "        busy += time.perf_counter() - t_gen\n", "        busy = time.perf_counter() - t_start\n",
+      "GA stream: elapsed_s counts the consumer's time between snapshots too"),
+]
+
+
+# ---------------------------------------------------------------- machinery
+GUARD = textwrap.dedent('''\
+    """Loaded with -p: refuse to run unless planner comes from the mutated copy."""
+    import os
+
+    import pytest
+
+
+    def pytest_configure(config):
+        import planner
+
+        tree = os.path.realpath(os.environ["MUTATION_TREE"])
+        where = os.path.realpath(planner.__file__)
+        if not where.startswith(tree + os.sep):
+            raise pytest.UsageError(f"planner imported from {where}, not from the mutated copy {tree}")
+    ''')
+
+COPY_IGNORE = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "*.pyc", ".hypothesis")
+
+
+@dataclass
+class Outcome:
+    status: str  # mutants: killed | survived | timeout | error; the baseline: passed | failed | timeout | error
+    seconds: float
+    detail: str
+
+
+def check_snippets(mutants: list[Mutant]) -> list[str]:
+    """Problems with the mutants: a snippet not found exactly once, a no-op, a duplicate name, no tests."""
+    problems = []
+    names: set[str] = set()
+    for m in mutants:
+        if m.name in names:
+            problems.append(f"{m.name}: duplicate name")
+        names.add(m.name)
+        if m.file not in TESTS:
+            problems.append(f"{m.name}: no tests listed for {m.file}")
+        path = ROOT / m.file
+        if not path.is_file():
+            problems.append(f"{m.name}: {m.file} does not exist")
+            continue
+        n = path.read_text().count(m.original)
+        if n != 1:
+            problems.append(f"{m.name}: original snippet found {n} times in {m.file} (must be exactly once)")
+        if m.original == m.replacement:
+            problems.append(f"{m.name}: replacement equals the original")
+    return problems
+
+
+def make_tree(parent: Path) -> Path:
+    tree = parent / "tree"
+    tree.mkdir()
+    shutil.copytree(ROOT / "planner", tree / "planner", ignore=COPY_IGNORE)
+    shutil.copytree(ROOT / "static_maps", tree / "static_maps", ignore=COPY_IGNORE)
+    shutil.copy2(ROOT / "pyproject.toml", tree / "pyproject.toml")
+    (tree / "tests").mkdir()
+    shutil.copy2(ROOT / "tests" / "conftest.py", tree / "tests" / "conftest.py")
+    shutil.copytree(ROOT / "tests" / "planner", tree / "tests" / "planner", ignore=COPY_IGNORE)
+    shutil.copytree(ROOT / "tests" / "data", tree / "tests" / "data", ignore=COPY_IGNORE)
+    (tree / "_mutation_guard.py").write_text(GUARD)
+    return tree
+
+
+def run_tests(tree: Path, cache: Path, tests: list[str], timeout: float) -> tuple[str, float, str]:
+    """Run pytest in ``tree``. Returns (passed | failed | timeout | error, seconds, short detail)."""
+    env = dict(os.environ)
+    env.update(
+        PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache), MUTATION_TREE=str(tree), PYTHONDONTWRITEBYTECODE="1",
+        PYTHONHASHSEED="0", NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1",
+    )
+    cmd = [PYTHON, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "_mutation_guard",
+           "--hypothesis-seed=0", "-o", "addopts=-rf", *tests]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        return "timeout", time.perf_counter() - t0, f"no result after {timeout:.0f} s"
+    dt = time.perf_counter() - t0
+    if proc.returncode == 0:
+        return "passed", dt, ""
+    failed = re.findall(r"^FAILED (\S+)", out, flags=re.M)
+    if proc.returncode == 1 and failed:
+        return "failed", dt, failed[0]
+    if proc.returncode < 0:
+        return "error", dt, f"pytest crashed (signal {-proc.returncode})"
+    tail = " | ".join(line for line in out.strip().splitlines()[-3:])
+    return "error", dt, f"pytest exit {proc.returncode}: {tail[-300:]}"
+
+
+def run_one(mutant: Mutant | None, tests: list[str], timeout: float) -> Outcome:
+    """Run ``tests`` on a fresh copy, mutated by ``mutant`` (None: the unmutated baseline)."""
+    with tempfile.TemporaryDirectory(prefix="uav-aco-mutant-") as tmp:
+        tree = make_tree(Path(tmp))
+        cache = Path(tmp) / "numba_cache"
+        cache.mkdir()
+        if mutant is not None:
+            path = tree / mutant.file
+            text = path.read_text()
+            assert text.count(mutant.original) == 1, mutant.name
+            path.write_text(text.replace(mutant.original, mutant.replacement))
+            assert path.read_text() != text, mutant.name
+        status, dt, detail = run_tests(tree, cache, tests, timeout)
+    if mutant is None:
+        return Outcome(status, dt, detail)
+    return Outcome({"passed": "survived", "failed": "killed"}.get(status, status), dt, detail)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("-k", dest="select", default="", help="run only mutants whose name contains this")
+    ap.add_argument("-j", "--jobs", type=int, default=2, help="mutants run in parallel (default 2)")
+    ap.add_argument("--timeout", type=float, default=0.0,
+                    help="seconds per mutant (default: 3x the unmutated run of its tests + 60)")
+    ap.add_argument("--list", action="store_true", help="list the mutants and exit")
+    args = ap.parse_args(argv)
+
+    mutants = [m for m in MUTANTS if args.select in m.name]
+    if args.list:
+        for m in mutants:
+            print(f"{m.name:32s} {m.file:22s} {m.description}{'  [expected to survive]' if m.survives else ''}")
+        return 0
+    problems = check_snippets(MUTANTS)
+    if problems:
+        print("mutation: broken mutants (fix the snippets to match the code):", *problems, sep="\n  ")
+        return 2
+    if not mutants:
+        print(f"mutation: no mutant matches {args.select!r}")
+        return 2
+
+    t_start = time.perf_counter()
+    selections = sorted({tuple(TESTS[m.file]) for m in mutants})
+    print(f"mutation: {len(mutants)} mutants; unmutated baseline on {len(selections)} test selections ...", flush=True)
+    baseline: dict[tuple[str, ...], float] = {}
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futures = {pool.submit(run_one, None, list(sel), 900.0): sel for sel in selections}
+        for fut in concurrent.futures.as_completed(futures):
+            sel, res = futures[fut], fut.result()
+            if res.status != "passed":
+                print(f"mutation: the UNMUTATED tree fails {' '.join(sel)}: {res.status} {res.detail}")
+                return 2
+            baseline[sel] = res.seconds
+    for sel, dt in sorted(baseline.items()):
+        print(f"  baseline {dt:5.1f} s  {' '.join(Path(t).name for t in sel)}")
+
+    results: list[tuple[Mutant, Outcome]] = []
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futs = []
+        for m in mutants:
+            sel = tuple(TESTS[m.file])
+            timeout = args.timeout or 3.0 * baseline[sel] + 60.0
+            futs.append((m, pool.submit(run_one, m, list(sel), timeout)))
+        for m, fut in futs:  # in list order, so the log reads like the list
+            res = fut.result()
+            results.append((m, res))
+            detail = "(expected to survive)" if res.status == "survived" and m.survives else res.detail
+            print(f"  {res.status:8s} {res.seconds:5.1f} s  {m.name:30s} {detail}", flush=True)
+
+    killed = [(m, o) for m, o in results if o.status in ("killed", "timeout", "error")]
+    survived = [m for m, o in results if o.status == "survived"]
+    real = [m for m in survived if not m.survives]
+    must_die = [m for m, _ in results if not m.survives]
+    elapsed = time.perf_counter() - t_start
+    print()
+    print(f"mutation score: {len(killed)}/{len(results)} killed "
+          f"({len(must_die) - len(real)}/{len(must_die)} of those expected to die) in {elapsed:.0f} s")
+    if survived:
+        print(f"survivors ({len(survived)}, {len(real)} unexpected):")
+        for m in survived:
+            print(f"  {'UNEXPECTED ' if not m.survives else ''}{m.name} ({m.file}): {m.description}")
+            if m.survives:
+                print(f"      expected to survive: {m.survives}")
+    for m, o in killed:
+        if m.survives:
+            print(f"note: {m.name} is expected to survive but was killed ({o.detail}); revisit its reason")
+    return 1 if real else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
