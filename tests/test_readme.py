@@ -149,8 +149,15 @@ def bench_rows(path: Path) -> list[dict[str, str]]:
     return [{k: v for k, v in row.items() if k != "time_s"} for row in csv.DictReader(path.open())]
 
 
+# Under `make test` the suite inherits make's variables; a nested make would then print "make[1]: Entering
+# directory" lines and take the outer make's flags. The README's commands are run as a user types them.
+_MAKE_VARS = ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES", "MAKE_TERMOUT", "MAKE_TERMERR")
+USER_ENV = {k: v for k, v in os.environ.items() if k not in _MAKE_VARS}
+
+
 def run(command: str, cwd: Path, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["bash", "-c", command], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(["bash", "-c", command], cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          env=USER_ENV)
 
 
 def check_exit(proc: subprocess.CompletedProcess[str], command: str) -> None:
@@ -225,7 +232,7 @@ class Server:
 
     def __init__(self, command: str, cwd: Path) -> None:
         self.command = command
-        self.proc = subprocess.Popen(["bash", "-c", command], cwd=cwd, stdout=subprocess.PIPE,
+        self.proc = subprocess.Popen(["bash", "-c", command], cwd=cwd, env=USER_ENV, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, text=True, start_new_session=True)
         self.lines: list[str] = []
         self._queue: queue.Queue[str | None] = queue.Queue()
