@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import warnings
 import time
 from collections.abc import Callable
 from typing import Any
@@ -34,6 +35,10 @@ from planner.mapfile import DEFAULT_MAP, MapError, MapFile, load_map
 from planner.pool import ComputePool
 
 log = logging.getLogger("uav-aco.app")
+
+# A drawer that is part-way through a frame when its browser disconnects queues a last update or two on the
+# closed connection; viser says so with a UserWarning ("it will never be delivered"), which is harmless.
+warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection", category=UserWarning)
 
 LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
 SESSION_MODES = ("private", "shared")

@@ -77,6 +77,7 @@ def bench_lddya(runs: int, iaca_runs: int = 20) -> None:
     map_name = "classic_matlab_ga_20x20"
     print(f"\n## IACA vs lddya 6.0.3 ACOPlanner on {map_name} (50 ants x 100 iterations)")
     try:
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # lddya imports pygame, whose banner is not ours
         from lddya.algorithms.globals.heuristic.aco import ACOPlanner
     except ImportError:
         print("lddya is not installed (pip install '.[bench]'); skipped")
