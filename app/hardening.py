@@ -24,6 +24,11 @@ traceback), a notification naming the control for that browser, and the
 control's good value sent back to it. Range, finiteness of floats and
 membership in a dropdown's options are then checked by the app's own
 callbacks (:func:`app.panels.bind`), with the same notification.
+
+Uploads are guarded too: viser buffers an upload's parts in memory until the
+last one, so an upload that declares more than the map files' 4 MiB limit, a
+third one in flight from the same browser, or parts that add up to more than
+declared are refused or dropped at once.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from typing import Any
 
 from viser import _gui_api, _messages
 
+from planner.mapfile import MAX_FILE_BYTES
 from planner.params import SAFE_INT
 
 log = logging.getLogger("uav-aco.app")
@@ -43,6 +49,14 @@ MAX_TEXT = 10_000
 """Longest string a browser may put in a control."""
 
 _ORIGINAL = _gui_api.GuiApi._handle_gui_updates
+_ORIGINAL_UPLOAD_START = _gui_api.GuiApi._handle_file_transfer_start
+_ORIGINAL_UPLOAD_PART = _gui_api.GuiApi._handle_file_transfer_part
+
+MAX_UPLOAD_BYTES = MAX_FILE_BYTES
+"""Largest upload a browser may start: the map files' own limit."""
+MAX_UPLOAD_PARTS = 4096
+MAX_UPLOADS_PER_CLIENT = 2
+"""Uploads one browser may have in flight at once."""
 
 
 def check_value(current: Any, value: Any) -> tuple[bool, Any]:
@@ -115,9 +129,52 @@ async def _guarded_handle_gui_updates(self: Any, client_id: Any, message: _messa
         log.warning("dropped a malformed GUI update from client %s", client_id, exc_info=log.isEnabledFor(logging.DEBUG))
 
 
+def _is_count(value: Any, high: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= high
+
+
+def _guarded_upload_start(self: Any, client_id: Any, message: Any) -> None:
+    """An upload is buffered in memory until its last part: refuse one that could not be a map file at once."""
+    try:
+        ongoing = sum(1 for st in self._current_file_upload_states.values() if st.get("client_id") == client_id)
+        reason = ""
+        if not (_is_count(message.size_bytes, MAX_UPLOAD_BYTES) and _is_count(message.part_count, MAX_UPLOAD_PARTS)):
+            reason = f"files over {MAX_UPLOAD_BYTES // 1024**2} MiB are not accepted"
+        elif ongoing >= MAX_UPLOADS_PER_CLIENT:
+            reason = "another upload from this browser is still going"
+        if reason:
+            log.warning("refused an upload from client %s: %s", client_id, reason)
+            client = self._resolve_client(client_id)
+            if client is not None:
+                client.add_notification("Upload refused", reason, color="red", auto_close_seconds=8.0,
+                                        with_close_button=True)
+            return
+        _ORIGINAL_UPLOAD_START(self, client_id, message)
+    except Exception:  # noqa: BLE001 - see _guarded_handle_gui_updates
+        log.warning("dropped a malformed upload start from client %s", client_id)
+
+
+def _guarded_upload_part(self: Any, client_id: Any, message: Any) -> None:
+    """Drop an upload whose parts add up to more than it declared (its buffer would otherwise grow without end)."""
+    try:
+        state = self._current_file_upload_states.get(message.transfer_uuid)
+        if state is None:
+            return
+        if state.get("client_id") != client_id or not isinstance(message.content, bytes) or (
+                state["transferred_bytes"] + len(message.content) > state["total_bytes"]):
+            self._current_file_upload_states.pop(message.transfer_uuid, None)
+            log.warning("dropped an upload from client %s: its parts do not match what it declared", client_id)
+            return
+        _ORIGINAL_UPLOAD_PART(self, client_id, message)
+    except Exception:  # noqa: BLE001 - see _guarded_handle_gui_updates
+        log.warning("dropped a malformed upload part from client %s", client_id)
+
+
 def install_message_guard() -> None:
-    """Put the guard in front of viser's GUI update handling (idempotent; before any server starts)."""
+    """Put the guards in front of viser's handling of GUI updates and uploads (idempotent; before any server starts)."""
     _gui_api.GuiApi._handle_gui_updates = _guarded_handle_gui_updates  # type: ignore[method-assign]
+    _gui_api.GuiApi._handle_file_transfer_start = _guarded_upload_start  # type: ignore[method-assign]
+    _gui_api.GuiApi._handle_file_transfer_part = _guarded_upload_part  # type: ignore[method-assign]
     skip_missing_cv2()
 
 

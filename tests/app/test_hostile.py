@@ -235,3 +235,38 @@ def test_a_frame_that_fails_stops_that_browsers_run_once_and_no_one_elses(
     other_view.own.stop()
     broken.close()
     other.close()
+
+
+def test_uploads_that_could_not_be_a_map_are_refused_before_they_fill_memory(served: Any) -> None:
+    import uuid
+
+    server, app = served
+    client, view = connect(server, app)
+    label = "Upload map (.json or .map)"
+    good = MapFile.from_grid(Grid(np.zeros((5, 6), bool), (0, 0), (4, 5)), name="five").to_json().encode()
+    client.upload(label, "five.json", good)  # an ordinary upload still works
+    deadline = time.monotonic() + 10
+    while view.own.view().map.name != "five":
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    client.upload(label, "big.json", b" " * (4 * 1024 * 1024 + 1), wait=None)  # over the 4 MiB limit: refused at once
+    client.wait_for(lambda c: any(n["title"] == "Upload refused" and "MiB" in n["body"] for n in c.notifications), timeout=10)
+    api = view.client.gui
+    assert not api._current_file_upload_states  # noqa: SLF001 - nothing was buffered
+    # A start that declares 10 bytes, then a 1 MiB part: the transfer is dropped, not buffered.
+    control = client.find(label)
+    transfer = str(uuid.uuid4())
+    client.send_raw({"type": "FileTransferStartUpload", "source_component_uuid": control.uuid, "transfer_uuid": transfer,
+                     "filename": "x.json", "mime_type": "", "size_bytes": 10, "part_count": 2})
+    deadline = time.monotonic() + 10
+    while transfer not in api._current_file_upload_states:  # noqa: SLF001 - the declared upload was accepted
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    client.send_raw({"type": "FileTransferPart", "source_component_uuid": control.uuid, "transfer_uuid": transfer,
+                     "part_index": 0, "content": b"x" * (1024 * 1024)})
+    deadline = time.monotonic() + 10
+    while transfer in api._current_file_upload_states:  # noqa: SLF001
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    assert view.own.view().map.name == "five"
+    client.close()
