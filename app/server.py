@@ -29,6 +29,7 @@ import viser
 from app.controller import Controller, Refused
 from app.hardening import install_message_guard
 from app.runs import StreamFactory
+from app.scene import camera_pose
 from app.view import ClientView, FrameBudget
 from planner.algorithms import make_stream
 from planner.mapfile import DEFAULT_MAP, MapError, MapFile, load_map
@@ -80,6 +81,10 @@ class App:
             if srv is None:
                 continue
             srv.gui.configure_theme(show_share_button=False)
+            # Every new browser opens on the start map: its first camera frames that map already.
+            position, look_at = camera_pose((self.shared.grid if self.shared is not None else mapfile.to_grid()))
+            srv.initial_camera.position = position
+            srv.initial_camera.look_at = look_at
             srv.on_client_connect(self._connected(is_presenter))
             srv.on_client_disconnect(self._disconnected(is_presenter))
 

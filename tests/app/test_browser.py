@@ -104,8 +104,12 @@ class Page:
         self.client = server.get_clients()[max(set(server.get_clients()) - before)]
         wait_for(lambda: (presenter, self.client.client_id) in app.views, what="the client's view")
         self.view = app.views[(presenter, self.client.client_id)]
-        wait_for(lambda: self.client.camera.update_timestamp > 0 and self.client.camera.image_width > 0,
-                 what="the client's camera")
+        from app.scene import camera_pose
+
+        framed, _ = camera_pose(self.view.shown().grid)
+        wait_for(lambda: self.client.camera.update_timestamp > 0 and self.client.camera.image_width > 0
+                 and np.allclose(self.client.camera.position, framed, atol=1e-3),
+                 what="the client's camera, framing the map")
         notice = self.page.locator("#webgl-software-rendering button")
         if notice.count():
             notice.first.click()
