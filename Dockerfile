@@ -37,8 +37,10 @@ RUN pip install . \
 WORKDIR /home/uav
 USER uav
 
-EXPOSE 8080
+# 8081: the presenter's port. Inside the container it must listen on 0.0.0.0 to be published at all;
+# publish it on the host's loopback only: docker run -p 8080:8080 -p 127.0.0.1:8081:8081 uav-aco
+EXPOSE 8080 8081
 HEALTHCHECK --interval=30s --timeout=5s --start-period=20s \
     CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8080/', timeout=4)" || exit 1
 
-CMD ["uav-aco", "serve", "--host", "0.0.0.0", "--port", "8080"]
+CMD ["uav-aco", "serve", "--host", "0.0.0.0", "--port", "8080", "--presenter-host", "0.0.0.0", "--presenter-port", "8081"]

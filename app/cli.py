@@ -96,17 +96,21 @@ def add_serve_parser(sub: Any) -> None:
     p.add_argument("--sessions", choices=("private", "shared"), default="private",
                    help="private (default): every browser its own sandbox; shared: one map and run for all")
     p.add_argument("--presenter-port", type=port_type, default=None,
-                   help="the presenter's port, always on 127.0.0.1 (default: --port + 1; 0: any free port)")
+                   help="the presenter's port (default: --port + 1; 0: any free port)")
+    p.add_argument("--presenter-host", type=host_type, default="127.0.0.1",
+                   help="where the presenter's port listens (default 127.0.0.1: only this machine can present; "
+                        "0.0.0.0 only inside a container whose port is published on the host's 127.0.0.1)")
     p.set_defaults(func=cmd_serve)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
     check_can_listen(args.host, args.port)  # before any server thread starts: viser would hang on a bad address
     presenter = args.presenter_port if args.presenter_port is not None else (args.port + 1 if args.port else 0)
-    check_can_listen("127.0.0.1", min(presenter, 65535))
+    check_can_listen(args.presenter_host, min(presenter, 65535))
     from app.server import serve  # viser is imported only for this command
 
-    serve(args.map, host=args.host, port=args.port, sessions=args.sessions, presenter_port=min(presenter, 65535))
+    serve(args.map, host=args.host, port=args.port, sessions=args.sessions, presenter_port=min(presenter, 65535),
+          presenter_host=args.presenter_host)
     return 0
 
 

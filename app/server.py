@@ -190,19 +190,19 @@ def _warm_up() -> None:
 
 
 def start_app(mapfile: Any, host: str = "127.0.0.1", port: int = 8080, sessions: str = "private",
-              presenter_port: int | None = None, pool: ComputePool | None = None,
+              presenter_port: int | None = None, pool: ComputePool | None = None, presenter_host: str = "127.0.0.1",
               stream_factory: StreamFactory = make_stream) -> tuple[viser.ViserServer, App]:
     """Start a server on ``host:port`` (0: any free port) showing ``mapfile``. For tests and tools.
 
     With ``presenter_port`` (0: any free port), a presenter's server is also started on
-    127.0.0.1 only: ``app.presenter_server``.
+    ``presenter_host`` (127.0.0.1, this machine only, unless inside a container): ``app.presenter_server``.
     """
     install_message_guard()
     server = viser.ViserServer(host=host, port=port, verbose=False)
     presenter = None
     try:
         if presenter_port is not None:
-            presenter = viser.ViserServer(host="127.0.0.1", port=presenter_port, verbose=False)
+            presenter = viser.ViserServer(host=presenter_host, port=presenter_port, verbose=False)
         app = App(server, mapfile, sessions=sessions, presenter_server=presenter, pool=pool, stream_factory=stream_factory)
     except Exception:
         server.stop()
@@ -213,14 +213,15 @@ def start_app(mapfile: Any, host: str = "127.0.0.1", port: int = 8080, sessions:
 
 
 def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessions: str = "private",
-          presenter_port: int | None = None) -> None:
+          presenter_port: int | None = None, presenter_host: str = "127.0.0.1") -> None:
     """``uav-aco serve``: run the app until Ctrl-C.
 
     Args:
         map_ref: map file or bundled map name (default: the classic 20x20 map).
         host, port: where the students' browsers connect.
         sessions: ``private`` or ``shared``.
-        presenter_port: the presenter's port on 127.0.0.1 (default ``port + 1``; 0: any free port).
+        presenter_port: the presenter's port (default ``port + 1``; 0: any free port).
+        presenter_host: where it listens: 127.0.0.1 (this machine only) unless inside a container.
 
     Raises:
         MapError: if the map cannot be opened.
@@ -232,7 +233,8 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessio
     except Refused as exc:
         raise MapError(str(exc)) from None
     wanted_presenter = port + 1 if presenter_port is None and port != 0 else (presenter_port or 0)
-    server, app = start_app(mapfile, host, port, sessions=sessions, presenter_port=wanted_presenter)
+    server, app = start_app(mapfile, host, port, sessions=sessions, presenter_port=wanted_presenter,
+                            presenter_host=presenter_host)
     real_port = server.get_port()
     assert app.presenter_server is not None
     presenter_port_real = app.presenter_server.get_port()
@@ -240,8 +242,13 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessio
     print(f"uav-aco: serving {mapfile.name} at http://{shown}:{real_port} ({sessions} sessions)", flush=True)
     if real_port != port and port != 0:
         print(f"uav-aco: port {port} was taken, so the app uses {real_port}", flush=True)
-    print(f"uav-aco: presenter: open http://127.0.0.1:{presenter_port_real} on this machine "
-          "(only this machine can reach it)", flush=True)
+    if presenter_host in LOCAL_HOSTS:
+        print(f"uav-aco: presenter: open http://127.0.0.1:{presenter_port_real} on this machine "
+              "(only this machine can reach it)", flush=True)
+    else:
+        print(f"uav-aco: presenter: port {presenter_port_real} listens on {presenter_host}: publish it on the host's "
+              f"127.0.0.1 only (docker run -p 127.0.0.1:{presenter_port_real}:{presenter_port_real}), or every "
+              "browser that reaches it can broadcast", flush=True)
     if host not in LOCAL_HOSTS:
         # The LAN address is not looked up (that would touch the network): students use this machine's address.
         where = "<this machine's network address>" if host in ("", "0.0.0.0", "::") else host

@@ -363,3 +363,14 @@ def test_fuzz_plan_flags(tmp_path_factory: pytest.TempPathFactory, algorithm: st
         argv += [name, value]
     code, out, err = run_cli(*argv)
     _check_plan_outcome(code, out, err, "--json" in argv[4:] and code == 0)
+
+
+def test_serve_takes_a_presenter_host_and_checks_it(capsys) -> None:  # type: ignore[no-untyped-def]
+    from app.cli import build_parser, main
+
+    args = build_parser().parse_args(["serve", "--presenter-host", "0.0.0.0"])
+    assert args.presenter_host == "0.0.0.0"
+    assert build_parser().parse_args(["serve"]).presenter_host == "127.0.0.1"  # this machine only by default
+    assert main(["serve", "--presenter-host", "no.such.host.invalid"]) == 2
+    err = capsys.readouterr().err
+    assert "--presenter-host" in err and err.count("\n") == 1
