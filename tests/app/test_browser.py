@@ -113,6 +113,7 @@ class Page:
         notice = self.page.locator("#webgl-software-rendering button")
         if notice.count():
             notice.first.click()
+        self.wait_frames(3)  # the latest scene (the grid came after the panel) is on screen
 
     def close(self) -> None:
         self.context.close()
@@ -228,6 +229,9 @@ def chart_points(p: Page, at_least: int) -> tuple[int, int]:
 def test_page_loads_and_the_grid_renders(app: Any, open_page: Callable[[], Page]) -> None:
     p = open_page()
     assert p.page.get_by_text("tiny", exact=False).first.is_visible()
+    # A fresh browser may take a few frames (software WebGL) to draw the grid after its node exists:
+    # wait until the obstacle's cell is no longer the page's white background.
+    wait_for(lambda: p.pixel((3, 5)).mean() < 250, timeout=60, what="the grid drawn")
     free, wall = p.pixel((7, 2)), p.pixel((3, 5))
     assert free.mean() > wall.mean() + 25  # light tile vs the top of a dark obstacle box
     outside = [u for u in p.requests if not u.startswith((p.url, "blob:", "data:"))]
