@@ -53,7 +53,7 @@ class BACAConfig:
         return asdict(self)
 
 
-def baca(grid: Grid, config: BACAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+def baca(grid: Grid, config: BACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
     """Snapshot stream of a BACA run.
 
     Raises:
@@ -66,4 +66,4 @@ def baca(grid: Grid, config: BACAConfig, rng: np.random.Generator) -> Iterator[S
         n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
         iterations=config.iterations, stuck=config.stuck, eta=eta, schedule=lambda it: fixed,
     )
-    return colony_stream(grid, setup, rng)
+    return colony_stream(grid, setup, rng, threads)

@@ -7,12 +7,16 @@ roulette with probability proportional to ``tau_ij**alpha * eta_ij**beta``
 (eq. 2). After all ants have walked, pheromone evaporates and every ant that
 reached E deposits ``Q / L_k`` on each of its moves, both ways (eq. 4).
 
-Pheromone lives on moves: ``tau`` is ``(n_cells, 8) float64``, one value per
-(cell, direction), with direction ``k`` and ``7 - k`` opposite (see
-:mod:`planner.grid`). The ant walk and the deposit are compiled with numba
-(cached on disk); randomness comes only from the caller's
-``numpy.random.Generator``, which numba advances in place, so the same seed
-and parameters give an identical stream.
+Pheromone lives on moves: ``tau`` is ``(n_cells, K) float64``, one value per
+(cell, direction), with direction ``k`` and ``K - 1 - k`` opposite (K = 8 on a
+2-D grid, :mod:`planner.grid`; 26 on a 3-D one, :mod:`planner.voxel`). The ant
+walk and the deposit are compiled with numba (cached on disk) and release the
+GIL. Randomness: the caller's ``numpy.random.Generator`` gives one 64-bit key
+per run (:func:`run_key`); every ant of every iteration then draws from its
+own SplitMix64 stream seeded by (key, iteration, ant) (:func:`ant_seeds`). So
+the ants of an iteration walk in parallel on any number of threads
+(:func:`default_threads`, ``UAV_ACO_THREADS``) and the same seed and
+parameters give an identical stream whatever that number.
 
 The algorithm modules (:mod:`planner.baca`, :mod:`planner.iaca`) supply the
 heuristic table and the per-iteration schedule of ``rho``, ``q0`` and ``xi``.
@@ -21,15 +25,18 @@ heuristic table and the per-iteration schedule of ``rho``, ``q0`` and ``xi``.
 from __future__ import annotations
 
 import math
+import os
+import threading
 import time
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import SQRT2, Grid
+from planner.grid import Grid
 from planner.stream import EMPTY_PATH, Snapshot, frozen
 
 STUCK_POLICIES = ("die", "backtrack")
@@ -48,6 +55,59 @@ class Schedule:
     xi: float
 
 
+# ------------------------------------------------------------ random streams
+# Every ant of every iteration has its own random stream (SplitMix64, Steele, Lea and Flood 2014),
+# seeded from the run's key, the iteration and the ant's number: the ants of an iteration can walk in
+# any order, on any number of threads, and draw the very same numbers.
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11, _S32 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11), np.uint64(32)
+_TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _mix64(z: np.uint64) -> np.uint64:
+    """SplitMix64's output function (a bijection of 64-bit words)."""
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _uniform(state: NDArray[np.uint64]) -> float:
+    """The next number in [0, 1) of the stream whose state is ``state[0]`` (advanced in place)."""
+    state[0] += _GOLDEN
+    return float(_mix64(state[0]) >> _S11) * _TO_UNIT
+
+
+@numba.njit(cache=True, nogil=True)
+def ant_seeds(key: np.uint64, iteration: int, n_ants: int) -> NDArray[np.uint64]:
+    """``(n_ants,) uint64`` initial stream states of the ants of one iteration (1-based) of the run ``key``."""
+    out = np.empty(n_ants, dtype=np.uint64)
+    base = _mix64(key ^ _mix64(np.uint64(iteration) * _GOLDEN))
+    for a in range(n_ants):
+        out[a] = _mix64(base + (np.uint64(a) << _S32) + np.uint64(a))
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def ant_uniforms(seed: np.uint64, n: int) -> NDArray[np.float64]:
+    """The first ``n`` numbers an ant whose stream starts at ``seed`` draws (for tests and explain mode)."""
+    state = np.empty(1, dtype=np.uint64)
+    state[0] = seed
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = _uniform(state)
+    return out
+
+
+def run_key(rng: np.random.Generator) -> np.uint64:
+    """The 64-bit key of a run's ant streams, drawn once from the run's generator."""
+    return np.uint64(rng.integers(0, 2**64, dtype=np.uint64))
+
+
+# ------------------------------------------------------------------ the walk
 @numba.njit(cache=True, nogil=True, inline="always")
 def _move_weights(
     cur: int, neighbors: NDArray[np.int32], visited: NDArray[np.bool_], tau: NDArray[np.float64],
@@ -59,7 +119,7 @@ def _move_weights(
     best_k = -1
     best_w = -1.0
     n_cand = 0
-    for k in range(8):
+    for k in range(neighbors.shape[1]):
         nb = neighbors[cur, k]
         if nb < 0 or visited[nb]:
             weights[k] = -1.0
@@ -77,16 +137,19 @@ def _move_weights(
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _choose_move(
-    weights: NDArray[np.float64], total: float, best_k: int, n_cand: int, q0: float, rng: np.random.Generator
+    weights: NDArray[np.float64], total: float, best_k: int, n_cand: int, q0: float, state: NDArray[np.uint64]
 ) -> int:
-    """Eq. (6): the best move with probability ``q0``, else roulette by eq. (2)."""
-    if q0 > 0.0 and rng.random() < q0:
+    """Eq. (6): the best move with probability ``q0``, else roulette by eq. (2).
+
+    Draws: one number ``q`` (only when ``q0 > 0``), then one for the roulette (only when ``q >= q0``).
+    """
+    if q0 > 0.0 and _uniform(state) < q0:
         return best_k
     if total > 0.0:
-        r = rng.random() * total
+        r = _uniform(state) * total
         acc = 0.0
         choice = best_k
-        for k in range(8):
+        for k in range(weights.shape[0]):
             if weights[k] >= 0.0:
                 acc += weights[k]
                 choice = k
@@ -94,8 +157,8 @@ def _choose_move(
                     break
         return choice
     # Every weight underflowed: pick uniformly among the candidates.
-    pick = int(rng.random() * n_cand)
-    for k in range(8):
+    pick = int(_uniform(state) * n_cand)
+    for k in range(weights.shape[0]):
         if weights[k] >= 0.0:
             if pick == 0:
                 return k
@@ -104,14 +167,17 @@ def _choose_move(
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _counted_length(dirs: NDArray[np.int8], n: int) -> float:
-    """Length in cells of a path of ``n`` cells whose moves are ``dirs[1:n]`` (see grid.path_cost)."""
-    n_diag = 0
+def _counted_length(dirs: NDArray[np.int8], n: int, dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
+                    counts: NDArray[np.int64]) -> float:
+    """Length in cells of a path of ``n`` cells whose moves are ``dirs[1:n]``: the number of moves of each
+    length class times that length, summed in class order (see grid.path_cost), so equal paths give equal floats."""
+    counts[:] = 0
     for i in range(1, n):
-        d = dirs[i]
-        if d == 0 or d == 2 or d == 5 or d == 7:
-            n_diag += 1
-    return (n - 1 - n_diag) + n_diag * SQRT2
+        counts[dir_class[dirs[i]]] += 1
+    out = 0.0
+    for c in range(class_len.shape[0]):
+        out += counts[c] * class_len[c]
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
@@ -125,7 +191,7 @@ def walk_colony(
     start: int,
     goal: int,
     backtrack: bool,
-    rng: np.random.Generator,
+    seeds: NDArray[np.uint64],
     paths: NDArray[np.int32],
     dirs: NDArray[np.int8],
     path_lens: NDArray[np.int32],
@@ -133,29 +199,35 @@ def walk_colony(
     visited: NDArray[np.bool_],
     marked: NDArray[np.int32],
     ant_steps: NDArray[np.int64],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
 ) -> int:
-    """Walk every ant of one iteration (eqs. 2 and 6). Returns the number of ants that reached E.
+    """Walk ants of one iteration (eqs. 2 and 6). Returns the number of ants that reached E.
 
     Args:
-        neighbors: ``(n_cells, 8) int32`` move targets, -1 if illegal.
-        tau: ``(n_cells, 8) float64`` pheromone per move.
-        eta_pow: ``(n_cells, 8) float64`` heuristic ``eta**beta`` per move.
+        neighbors: ``(n_cells, K) int32`` move targets, -1 if illegal (K = 8 in 2D, 26 in 3D).
+        tau: ``(n_cells, K) float64`` pheromone per move.
+        eta_pow: ``(n_cells, K) float64`` heuristic ``eta**beta`` per move.
         alpha: pheromone exponent.
         eta_scale: common factor of every heuristic value (``xi**beta``).
         q0: probability of taking the best move instead of roulette.
         start, goal: cell indices of S and E.
         backtrack: stuck ants step back (dead ends stay forbidden) instead of dying.
-        rng: the run's generator.
+        seeds: ``(n_ants,) uint64`` each ant's random stream (:func:`ant_seeds`).
         paths: ``(n_ants, max_len) int32`` out: visited cells, in order.
         dirs: ``(n_ants, max_len) int8`` out: direction of the move *into* each cell.
         path_lens: ``(n_ants,) int32`` out: number of cells in each path (0 if the ant died).
         lengths: ``(n_ants,) float64`` out: path length (cell units); inf if the ant died.
         visited, marked: ``(n_cells,)`` scratch arrays (all False / any).
         ant_steps: ``(n_ants,) int64`` out: moves each ant made, steps back included.
+        dir_class, class_len: the length class of each direction and the length of each class (grid.MoveTables).
     """
-    weights = np.empty(8)
+    weights = np.empty(neighbors.shape[1])
+    counts = np.zeros(class_len.shape[0], dtype=np.int64)
+    state = np.empty(1, dtype=np.uint64)
     succeeded = 0
     for a in range(paths.shape[0]):
+        state[0] = seeds[a]
         cur = start
         visited[cur] = True
         marked[0] = cur
@@ -172,7 +244,7 @@ def walk_colony(
                     break
                 n -= 1  # step back; the dead end stays visited, so it is never entered again
             else:
-                choice = _choose_move(weights, total, best_k, n_cand, q0, rng)
+                choice = _choose_move(weights, total, best_k, n_cand, q0, state)
                 cur = neighbors[cur, choice]
                 visited[cur] = True
                 marked[n_marked] = cur
@@ -187,7 +259,7 @@ def walk_colony(
         path_lens[a] = n
         ant_steps[a] = moves
         if n > 0:
-            lengths[a] = _counted_length(dirs[a], n)
+            lengths[a] = _counted_length(dirs[a], n, dir_class, class_len, counts)
             succeeded += 1
         else:
             lengths[a] = np.inf
@@ -205,11 +277,15 @@ def evaporate_and_deposit(
     path_lens: NDArray[np.int32],
     lengths: NDArray[np.float64],
 ) -> None:
-    """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways."""
+    """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways.
+
+    The opposite of direction ``k`` is ``K - 1 - k`` (see planner.grid and planner.voxel).
+    """
     keep = 1.0 - rho
-    n_cells = tau.shape[0]
+    n_cells, n_dirs = tau.shape
+    last = n_dirs - 1
     for c in range(n_cells):
-        for k in range(8):
+        for k in range(n_dirs):
             tau[c, k] *= keep
     for a in range(paths.shape[0]):
         n = path_lens[a]
@@ -220,7 +296,7 @@ def evaporate_and_deposit(
             k = dirs[a, i]
             prev = paths[a, i - 1]
             tau[prev, k] += dep
-            tau[paths[a, i], 7 - k] += dep
+            tau[paths[a, i], last - k] += dep
 
 
 def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
@@ -269,43 +345,111 @@ class ColonySetup:
     schedule: Callable[[int], Schedule]
 
 
-def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator) -> Iterator[Snapshot]:
+def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
+                  threads: int | None = None) -> Iterator[Snapshot]:
     """Validate, then return the snapshot generator of an ant-colony run.
+
+    Args:
+        threads: how many threads the ants of an iteration walk on (default :func:`default_threads`);
+            the stream is the same for any number.
 
     Raises:
         UnreachableGoal: at once, before any ant is sent, if E cannot be reached from S.
     """
     grid.require_reachable()
-    return _colony_iterations(grid, setup, rng)
+    return _colony_iterations(grid, setup, rng, default_threads() if threads is None else max(1, int(threads)))
 
 
-def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator) -> Iterator[Snapshot]:
+_DEFAULT_THREADS: int | None = None
+
+
+def set_default_threads(n: int | None) -> None:
+    """Make :func:`default_threads` return ``n`` (None: back to every core). The app sets 1: its compute pool
+    already runs one planner per core."""
+    global _DEFAULT_THREADS
+    _DEFAULT_THREADS = None if n is None else max(1, int(n))
+
+
+def default_threads() -> int:
+    """Threads an iteration's ants walk on unless told otherwise: every core (``UAV_ACO_THREADS`` overrides)."""
+    if _DEFAULT_THREADS is not None:
+        return _DEFAULT_THREADS
+    env = os.environ.get("UAV_ACO_THREADS", "")
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    return max(1, os.cpu_count() or 1)
+
+
+_EXECUTOR: ThreadPoolExecutor | None = None
+_EXECUTOR_LOCK = threading.Lock()
+MIN_ANTS_PER_THREAD = 4
+"""An iteration splits its ants over threads only in chunks of at least this many ants."""
+
+
+def _executor(workers: int) -> ThreadPoolExecutor:
+    global _EXECUTOR
+    with _EXECUTOR_LOCK:
+        if _EXECUTOR is None or _EXECUTOR._max_workers < workers:
+            _EXECUTOR = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="uav-aco-ants")
+        return _EXECUTOR
+
+
+class _Walker:
+    """The ants of one run, split over ``threads`` chunks; each chunk has its own scratch arrays.
+
+    The kernel releases the GIL, so the chunks walk at once; every ant draws from its own stream, so
+    the result is the same for any number of threads.
+    """
+
+    def __init__(self, grid: Grid, n_ants: int, threads: int) -> None:
+        n_chunks = max(1, min(threads, n_ants // MIN_ANTS_PER_THREAD))
+        bounds = np.linspace(0, n_ants, n_chunks + 1).round().astype(int)
+        self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+        self.scratch = [(np.zeros(grid.n_cells, dtype=np.bool_), np.zeros(grid.n_cells, dtype=np.int32))
+                        for _ in self.chunks]
+        self.pool = _executor(len(self.chunks)) if len(self.chunks) > 1 else None
+
+    def walk(self, args: tuple, seeds: NDArray[np.uint64], paths: NDArray[np.int32], dirs: NDArray[np.int8],
+             path_lens: NDArray[np.int32], lengths: NDArray[np.float64], ant_steps: NDArray[np.int64],
+             tail: tuple) -> int:
+        def chunk(i: int) -> int:
+            lo, hi = self.chunks[i]
+            visited, marked = self.scratch[i]
+            return int(walk_colony(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
+                                   visited, marked, ant_steps[lo:hi], *tail))
+
+        if self.pool is None:
+            return chunk(0)
+        return sum(self.pool.map(chunk, range(len(self.chunks))))
+
+
+def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     tables = grid.tables
     nbr = tables.neighbors
-    n_cells = grid.n_cells
-    max_len = int((~grid.occupancy).sum())
+    max_len = grid.n_free
     tau = np.where(nbr >= 0, setup.tau0, 0.0)
     eta_pow = setup.eta**setup.beta
     paths = np.zeros((setup.n_ants, max_len), dtype=np.int32)
     dirs = np.zeros((setup.n_ants, max_len), dtype=np.int8)
     path_lens = np.zeros(setup.n_ants, dtype=np.int32)
     lengths = np.zeros(setup.n_ants, dtype=np.float64)
-    visited = np.zeros(n_cells, dtype=np.bool_)
-    marked = np.zeros(n_cells, dtype=np.int32)
     ant_steps = np.zeros(setup.n_ants, dtype=np.int64)
     inv_moves = legal_move_weights(nbr)
+    walker = _Walker(grid, setup.n_ants, threads)
+    tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
+    tau_view.flags.writeable = False
+    key = run_key(rng)
     r = grid.cell_size
     best_path, best_len = EMPTY_PATH, math.inf
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
     for it in range(1, setup.iterations + 1):
         t_it = time.perf_counter()
         sch = setup.schedule(it)
-        ok = walk_colony(
-            nbr, tau, eta_pow, float(setup.alpha), float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
-            float(sch.q0), grid.start_index, grid.goal_index, setup.stuck == "backtrack", rng,
-            paths, dirs, path_lens, lengths, visited, marked, ant_steps,
-        )
+        args = (nbr, tau, eta_pow, float(setup.alpha), float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
+                float(sch.q0), grid.start_index, grid.goal_index, setup.stuck == "backtrack")
+        seeds = ant_seeds(key, it, setup.n_ants)
+        ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, (tables.dir_class, tables.class_len))
         evaporate_and_deposit(tau, nbr, float(sch.rho), float(setup.q), paths, dirs, path_lens, lengths)
         it_path, it_len, mean = EMPTY_PATH, math.inf, math.nan
         if ok:
@@ -315,7 +459,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
             mean = float(lengths[np.isfinite(lengths)].mean()) * r
             if it_len < best_len - 1e-12:
                 best_len, best_path = it_len, it_path
-        pheromone = cell_pheromone(tau, inv_moves, (grid.rows, grid.cols))
+        pheromone = cell_pheromone(tau, inv_moves, grid.shape)
         pheromone.flags.writeable = False
         busy += time.perf_counter() - t_it
         yield Snapshot(
@@ -323,5 +467,5 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator)
             best_path=best_path, best_length=best_len, mean_length=mean,
             successes=int(ok), dead=setup.n_ants - int(ok),
             pheromone=pheromone, rho=sch.rho, q0=sch.q0, xi=sch.xi, elapsed_s=busy,
-            extra={"ant_steps": int(ant_steps.sum())},
+            extra={"ant_steps": int(ant_steps.sum()), "tau": tau_view, "run_key": int(key)},
         )

@@ -46,6 +46,10 @@ DIRECTIONS: NDArray[np.int64] = np.array(
 )
 DIAGONAL: NDArray[np.bool_] = (DIRECTIONS[:, 0] != 0) & (DIRECTIONS[:, 1] != 0)
 STEP_UNIT: NDArray[np.float64] = np.where(DIAGONAL, SQRT2, 1.0)
+DIR_CLASS: NDArray[np.int64] = DIAGONAL.astype(np.int64)
+CLASS_LEN: NDArray[np.float64] = np.array([1.0, SQRT2])
+DIR_CLASS.flags.writeable = False
+CLASS_LEN.flags.writeable = False
 
 
 class UnreachableGoal(ValueError):
@@ -85,10 +89,16 @@ class MoveTables:
             obstacle, from an obstacle, or forbidden by the rule).
         step: ``(n_cells, 8) float64``; length of that move in cell units
             (1 or sqrt(2)); 0 where the move is illegal.
+        dir_class: ``(8,) int64``; the length class of each direction (0 straight, 1 diagonal).
+        class_len: ``(2,) float64``; the length of each class in cell units (1, sqrt(2)). A path's
+            length is counted as its number of moves of each class times the class's length, summed
+            in class order, so that equal paths have equal floats (see :func:`path_cost`).
     """
 
     neighbors: NDArray[np.int32]
     step: NDArray[np.float64]
+    dir_class: NDArray[np.int64]
+    class_len: NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,6 +150,19 @@ class Grid:
     @property
     def n_cells(self) -> int:
         return self.rows * self.cols
+
+    is_3d = False
+    """A 2-D map (see :class:`planner.voxel.VoxelGrid` for the 3-D one)."""
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(rows, cols)``: the shape of per-cell arrays such as the pheromone map."""
+        return (self.rows, self.cols)
+
+    @cached_property
+    def n_free(self) -> int:
+        """Number of free cells (the longest possible path)."""
+        return int((~self.occupancy).sum())
 
     @property
     def start_index(self) -> int:
@@ -298,4 +321,4 @@ def build_move_tables(occupancy: NDArray[np.bool_], rule: Rule | str) -> MoveTab
         step[flat_ok, k] = STEP_UNIT[k]
     neighbors.flags.writeable = False
     step.flags.writeable = False
-    return MoveTables(neighbors=neighbors, step=step)
+    return MoveTables(neighbors=neighbors, step=step, dir_class=DIR_CLASS, class_len=CLASS_LEN)

@@ -107,7 +107,7 @@ class IACAConfig:
         ]
 
 
-def iaca(grid: Grid, config: IACAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+def iaca(grid: Grid, config: IACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
     """Snapshot stream of an IACA run.
 
     Raises:
@@ -120,4 +120,4 @@ def iaca(grid: Grid, config: IACAConfig, rng: np.random.Generator) -> Iterator[S
         iterations=config.iterations, stuck=config.stuck,
         eta=iaca_eta(grid) if config.eta_mode == "eq5" else goal_distance_eta(grid), schedule=lambda it: plan[it - 1],
     )
-    return colony_stream(grid, setup, rng)
+    return colony_stream(grid, setup, rng, threads)

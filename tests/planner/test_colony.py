@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planner.baca import BACAConfig, baca
-from planner.colony import GOAL_ETA, evaporate_and_deposit, goal_distance_eta, step_eta, walk_colony
+from planner.colony import GOAL_ETA, ant_seeds, evaporate_and_deposit, goal_distance_eta, step_eta, walk_colony
 from planner.grid import SQRT2, Grid, UnreachableGoal
 from planner.iaca import IACAConfig, iaca, iaca_eta, q0_dynamic, rho_next, rho_schedule, xi_factor
 from planner.mapfile import load_map
@@ -29,9 +29,11 @@ def walk(grid: Grid, tau, eta_pow, n_ants: int, seed: int, q0: float = 0.0, alph
     dirs = np.zeros((n_ants, n_free), np.int8)
     lens = np.zeros(n_ants, np.int32)
     lengths = np.zeros(n_ants)
-    ok = walk_colony(grid.tables.neighbors, tau, eta_pow, alpha, scale, q0, grid.start_index,
-                     grid.goal_index, backtrack, np.random.default_rng(seed), paths, dirs, lens, lengths,
-                     np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(n_ants, np.int64))
+    t = grid.tables
+    ok = walk_colony(t.neighbors, tau, eta_pow, alpha, scale, q0, grid.start_index,
+                     grid.goal_index, backtrack, ant_seeds(np.uint64(seed), 1, n_ants), paths, dirs, lens, lengths,
+                     np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(n_ants, np.int64),
+                     t.dir_class, t.class_len)
     return ok, paths, dirs, lens, lengths
 
 
@@ -269,3 +271,33 @@ def test_cell_pheromone_is_the_mean_over_legal_moves() -> None:
         expected = tau[i][legal[i]].mean() if legal[i].any() else 0.0
         assert got[cell] == pytest.approx(expected, rel=1e-6)
     assert (got[g.occupancy] == 0).all() and got.dtype == np.float32
+
+
+@pytest.mark.parametrize("kind", ["baca", "iaca"])
+def test_a_run_is_the_same_on_one_and_on_two_threads(kind: str) -> None:
+    # Every ant draws from its own stream, so how the ants are split over threads changes nothing.
+    grid = load_map("classic_matlab_aco_20x20_G").to_grid()
+    cfg = IACAConfig(ants=24, iterations=12) if kind == "iaca" else BACAConfig(ants=24, iterations=12)
+    algo = iaca if kind == "iaca" else baca
+    one = list(algo(grid, cfg, np.random.default_rng(9), threads=1))
+    for threads in (2, 3):
+        other = list(algo(grid, cfg, np.random.default_rng(9), threads=threads))
+        for a, b in zip(one, other, strict=True):
+            np.testing.assert_array_equal(a.iteration_best_path, b.iteration_best_path)
+            np.testing.assert_equal((a.iteration_best_length, a.mean_length, a.successes),
+                                    (b.iteration_best_length, b.mean_length, b.successes))
+            np.testing.assert_array_equal(a.pheromone, b.pheromone)
+    # ...and the ants are not all alike: the seed matters.
+    again = list(algo(grid, cfg, np.random.default_rng(10), threads=2))
+    assert any(x.successes != y.successes or not np.array_equal(x.pheromone, y.pheromone) for x, y in zip(one, again))
+
+
+def test_ants_of_an_iteration_split_into_chunks_that_cover_them_once() -> None:
+    from planner.colony import _Walker
+
+    grid = load_map("classic_matlab_aco_20x20_G").to_grid()
+    for n_ants, threads in [(50, 2), (7, 2), (3, 8), (1, 1), (100, 3)]:
+        chunks = _Walker(grid, n_ants, threads).chunks
+        covered = [a for lo, hi in chunks for a in range(lo, hi)]
+        assert covered == list(range(n_ants))
+        assert len(chunks) <= threads

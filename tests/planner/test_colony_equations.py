@@ -12,9 +12,10 @@ shows:
   the algorithm (eqs. 2, 4-8 written out again from the paper), compared
   iteration by iteration: the paths, lengths and pheromone must be the same.
 
-numba's ``Generator.random()`` returns the same doubles as numpy's, and
-advances the caller's generator in place, so a reimplementation that draws in
-the same order sees the same numbers.
+Every ant draws from its own stream, seeded from the run's key, the iteration
+and the ant (planner.colony.ant_seeds); tests/planner/streams.py writes those
+streams out again in plain Python, so a reimplementation that draws in the
+same order sees the same numbers.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from planner.colony import GOAL_ETA, walk_colony
 from planner.grid import DIRECTIONS, Grid
 from planner.iaca import IACAConfig, iaca, iaca_eta
 from planner.mapfile import load_map
+from tests.planner.streams import Stream, ant_seed, run_key
 
 SQ2 = math.sqrt(2.0)
 CLASSIC = "classic_matlab_aco_20x20_G"
@@ -52,8 +54,9 @@ def first_moves(grid: Grid, tau, eta_pow, seeds, q0: float = 0.0, alpha: float =
         paths = np.zeros((1, n_free), np.int32)
         dirs = np.zeros((1, n_free), np.int8)
         walk_colony(nbr, tau, eta_pow, alpha, 1.0, q0, grid.start_index, grid.goal_index, False,
-                    np.random.default_rng(seed), paths, dirs, np.zeros(1, np.int32), np.zeros(1),
-                    np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(1, np.int64))
+                    np.array([seed], np.uint64), paths, dirs, np.zeros(1, np.int32), np.zeros(1),
+                    np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(1, np.int64),
+                    grid.tables.dir_class, grid.tables.class_len)
         out.append(int(dirs[0, 1]))
     return out
 
@@ -154,7 +157,7 @@ def test_eq2_and_eq6_first_move_predicted_draw_by_draw(alpha: float, q0: float) 
     seeds = range(300)
     expected = []
     for seed in seeds:
-        rng = np.random.default_rng(seed)
+        rng = Stream(seed)
         if q0 > 0 and rng.random() < q0:
             expected.append(best)
         else:
@@ -213,15 +216,16 @@ def reference_schedule(kind: str, iterations: int, cfg) -> list[tuple[float, flo
 
 def reference_run(grid: Grid, kind: str, cfg, heuristic: str, seed: int):
     """The colony in plain Python: per iteration (best path cells, best length, mean length, successes, tau)."""
-    rng = np.random.default_rng(seed)
+    key = run_key(seed)
     nbr = grid.tables.neighbors
     eta = reference_eta(grid, heuristic)
     tau = np.where(nbr >= 0, cfg.tau0, 0.0)
     opposite = [direction(-dr, -dc) for dr, dc in DIRECTIONS.tolist()]
     out = []
-    for rho, q0, xi in reference_schedule(kind, cfg.iterations, cfg):
+    for t, (rho, q0, xi) in enumerate(reference_schedule(kind, cfg.iterations, cfg), start=1):
         walks = []
-        for _ant in range(cfg.ants):
+        for ant in range(cfg.ants):
+            rng = Stream(ant_seed(key, t, ant))
             cur, cells, moves, seen = grid.start_index, [grid.start_index], [], {grid.start_index}
             while cur != grid.goal_index:
                 allowed = [k for k in range(8) if nbr[cur, k] >= 0 and nbr[cur, k] not in seen]
