@@ -12,6 +12,7 @@ from planner.baca import BACAConfig, baca
 from planner.grid import Grid
 from planner.iaca import IACAConfig, iaca
 from planner.stream import Snapshot
+from planner.voxel import AnyGrid
 
 ALGORITHM_NAMES = ("baca", "iaca", "ga", "optimal")
 
@@ -62,7 +63,7 @@ def make_config(name: str, **params: Any) -> Any:
     return config
 
 
-def make_stream(name: str, grid: Grid, config: Any, rng: np.random.Generator) -> Iterator[Snapshot]:
+def make_stream(name: str, grid: AnyGrid, config: Any, rng: np.random.Generator) -> Iterator[Snapshot]:
     """The snapshot stream of ``name`` on ``grid``.
 
     Raises:

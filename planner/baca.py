@@ -27,6 +27,7 @@ from planner.colony import ColonySetup, Schedule, colony_stream, goal_distance_e
 from planner.grid import Grid
 from planner.params import default, spec, validate_config
 from planner.stream import Snapshot
+from planner.voxel import AnyGrid
 
 BACA_HEURISTICS = spec("heuristic").choices
 
@@ -53,17 +54,21 @@ class BACAConfig:
         return asdict(self)
 
 
-def baca(grid: Grid, config: BACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
+def baca(grid: AnyGrid, config: BACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
     """Snapshot stream of a BACA run.
 
     Raises:
         ValueError: for a bad parameter; UnreachableGoal if E cannot be reached.
     """
     config.validate()
+    return colony_stream(grid, baca_setup(grid, config), rng, threads)
+
+
+def baca_setup(grid: AnyGrid, config: BACAConfig) -> ColonySetup:
+    """What the colony loop runs for BACA: its heuristic table and fixed schedule (also read by explain mode)."""
     eta = goal_distance_eta(grid) if config.heuristic == "goal" else step_eta(grid)
     fixed = Schedule(rho=config.rho, q0=0.0, xi=math.nan)
-    setup = ColonySetup(
+    return ColonySetup(
         n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
         iterations=config.iterations, stuck=config.stuck, eta=eta, schedule=lambda it: fixed,
     )
-    return colony_stream(grid, setup, rng, threads)

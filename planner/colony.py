@@ -31,6 +31,7 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -38,6 +39,7 @@ from numpy.typing import NDArray
 
 from planner.grid import Grid
 from planner.stream import EMPTY_PATH, Snapshot, frozen
+from planner.voxel import AnyGrid
 
 STUCK_POLICIES = ("die", "backtrack")
 
@@ -305,28 +307,29 @@ def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
     return np.divide(1.0, count, out=np.zeros_like(count), where=count > 0)
 
 
-def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], shape: tuple[int, int]) -> NDArray[np.float32]:
-    """``(rows, cols) float32`` per-cell pheromone: the mean of tau over a cell's legal moves (0 for obstacles).
+def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], shape: tuple[int, ...]) -> NDArray[np.float32]:
+    """``(rows, cols) float32`` (``(rows, cols, levels)`` in 3-D) per-cell pheromone: the mean of tau over a cell's
+    legal moves (0 for obstacles).
 
     ``tau`` is 0 on illegal moves (it starts so and only legal moves get deposits), so the row sum is the legal sum.
     """
     return (tau.sum(axis=1) * inv_moves).astype(np.float32).reshape(shape)
 
 
-def goal_distance_eta(grid: Grid) -> NDArray[np.float64]:
+def goal_distance_eta(grid: AnyGrid) -> NDArray[np.float64]:
     """Heuristic ``eta_j = 1 / d_jE`` per move (the classic MATLAB code), ``(n_cells, 8)``; E itself gets :data:`GOAL_ETA`."""
     d = grid.goal_distance
     eta_cell = np.divide(1.0, d, out=np.full_like(d, GOAL_ETA), where=d > 0)
     return _per_move(grid, eta_cell[np.maximum(grid.tables.neighbors, 0)])
 
 
-def step_eta(grid: Grid) -> NDArray[np.float64]:
+def step_eta(grid: AnyGrid) -> NDArray[np.float64]:
     """Heuristic ``eta_ij = 1 / d_ij`` per move (eq. 3 as printed), ``(n_cells, 8)``."""
     step = grid.tables.step
     return _per_move(grid, np.divide(1.0, step, out=np.zeros_like(step), where=step > 0))
 
 
-def _per_move(grid: Grid, values: NDArray[np.float64]) -> NDArray[np.float64]:
+def _per_move(grid: AnyGrid, values: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(grid.tables.neighbors >= 0, values, 0.0)
 
 
@@ -345,7 +348,7 @@ class ColonySetup:
     schedule: Callable[[int], Schedule]
 
 
-def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
+def colony_stream(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator,
                   threads: int | None = None) -> Iterator[Snapshot]:
     """Validate, then return the snapshot generator of an ant-colony run.
 
@@ -401,7 +404,7 @@ class _Walker:
     the result is the same for any number of threads.
     """
 
-    def __init__(self, grid: Grid, n_ants: int, threads: int) -> None:
+    def __init__(self, grid: AnyGrid, n_ants: int, threads: int) -> None:
         n_chunks = max(1, min(threads, n_ants // MIN_ANTS_PER_THREAD))
         bounds = np.linspace(0, n_ants, n_chunks + 1).round().astype(int)
         self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
@@ -415,15 +418,16 @@ class _Walker:
         def chunk(i: int) -> int:
             lo, hi = self.chunks[i]
             visited, marked = self.scratch[i]
-            return int(walk_colony(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
-                                   visited, marked, ant_steps[lo:hi], *tail))
+            kernel: Any = walk_colony
+            return int(kernel(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
+                              visited, marked, ant_steps[lo:hi], *tail))
 
         if self.pool is None:
             return chunk(0)
         return sum(self.pool.map(chunk, range(len(self.chunks))))
 
 
-def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
+def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     tables = grid.tables
     nbr = tables.neighbors

@@ -64,6 +64,7 @@ from numpy.typing import NDArray
 from planner.grid import SQRT2, Grid
 from planner.params import default, validate_config
 from planner.stream import EMPTY_PATH, Snapshot, frozen
+from planner.voxel import AnyGrid
 
 
 @dataclass(frozen=True)
@@ -127,10 +128,21 @@ def _clear(out: NDArray[np.int64], m: int, pos: NDArray[np.int64]) -> None:
         pos[out[u]] = -1
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _distance(coords: NDArray[np.float64], a: int, b: int) -> float:
+    """Euclidean distance of two cells' centres, in cells (``coords``: grid.coords)."""
+    if coords.shape[1] == 2:
+        return math.hypot(coords[a, 0] - coords[b, 0], coords[a, 1] - coords[b, 1])
+    s = 0.0
+    for i in range(coords.shape[1]):
+        s += (coords[a, i] - coords[b, i]) ** 2
+    return math.sqrt(s)
+
+
 @numba.njit(cache=True, nogil=True)
 def _random_subpath(
     neighbors: NDArray[np.int32],
-    cols: int,
+    coords: NDArray[np.float64],
     src: int,
     dst: int,
     bias: float,
@@ -140,8 +152,7 @@ def _random_subpath(
     marked: NDArray[np.int64],
 ) -> int:
     """Goal-biased randomized DFS from ``src`` to ``dst``, cells written to ``out``. Returns their number (0: none)."""
-    tr, tc = dst // cols, dst % cols
-    weights = np.empty(8)
+    weights = np.empty(neighbors.shape[1])
     out[0] = src
     n = 1
     visited[src] = True
@@ -149,10 +160,10 @@ def _random_subpath(
     n_marked = 1
     while n > 0 and out[n - 1] != dst:
         cur = out[n - 1]
-        d_cur = math.hypot(cur // cols - tr, cur % cols - tc)
+        d_cur = _distance(coords, cur, dst)
         total = 0.0
         hit = False
-        for k in range(8):
+        for k in range(neighbors.shape[1]):
             nb = neighbors[cur, k]
             weights[k] = -1.0
             if nb < 0 or visited[nb]:
@@ -160,7 +171,7 @@ def _random_subpath(
             if nb == dst:
                 hit = True
                 break
-            weights[k] = math.exp(-bias * (math.hypot(nb // cols - tr, nb % cols - tc) - d_cur))
+            weights[k] = math.exp(-bias * (_distance(coords, nb, dst) - d_cur))
             total += weights[k]
         if hit:
             out[n] = dst
@@ -171,7 +182,7 @@ def _random_subpath(
             continue
         r = rng.random() * total
         choice = -1
-        for k in range(8):
+        for k in range(neighbors.shape[1]):
             if weights[k] >= 0.0:
                 choice = k
                 r -= weights[k]
@@ -191,7 +202,7 @@ def _random_subpath(
 @numba.njit(cache=True, nogil=True)
 def _initial_population(
     neighbors: NDArray[np.int32],
-    cols: int,
+    coords: NDArray[np.float64],
     start: int,
     goal: int,
     candidates: NDArray[np.int64],
@@ -226,7 +237,7 @@ def _initial_population(
         m = int(np.int64(1))  # a run-time int: a literal would make numba compile _push once more
         cur = start
         for w in range(n_way + 1):
-            ns = _random_subpath(neighbors, cols, cur, ways[w], bias, rng, sub, visited, marked)
+            ns = _random_subpath(neighbors, coords, cur, ways[w], bias, rng, sub, visited, marked)
             for t in range(1, ns):
                 m = _push(row, m, pos, sub[t])
             cur = ways[w]
@@ -272,7 +283,7 @@ def _crossover_pair(
 
 @numba.njit(cache=True, nogil=True)
 def _mutate(
-    row: NDArray[np.int64], n: int, neighbors: NDArray[np.int32], cols: int, bias: float,
+    row: NDArray[np.int64], n: int, neighbors: NDArray[np.int32], coords: NDArray[np.float64], bias: float,
     rng: np.random.Generator, work: tuple,
 ) -> int:
     """Re-route the stretch between two random positions of ``row[:n]`` in place. Returns the new length."""
@@ -286,7 +297,7 @@ def _mutate(
     if i > j:
         i, j = j, i
     _copy(scratch, row, n)
-    ns = _random_subpath(neighbors, cols, scratch[i], scratch[j], bias, rng, sub, visited, marked)
+    ns = _random_subpath(neighbors, coords, scratch[i], scratch[j], bias, rng, sub, visited, marked)
     if ns == 0:  # cannot happen for cells of one component; keep the path as it is
         return n
     m = int(np.int64(0))
@@ -313,7 +324,7 @@ def _tournament(lengths: NDArray[np.float64], size: int, rng: np.random.Generato
 @numba.njit(cache=True, nogil=True)
 def _breed(
     pop: NDArray[np.int64], lens: NDArray[np.int64], lengths: NDArray[np.float64], elite: NDArray[np.int64],
-    pc: float, pm: float, tsize: int, bias: float, neighbors: NDArray[np.int32], cols: int,
+    pc: float, pm: float, tsize: int, bias: float, neighbors: NDArray[np.int32], coords: NDArray[np.float64],
     rng: np.random.Generator, new_pop: NDArray[np.int64], new_lens: NDArray[np.int64], work: tuple,
 ) -> None:
     """One generation: elites, then tournament pairs crossed with ``pc``, children mutated with ``pm``."""
@@ -341,25 +352,32 @@ def _breed(
         k += 2
     for r in range(len(elite), size):
         if rng.random() < pm:
-            new_lens[r] = _mutate(new_pop[r], new_lens[r], neighbors, cols, bias, rng, work)
+            new_lens[r] = _mutate(new_pop[r], new_lens[r], neighbors, coords, bias, rng, work)
 
 
 @numba.njit(cache=True, nogil=True)
 def _evaluate(
-    pop: NDArray[np.int64], lens: NDArray[np.int64], cols: int,
-    lengths: NDArray[np.float64], counts: NDArray[np.float32],
+    pop: NDArray[np.int64], lens: NDArray[np.int64], neighbors: NDArray[np.int32], dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64], lengths: NDArray[np.float64], counts: NDArray[np.float32],
 ) -> None:
-    """Path lengths in cell units, and how many individuals pass through each cell."""
+    """Path lengths in cell units (moves counted per length class, like every planner), and how many
+    individuals pass through each cell."""
     for c in range(len(counts)):
         counts[c] = 0.0
+    per_class = np.zeros(class_len.shape[0], dtype=np.int64)
     for p in range(pop.shape[0]):
-        length = 0.0
+        per_class[:] = 0
         for t in range(lens[p]):
             counts[pop[p, t]] += 1.0
             if t > 0:
                 a, b = pop[p, t - 1], pop[p, t]
-                diagonal = a // cols != b // cols and a % cols != b % cols
-                length += SQRT2 if diagonal else 1.0
+                for k in range(neighbors.shape[1]):
+                    if neighbors[a, k] == b:
+                        per_class[dir_class[k]] += 1
+                        break
+        length = 0.0
+        for c in range(class_len.shape[0]):
+            length += per_class[c] * class_len[c]
         lengths[p] = length
 
 
@@ -423,7 +441,7 @@ def crossover(
     return c1[:n1].copy(), c2[:n2].copy(), int(cut)
 
 
-def mutate(grid: Grid, path: NDArray[np.integer], rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
+def mutate(grid: AnyGrid, path: NDArray[np.integer], rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
     """Re-route the stretch of ``path`` between two random positions with a new random sub-path.
 
     Args:
@@ -439,19 +457,19 @@ def mutate(grid: Grid, path: NDArray[np.integer], rng: np.random.Generator, bias
     cells = np.asarray(path, dtype=np.int64).ravel()
     row[: len(cells)] = cells
     work = _workspace(grid.n_cells, grid.n_cells)
-    m = _mutate(row, len(cells), grid.tables.neighbors, grid.cols, float(bias), rng, work)
+    m = _mutate(row, len(cells), grid.tables.neighbors, grid.coords, float(bias), rng, work)
     return row[:m].copy()
 
 
-def random_subpath(grid: Grid, src: int, dst: int, rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
+def random_subpath(grid: AnyGrid, src: int, dst: int, rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
     """A random loop-free path of cell indices from ``src`` to ``dst`` (empty if ``dst`` is out of reach)."""
     out = np.zeros(grid.n_cells, dtype=np.int64)
     _pos, _sub, _scratch, visited, marked = _workspace(grid.n_cells, 1)
-    n = _random_subpath(grid.tables.neighbors, grid.cols, int(src), int(dst), float(bias), rng, out, visited, marked)
+    n = _random_subpath(grid.tables.neighbors, grid.coords, int(src), int(dst), float(bias), rng, out, visited, marked)
     return out[:n].copy()
 
 
-def initial_population(grid: Grid, config: GAConfig, rng: np.random.Generator) -> list[NDArray[np.int64]]:
+def initial_population(grid: AnyGrid, config: GAConfig, rng: np.random.Generator) -> list[NDArray[np.int64]]:
     """The random feasible S->E paths (cell indices) a run starts from.
 
     Raises:
@@ -467,7 +485,7 @@ def initial_population(grid: Grid, config: GAConfig, rng: np.random.Generator) -
 class _State:
     """Population buffers of one run (two generations, swapped) and the kernels' workspace."""
 
-    def __init__(self, grid: Grid, config: GAConfig) -> None:
+    def __init__(self, grid: AnyGrid, config: GAConfig) -> None:
         comp = grid.component_of_start
         max_len = int(comp.sum())
         comp = comp.copy()
@@ -487,10 +505,10 @@ class _State:
         """Make the initial population and evaluate it."""
         g, c = self.grid, self.config
         _initial_population(
-            g.tables.neighbors, g.cols, g.start_index, g.goal_index, self.candidates, g.goal_distance,
+            g.tables.neighbors, g.coords, g.start_index, g.goal_index, self.candidates, g.goal_distance,
             c.waypoints, float(c.bias), rng, self.pop, self.lens, self.work,
         )
-        _evaluate(self.pop, self.lens, g.cols, self.lengths, self.counts)
+        _evaluate(self.pop, self.lens, g.tables.neighbors, g.tables.dir_class, g.tables.class_len, self.lengths, self.counts)
 
     def breed(self, rng: np.random.Generator) -> None:
         """Replace the population by the next generation and evaluate it."""
@@ -498,14 +516,14 @@ class _State:
         elite = np.argsort(self.lengths, kind="stable")[: c.elite].astype(np.int64)
         _breed(
             self.pop, self.lens, self.lengths, elite, float(c.crossover), float(c.mutation), c.tournament,
-            float(c.bias), g.tables.neighbors, g.cols, rng, self.new_pop, self.new_lens, self.work,
+            float(c.bias), g.tables.neighbors, g.coords, rng, self.new_pop, self.new_lens, self.work,
         )
         self.pop, self.new_pop = self.new_pop, self.pop
         self.lens, self.new_lens = self.new_lens, self.lens
-        _evaluate(self.pop, self.lens, g.cols, self.lengths, self.counts)
+        _evaluate(self.pop, self.lens, g.tables.neighbors, g.tables.dir_class, g.tables.class_len, self.lengths, self.counts)
 
 
-def ga(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+def ga(grid: AnyGrid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
     """Snapshot stream of a GA run, one snapshot per generation.
 
     Raises:
@@ -517,7 +535,7 @@ def ga(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snaps
     return _generations(grid, config, rng)
 
 
-def _generations(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+def _generations(grid: AnyGrid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     state = _State(grid, config)
     r = grid.cell_size
@@ -534,7 +552,7 @@ def _generations(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iter
         it_len = grid.path_length(it_path)
         if it_len < best_len - 1e-12:
             best_len, best_path = it_len, it_path
-        pheromone = frozen(state.counts.reshape(grid.rows, grid.cols))
+        pheromone = frozen(state.counts.reshape(grid.shape))
         mean = float(state.lengths.mean()) * r
         busy += time.perf_counter() - t_gen
         yield Snapshot(

@@ -160,6 +160,12 @@ class Grid:
         return (self.rows, self.cols)
 
     @cached_property
+    def coords(self) -> NDArray[np.float64]:
+        """``(n_cells, 2) float64`` cell centres in cell units (row, col)."""
+        r, c = np.divmod(np.arange(self.n_cells), self.cols)
+        return np.stack([r, c], axis=-1).astype(np.float64)
+
+    @cached_property
     def n_free(self) -> int:
         """Number of free cells (the longest possible path)."""
         return int((~self.occupancy).sum())
@@ -233,17 +239,7 @@ class Grid:
     @cached_property
     def component_of_start(self) -> NDArray[np.bool_]:
         """``(n_cells,) bool``: cells reachable from S (moves are symmetric under every rule)."""
-        from scipy.sparse import csr_matrix
-        from scipy.sparse.csgraph import breadth_first_order
-
-        nbr = self.tables.neighbors
-        src = np.repeat(np.arange(self.n_cells), 8)[nbr.ravel() >= 0]
-        dst = nbr.ravel()[nbr.ravel() >= 0]
-        graph = csr_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(self.n_cells, self.n_cells))
-        order = breadth_first_order(graph, self.start_index, directed=True, return_predecessors=False)
-        out = np.zeros(self.n_cells, dtype=bool)
-        out[order] = True
-        return out
+        return reachable_from(self.tables.neighbors, self.start_index)
 
     # ------------------------------------------------------------ path tools
     def path_length(self, path: NDArray[np.integer]) -> float:
@@ -272,6 +268,22 @@ class Grid:
             if b not in nbr[a]:
                 return f"illegal move {list(self.cell(a))} -> {list(self.cell(b))} under rule {self.rule.value}"
         return None
+
+
+def reachable_from(neighbors: NDArray[np.int32], source: int) -> NDArray[np.bool_]:
+    """``(n_cells,) bool``: the cells a breadth-first search over a move table reaches from ``source``."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    n, k = neighbors.shape
+    flat = neighbors.ravel()
+    src = np.repeat(np.arange(n), k)[flat >= 0]
+    dst = flat[flat >= 0]
+    graph = csr_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n, n))
+    order = breadth_first_order(graph, source, directed=True, return_predecessors=False)
+    out = np.zeros(n, dtype=bool)
+    out[order] = True
+    return out
 
 
 def path_cost(n_straight: int, n_diagonal: int) -> float:

@@ -34,6 +34,7 @@ from planner.colony import ColonySetup, Schedule, colony_stream, goal_distance_e
 from planner.grid import Grid
 from planner.params import default, validate_config
 from planner.stream import Snapshot
+from planner.voxel import AnyGrid
 
 
 def xi_factor(iteration: int, iter_max: int) -> float:
@@ -61,7 +62,7 @@ def rho_schedule(rho0: float, iter_max: int) -> list[float]:
     return out
 
 
-def iaca_eta(grid: Grid) -> NDArray[np.float64]:
+def iaca_eta(grid: AnyGrid) -> NDArray[np.float64]:
     """``(n_cells, 8) float64`` base heuristic ``1 / (d_ij + d_jE)**2`` of eq. (5), without ``xi``."""
     tables = grid.tables
     d_je = grid.goal_distance[np.maximum(tables.neighbors, 0)]
@@ -107,17 +108,22 @@ class IACAConfig:
         ]
 
 
-def iaca(grid: Grid, config: IACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
+def iaca(grid: AnyGrid, config: IACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
     """Snapshot stream of an IACA run.
 
     Raises:
         ValueError: for a bad parameter; UnreachableGoal if E cannot be reached.
     """
     config.validate()
+    return colony_stream(grid, iaca_setup(grid, config), rng, threads)
+
+
+def iaca_setup(grid: AnyGrid, config: IACAConfig) -> ColonySetup:
+    """What the colony loop runs for IACA: eq. (5)'s heuristic table and the schedule of eqs. (7)-(8)
+    (also read by explain mode)."""
     plan = config.schedule()
-    setup = ColonySetup(
+    return ColonySetup(
         n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
         iterations=config.iterations, stuck=config.stuck,
         eta=iaca_eta(grid) if config.eta_mode == "eq5" else goal_distance_eta(grid), schedule=lambda it: plan[it - 1],
     )
-    return colony_stream(grid, setup, rng, threads)

@@ -1,6 +1,6 @@
 """Map files: the project's JSON format, Moving AI ``.map`` files, bundled maps.
 
-The JSON format (``format`` ``uav-aco-map``, ``version`` 1)::
+The JSON format of a 2-D map (``format`` ``uav-aco-map``, ``version`` 1)::
 
     {"format": "uav-aco-map", "version": 1, "name": "...", "rows": R, "cols": C,
      "cell_size": 1.0, "rule": "corner", "start": [row, col], "goal": [row, col],
@@ -10,6 +10,16 @@ The JSON format (``format`` ``uav-aco-map``, ``version`` 1)::
 ``rows`` strings of ``cols`` characters ``0`` (free) or ``1`` (obstacle). A list
 of lists of 0/1 integers is also accepted on input. Maps are limited to
 :data:`MAX_SIDE` cells a side and files to :data:`MAX_FILE_BYTES`.
+
+A 3-D map is ``version`` 2 (:class:`MapFile3D`, :mod:`planner.voxel`)::
+
+    {"format": "uav-aco-map", "version": 2, "name": "...", "rows": R, "cols": C, "levels": L,
+     "cell_size": 1.0, "level_height": 1.0, "rule": "corner", "start": [row, col, level],
+     "goal": [row, col, level], "heights": [[h, ...], ...], "description": "...", "source": "..."}
+
+``heights[row][col]`` is the building height of a column in levels (a voxel is
+blocked iff its level is below it); rules are ``corner``, ``no-corner-cut`` and
+``6``. Version-1 files are read exactly as before.
 
 Input is strict: booleans never pass as numbers (``rows``, ``cols``,
 ``start``, ``goal``, ``version``, ``cell_size``; grid cells are the integers
@@ -31,6 +41,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError, field_validator, model_validator
 
 from planner.grid import RULE_NAMES, Grid, Rule
+from planner.voxel import MAX_LEVELS, MAX_VOXELS, RULE_NAMES_3D, Rule3D, VoxelGrid
 
 MAX_SIDE = 1024
 """Largest number of rows or columns a map may have."""
@@ -140,6 +151,94 @@ class MapFile(BaseModel):
         return self.model_dump_json(indent=1, exclude_none=True) + "\n"
 
 
+MAX_SIDE_3D = 256
+"""Largest number of rows or columns a 3-D map may have (and at most :data:`planner.voxel.MAX_VOXELS` voxels)."""
+
+MAX_HEIGHT = 10_000
+"""Largest building height in a map file (any height of ``levels`` or more is a no-fly column)."""
+
+
+class MapFile3D(BaseModel):
+    """Validated contents of a version-2 (3-D) uav-aco map file: building heights on a grid (see :mod:`planner.voxel`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    format: Literal["uav-aco-map"] = "uav-aco-map"
+    version: Literal[2] = 2
+    name: StrictStr = Field(min_length=1, max_length=200)
+    rows: StrictInt = Field(ge=1, le=MAX_SIDE_3D)
+    cols: StrictInt = Field(ge=1, le=MAX_SIDE_3D)
+    levels: StrictInt = Field(ge=1, le=MAX_LEVELS)
+    cell_size: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
+    level_height: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
+    rule: StrictStr = Rule3D.CORNER.value
+    start: tuple[StrictInt, StrictInt, StrictInt]
+    goal: tuple[StrictInt, StrictInt, StrictInt]
+    heights: list[list[Annotated[int, Field(strict=True, ge=0, le=MAX_HEIGHT)]]]
+    description: StrictStr | None = None
+    source: StrictStr | None = None
+
+    _name_printable = field_validator("name")(MapFile._name_printable.__func__)  # type: ignore[attr-defined]
+
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version_not_bool(cls, value: Any) -> Any:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError("must be the integer 2")
+        return value
+
+    @field_validator("rule")
+    @classmethod
+    def _rule_known(cls, value: str) -> str:
+        if value not in RULE_NAMES_3D:
+            raise ValueError(f"unknown movement rule {_shown(value)} for a 3-D map; choose one of: {', '.join(RULE_NAMES_3D)}")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "MapFile3D":
+        if self.rows * self.cols * self.levels > MAX_VOXELS:
+            raise ValueError(f"{self.rows}x{self.cols}x{self.levels} is over the {MAX_VOXELS}-voxel limit")
+        if len(self.heights) != self.rows:
+            raise ValueError(f"heights has {len(self.heights)} rows but rows is {self.rows}")
+        for i, row in enumerate(self.heights):
+            if len(row) != self.cols:
+                raise ValueError(f"heights row {i} has {len(row)} columns but cols is {self.cols} (ragged rows)")
+        for label, (r, c, lev) in (("start", self.start), ("goal", self.goal)):
+            if not (0 <= r < self.rows and 0 <= c < self.cols and 0 <= lev < self.levels):
+                raise ValueError(f"{label} [{r}, {c}, {lev}] is outside the {self.rows}x{self.cols}x{self.levels} map (0-based)")
+            if lev < self.heights[r][c]:
+                raise ValueError(f"{label} [{r}, {c}, {lev}] is inside a building (height {self.heights[r][c]})")
+        if tuple(self.start) == tuple(self.goal):
+            raise ValueError("start and goal are the same voxel")
+        return self
+
+    def to_grid(self, rule: Rule3D | str | None = None) -> VoxelGrid:
+        return VoxelGrid(np.array(self.heights, dtype=np.int64), self.levels, self.start, self.goal,
+                         Rule3D.parse(rule or self.rule), self.cell_size, self.level_height)
+
+    @classmethod
+    def from_grid(cls, grid: VoxelGrid, name: str, description: str | None = None,
+                  source: str | None = None) -> "MapFile3D":
+        return cls(
+            name=name, rows=grid.rows, cols=grid.cols, levels=grid.levels, cell_size=grid.cell_size,
+            level_height=grid.level_height, rule=grid.rule.value, start=grid.start, goal=grid.goal,
+            heights=grid.heights.tolist(), description=description, source=source,
+        )
+
+    def to_json(self) -> str:
+        """The file's text: one line per field, one line per row of heights."""
+        data = self.model_dump(exclude_none=True)
+        heights = data.pop("heights")
+        lines = [f" {json.dumps(k)}: {json.dumps(v)}" for k, v in data.items()]
+        rows = ",\n  ".join(json.dumps(row, separators=(",", ":")) for row in heights)
+        lines.append(f' "heights": [\n  {rows}\n ]')
+        return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+AnyMapFile = MapFile | MapFile3D
+"""A 2-D (version 1) or 3-D (version 2) map file."""
+
+
 def _shown(value: Any, limit: int = 40) -> str:
     """A user's value for a one-line message: strings quoted and cut short, anything else by its JSON type."""
     if isinstance(value, str):
@@ -172,7 +271,7 @@ def _format_validation_error(err: ValidationError) -> str:
     return "; ".join(parts)
 
 
-def parse_map_json(data: bytes | str, label: str = "map") -> MapFile:
+def parse_map_json(data: bytes | str, label: str = "map") -> AnyMapFile:
     """Parse and validate map JSON.
 
     Raises:
@@ -200,8 +299,9 @@ def parse_map_json(data: bytes | str, label: str = "map") -> MapFile:
         raise MapError(f"{label}: expected a JSON object with the map's fields")
     if raw.get("format", "uav-aco-map") != "uav-aco-map":
         raise MapError(f"{label}: format: expected 'uav-aco-map', got {_shown(raw.get('format'))}")
+    model: type[MapFile] | type[MapFile3D] = MapFile3D if raw.get("version") == 2 and raw.get("version") is not True else MapFile
     try:
-        return MapFile.model_validate(raw)
+        return model.model_validate(raw)
     except ValidationError as exc:
         raise MapError(f"{label}: {_format_validation_error(exc)}") from None
     except RecursionError:  # not reached by anything json.loads returns, but never a traceback
@@ -378,7 +478,7 @@ def bundled_map_names() -> list[str]:
     return names
 
 
-def load_map(ref: str | Path) -> MapFile:
+def load_map(ref: str | Path) -> AnyMapFile:
     """Load a map by file path (JSON or Moving AI ``.map``) or by bundled name.
 
     Raises:

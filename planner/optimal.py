@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from planner.grid import DIAGONAL, DIRECTIONS, Grid, Rule, UnreachableGoal
 from planner.stream import EMPTY_PATH, Snapshot, frozen
+from planner.voxel import AnyGrid
 
 _SQRT2 = math.sqrt(2.0)
 # Per direction k of planner.grid.DIRECTIONS: row and column offsets, 1 for a diagonal move.
@@ -236,8 +237,77 @@ def _astar_lengths(
         lengths[i] = n_straight[t] + n_diag[t] * _SQRT2 if state[t] == 2 * stamp + 1 else np.inf
 
 
+@numba.njit(cache=True, nogil=True)
+def _astar_classes(
+    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
+    coords: NDArray[np.float64], start: int, goal: int,
+) -> tuple[NDArray[np.int32], float, NDArray[np.int32]]:
+    """A* over any move table (the 3-D maps' 26 directions): each move costs its length class's length.
+
+    Like :func:`_astar`, a cost is kept exactly as its number of moves of each class and turned into
+    ``sum(count * length)`` in class order every time, so equal costs are equal floats. The heuristic is the
+    Euclidean distance between voxel centres (``coords``, in cells): a move's cost is the distance it covers,
+    so it is admissible and consistent under every rule. Returns (path cell indices, length in cells, closed order).
+    """
+    n = neighbors.shape[0]
+    n_dirs = neighbors.shape[1]
+    n_cls = class_len.shape[0]
+    state = np.zeros(n, dtype=np.int8)  # 0 new, 1 open, 2 closed
+    counts = np.zeros((n, n_cls), dtype=np.int32)
+    parent = np.full(n, -1, dtype=np.int32)
+    pos = np.empty(n, dtype=np.int32)
+    heap = np.empty(n, dtype=np.int32)
+    hf = np.empty(n, dtype=np.float64)
+    hg = np.empty(n, dtype=np.float64)
+    gcost = np.zeros(n, dtype=np.float64)
+    order = np.empty(n, dtype=np.int32)
+    gx, gy, gz = coords[goal, 0], coords[goal, 1], coords[goal, 2]
+    state[start] = 1
+    heap[0], hg[0], pos[start] = start, 0.0, 0
+    hf[0] = math.sqrt((coords[start, 0] - gx) ** 2 + (coords[start, 1] - gy) ** 2 + (coords[start, 2] - gz) ** 2)
+    size, k = 1, 0
+    while size > 0:
+        u = heap[0]
+        size -= 1
+        if size > 0:
+            heap[0], hf[0], hg[0] = heap[size], hf[size], hg[size]
+            _sift_down(heap, hf, hg, pos, size)
+        state[u] = 2
+        order[k] = u
+        k += 1
+        if u == goal:
+            break
+        for d in range(n_dirs):
+            v = neighbors[u, d]
+            if v < 0 or state[v] == 2:
+                continue
+            cls = dir_class[d]
+            gv = 0.0
+            for c in range(n_cls):
+                gv += (counts[u, c] + (1 if c == cls else 0)) * class_len[c]
+            if state[v] == 1:
+                if not gv < gcost[v]:
+                    continue
+                i = pos[v]
+            else:
+                state[v] = 1
+                i = size
+                size += 1
+                heap[i] = v
+            for c in range(n_cls):
+                counts[v, c] = counts[u, c]
+            counts[v, cls] += 1
+            gcost[v], parent[v] = gv, u
+            h = math.sqrt((coords[v, 0] - gx) ** 2 + (coords[v, 1] - gy) ** 2 + (coords[v, 2] - gz) ** 2)
+            hf[i], hg[i] = gv + h, gv
+            _sift_up(heap, hf, hg, pos, i)
+    if state[goal] != 2:
+        return np.empty(0, dtype=np.int32), np.inf, order[:k].copy()
+    return _trace(parent, goal), gcost[goal], order[:k].copy()
+
+
 # ------------------------------------------------------------------ public API
-def _cell_index(grid: Grid, cell: Sequence[int] | NDArray[np.integer], label: str) -> int:
+def _cell_index(grid: AnyGrid, cell: Sequence[int] | NDArray[np.integer], label: str) -> int:
     rc = (int(cell[0]), int(cell[1]))
     if not grid.in_bounds(rc):
         raise ValueError(f"{label} {list(rc)} is outside the {grid.rows}x{grid.cols} grid")
@@ -246,7 +316,7 @@ def _cell_index(grid: Grid, cell: Sequence[int] | NDArray[np.integer], label: st
     return grid.index(rc)
 
 
-def shortest_path(grid: Grid) -> OptimalResult:
+def shortest_path(grid: AnyGrid) -> OptimalResult:
     """The exact shortest path from S to E under the grid's movement rule.
 
     Args:
@@ -257,9 +327,13 @@ def shortest_path(grid: Grid) -> OptimalResult:
         ``reachable`` is False, ``length`` inf and ``path`` empty.
     """
     tables = grid.tables
-    idx, length, order = _astar_path(
-        tables.neighbors, grid.cols, grid.rule is Rule.FOUR, grid.start_index, grid.goal_index,
-    )
+    if grid.is_3d:
+        idx, length, order = _astar_classes(tables.neighbors, tables.dir_class, tables.class_len, grid.coords,
+                                            grid.start_index, grid.goal_index)
+    else:
+        idx, length, order = _astar_path(
+            tables.neighbors, grid.cols, grid.rule is Rule.FOUR, grid.start_index, grid.goal_index,
+        )
     expanded = frozen(order)
     if len(idx) == 0:
         return OptimalResult(path=EMPTY_PATH, length=math.inf, expanded=expanded, reachable=False)
@@ -269,7 +343,7 @@ def shortest_path(grid: Grid) -> OptimalResult:
 
 
 def shortest_lengths(
-    grid: Grid, starts: NDArray[np.integer], goals: NDArray[np.integer],
+    grid: AnyGrid, starts: NDArray[np.integer], goals: NDArray[np.integer],
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Optimal lengths between many cell pairs on one grid (its S and E are ignored).
 
@@ -298,7 +372,7 @@ def shortest_lengths(
     return lengths * grid.cell_size, expanded
 
 
-def shortest_length(grid: Grid, start: Sequence[int], goal: Sequence[int]) -> float:
+def shortest_length(grid: AnyGrid, start: Sequence[int], goal: Sequence[int]) -> float:
     """Optimal length from ``start`` to ``goal`` ((row, col) cells) under the grid's rule.
 
     The grid's own S and E are ignored; its move tables are reused.
@@ -313,16 +387,16 @@ def shortest_length(grid: Grid, start: Sequence[int], goal: Sequence[int]) -> fl
     return float(lengths[0])
 
 
-def expansion_map(grid: Grid, expanded: NDArray[np.integer]) -> NDArray[np.float32]:
+def expansion_map(grid: AnyGrid, expanded: NDArray[np.integer]) -> NDArray[np.float32]:
     """``(rows, cols) float32``: the i-th closed cell (0-based) of ``k`` gets ``(i + 1) / k``, others 0."""
     out = np.zeros(grid.n_cells, dtype=np.float32)
     k = len(expanded)
     if k:
         out[np.asarray(expanded)] = np.arange(1, k + 1, dtype=np.float64) / k
-    return out.reshape(grid.rows, grid.cols)
+    return out.reshape(grid.shape)
 
 
-def optimal_stream(grid: Grid) -> Iterator[Snapshot]:
+def optimal_stream(grid: AnyGrid) -> Iterator[Snapshot]:
     """The optimum as a stream of one :class:`Snapshot`, like the other planners.
 
     The snapshot's ``pheromone`` is the expansion order (:func:`expansion_map`),
@@ -335,7 +409,7 @@ def optimal_stream(grid: Grid) -> Iterator[Snapshot]:
     return _optimal_snapshots(grid)
 
 
-def _optimal_snapshots(grid: Grid) -> Iterator[Snapshot]:
+def _optimal_snapshots(grid: AnyGrid) -> Iterator[Snapshot]:
     t0 = time.perf_counter()
     res = shortest_path(grid)
     if not res.reachable:  # pragma: no cover - require_reachable() has already checked

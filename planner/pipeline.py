@@ -20,8 +20,9 @@ from planner.grid import Grid
 from planner.optimal import OptimalResult
 from planner.pool import UNBOUNDED, Cancelled, ComputePool
 from planner.stream import EMPTY_PATH, RunResult, Snapshot, run
+from planner.voxel import AnyGrid
 
-StreamFactory = Callable[[str, Grid, Any, np.random.Generator], Iterator[Snapshot]]
+StreamFactory = Callable[[str, AnyGrid, Any, np.random.Generator], Iterator[Snapshot]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +102,7 @@ def _num(v: float) -> float | None:
 
 
 def plan(
-    grid: Grid,
+    grid: AnyGrid,
     algorithm: str,
     config: Any,
     seed: int,

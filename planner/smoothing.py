@@ -32,12 +32,14 @@ Leaving the map rectangle counts as a collision.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.grid import Grid
+from planner.voxel import AnyGrid, VoxelGrid
 
 # Collision tolerance in cell units (times r in world units).
 TOL = 1e-9
@@ -94,7 +96,7 @@ def bspline_basis(t: NDArray[np.floating]) -> NDArray[np.float64]:
     ) / 6.0
 
 
-def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
+def smooth_path(grid: AnyGrid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
     """Smooth a grid path with a clamped uniform cubic B-spline, avoiding obstacles.
 
     Collision test: the returned polyline (``samples_per_cell`` samples per
@@ -119,6 +121,10 @@ def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10)
         ValueError: for an empty or malformed path, a cell off the grid, or
             samples_per_cell < 1.
     """
+    if isinstance(grid, VoxelGrid):
+        from planner.smoothing3d import smooth_path_3d
+
+        return smooth_path_3d(grid, path, samples_per_cell)
     rc = np.asarray(path)
     if rc.ndim != 2 or rc.shape[1] != 2:
         raise ValueError(f"path must have shape (n, 2), got {rc.shape}")
@@ -142,14 +148,14 @@ def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10)
     tripled = np.flatnonzero(mult[1:-1] == 3).astype(np.int32) + 1
     return SmoothResult(
         points=world,
-        length=float(np.hypot(*np.diff(world, axis=0).T).sum()),
+        length=float(np.linalg.norm(np.diff(world, axis=0), axis=1).sum()),
         collision_free=clear,
         refined=len(tripled) > 0,
         tripled=tripled,
     )
 
 
-def curve_collides(grid: Grid, points: NDArray[np.floating]) -> bool:
+def curve_collides(grid: AnyGrid, points: NDArray[np.floating]) -> bool:
     """True if the polyline through ``points`` enters an obstacle or leaves the map.
 
     Exact segment test: a segment collides if it meets the open square of an
@@ -165,6 +171,10 @@ def curve_collides(grid: Grid, points: NDArray[np.floating]) -> bool:
     Returns:
         Whether any segment collides.
     """
+    if isinstance(grid, VoxelGrid):
+        from planner.smoothing3d import curve_collides_3d
+
+        return curve_collides_3d(grid, points)
     uv = _to_cell_units(grid, np.asarray(points, dtype=np.float64).reshape(-1, 2))
     if len(uv) == 0:
         return False
@@ -205,7 +215,9 @@ def _sample(windows: NDArray[np.float64], per_segment: int, closed: bool) -> NDA
     return np.matmul(bspline_basis(t), windows)
 
 
-def _refine(occ: NDArray[np.bool_], ctrl: NDArray[np.float64], per_segment: int) -> tuple[NDArray[np.int64], bool]:
+def _refine(occ: NDArray[np.bool_], ctrl: NDArray[np.float64], per_segment: int,
+            bad_segments: Callable[[NDArray[np.bool_], NDArray[np.float64], int], NDArray[np.bool_]] | None = None,
+            ) -> tuple[NDArray[np.int64], bool]:
     """Triple control points until no spline segment collides (inner two of a window first).
 
     Windows found clear are remembered by their control points, so each round
@@ -215,6 +227,7 @@ def _refine(occ: NDArray[np.bool_], ctrl: NDArray[np.float64], per_segment: int)
         ``(n,) int64`` multiplicity of every control point, and whether the
         final curve is clear (False only if even the polyline collides).
     """
+    bad_segments = bad_segments or _bad_segments
     mult = np.ones(len(ctrl), dtype=np.int64)
     mult[[0, -1]] = 3
     known_clear = np.zeros(0, dtype=np.int64)
@@ -223,7 +236,7 @@ def _refine(occ: NDArray[np.bool_], ctrl: NDArray[np.float64], per_segment: int)
         # A window spans at most 4 consecutive path points: encode it in one int.
         keys = idx[:, 0] * 64 + (idx[:, 1:] - idx[:, :1]) @ np.array([16, 4, 1])
         todo = np.flatnonzero(~np.isin(keys, known_clear))
-        bad = _bad_segments(occ, ctrl[idx[todo]], per_segment)
+        bad = bad_segments(occ, ctrl[idx[todo]], per_segment)
         known_clear = np.union1d(known_clear, keys[todo[~bad]])
         win = idx[todo[bad]]
         fresh = np.unique(win[:, 1:3][mult[win[:, 1:3]] < 3])
@@ -281,7 +294,7 @@ def _segment_hits(
     cand_c = np.clip(lo[:, 0:1] + np.array([0, 1, 0, 1]), 0, cols - 1)
     cand_r = np.clip(lo[:, 1:2] + np.array([0, 0, 1, 1]), 0, rows - 1)
     piece, slot = np.nonzero(occ[cand_r, cand_c])
-    hit = _crosses_open_box(p0[piece], p1[piece], cand_c[piece, slot], cand_r[piece, slot])
+    hit = _crosses_open_box(p0[piece], p1[piece], np.stack([cand_c[piece, slot], cand_r[piece, slot]], axis=-1))
     hits = np.zeros(k, dtype=bool)
     hits[seg_of[piece[hit]]] = True
     return hits | outside
@@ -299,11 +312,12 @@ def _split(
     return seg_of, a[seg_of] + f0 * d, a[seg_of] + f1 * d
 
 
-def _crosses_open_box(
-    p0: NDArray[np.float64], p1: NDArray[np.float64], col: NDArray[np.int64], row: NDArray[np.int64]
-) -> NDArray[np.bool_]:
-    """Slab test: does segment p0-p1 meet the open box (col, col+1) x (row, row+1) shrunk by TOL?"""
-    lo = np.stack([col, row], axis=-1) + TOL
+def _crosses_open_box(p0: NDArray[np.float64], p1: NDArray[np.float64], corner: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Slab test: does segment p0-p1 meet the open unit box at ``corner`` (any dimension) shrunk by TOL?
+
+    In 2-D the corner is (col, row): the box (col, col+1) x (row, row+1).
+    """
+    lo = corner + TOL
     hi = lo + (1.0 - 2.0 * TOL)
     d = p1 - p0
     with np.errstate(divide="ignore", invalid="ignore"):

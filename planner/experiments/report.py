@@ -205,7 +205,7 @@ def paper_note(spec: MapSpec) -> str:
     if spec.name == CLASSIC_20:
         from planner.experiments.anyangle import any_angle_length
 
-        grid = spec.grid()
+        grid = spec.grid_2d()
         bound, fewest = any_angle_length(grid), fewest_cells(grid)
         for a in ("baca", "ga", "iaca"):
             v, c = paper_value(spec.name, a, "length"), paper_value(spec.name, a, "cells")

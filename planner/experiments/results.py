@@ -141,7 +141,7 @@ def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
 
     out = {}
     for spec in maps:
-        grid = spec.grid()
+        grid = spec.grid_2d()
         opt = shortest_path(grid)
         a, b = grid.world(np.asarray([grid.start, grid.goal]))
         out[spec.name] = {

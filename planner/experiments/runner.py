@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.grid import Grid
-from planner.mapfile import MapFile, load_map, parse_map_json
+from planner.voxel import AnyGrid
+from planner.mapfile import AnyMapFile, load_map, parse_map_json
 
 SMALL_MAP_CELLS = 20 * 20
 """Maps with at most this many cells default to 100 iterations, larger ones to 300 (paper section 5.2)."""
@@ -60,7 +61,7 @@ class MapSpec:
     cols: int
 
     @classmethod
-    def from_mapfile(cls, mf: MapFile, rule: str | None = None) -> "MapSpec":
+    def from_mapfile(cls, mf: AnyMapFile, rule: str | None = None) -> "MapSpec":
         return cls(name=mf.name, json=mf.to_json(), rule=rule or mf.rule, rows=mf.rows, cols=mf.cols)
 
     @classmethod
@@ -68,16 +69,23 @@ class MapSpec:
         """Load a map file or bundled map by name (raises MapError)."""
         return cls.from_mapfile(load_map(ref), rule)
 
-    def mapfile(self) -> MapFile:
+    def mapfile(self) -> AnyMapFile:
         return parse_map_json(self.json, self.name)
 
-    def grid(self) -> Grid:
+    def grid(self) -> AnyGrid:
         """The grid (cached per process, with its move tables)."""
         return _grid_from_json(self.json, self.rule)
 
+    def grid_2d(self) -> Grid:
+        """The grid of a 2-D map (ValueError for a 3-D one)."""
+        grid = self.grid()
+        if not isinstance(grid, Grid):
+            raise ValueError(f"{self.name} is a 3-D map; this needs a 2-D one")
+        return grid
+
 
 @functools.lru_cache(maxsize=32)
-def _grid_from_json(text: str, rule: str) -> Grid:
+def _grid_from_json(text: str, rule: str) -> AnyGrid:
     return parse_map_json(text).to_grid(rule)
 
 
