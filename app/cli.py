@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from planner.cli import USER_ERRORS, CLIError, OneLineParser, add_convert_parser, add_plan_parser
+from planner.generate_cli import add_generate_parser
 
 PORT_TRIES = 1000
 """How many ports from ``--port`` up viser tries when one is taken (its own loop; mirrored by the pre-flight check)."""
@@ -120,6 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_serve_parser(sub)
     add_plan_parser(sub)
     add_convert_parser(sub)
+    add_generate_parser(sub)
+    from app.replay_cli import add_replay_parsers
+
+    add_replay_parsers(sub)
     try:
         from planner.experiments.cli import add_experiment_parsers
     except ImportError:  # the experiments package is optional during development

@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 
 from app.flight import Flight
+from app.history import MapHistory, MapStep
+from app.maptools import GENERATOR, GENERATOR_SEED, MAZE_METHOD, generated_map, paint_grid, random_map
 from app.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, RunView, Status, StreamFactory
 from planner.algorithms import ALGORITHM_NAMES, make_config, make_stream
 from planner.grid import RULE_NAMES, Grid, Rule, UnreachableGoal
@@ -52,7 +54,10 @@ APP_MAX_SIDE = 256
 """Largest number of rows or columns the app edits (uploads and new maps)."""
 
 MIN_SIDE = 2
-TOOLS = ("obstacle", "start", "goal")
+TOOLS = ("obstacle", "start", "goal", "fill", "clear", "inspect")
+"""``inspect`` changes nothing: the browser shows the clicked cell's numbers (app/explain_view.py)."""
+PAINT_TOOLS = ("fill", "clear")
+"""The tools that paint: a click fills (or clears) one cell, a dragged box every cell inside it (app/maptools.py)."""
 
 # The session's own values, checked like the algorithm parameters (the GUI's controls use them too).
 ROWS = Spec("rows", "Rows", "int", 20, MIN_SIDE, APP_MAX_SIDE)
@@ -100,6 +105,8 @@ class View:
     params: dict[str, Any]
     seed: int
     speed: float
+    undo_steps: int = 0
+    redo_steps: int = 0
 
 
 def default_params() -> dict[str, dict[str, Any]]:
@@ -128,6 +135,7 @@ class Controller:
         self._listeners: list[Callable[[], None]] = []
         self._event_listeners: list[Callable[[str, str], None]] = []
         self._map = MapState(grid=self._checked_grid(mapfile), name=mapfile.name, version=1, mapfile=mapfile)
+        self._history = MapHistory()
         self._tool = "obstacle"
         self._params = default_params()
         self._algorithm = "iaca"
@@ -181,6 +189,7 @@ class Controller:
             return View(
                 map=self._map, run=self.runner.view(), tool=self._tool, algorithm=self._algorithm,
                 params=dict(self._params.get(self._algorithm, {})), seed=self._seed, speed=self.runner.speed,
+                undo_steps=self._history.undo_steps, redo_steps=self._history.redo_steps,
             )
 
     @property
@@ -213,6 +222,7 @@ class Controller:
             grid = make(self._map.grid)
             if grid is None:
                 return
+            self._history.record(_step(self._map))
             self._map = MapState(grid=grid, name=name or self._map.name, version=self._map.version + 1,
                                  mapfile=mapfile, edited=mapfile is None and name is None)
             stopped = self.runner.clear()
@@ -273,11 +283,73 @@ class Controller:
 
         self._edit(make)
 
-    def apply_tool(self, cell: tuple[int, int]) -> None:
-        """Apply the current edit tool to a clicked cell."""
+    def apply_tool(self, cell: tuple[int, int]) -> str | None:
+        """Apply the current edit tool to a clicked cell.
+
+        Returns:
+            A note for the user from a paint tool (see :meth:`paint`), else None.
+        """
         with self._lock:
             tool = self._tool
+        if tool in PAINT_TOOLS:
+            grid = self.grid
+            rc = self._cell(grid, cell)
+            mask = np.zeros(grid.occupancy.shape, dtype=bool)
+            mask[rc] = True
+            return self.paint(mask, fill=tool == "fill", shape=(grid.rows, grid.cols))
+        if tool == "inspect":
+            self._cell(self.grid, cell)  # checked, and nothing changes
+            return None
         {"obstacle": self.toggle_obstacle, "start": self.set_start, "goal": self.set_goal}[tool](cell)
+        return None
+
+    def paint(self, cells: np.ndarray, fill: bool, shape: tuple[int, int] | None = None) -> str | None:
+        """Make every cell of the ``(rows, cols) bool`` mask ``cells`` an obstacle (``fill``) or free, as one edit.
+
+        S and E are skipped (they stay free). ``shape`` is the size of the map the mask was made on
+        (the one the browser showed); if the map has changed size since, the paint is refused.
+
+        Returns:
+            A note for the user (S or E skipped), or None.
+
+        Raises:
+            Refused: if nothing would change, or for a mask that is not a bool array of the map's shape;
+                the map stays as it was.
+        """
+        note: list[str | None] = [None]
+
+        def make(grid: Grid) -> Grid:
+            new, note[0] = paint_grid(grid, cells, bool(fill), shape)
+            return new
+
+        self._edit(make)
+        return note[0]
+
+    def undo(self) -> None:
+        """Give the map back as it was before the last edit (stops the run, like an edit).
+
+        Raises:
+            Refused: with nothing to undo.
+        """
+        self._travel(self._history.undo, "nothing to undo")
+
+    def redo(self) -> None:
+        """Make the last undone edit again. Raises :class:`Refused` with nothing to redo."""
+        self._travel(self._history.redo, "nothing to redo")
+
+    def _travel(self, take: Callable[[MapStep], MapStep | None], empty: str) -> None:
+        with self._lock:
+            step = take(_step(self._map))
+            if step is None:
+                raise Refused(empty)
+            grid = step.grid()
+            self._map = MapState(grid=grid, name=step.name, version=self._map.version + 1, mapfile=step.mapfile,
+                                 edited=step.edited)
+            stopped = self.runner.clear()
+            self.flight.set_path(None, grid.cell_size)
+        if stopped:
+            self._announce("Run stopped", "run stopped: the map was edited")
+        self._notify()
 
     def set_tool(self, tool: str) -> None:
         if not isinstance(tool, str) or tool not in TOOLS:
@@ -296,20 +368,32 @@ class Controller:
         self._edit(make, name=f"blank_{rows}x{cols}")
 
     def random_obstacles(self, density: float, seed: int) -> bool:
-        """Replace the obstacles by random ones covering ``density`` of the cells (S and E stay free).
+        """Replace the obstacles by random ones covering about ``density`` of the cells, S and E free,
+        always with a path from S to E (:func:`app.maptools.random_map`).
 
         Returns:
-            Whether the goal can be reached on the new map.
+            Whether the goal can be reached on the new map (always, since the generator keeps a path).
         """
         density, seed = checked(DENSITY, density), checked(OBSTACLE_SEED, seed)
 
         def make(grid: Grid) -> Grid:
-            occ = np.random.default_rng(int(seed)).random((grid.rows, grid.cols)) < density
-            occ[grid.start] = occ[grid.goal] = False
-            return Grid(occ, grid.start, grid.goal, grid.rule, grid.cell_size)
+            return random_map(grid, density, int(seed))
 
         self._edit(make, name=f"random_{density:.2f}_seed{int(seed)}")
         return self.grid.reachable()
+
+    def generate(self, kind: str, rows: int, cols: int, seed: int, method: str = "dfs",
+                 density: float = DENSITY.default) -> None:
+        """Open a generated map (:func:`planner.generate.generate`): a maze (``method`` dfs or division),
+        rooms with doors, or random obstacles of ``density`` that keep a path from S to E; with the
+        current movement rule (``uav-aco generate KIND --rows --cols --seed [--method] --rule`` makes the same).
+
+        Raises:
+            Refused: for a value out of its range, or a map the generator cannot make.
+        """
+        args = (checked(GENERATOR, kind), checked(ROWS, rows), checked(COLS, cols), checked(GENERATOR_SEED, seed),
+                checked(MAZE_METHOD, method), checked(DENSITY, density), self.grid.rule.value)
+        self.load_mapfile(generated_map(*args))
 
     def clear_all(self) -> None:
         """Remove every obstacle."""
@@ -376,6 +460,50 @@ class Controller:
             mf = MapFile.from_grid(state.grid, name=name)
         return f"{safe_filename(name)}.json", mf.to_json().encode("utf-8")
 
+    # ------------------------------------------------------------ run files
+    def save_run(self) -> tuple[str, bytes]:
+        """The run file of the last finished (or stopped) single run: ``(filename, bytes)`` (:mod:`app.runfiles`).
+
+        Raises:
+            Refused: with no finished run, or for a Compare.
+        """
+        from app.runfiles import save_run
+
+        return save_run(self)
+
+    def open_run(self, filename: str, content: bytes) -> str:
+        """Open a run file: its map (with its rule), algorithm, every parameter and seed, not its result.
+
+        Run then plans the file's run again, bit for bit.
+
+        Returns:
+            A message for the user: what the file's run gave.
+
+        Raises:
+            Refused: saying what is wrong; nothing changes.
+        """
+        from app.runfiles import opened_message, read_run_upload
+
+        runfile = read_run_upload(filename, content)
+        with self._lock:
+            if runfile.algorithm not in self._params:
+                raise Refused(f"algorithm {runfile.algorithm!r} is not available in this install")
+        seed = checked(SEED, runfile.seed)
+        grid = self._checked_grid(runfile.mapfile)
+        self._edit(lambda _: grid, name=runfile.mapfile.name, mapfile=runfile.mapfile)  # stops and clears a run
+        with self._lock:
+            self._params[runfile.algorithm] = dict(runfile.params)
+            self._algorithm = runfile.algorithm
+            self._seed = int(seed)
+        self._notify()
+        return opened_message(runfile)
+
+    def convergence_file(self, kind: str) -> tuple[str, bytes]:
+        """The last finished run's (or Compare's) convergence as ``"csv"`` or ``"png"``: ``(filename, bytes)``."""
+        from app.runfiles import convergence_file
+
+        return convergence_file(self, kind)
+
     def snapshot_state(self) -> dict[str, Any]:
         """What Fork copies: the map (with its file), the algorithm, its parameters and the seed."""
         with self._lock:
@@ -390,6 +518,7 @@ class Controller:
             self._params = state["params"]
             self._algorithm = state["algorithm"]
             self._seed = state["seed"]
+            self._history.record(_step(self._map))  # a fork replaces the map: Undo gives this browser's back
             self._map = MapState(grid=m.grid, name=m.name, version=self._map.version + 1,
                                  mapfile=m.mapfile, edited=m.edited)
             self.runner.clear()
@@ -501,6 +630,11 @@ class Controller:
         """Stop any run and the flight, and wait for their threads."""
         self.flight.close()
         self.runner.close()
+
+
+def _step(state: MapState) -> MapStep:
+    """``state`` as the undo history keeps it."""
+    return MapStep.of(state.grid, state.name, state.mapfile, state.edited)
 
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")

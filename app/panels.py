@@ -41,7 +41,9 @@ from planner.params import SAFE_INT, ParamError, Spec, specs_for
 log = logging.getLogger("uav-aco.app")
 
 ALGORITHM_LABELS = {"baca": "BACA", "iaca": "IACA", "ga": "GA", "optimal": "Optimal (A*)"}
-TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set goal"}
+TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set goal",
+               "fill": "Paint obstacles (drag a box)", "clear": "Erase obstacles (drag a box)",
+               "inspect": "Inspect a cell (pheromone, heuristic)"}
 HEAT_LABELS = {"linear": "normalized per frame (linear)", "log": "log-scaled, normalized per frame"}
 OTHER_MAP = "(another map)"
 """The Bundled map dropdown's entry while the map shown is not one of the bundled maps as bundled."""
@@ -201,6 +203,8 @@ class MapPanel:
     """The map size the Rows and Columns fields were last set to."""
     good: dict[str, Any] = field(default_factory=dict)
     """The last accepted value of each of this panel's own fields."""
+    generators: Any = None
+    """The generators beside Random obstacles (:class:`app.maptools_gui.GeneratorPanel`)."""
 
 
 def build_map_panel(gui: viser.GuiApi, ctx: Context) -> MapPanel:
@@ -214,6 +218,9 @@ def build_map_panel(gui: viser.GuiApi, ctx: Context) -> MapPanel:
         gui_random_seed = gui.add_number("Obstacle seed", OBSTACLE_SEED.default, min=int(OBSTACLE_SEED.lo), max=int(OBSTACLE_SEED.hi), step=1)
         gui_random = gui.add_button("Random obstacles", hint="keeps the size, start and goal")
         gui_clear = gui.add_button("Clear all obstacles")
+        from app.maptools_gui import build_generator_panel  # the map tools' own module (it imports this one)
+
+        generators = build_generator_panel(gui, ctx, lambda: panel.good)
     with gui.add_folder("Open and save"):
         names = (OTHER_MAP, *bundled_map_names())
         gui_bundled = gui.add_dropdown("Bundled map", names, initial_value=OTHER_MAP)
@@ -230,6 +237,7 @@ def build_map_panel(gui: viser.GuiApi, ctx: Context) -> MapPanel:
                      gui_bundled, gui_load, gui_upload, gui_download, gui_rule)
     panel.good = {"rows": grid.rows, "cols": grid.cols, "density": DENSITY.default, "seed": OBSTACLE_SEED.default,
                   "bundled": OTHER_MAP}
+    panel.generators = generators
     _wire_map_panel(panel, ctx, names)
     return panel
 

@@ -29,12 +29,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from app.recording import ReplayLog
 from planner.algorithms import make_stream
 from planner.grid import Grid
 from planner.optimal import OptimalResult
 from planner.pipeline import PlanReport, plan
 from planner.pool import UNBOUNDED, ComputePool
 from planner.stream import Snapshot, best_found_at
+from planner.voxel import AnyGrid
 
 log = logging.getLogger("uav-aco.app")
 
@@ -43,7 +45,7 @@ FRONTIER_FRAMES = 30
 """Frames over which Optimal (A*) shows its closed set growing before its path."""
 FRONTIER_FPS = 25.0
 
-StreamFactory = Callable[[str, Grid, Any, np.random.Generator], Iterator[Snapshot]]
+StreamFactory = Callable[[str, AnyGrid, Any, np.random.Generator], Iterator[Snapshot]]
 
 
 class Refused(Exception):
@@ -109,6 +111,8 @@ class RunView:
         queued: runs ahead of this one while it waits for a compute slot (0: not waiting).
         message: a line for the status readout.
         version: grows by one on every change of the run.
+        reports: the finished (or stopped) runs' reports: one for a single run, one per finished algorithm of a
+            Compare (empty while a single run goes). Save run and the convergence downloads read them.
     """
 
     mode: str | None
@@ -129,6 +133,7 @@ class RunView:
     queued: int
     message: str
     version: int
+    reports: tuple[PlanReport, ...] = ()
 
     @property
     def best_found_at(self) -> int:
@@ -145,6 +150,28 @@ EMPTY_RUN = RunView(
     optimal_path=EMPTY, frontier=None, searching=False, smoothed=NO_POINTS,
     smoothed_length=math.nan, smoothed_from="", compare=(), queued=0, message="", version=0,
 )
+
+
+@dataclass(frozen=True, eq=False)
+class PausedRun:
+    """A single run paused between iterations: what its next iteration will walk with.
+
+    Attributes:
+        grid, algorithm, config, seed: the run's.
+        next_iteration: the 1-based iteration it computes next.
+        tau: a copy of the pheromone the next iteration walks on (None before the first iteration: tau0).
+        run_key: the run's ant-stream key (None before the first iteration: it follows from the seed).
+        version: the runner's version when read.
+    """
+
+    grid: Grid
+    algorithm: str
+    config: Any
+    seed: int
+    next_iteration: int
+    tau: NDArray[np.float64] | None
+    run_key: int | None
+    version: int
 
 
 @dataclass(eq=False)
@@ -174,6 +201,13 @@ class _Run:
     message: str = ""
     last_at: float = 0.0
     thread: threading.Thread | None = None
+    config: Any = None
+    seed: int = 0
+    waiting: bool = False
+    """The worker is paused between iterations, waiting for a step (explain mode reads the run only then)."""
+    replay: ReplayLog | None = None
+    """The snapshots kept for "Record replay" (single runs only; bounded, see :class:`app.recording.ReplayLog`)."""
+    reports: list[PlanReport] = field(default_factory=list)
 
 
 class Runner:
@@ -228,12 +262,37 @@ class Runner:
                 optimum=run.optimum, optimal_path=run.optimal_path, frontier=run.frontier, searching=run.searching,
                 smoothed=run.smoothed, smoothed_length=run.smoothed_length, smoothed_from=run.smoothed_from,
                 compare=tuple(run.compare), queued=run.queued, message=run.message, version=self._version,
+                reports=tuple(run.reports),
             )
 
     @property
     def active(self) -> bool:
         with self._lock:
             return self._run is not None and self._is_active(self._run)
+
+    def between_iterations(self) -> PausedRun | None:
+        """The single run paused between two iterations (its worker waiting for a step), or None.
+
+        Its pheromone is copied under the lock while the worker waits, so it is the table the next
+        iteration's ants will walk on (explain mode reads it; nothing is written to the run).
+        """
+        with self._lock:
+            run = self._run
+            if run is None or run.mode != "single" or not run.waiting or not self._current(run):
+                return None
+            snap = run.snapshot
+            tau = None if snap is None else snap.extra.get("tau")
+            key = None if snap is None else snap.extra.get("run_key")
+            return PausedRun(grid=run.grid, algorithm=run.algorithm, config=run.config, seed=run.seed,
+                             next_iteration=1 if snap is None else snap.iteration + 1,
+                             tau=None if tau is None else frozen(np.asarray(tau)),
+                             run_key=None if key is None else int(key),  # type: ignore[call-overload]
+                             version=self._version)
+
+    def replay_log(self) -> tuple[RunView, ReplayLog | None]:
+        """The current run and the snapshots it kept for a replay (None: no single run), taken together."""
+        with self._lock:
+            return self.view(), (None if self._run is None else self._run.replay)
 
     # ----------------------------------------------------------------- runs
     def start(self, grid: Grid, algorithm: str, config: Any, seed: int, total: int, paused: bool = False) -> None:
@@ -242,7 +301,9 @@ class Runner:
             self._refuse_if_closed()
             self._stop_and_join()
             with self._lock:
-                run = _Run(mode="single", algorithm=algorithm, total=total, grid=grid, paused=paused)
+                run = _Run(mode="single", algorithm=algorithm, total=total, grid=grid, paused=paused, config=config,
+                           seed=int(seed))
+                run.replay = ReplayLog(grid, seed)
                 run.status = Status.PAUSED if paused else Status.RUNNING
                 run.thread = threading.Thread(target=self._work_single, args=(run, config, seed),
                                               name="planner-run", daemon=True)
@@ -401,7 +462,9 @@ class Runner:
                     if run.steps > 0:
                         run.steps -= 1
                         return True
+                    run.waiting = True
                     self._cond.wait()
+                    run.waiting = False
                     continue
                 due = start + interval if interval is not None else run.last_at + 1.0 / self._speed
                 remaining = due - time.monotonic()
@@ -444,6 +507,8 @@ class Runner:
                 run.stop.set()
                 return
             run.snapshot = snap
+            if run.replay is not None:
+                run.replay.add(snap)
             run.searching = False
             run.best_so_far.append(snap.best_length)
             run.iteration_best.append(snap.iteration_best_length)
@@ -487,6 +552,7 @@ class Runner:
             if run.status is not Status.STOPPED:
                 run.status = Status.DONE
             run.queued = 0
+            run.reports = [report]
             note = "" if report.smoothed_collision_free else " (smoothed curve touches an obstacle)"
             run.message = self._summary(run) + note
             self._touch()
@@ -551,6 +617,7 @@ class Runner:
                     if run is not self._run:
                         return
                     run.compare[i] = _compare_entry(algo, report)
+                    run.reports.append(report)
                     self._touch()
                 self._notify()
                 if run.stop.is_set():

@@ -31,7 +31,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import viser
 
-from app.controller import Controller, Refused, View
+from app.controller import PAINT_TOOLS, Controller, Refused, View
+from app.files_panel import ExportButtons, RunFilesPanel, build_export_buttons, build_run_files_panel
+from app.explain_view import ExplainView
 from app.flight import FlightView
 from app.panels import (
     AlgorithmPanel, ComparePanel, DisplayPanel, FlightPanel, MapPanel, ParameterPanel, RunPanel, ToolPanel,
@@ -39,7 +41,10 @@ from app.panels import (
     build_map_panel, build_parameter_panel, build_run_panel, build_tool_panel, draw_options, guarded, notify_client,
     update_compare_panel, update_flight_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel,
 )
-from app.scene import MapScene, marker_scale
+from app.maptools import CameraView, RectPainter, cells_in_rect, screen_rect
+from app.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
+from app.replay import build_replay_button
+from app.scene import MapScene, instance_transforms, marker_scale
 
 if TYPE_CHECKING:
     from app.server import App
@@ -130,6 +135,8 @@ class ClientView:
         # No environment map: it washes the tile colours out (and costs ~100 KB per client).
         client.scene.configure_environment_map(None)
         self.scene = MapScene(client.scene, self._on_cell_click)
+        self.painter = RectPainter(client.scene, self._on_rect)
+        self.explain = ExplainView(self, client.scene)
         self._build_gui()
         self._unsubscribe = self._watch(own)
         self.draw_frame()
@@ -230,18 +237,24 @@ class ClientView:
 
             broadcast.on_update(guarded("Broadcast", toggle, on_refused=lambda: setattr(broadcast, "value", self.app.broadcaster is self)))
         self.tool_panel: ToolPanel = build_tool_panel(gui, self)
+        self.explain.build_inspect(gui)
         tabs = gui.add_tab_group()
         with tabs.add_tab("Plan", viser.Icon.ROUTE):
             self.algorithm_panel: AlgorithmPanel = build_algorithm_panel(gui, self)
             self.run_panel: RunPanel = build_run_panel(gui, self)
+            self.explain.build_panel(gui)
             self.parameter_panel: ParameterPanel = build_parameter_panel(gui, self)
             build_key_parameters(gui, self, self.parameter_panel, slider=True)
             build_key_parameters(gui, self, self.parameter_panel, slider=False)
             self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)
+            self.run_files_panel: RunFilesPanel = build_run_files_panel(gui, self)
+            self.gui_record_replay = build_replay_button(gui, self, guarded, lambda: draw_options(self.display_panel))
         with tabs.add_tab("Map", viser.Icon.MAP):
+            self.history_panel: HistoryPanel = build_history_panel(gui, self)
             self.map_panel: MapPanel = build_map_panel(gui, self)
         with tabs.add_tab("Compare", viser.Icon.CHART_LINE):
             self.compare_panel: ComparePanel = build_compare_panel(gui, self)
+            self.compare_exports: ExportButtons = build_export_buttons(gui, self)
         with tabs.add_tab("Fly", viser.Icon.DRONE):
             self.flight_panel: FlightPanel = build_flight_panel(gui, self, self._on_follow_camera)
         self.tabs = tabs
@@ -255,12 +268,43 @@ class ClientView:
         if client is not None and client.client_id != self.client.client_id:
             return
         try:
-            self.act().apply_tool(cell)
+            if self.shown().view().tool == "inspect":  # read-only: allowed while following, too
+                self.explain.inspect(cell)
+                return
+            note = self.act().apply_tool(cell)
         except Refused as exc:
             notify_client(self.client, "Edit refused", str(exc))
         except Exception as exc:  # noqa: BLE001 - a click must never kill the server
             log.exception("click on %s failed", cell)
             notify_client(self.client, "Edit failed", f"internal error: {type(exc).__name__}")
+        else:
+            if note:
+                notify_client(self.client, "Painted", note, error=False)
+
+    def _on_rect(self, client: viser.ClientHandle | None, corner_a: Any, corner_b: Any) -> None:
+        """A box dragged with a paint tool: fill or clear every cell whose drawn top centre it covers
+        (app/maptools.py), through this browser's camera, on the map this browser shows."""
+        if client is not None and client.client_id != self.client.client_id:
+            return
+        try:
+            lo, hi = screen_rect(corner_a, corner_b)
+            ctrl = self.act()
+            tool, grid = ctrl.view().tool, self.scene.grid
+            if tool not in PAINT_TOOLS or grid is None:
+                raise Refused("choose a paint tool (Click tool) to paint a box")
+            positions, scales = instance_transforms(grid)
+            tops = positions.astype(np.float64)
+            tops[:, 2] = scales[:, 2]
+            mask = cells_in_rect(tops, CameraView.of(self.client.camera), lo, hi).reshape(grid.rows, grid.cols)
+            note = ctrl.paint(mask, fill=tool == "fill", shape=(grid.rows, grid.cols))
+        except Refused as exc:
+            notify_client(self.client, "Paint refused", str(exc))
+        except Exception as exc:  # noqa: BLE001 - a gesture must never kill the server
+            log.exception("painting a box failed")
+            notify_client(self.client, "Paint failed", f"internal error: {type(exc).__name__}")
+        else:
+            if note:
+                notify_client(self.client, "Painted", note, error=False)
 
     # ------------------------------------------------------------ drawing
     def redraw(self) -> None:
@@ -333,6 +377,7 @@ class ClientView:
             flight = ctrl.flight.view()
             with self.client.atomic():
                 resized = self._draw_map(view, who)
+                self.explain.sync(view, ctrl)
                 self._draw_settings(view, ctrl, who)
                 if (self._drawn.get("run") != (who, view.run.version) or self._drawn.get("options") != options
                         or resized):
@@ -364,6 +409,7 @@ class ClientView:
         old = self.scene.grid
         self.scene.set_map(view.map)
         update_map_panel(self.map_panel, view)
+        update_history_panel(self.history_panel, view)
         self._drawn["map"] = (who, view.map.version)
         self._drawn.pop("run", None)
         self._drawn.pop("flight", None)
@@ -375,6 +421,7 @@ class ClientView:
         if self._drawn.get("settings") == key:
             return
         update_tool_panel(self.tool_panel, view)
+        self.painter.enable(view.tool in PAINT_TOOLS)  # a left-drag paints a box only with a paint tool
         update_plan_panels(self.algorithm_panel, self.parameter_panel, view, ctrl)
         update_run_panel(self.run_panel, view)
         self._drawn["settings"] = key

@@ -19,6 +19,7 @@ from planner.algorithms import ALGORITHM_NAMES, make_config, parameter_names
 from planner.grid import RULE_NAMES, UnreachableGoal
 from planner.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, MapError, load_map, movingai_to_mapfile
 from planner.params import PARAMS, ParamError, Spec, spec
+from planner.voxel import RULE_NAMES_3D
 
 class CLIError(Exception):
     """A user error: printed as one line, exit status 2."""
@@ -192,46 +193,70 @@ def _typed_flag(field: str, args: argparse.Namespace) -> str:
 
 def add_plan_parser(sub: Any) -> None:
     p = sub.add_parser("plan", help="plan a path on a map, headless", description="Plan a path on a map file or bundled map.")
-    p.add_argument("map", nargs="?", default=DEFAULT_MAP,
+    from planner.run_cli import add_run_arguments
+
+    # map, --algorithm and --seed default to None so that --run can tell them apart from the defaults (see cmd_plan).
+    p.add_argument("map", nargs="?", default=None,
                    help=f"map file (.json or Moving AI .map) or bundled map name (default: {DEFAULT_MAP}, as for serve)")
-    p.add_argument("--algorithm", "-a", choices=ALGORITHM_NAMES, default="iaca")
-    p.add_argument("--seed", type=seed_type, default=0, help="seed of the run's random generator (default 0)")
-    p.add_argument("--rule", choices=RULE_NAMES, help="movement rule (default: the map's)")
+    p.add_argument("--algorithm", "-a", choices=ALGORITHM_NAMES, default=None, help="the planner (default iaca)")
+    p.add_argument("--seed", type=seed_type, default=None, help="seed of the run's random generator (default 0)")
+    p.add_argument("--rule", choices=RULE_NAMES + tuple(r for r in RULE_NAMES_3D if r not in RULE_NAMES),
+                   help="movement rule (default: the map's; 2-D maps: corner, no-squeeze, no-corner-cut, 4; "
+                        "3-D maps: corner, no-corner-cut, 6)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
+    add_run_arguments(p)
     add_algorithm_arguments(p)
     p.set_defaults(func=cmd_plan)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from planner.pipeline import plan
+    from planner.run_cli import cmd_plan_run, run_conflicts, save_run_file
     from planner.warmup import warm_up
 
+    if args.run is not None:
+        run_conflicts(args, ["--algorithm", "--seed", "--rule", *(f.option_strings[0] for f in ALGORITHM_FLAGS)])
+        return cmd_plan_run(args)
+    args.map = DEFAULT_MAP if args.map is None else args.map
+    args.algorithm = "iaca" if args.algorithm is None else args.algorithm
+    args.seed = 0 if args.seed is None else args.seed
     mapfile = load_map(args.map)
     grid = mapfile.to_grid(args.rule)
     config = config_from_args(args.algorithm, args)
     warm_up()  # load the compiled kernels first, so elapsed_s is the run's own time
     report = plan(grid, args.algorithm, config, args.seed, map_name=mapfile.name)
+    if args.save_run is not None:
+        save_run_file(args.save_run, mapfile, grid, args.algorithm, config, args.seed, report)
     if args.json:
         print(strict_json(report.to_json_dict()))
         return 0
+    print_plan(args.algorithm, mapfile.name, grid, args.seed, report)
+    return 0
+
+
+def print_plan(algorithm: str, map_name: str, grid: Any, seed: int, report: Any) -> None:
+    """The summary ``uav-aco plan`` prints without ``--json``."""
     d = report.to_json_dict()
     gap = (report.best_length / report.optimal_length - 1) * 100 if math.isfinite(report.best_length) else math.nan
-    print(f"{args.algorithm} on {mapfile.name} ({grid.rows}x{grid.cols}, rule {grid.rule.value}, seed {args.seed})")
+    size = "x".join(str(n) for n in grid.shape)
+    print(f"{algorithm} on {map_name} ({size}, rule {grid.rule.value}, seed {seed})")
     if not math.isfinite(report.best_length):
         print(f"  no ant reached the goal in {report.result.iterations} iterations")
-        return 0
+        return
     print(f"  best length      {report.best_length:.4f}  (optimum {report.optimal_length:.4f}, gap {gap:.2f}%)")
     print(f"  path cells       {len(report.best_path)}")
     print(f"  found at         iteration {report.result.best_found_at} of {report.result.iterations}")
     print(f"  smoothed length  {d['smoothed']['length']:.4f}  (collision-free: {'yes' if report.smoothed_collision_free else 'NO'}"
           f"{', refined near obstacles' if report.smoothed_refined else ''})")
     print(f"  time             {report.result.elapsed_s * 1000:.1f} ms")
-    return 0
 
 
 def add_convert_parser(sub: Any) -> None:
-    p = sub.add_parser("convert", help="convert a Moving AI .map to a uav-aco map file")
-    p.add_argument("file", type=Path, help="Moving AI .map file")
+    p = sub.add_parser("convert", help="convert a Moving AI .map, or a grayscale PNG height map, to a uav-aco map file",
+                       description="Convert a Moving AI .map (2-D) or a grayscale PNG height map (3-D: black is "
+                                   "height 0, white is --levels, a no-fly column) to a uav-aco map file.")
+    p.add_argument("file", type=Path, help="Moving AI .map file or .png height map")
+    p.add_argument("--levels", type=int, help="flight levels of a PNG height map (1..64; required for a .png)")
     p.add_argument("--scen", type=Path, help="scenario file to take start and goal from")
     p.add_argument("--index", type=int, default=0, help="0-based problem index in the scenario file (default 0)")
     p.add_argument("--name", help="map name (default: the file's stem)")
@@ -247,6 +272,10 @@ def cmd_convert(args: argparse.Namespace) -> int:
             raise CLIError(f"{_shown_path(path)}: no such file")
         if path.stat().st_size > MAX_FILE_BYTES:
             raise CLIError(f"{_shown_path(path)}: file is {path.stat().st_size} bytes, over the {MAX_FILE_BYTES}-byte limit")
+    if args.file.suffix.lower() == ".png":
+        return _convert_png(args)
+    if args.levels is not None:
+        raise CLIError("--levels applies to a .png height map only")
     scen = args.scen.read_text(errors="replace") if args.scen else None
     source = f"Moving AI benchmark (Sturtevant 2012): {args.file.name}"
     if args.scen:
@@ -257,6 +286,28 @@ def cmd_convert(args: argparse.Namespace) -> int:
     if args.output:
         args.output.write_text(text)
         print(f"wrote {args.output} ({mf.rows}x{mf.cols}, start {list(mf.start)}, goal {list(mf.goal)})", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def _convert_png(args: argparse.Namespace) -> int:
+    """``convert heights.png --levels L``: a version-2 map, S and E on the first free columns from two corners."""
+    from planner.generate import _height_field, heights_from_png
+
+    if args.levels is None:
+        raise CLIError("--levels is required for a .png height map (1..64)")
+    if args.scen is not None:
+        raise CLIError("--scen applies to a Moving AI .map only")
+    heights = heights_from_png(args.file.read_bytes(), args.levels)
+    name = args.name or args.file.stem
+    field = _height_field(heights, args.levels, name, f"height map {args.file.name}, {args.levels} levels (uav-aco convert)")
+    mf = field.to_mapfile()
+    text = mf.to_json()
+    if args.output:
+        args.output.write_text(text)
+        print(f"wrote {args.output} ({mf.rows}x{mf.cols}x{mf.levels}, start {list(mf.start)}, goal {list(mf.goal)})",
+              file=sys.stderr)
     else:
         sys.stdout.write(text)
     return 0

@@ -172,9 +172,27 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
     args = cli_args(command)
     if args is None:
         return
-    if args.command == "plan":
+    if args.command == "plan" and args.run is not None:  # a replay: the run file names map, algorithm and seed
+        from planner.runfile import parse_run_json
+
+        rf = parse_run_json((cwd / args.run).read_bytes())
+        assert proc.stdout.splitlines()[0].startswith(f"{rf.algorithm} on {rf.mapfile.name} ("), proc.stdout
+        assert "\nreproduced: " in proc.stdout and "(same as the run file)" in proc.stdout, proc.stdout
+    elif args.command == "plan":
+        from planner.mapfile import DEFAULT_MAP
+
+        # map, --algorithm and --seed parse as None when not given (so that --run can refuse them): the defaults
+        args.map = args.map or DEFAULT_MAP
+        args.algorithm = args.algorithm or "iaca"
+        args.seed = 0 if args.seed is None else args.seed
         ref = args.map if not (cwd / args.map).is_file() else str(cwd / args.map)
         name = load_map(ref).name
+        if args.save_run is not None:
+            from planner.runfile import parse_run_json
+
+            rf = parse_run_json((cwd / args.save_run).read_bytes())
+            assert (rf.algorithm, rf.mapfile.name, rf.seed) == (args.algorithm, name, args.seed)
+            assert f"wrote {args.save_run}" in proc.stderr
         target = redirect_target(command)
         if args.json:
             d = json.loads((cwd / target).read_text() if target else proc.stdout)
@@ -201,6 +219,12 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             f = lines[args.index].split("\t")
             assert (list(mf.start), list(mf.goal)) == ([int(f[5]), int(f[4])], [int(f[7]), int(f[6])])
             assert abs(shortest_path(mf.to_grid()).length - float(f[8])) < 1e-6
+    elif args.command == "generate":
+        from planner.generate import generate
+
+        assert args.output is not None and f"wrote {args.output}" in proc.stderr
+        assert load_map(str(cwd / args.output)) == generate(args.kind, rows=args.rows, cols=args.cols, seed=args.seed,
+                                                            method=args.method)
     elif args.command == "bench":
         out = cwd / args.out
         ablation = getattr(args, "ablation", False)
@@ -219,6 +243,15 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
                     assert rows == earlier, "a Dask run gives the rows of a local one"
             else:
                 RECORDED[bench_key(args)] = rows
+    elif args.command == "record":
+        from app.recording import read_replay
+
+        assert f"wrote {args.output}" in proc.stderr
+        if args.output.suffix == ".viser":
+            assert read_replay((cwd / args.output).read_bytes()).duration_s > 0
+    elif args.command == "replay" and args.export:
+        assert (cwd / args.export / "index.html").is_file()
+        assert (cwd / args.export / args.file.name).read_bytes() == (cwd / args.file).read_bytes()
     elif args.command == "sweep":
         rows = list(csv.DictReader((cwd / args.out / "sweep.csv").open()))
         counts = [len(getattr(args, d).split(",")) for d in ("alpha", "beta", "ants") if getattr(args, d, None)]

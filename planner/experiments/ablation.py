@@ -260,7 +260,7 @@ def ablation_markdown(maps: Sequence[MapSpec], records: Sequence[PathRecord], le
             continue
         runs = [r for r in records if r.map == spec.name]
         iters = "/".join(map(str, sorted({r.iterations for r in runs})))
-        parts.append(f"{'#' * level} {spec.name} ({spec.rows}x{spec.cols}, rule `{spec.rule}`, {iters} iterations)")
+        parts.append(f"{'#' * level} {spec.name} ({spec.size}, rule `{spec.rule}`, {iters} iterations)")
         parts.append(body)
     return "\n\n".join(parts)
 

@@ -39,8 +39,9 @@ def _add_bench(sub: Any) -> None:
                                    "runs.csv, summary.md, convergence.png and paths.png; with --functions, Table 3; "
                                    "with --ablation, IACA with each of its three changes on or off (8 variants) "
                                    "beside BACA, written to ablation.md, ablation.csv and ablation_runs.csv.")
-    p.add_argument("--maps", nargs="+", metavar="NAME|FILE", default=list(DEFAULT_BENCH_MAPS),
-                   help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)})")
+    p.add_argument("--maps", nargs="+", metavar="NAME|FILE", default=None,
+                   help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)}; "
+                        "with --3d the bundled 3-D maps)")
     p.add_argument("--algorithms", default=None,
                    help="comma-separated: baca,iaca,ga (default all); with --functions: ACO_R variants "
                         "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all)")
@@ -52,6 +53,9 @@ def _add_bench(sub: Any) -> None:
     p.add_argument("--rule", help="movement rule for every map (default: each map's own)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--functions", action="store_true", help="run Table 3 (Sphere and Alpine, ACO_R) instead of the maps")
+    mode.add_argument("--3d", dest="three_d", action="store_true",
+                      help="the bundled 3-D maps (unless --maps names others): gap to the exact 3-D optimum, and how "
+                           "much shorter the 3-D optimum is than the 2-D optimum at the start's level (gain_3d.md)")
     mode.add_argument("--ablation", action="store_true",
                       help="ablation of IACA on the maps: eq. (5), eqs. (6)-(7) and eq. (8) each on or off "
                            "(off: BACA's heuristic 1/d_jE, q0 = 0, fixed rho = 0.3), beside BACA")
@@ -168,6 +172,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     _check_counts(args)
     opts = dict(workers=args.workers, dask=args.dask, progress=not args.no_progress)
+    if args.maps is None:
+        from planner.experiments.bench3d import BUNDLED_3D_MAPS
+
+        args.maps = list(BUNDLED_3D_MAPS if args.three_d else DEFAULT_BENCH_MAPS)
     if args.ablation:
         from planner.experiments.ablation import run_ablation
 
@@ -186,9 +194,21 @@ def cmd_bench(args: argparse.Namespace) -> int:
     else:
         algorithms = _split(args.algorithms or ",".join(PATH_ALGORITHMS), PATH_ALGORITHMS)
         maps = _load_maps(args.maps, args.rule)
+        gain = None
+        if args.three_d:
+            from planner.experiments.bench3d import gain_3d, gain_markdown
+
+            try:
+                gain = gain_markdown([gain_3d(spec) for spec in maps])  # before anything runs: a 2-D map is refused
+            except ValueError as exc:
+                raise CLIError(str(exc)) from None
         bo = run_bench(maps, algorithms, args.runs, args.seed, args.out, iterations=args.iterations, **opts)  # type: ignore[arg-type]
         print(bo.files[1].read_text())
         files = bo.files
+        if gain is not None:
+            (args.out / "gain_3d.md").write_text(gain)
+            print(gain)
+            files = [*files, args.out / "gain_3d.md"]
     print("wrote " + ", ".join(str(f) for f in files), file=sys.stderr)
     return 0
 

@@ -249,7 +249,7 @@ def summary_markdown(maps: Sequence[MapSpec], records: Sequence[PathRecord], hea
             continue
         iters = sorted({r.iterations for r in runs})
         n_runs = max(len(v) for v in by_algorithm(runs, spec.name).values())
-        parts.append(f"## {spec.name} ({spec.rows}x{spec.cols}, rule `{spec.rule}`, "
+        parts.append(f"## {spec.name} ({spec.size}, rule `{spec.rule}`, "
                      f"{'/'.join(map(str, iters))} iterations, {n_runs} runs per algorithm)")
         if spec.name in PAPER_MAPS:
             parts.append(paper_note(spec))

@@ -76,6 +76,11 @@ class MapSpec:
         """The grid (cached per process, with its move tables)."""
         return _grid_from_json(self.json, self.rule)
 
+    @property
+    def size(self) -> str:
+        """``RxC`` (``RxCxL`` for a 3-D map), for headings."""
+        return "x".join(str(n) for n in self.grid().shape)
+
     def grid_2d(self) -> Grid:
         """The grid of a 2-D map (ValueError for a 3-D one)."""
         grid = self.grid()
@@ -252,7 +257,16 @@ def run_function_task(task: FunctionTask) -> FunctionRecord:
 
 
 def run_task(task: PathTask | FunctionTask) -> PathRecord | FunctionRecord:
-    """Execute any task: the function every executor maps over the tasks."""
+    """Execute any task: the function every executor maps over the tasks.
+
+    In a worker process the ants of an iteration walk on one thread: the processes already use every core.
+    """
+    import multiprocessing
+
+    if multiprocessing.parent_process() is not None:
+        from planner.colony import set_default_threads
+
+        set_default_threads(1)
     if isinstance(task, PathTask):
         return run_path_task(task)
     if isinstance(task, FunctionTask):

@@ -160,6 +160,10 @@ class Page:
     def tab(self, name: str) -> None:
         self.page.get_by_role("tab", name=name).click()
 
+    def file_input(self, button: str) -> Any:
+        """The hidden file input of the upload button labelled ``button`` (the tabs keep every upload mounted)."""
+        return self.page.locator(f"div:has(> button:has-text({button!r})) > input[type=file]")
+
     def download_map(self) -> MapFile:
         self.tab("Map")
         with self.page.expect_download(timeout=30_000) as info:
@@ -295,7 +299,7 @@ def test_a_malformed_upload_shows_an_error_and_leaves_the_map(app: Any, open_pag
     p = open_page()
     before = p.ctrl.view().map
     p.tab("Map")
-    p.page.locator("input[type=file]").first.set_input_files(
+    p.file_input("Upload map").set_input_files(
         files=[{"name": "broken.json", "mimeType": "application/json", "buffer": b'{"format": "uav-aco-map", "rows": 8,'}]
     )
     p.page.get_by_text("Upload refused").wait_for(timeout=30_000)
@@ -436,7 +440,7 @@ def test_map_text_is_shown_as_text_and_the_page_requests_nothing(
     occ = np.zeros((6, 7), dtype=bool)
     mf = MapFile.from_grid(Grid(occ, (0, 0), (5, 6)), name=HOSTILE_TEXT, description=HOSTILE_TEXT, source=HOSTILE_TEXT)
     a.tab("Map")
-    a.page.locator("input[type=file]").first.set_input_files(
+    a.file_input("Upload map").set_input_files(
         files=[{"name": '<b onmouseover="x">m</b>.json', "mimeType": "application/json", "buffer": mf.to_json().encode()}])
     wait_for(lambda: shared_app.ctrl.grid.rows == 6, what="the hostile map opened")
     b.page.get_by_text("6x7").first.wait_for(timeout=30_000)

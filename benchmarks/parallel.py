@@ -1,0 +1,118 @@
+"""The colony at the speed limit: ant-steps per second in 2-D and 3-D, on one thread and on every core.
+
+Prints, for IACA (50 ants; the paper's parameters otherwise):
+
+* ant-steps per second (moves the ants made, steps back included, over the iterations' planner time) on the
+  classic 20x20 map, a 64x64 2-D slice of the bundled city, and the bundled 32x32x8 and 64x64x16 3-D cities,
+  with 1 thread and with every core, and the speed-up;
+* the wall time of IACA, 50 ants x 100 iterations, on the 64x64x16 city (issue goal: under 2 s);
+* the share of an iteration spent outside the compiled kernels (the ants' walk and the pheromone update),
+  on 20x20 and on the 64x64x16 city, single-threaded: Python bookkeeping, the per-iteration best path,
+  the per-cell pheromone map the app draws.
+
+Every figure is the best of ``--repeats`` runs (the machine is shared; the best is the least disturbed).
+
+Usage: ``.venv/bin/python -m benchmarks.parallel [--repeats N]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+import planner.colony as colony
+from planner.algorithms import make_config
+from planner.iaca import iaca
+from planner.mapfile import load_map
+from planner.voxel import VoxelGrid
+
+
+def maps() -> list[tuple[str, Any]]:
+    city = load_map("city_64x64x16").to_grid()
+    assert isinstance(city, VoxelGrid)
+    flat = load_map("city_64x64x16").to_grid().at_level(0)  # type: ignore[union-attr]
+    return [
+        ("20x20 classic (2-D)", load_map("classic_matlab_aco_20x20_G").to_grid()),
+        ("64x64 city slice (2-D, 8 nbrs)", _as_2d(flat)),
+        ("32x32x8 city (3-D, 26 nbrs)", load_map("city_32x32x8").to_grid()),
+        ("64x64x16 city (3-D, 26 nbrs)", city),
+    ]
+
+
+def _as_2d(flat: VoxelGrid) -> Any:
+    from planner.grid import Grid
+
+    return Grid(flat.heights[:, :] > 0, flat.start[:2], flat.goal[:2], "corner")
+
+
+def run_once(grid: Any, threads: int, iterations: int = 100, ants: int = 50) -> tuple[float, float, int]:
+    """(wall seconds, planner seconds, ant-steps) of one IACA run."""
+    steps = 0
+    t0 = time.perf_counter()
+    snap = None
+    for snap in iaca(grid, make_config("iaca", ants=ants, iterations=iterations), np.random.default_rng(1), threads=threads):
+        steps += int(snap.extra["ant_steps"])
+    wall = time.perf_counter() - t0
+    assert snap is not None
+    return wall, snap.elapsed_s, steps
+
+
+def kernel_share(grid: Any, repeats: int) -> tuple[float, float]:
+    """(seconds per iteration, share outside the kernels) of single-threaded IACA, best of ``repeats``."""
+    spent = [0.0]
+
+    def timed(fn: Callable[..., Any]) -> Callable[..., Any]:
+        def wrapper(*args: Any) -> Any:
+            t = time.perf_counter()
+            out = fn(*args)
+            spent[0] += time.perf_counter() - t
+            return out
+
+        return wrapper
+
+    walk, deposit = colony.walk_colony, colony.evaporate_and_deposit
+    colony.walk_colony, colony.evaporate_and_deposit = timed(walk), timed(deposit)  # type: ignore[assignment]
+    try:
+        best = (float("inf"), 1.0)
+        for _ in range(repeats):
+            spent[0] = 0.0
+            _, busy, _ = run_once(grid, threads=1)
+            if busy < best[0]:
+                best = (busy, 1.0 - spent[0] / busy)
+    finally:
+        colony.walk_colony, colony.evaporate_and_deposit = walk, deposit  # type: ignore[assignment]
+    return best[0] / 100, best[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=3)
+    args = p.parse_args(argv)
+    cores = os.cpu_count() or 1
+    print(f"\n## Colony speed: IACA 50 ants x 100 iterations, 1 thread and {cores} threads (best of {args.repeats})")
+    print(f"{'map':<34}{'ant-steps/s 1 thr':>19}{f'{cores} thr':>14}{'speed-up':>10}{'wall 1 thr':>12}{f'wall {cores} thr':>12}")
+    for name, grid in maps():
+        run_once(grid, 1, iterations=2)  # load the kernels for this table shape
+        rows = {}
+        for threads in (1, cores):
+            best = min((run_once(grid, threads) for _ in range(args.repeats)), key=lambda r: r[1])
+            rows[threads] = best
+        r1, rn = rows[1], rows[cores]
+        print(f"{name:<34}{r1[2] / r1[1]:>19,.0f}{rn[2] / rn[1]:>14,.0f}{r1[1] / rn[1]:>9.2f}x"
+              f"{r1[0]:>11.3f}s{rn[0]:>11.3f}s")
+    print("(ant-steps/s: the ants' moves over the planner's time; wall: the whole stream, heuristic tables included)")
+    print("\n## Time outside the compiled kernels, 1 thread")
+    for name, grid in (maps()[0], maps()[3]):
+        per_it, share = kernel_share(grid, args.repeats)
+        print(f"{name:<34}{per_it * 1000:>8.3f} ms/iteration, {share * 100:5.1f}% outside walk_colony and evaporate_and_deposit")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

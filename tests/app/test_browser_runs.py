@@ -1,0 +1,87 @@
+"""Save run, reload, Open run, Run in headless Chromium: the same best path and history, bit for bit.
+
+Reuses the browser, server and page helpers of ``test_browser.py``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planner.runfile import parse_run_json
+from test_browser import Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401  (fixtures and marks)
+
+FOLDER = "Save, open and export"
+
+
+def download(p: Page, button: str) -> bytes:
+    with p.page.expect_download(timeout=30_000) as info:
+        p.page.get_by_role("button", name=button).click()
+    return Path(info.value.path()).read_bytes()
+
+
+def reload(p: Page) -> None:
+    """Reload the tab: a new client, and in private mode a new, fresh session."""
+    server = p.app.server
+    old = p.client.client_id
+    p.page.reload()
+    p.page.wait_for_function(
+        "() => window.__viserMutable?.nodeRefFromName?.['/map/cells'] !== undefined"
+        " && window.__viserTestpoints?.rendererInfo?.render?.frame > 2", timeout=60_000)
+    wait_for(lambda: any(cid > old for cid in server.get_clients()), what="the reloaded client")
+    p.client = server.get_clients()[max(server.get_clients())]
+    wait_for(lambda: (False, p.client.client_id) in p.app.views, what="the reloaded client's view")
+    p.view = p.app.views[(False, p.client.client_id)]
+    notice = p.page.locator("#webgl-software-rendering button")
+    if notice.count():
+        notice.first.click()
+
+
+def test_save_run_reload_open_run_and_run_again_gives_the_same_stream(app: Any, open_page: Callable[..., Page]) -> None:
+    p = open_page()
+    ctrl = p.ctrl
+    ctrl.toggle_obstacle((6, 3))
+    ctrl.set_algorithm("iaca")
+    ctrl.set_param("iaca", "ants", 12)
+    ctrl.set_param("iaca", "iterations", 15)
+    ctrl.set_param("iaca", "beta", 5.5)
+    ctrl.set_seed(8)
+    ctrl.set_speed(math.inf)
+    p.tab("Plan")
+    p.page.get_by_role("button", name="Run", exact=True).click()
+    wait_for(lambda: ctrl.view().run.mode == "single", what="the run")
+    assert ctrl.wait_idle(60)
+    first = ctrl.view().run
+    p.page.get_by_text(FOLDER).click()
+    saved = parse_run_json(download(p, "Save run"))
+    assert saved.result.history.best_so_far == [v if math.isfinite(v) else None for v in first.best_so_far.tolist()]
+    rows = list(csv.DictReader(io.StringIO(download(p, "Download CSV").decode())))
+    assert [float(r["best_so_far"]) if r["best_so_far"] else None for r in rows] == saved.result.history.best_so_far
+    assert [float(r["mean"]) if r["mean"] else None for r in rows] == saved.result.history.mean
+
+    reload(p)
+    fresh = p.ctrl
+    assert fresh is not ctrl and fresh.view().seed == 0 and not fresh.grid.occupancy[6, 3]  # a new sandbox
+    p.tab("Plan")
+    p.page.get_by_text(FOLDER).click()
+    with p.page.expect_file_chooser(timeout=30_000) as chooser:
+        p.page.get_by_role("button", name="Open run").click()
+    chooser.value.set_files(files=[{"name": "saved.run.json", "mimeType": "application/json", "buffer": saved.to_json().encode()}])
+    p.page.get_by_text("Run opened").wait_for(timeout=30_000)
+    assert fresh.view().seed == 8 and fresh.params("iaca")["beta"] == 5.5 and fresh.grid.occupancy[6, 3]
+    p.page.get_by_text("S [7, 0]").first.wait_for(timeout=30_000)  # the panel shows the opened map
+    fresh.set_speed(math.inf)
+    p.page.get_by_role("button", name="Run", exact=True).click()
+    wait_for(lambda: fresh.view().run.mode == "single", what="the replayed run")
+    assert fresh.wait_idle(60)
+    again = fresh.view().run
+    assert again.best_so_far.tolist() == first.best_so_far.tolist()
+    assert again.iteration_best.tolist() == first.iteration_best.tolist()
+    assert np.array_equal(again.snapshot.best_path, first.snapshot.best_path)  # type: ignore[union-attr]
+    assert again.snapshot.best_path.tolist() == saved.result.best_path  # type: ignore[union-attr]
