@@ -6,9 +6,9 @@ Prints, for IACA (50 ants; the paper's parameters otherwise):
   classic 20x20 map, a 64x64 2-D slice of the bundled city, and the bundled 32x32x8 and 64x64x16 3-D cities,
   with 1 thread and with every core, and the speed-up;
 * the wall time of IACA, 50 ants x 100 iterations, on the 64x64x16 city (issue goal: under 2 s);
-* the share of an iteration spent outside the compiled kernels (the ants' walk and the pheromone update),
-  on 20x20 and on the 64x64x16 city, single-threaded: Python bookkeeping, the per-iteration best path,
-  the per-cell pheromone map the app draws.
+* the share of an iteration spent outside the compiled kernels (:data:`KERNELS`: the ants' walk, the
+  pheromone update, the per-cell pheromone map the app draws, the ants' seeds), on 20x20 and on the
+  64x64x16 city, single-threaded: the Python bookkeeping of the stream (schedule, best path, snapshot).
 
 Every figure is the best of ``--repeats`` runs (the machine is shared; the best is the least disturbed).
 
@@ -63,6 +63,11 @@ def run_once(grid: Any, threads: int, iterations: int = 100, ants: int = 50) -> 
     return wall, snap.elapsed_s, steps
 
 
+KERNELS = ("walk_colony", "_evaporate", "_deposit", "_cell_pheromone", "ant_seeds", "_iteration_summary", "_path_cells")
+"""The compiled kernels of an iteration: the walk (eqs. 2, 6), eq. (4), the per-cell pheromone map, the ants' seeds,
+the iteration's best ant and mean, its path as cells."""
+
+
 def kernel_share(grid: Any, repeats: int) -> tuple[float, float]:
     """(seconds per iteration, share outside the kernels) of single-threaded IACA, best of ``repeats``."""
     spent = [0.0]
@@ -76,8 +81,9 @@ def kernel_share(grid: Any, repeats: int) -> tuple[float, float]:
 
         return wrapper
 
-    walk, deposit = colony.walk_colony, colony.evaporate_and_deposit
-    colony.walk_colony, colony.evaporate_and_deposit = timed(walk), timed(deposit)  # type: ignore[assignment]
+    kernels = {name: getattr(colony, name) for name in KERNELS}
+    for name, fn in kernels.items():
+        setattr(colony, name, timed(fn))
     try:
         best = (float("inf"), 1.0)
         for _ in range(repeats):
@@ -86,7 +92,8 @@ def kernel_share(grid: Any, repeats: int) -> tuple[float, float]:
             if busy < best[0]:
                 best = (busy, 1.0 - spent[0] / busy)
     finally:
-        colony.walk_colony, colony.evaporate_and_deposit = walk, deposit  # type: ignore[assignment]
+        for name, fn in kernels.items():
+            setattr(colony, name, fn)
     return best[0] / 100, best[1]
 
 
@@ -110,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     print("\n## Time outside the compiled kernels, 1 thread")
     for name, grid in (maps()[0], maps()[3]):
         per_it, share = kernel_share(grid, args.repeats)
-        print(f"{name:<34}{per_it * 1000:>8.3f} ms/iteration, {share * 100:5.1f}% outside walk_colony and evaporate_and_deposit")
+        print(f"{name:<34}{per_it * 1000:>8.3f} ms/iteration, {share * 100:5.1f}% outside the kernels ({', '.join(KERNELS)})")
     return 0
 
 

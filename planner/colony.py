@@ -24,6 +24,7 @@ heuristic table and the per-iteration schedule of ``rho``, ``q0`` and ``xi``.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import threading
@@ -37,9 +38,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import Grid
-from planner.stream import EMPTY_PATH, Snapshot, frozen
-from planner.voxel import AnyGrid
+from planner.stream import EMPTY_PATH, Snapshot
+from planner.voxel import AnyGrid, VoxelGrid
 
 STUCK_POLICIES = ("die", "backtrack")
 
@@ -269,26 +269,19 @@ def walk_colony(
 
 
 @numba.njit(cache=True, nogil=True)
-def evaporate_and_deposit(
-    tau: NDArray[np.float64],
-    neighbors: NDArray[np.int32],
-    rho: float,
-    q: float,
-    paths: NDArray[np.int32],
-    dirs: NDArray[np.int8],
-    path_lens: NDArray[np.int32],
-    lengths: NDArray[np.float64],
-) -> None:
-    """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways.
-
-    The opposite of direction ``k`` is ``K - 1 - k`` (see planner.grid and planner.voxel).
-    """
-    keep = 1.0 - rho
-    n_cells, n_dirs = tau.shape
-    last = n_dirs - 1
-    for c in range(n_cells):
-        for k in range(n_dirs):
+def _evaporate(tau: NDArray[np.float64], keep: float, lo: int, hi: int) -> None:
+    """``tau <- keep * tau`` on the cells ``lo..hi-1`` (eq. 4's evaporation, ``keep = 1 - rho``)."""
+    for c in range(lo, hi):
+        for k in range(tau.shape[1]):
             tau[c, k] *= keep
+
+
+@numba.njit(cache=True, nogil=True)
+def _deposit(tau: NDArray[np.float64], q: float, paths: NDArray[np.int32], dirs: NDArray[np.int8],
+             path_lens: NDArray[np.int32], lengths: NDArray[np.float64]) -> None:
+    """Eq. (4)'s deposit: ``Q / L_k`` on each move of each ant that reached E, both ways (the opposite of
+    direction ``k`` is ``K - 1 - k``, see planner.grid and planner.voxel)."""
+    last = tau.shape[1] - 1
     for a in range(paths.shape[0]):
         n = path_lens[a]
         if n < 2:
@@ -301,10 +294,35 @@ def evaporate_and_deposit(
             tau[paths[a, i], last - k] += dep
 
 
+def evaporate_and_deposit(
+    tau: NDArray[np.float64],
+    neighbors: NDArray[np.int32],
+    rho: float,
+    q: float,
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+) -> None:
+    """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways."""
+    _evaporate(tau, 1.0 - rho, 0, tau.shape[0])
+    _deposit(tau, q, paths, dirs, path_lens, lengths)
+
+
 def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
     """``(n_cells,) float64``: 1 / (number of legal moves) of each cell, 0 where it has none (per map, once)."""
     count = (neighbors >= 0).sum(axis=1).astype(np.float64)
     return np.divide(1.0, count, out=np.zeros_like(count), where=count > 0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32],
+                    lo: int, hi: int) -> None:
+    for c in range(lo, hi):
+        total = 0.0
+        for k in range(tau.shape[1]):
+            total += tau[c, k]
+        out[c] = total * inv_moves[c]
 
 
 def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], shape: tuple[int, ...]) -> NDArray[np.float32]:
@@ -313,7 +331,9 @@ def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], sha
 
     ``tau`` is 0 on illegal moves (it starts so and only legal moves get deposits), so the row sum is the legal sum.
     """
-    return (tau.sum(axis=1) * inv_moves).astype(np.float32).reshape(shape)
+    out = np.empty(tau.shape[0], dtype=np.float32)
+    _cell_pheromone(tau, inv_moves, out, 0, tau.shape[0])
+    return out.reshape(shape)
 
 
 def goal_distance_eta(grid: AnyGrid) -> NDArray[np.float64]:
@@ -397,34 +417,123 @@ def _executor(workers: int) -> ThreadPoolExecutor:
         return _EXECUTOR
 
 
-class _Walker:
-    """The ants of one run, split over ``threads`` chunks; each chunk has its own scratch arrays.
+@numba.njit(cache=True, nogil=True)
+def _iteration_summary(lengths: NDArray[np.float64], ant_steps: NDArray[np.int64]) -> tuple[int, float, int]:
+    """(the first shortest ant or -1, the mean length of the ants that reached E or nan, the moves of all ants)."""
+    best, total, n, steps = -1, 0.0, 0, 0
+    for a in range(lengths.shape[0]):
+        steps += ant_steps[a]
+        if lengths[a] < np.inf:
+            total += lengths[a]
+            n += 1
+            if best < 0 or lengths[a] < lengths[best]:
+                best = a
+    return best, (total / n if n else np.nan), steps
 
-    The kernel releases the GIL, so the chunks walk at once; every ant draws from its own stream, so
-    the result is the same for any number of threads.
+
+@numba.njit(cache=True, nogil=True)
+def _path_cells(path: NDArray[np.int32], n: int, cols: int, levels: int) -> NDArray[np.int32]:
+    """``(n, 2)`` (row, col) cells of the first ``n`` cell indices of ``path``; ``(n, 3)`` (row, col, level) if ``levels``."""
+    if levels == 0:
+        out = np.empty((n, 2), dtype=np.int32)
+        for i in range(n):
+            out[i, 0] = path[i] // cols
+            out[i, 1] = path[i] % cols
+        return out
+    out = np.empty((n, 3), dtype=np.int32)
+    for i in range(n):
+        rc = path[i] // levels
+        out[i, 0] = rc // cols
+        out[i, 1] = rc % cols
+        out[i, 2] = path[i] % levels
+    return out
+
+
+PARALLEL_MIN_S = 0.0005
+"""An iteration's work is split over threads only once walking its ants takes longer than this (seconds) on
+one thread: below it, handing work to another thread costs more than it saves (a 20x20 map takes ~0.1 ms)."""
+
+CHUNKS_PER_THREAD = 4
+"""Ants are handed out in this many chunks per thread, first come first served, so that a thread whose ants
+walked short paths takes more of them."""
+
+
+class _Walker:
+    """The per-iteration work of one run, on up to ``threads`` threads (the kernels release the GIL).
+
+    The ants are cut into chunks; the calling thread and ``threads - 1`` pool threads take chunks one by one
+    until none is left, each with its own scratch arrays. Every ant draws from its own stream, so the result
+    is the same for any split. Evaporation and the per-cell pheromone map are split by cell ranges; the
+    deposit (a few thousand additions) stays on one thread. The first iteration runs on one thread and
+    times its walk; later ones run in parallel only if that took longer than :data:`PARALLEL_MIN_S`.
     """
 
     def __init__(self, grid: AnyGrid, n_ants: int, threads: int) -> None:
-        n_chunks = max(1, min(threads, n_ants // MIN_ANTS_PER_THREAD))
+        self.threads = max(1, min(threads, n_ants // MIN_ANTS_PER_THREAD))
+        n_chunks = min(n_ants, self.threads * CHUNKS_PER_THREAD) if self.threads > 1 else 1
         bounds = np.linspace(0, n_ants, n_chunks + 1).round().astype(int)
-        self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
+        self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
+        cells = np.linspace(0, grid.n_cells, self.threads + 1).round().astype(int)
+        self.cell_ranges = [(int(lo), int(hi)) for lo, hi in zip(cells[:-1], cells[1:])]
         self.scratch = [(np.zeros(grid.n_cells, dtype=np.bool_), np.zeros(grid.n_cells, dtype=np.int32))
-                        for _ in self.chunks]
-        self.pool = _executor(len(self.chunks)) if len(self.chunks) > 1 else None
+                        for _ in range(self.threads)]
+        self.pool = _executor(self.threads - 1) if self.threads > 1 else None
+        self.n_ants = n_ants
+        self.parallel: bool | None = None  # decided after the first iteration
+
+    def _together(self, work: Callable[[int], int]) -> int:
+        """``work(t)`` on this thread (t = 0) and on the pool's threads (t = 1..), summed."""
+        assert self.pool is not None
+        futures = [self.pool.submit(work, t) for t in range(1, self.threads)]
+        return work(0) + sum(f.result() for f in futures)
 
     def walk(self, args: tuple, seeds: NDArray[np.uint64], paths: NDArray[np.int32], dirs: NDArray[np.int8],
              path_lens: NDArray[np.int32], lengths: NDArray[np.float64], ant_steps: NDArray[np.int64],
              tail: tuple) -> int:
-        def chunk(i: int) -> int:
-            lo, hi = self.chunks[i]
-            visited, marked = self.scratch[i]
-            kernel: Any = walk_colony
-            return int(kernel(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
-                              visited, marked, ant_steps[lo:hi], *tail))
+        kernel: Any = walk_colony
+        if self.pool is None or not self.parallel:
+            t = time.perf_counter()
+            visited, marked = self.scratch[0]
+            ok = int(kernel(*args, seeds, paths, dirs, path_lens, lengths, visited, marked, ant_steps, *tail))
+            if self.parallel is None:
+                self.parallel = self.pool is not None and time.perf_counter() - t > PARALLEL_MIN_S
+            return ok
+        order = itertools.count()  # next() is atomic under the GIL: each chunk is taken once
 
-        if self.pool is None:
-            return chunk(0)
-        return sum(self.pool.map(chunk, range(len(self.chunks))))
+        def take_chunks(t: int) -> int:
+            visited, marked = self.scratch[t]
+            done = 0
+            for i in order:
+                if i >= len(self.chunks):
+                    return done
+                lo, hi = self.chunks[i]
+                done += int(kernel(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
+                                   visited, marked, ant_steps[lo:hi], *tail))
+            return done  # pragma: no cover - count() never ends
+
+        return self._together(take_chunks)
+
+    def update(self, tau: NDArray[np.float64], rho: float, q: float, paths: NDArray[np.int32], dirs: NDArray[np.int8],
+               path_lens: NDArray[np.int32], lengths: NDArray[np.float64], inv_moves: NDArray[np.float64],
+               cell_out: NDArray[np.float32]) -> None:
+        """Eq. (4) on ``tau``, then the per-cell pheromone map into ``cell_out``."""
+        if self.pool is None or not self.parallel:
+            _evaporate(tau, 1.0 - rho, 0, tau.shape[0])
+            _deposit(tau, q, paths, dirs, path_lens, lengths)
+            _cell_pheromone(tau, inv_moves, cell_out, 0, tau.shape[0])
+            return
+
+        def evaporate(t: int) -> int:
+            _evaporate(tau, 1.0 - rho, *self.cell_ranges[t])
+            return 0
+
+        def cell_map(t: int) -> int:
+            _cell_pheromone(tau, inv_moves, cell_out, *self.cell_ranges[t])
+            return 0
+
+        self._together(evaporate)
+        _deposit(tau, q, paths, dirs, path_lens, lengths)
+        self._together(cell_map)
 
 
 def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
@@ -444,6 +553,7 @@ def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generat
     tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
     tau_view.flags.writeable = False
     key = run_key(rng)
+    levels = grid.levels if isinstance(grid, VoxelGrid) else 0
     r = grid.cell_size
     best_path, best_len = EMPTY_PATH, math.inf
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
@@ -454,16 +564,18 @@ def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generat
                 float(sch.q0), grid.start_index, grid.goal_index, setup.stuck == "backtrack")
         seeds = ant_seeds(key, it, setup.n_ants)
         ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, (tables.dir_class, tables.class_len))
-        evaporate_and_deposit(tau, nbr, float(sch.rho), float(setup.q), paths, dirs, path_lens, lengths)
+        cell_map = np.empty(grid.n_cells, dtype=np.float32)
+        walker.update(tau, float(sch.rho), float(setup.q), paths, dirs, path_lens, lengths, inv_moves, cell_map)
         it_path, it_len, mean = EMPTY_PATH, math.inf, math.nan
+        a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
         if ok:
-            a = int(np.argmin(lengths))
             it_len = float(lengths[a]) * r
-            it_path = frozen(grid.cells(paths[a, : path_lens[a]]))
-            mean = float(lengths[np.isfinite(lengths)].mean()) * r
+            it_path = _path_cells(paths[a], int(path_lens[a]), grid.cols, levels)
+            it_path.flags.writeable = False
+            mean = mean_cells * r
             if it_len < best_len - 1e-12:
                 best_len, best_path = it_len, it_path
-        pheromone = cell_pheromone(tau, inv_moves, grid.shape)
+        pheromone = cell_map.reshape(grid.shape)
         pheromone.flags.writeable = False
         busy += time.perf_counter() - t_it
         yield Snapshot(
@@ -471,5 +583,5 @@ def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generat
             best_path=best_path, best_length=best_len, mean_length=mean,
             successes=int(ok), dead=setup.n_ants - int(ok),
             pheromone=pheromone, rho=sch.rho, q0=sch.q0, xi=sch.xi, elapsed_s=busy,
-            extra={"ant_steps": int(ant_steps.sum()), "tau": tau_view, "run_key": int(key)},
+            extra={"ant_steps": steps, "tau": tau_view, "run_key": int(key)},
         )

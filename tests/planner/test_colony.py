@@ -274,8 +274,11 @@ def test_cell_pheromone_is_the_mean_over_legal_moves() -> None:
 
 
 @pytest.mark.parametrize("kind", ["baca", "iaca"])
-def test_a_run_is_the_same_on_one_and_on_two_threads(kind: str) -> None:
+def test_a_run_is_the_same_on_one_and_on_two_threads(kind: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # Every ant draws from its own stream, so how the ants are split over threads changes nothing.
+    import planner.colony
+
+    monkeypatch.setattr(planner.colony, "PARALLEL_MIN_S", 0.0)  # split even this small map's ants
     grid = load_map("classic_matlab_aco_20x20_G").to_grid()
     cfg = IACAConfig(ants=24, iterations=12) if kind == "iaca" else BACAConfig(ants=24, iterations=12)
     algo = iaca if kind == "iaca" else baca
@@ -293,11 +296,13 @@ def test_a_run_is_the_same_on_one_and_on_two_threads(kind: str) -> None:
 
 
 def test_ants_of_an_iteration_split_into_chunks_that_cover_them_once() -> None:
-    from planner.colony import _Walker
+    from planner.colony import CHUNKS_PER_THREAD, _Walker
 
     grid = load_map("classic_matlab_aco_20x20_G").to_grid()
-    for n_ants, threads in [(50, 2), (7, 2), (3, 8), (1, 1), (100, 3)]:
-        chunks = _Walker(grid, n_ants, threads).chunks
-        covered = [a for lo, hi in chunks for a in range(lo, hi)]
+    for n_ants, threads in [(50, 2), (7, 2), (3, 8), (1, 1), (100, 3), (9, 2)]:
+        walker = _Walker(grid, n_ants, threads)
+        covered = [a for lo, hi in walker.chunks for a in range(lo, hi)]
         assert covered == list(range(n_ants))
-        assert len(chunks) <= threads
+        assert len(walker.chunks) <= max(1, walker.threads * CHUNKS_PER_THREAD) and walker.threads <= threads
+        cells = [c for lo, hi in walker.cell_ranges for c in range(lo, hi)]
+        assert cells == list(range(grid.n_cells))

@@ -184,9 +184,12 @@ def test_every_planner_returns_legal_3d_paths_and_a_collision_free_smoothed_curv
 
 
 @pytest.mark.parametrize("algorithm", ["baca", "iaca"])
-def test_a_3d_colony_run_is_the_same_on_one_and_two_threads(algorithm: str) -> None:
+def test_a_3d_colony_run_is_the_same_on_one_and_two_threads(algorithm: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    import planner.colony
     from planner.baca import baca
     from planner.iaca import iaca
+
+    monkeypatch.setattr(planner.colony, "PARALLEL_MIN_S", 0.0)
 
     grid = city(7)
     algo = iaca if algorithm == "iaca" else baca
