@@ -5,8 +5,10 @@ Prints, for BACA, IACA and GA on the classic 20x20 map and the 30x30 map over
 optimum, mean best_found_at, mean time per run and ant-steps per second; then
 IACA against the PyPI package ``lddya`` 6.0.3 on the same map in the same run;
 then the cold-cache compile time of the kernels; smoothing and A* speed
-(``benchmarks.smoothing``, ``benchmarks.astar``); then the app's per-frame
-server cost (``benchmarks.frames``).
+(``benchmarks.smoothing``, ``benchmarks.astar``); the colony's speed in 2-D and
+3-D on one thread and on every core (``benchmarks.parallel``); ``bench --3d``
+on the bundled 3-D maps; then the app's per-frame server cost
+(``benchmarks.frames``) and the many-browser benchmarks.
 
 Usage: ``.venv/bin/python -m benchmarks.run [--seeds N] [--lddya-runs N] [--skip-frames]``
 """
@@ -126,10 +128,20 @@ def bench_cold_compile() -> None:
         print(f"{label:<13} import {out[0]} s, first IACA run {out[1]} s, second run {out[2]} s")
 
 
+def bench_3d(runs: int) -> None:
+    """``uav-aco bench --3d`` on the bundled 3-D maps, short: gaps to the 3-D optimum and the 3-D gain."""
+    from app.cli import main as cli
+
+    print(f"\n## 3-D maps: uav-aco bench --3d --runs {runs} --iterations 100")
+    with tempfile.TemporaryDirectory() as out:
+        cli(["bench", "--3d", "--runs", str(runs), "--iterations", "100", "--no-progress", "--out", out])
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=20)
     p.add_argument("--lddya-runs", type=int, default=3)
+    p.add_argument("--seeds-3d", type=int, default=5, help="runs per algorithm and 3-D map (default 5)")
     p.add_argument("--skip-frames", action="store_true")
     p.add_argument("--skip-sessions", action="store_true")
     args = p.parse_args(argv)
@@ -145,6 +157,10 @@ def main(argv: list[str] | None = None) -> int:
 
     smoothing.main([])
     astar.main([])
+    from benchmarks import parallel
+
+    parallel.main([])
+    bench_3d(args.seeds_3d)
     if not args.skip_frames:
         try:
             from benchmarks import frames

@@ -214,23 +214,41 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
 
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
         mf = load_map(str(cwd / args.output))
+        if args.file.suffix == ".png":  # a height map: a 3-D map of the PNG's size whose E is reachable
+            from planner.mapfile import MapFile3D
+            from planner.voxel import VoxelGrid
+
+            assert isinstance(mf, MapFile3D) and mf.levels == args.levels, mf
+            grid = mf.to_grid()
+            assert isinstance(grid, VoxelGrid) and grid.reachable()
         if args.scen:
             lines = [x for x in (cwd / args.scen).read_text().splitlines()[1:] if x.strip()]
             f = lines[args.index].split("\t")
             assert (list(mf.start), list(mf.goal)) == ([int(f[5]), int(f[4])], [int(f[7]), int(f[6])])
             assert abs(shortest_path(mf.to_grid()).length - float(f[8])) < 1e-6
     elif args.command == "generate":
-        from planner.generate import generate
+        from planner.generate import GENERATORS_3D, generate, generate_3d
 
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
-        assert load_map(str(cwd / args.output)) == generate(args.kind, rows=args.rows, cols=args.cols, seed=args.seed,
-                                                            method=args.method)
+        written = load_map(str(cwd / args.output))
+        if args.kind in GENERATORS_3D:
+            hf = generate_3d(args.kind, rows=args.rows, cols=args.cols, levels=args.levels, seed=args.seed)
+            assert written.heights == hf.heights.tolist() and list(written.start) == list(hf.start)  # type: ignore[union-attr]
+        else:
+            assert written == generate(args.kind, rows=args.rows, cols=args.cols, seed=args.seed, method=args.method)
     elif args.command == "bench":
         out = cwd / args.out
         ablation = getattr(args, "ablation", False)
         names = ({"functions.csv", "table3.md", "functions.png"} if args.functions else
                  {"ablation.md", "ablation.csv", "ablation_runs.csv"} if ablation else
                  {"runs.csv", "summary.md", "convergence.png", "paths.png"})
+        from planner.experiments.bench3d import BUNDLED_3D_MAPS
+        from planner.experiments.cli import DEFAULT_BENCH_MAPS
+
+        args.maps = args.maps or list(BUNDLED_3D_MAPS if args.three_d else DEFAULT_BENCH_MAPS)  # None: the default maps
+        if args.three_d:
+            names |= {"gain_3d.md"}
+            assert "3-D shorter by" in proc.stdout
         assert names <= {p.name for p in out.iterdir()}, sorted(p.name for p in out.iterdir())
         assert proc.stdout.strip(), "bench prints its summary"
         if not (args.functions or ablation):
