@@ -278,3 +278,57 @@ def test_version_1_files_still_load_as_2d_maps() -> None:
 
     mf = load_map("classic_matlab_aco_20x20_G")
     assert isinstance(mf, MapFile) and isinstance(mf.to_grid(), Grid)
+
+
+# ---------------------------------------------------------------------- CLI
+@pytest.mark.parametrize("algorithm", ["baca", "iaca", "ga", "optimal"])
+def test_plan_on_the_bundled_64x64x16_city_prints_json_with_voxel_paths(algorithm: str, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from app.cli import main
+    from planner.mapfile import load_map
+
+    short = [] if algorithm == "optimal" else ["--iterations", "8"] + (["--ants", "10"] if algorithm != "ga" else [])
+    assert main(["plan", "city_64x64x16", "--algorithm", algorithm, "--seed", "3", "--json", *short]) == 0
+    d = json.loads(capsys.readouterr().out)
+    grid = load_map("city_64x64x16").to_grid()
+    assert isinstance(grid, VoxelGrid)
+    path = np.array(d["best_path"])
+    assert path.shape[1] == 3
+    assert_legal_3d(grid, path, d["best_length"])
+    assert d["optimal_length"] == pytest.approx(shortest_path(grid).length)
+    assert d["best_length"] >= d["optimal_length"] - 1e-9
+    assert len(d["smoothed"]["points"][0]) == 3 and d["smoothed"]["collision_free"]
+
+
+def test_gain_3d_compares_with_the_2d_optimum_at_the_start_level() -> None:
+    from planner.experiments.bench3d import gain_3d
+    from planner.experiments.runner import MapSpec
+
+    # A wall across the map, 2 levels high, with a gap at the far end: in 2-D the way round; in 3-D over it.
+    heights = np.zeros((9, 9), dtype=int)
+    heights[4, :8] = 2
+    mf = MapFile3D.from_grid(VoxelGrid(heights, 4, (0, 0, 0), (8, 0, 0)), "wall")
+    gain = gain_3d(MapSpec.from_mapfile(mf))
+    flat = Grid(heights > 0, (0, 0), (8, 0))
+    assert gain.optimum_2d == pytest.approx(shortest_path(flat).length)
+    assert gain.optimum_3d == pytest.approx(shortest_path(mf.to_grid()).length)
+    assert 0 < gain.shorter_by < 1 and gain.optimum_3d < gain.optimum_2d
+    # E's column blocked at the start's level: no 2-D path, said so.
+    heights2 = heights.copy()
+    heights2[8, 0] = 1
+    mf2 = MapFile3D.from_grid(VoxelGrid(heights2, 4, (0, 0, 0), (8, 0, 1)), "goal on a roof")
+    g2 = gain_3d(MapSpec.from_mapfile(mf2))
+    assert math.isinf(g2.optimum_2d) and math.isnan(g2.shorter_by) and "no 2-D path" in g2.note
+
+
+def test_bench_3d_writes_the_gain_table(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("matplotlib")
+    from app.cli import main
+
+    out = tmp_path / "b"
+    assert main(["bench", "--3d", "--maps", "city_32x32x8", "--runs", "1", "--iterations", "3", "--workers", "1",
+                 "--no-progress", "--out", str(out)]) == 0
+    text = (out / "gain_3d.md").read_text()
+    assert "| city_32x32x8 | 32x32x8 | 0 |" in text and "3-D shorter by" in capsys.readouterr().out
+    assert main(["bench", "--3d", "--maps", "classic_matlab_aco_20x20_G", "--runs", "1", "--out", str(out)]) == 2
