@@ -4,8 +4,9 @@
 drives it with Debian's Chromium (``/usr/bin/chromium``) through the
 ``playwright`` package (a test dependency; no browser is downloaded) and
 writes ``map_editing.png``, ``run_heatmap.png``, ``compare.png``,
-``optimal_search.png``, ``flight.png`` and ``classroom.png`` (a student's
-browser following the presenter) into OUTDIR.
+``optimal_search.png``, ``flight.png``, ``explain.png`` (explain mode),
+``city3d.png`` (a 3D city) and ``classroom.png`` (a student's browser
+following the presenter) into OUTDIR; ``--only city3d ...`` takes only those.
 """
 
 from __future__ import annotations
@@ -56,6 +57,11 @@ def cell_xy(grid: Any, client: Any, cell: tuple[int, int], viewport: dict[str, i
 
     from app.scene import OBSTACLE_HEIGHT, TILE_HEIGHT
 
+    if getattr(grid, "is_3d", False):  # a 3-D map: the top of the column's building (app/scene3d.py)
+        from app.scene3d import column_top
+
+        x, y, _ = grid.world(np.array([[cell[0], cell[1], 0]]))[0]
+        return screen_xy(client.camera, (x, y, column_top(grid, cell)), viewport)
     z = (OBSTACLE_HEIGHT if grid.occupancy[cell] else TILE_HEIGHT) * grid.cell_size
     x, y = grid.world(np.array([cell]))[0]
     return screen_xy(client.camera, (x, y, z), viewport)
@@ -121,6 +127,51 @@ def map_editing(app: Any, page: Any, out: Path) -> None:
         page.locator(".mantine-Notification-root button").first.click(timeout=3_000)
     except Exception:  # noqa: BLE001
         pass
+    page.get_by_label("Click tool").click()
+    page.get_by_role("option", name="Toggle obstacle", exact=True).click()
+
+
+def painted_maze(app: Any, page: Any, out: Path) -> None:
+    """A 21x21 maze made by the Map tab's generator (seed 3), a plaza erased in it by dragging a box, and the
+    next box being dragged (the selection rectangle shows)."""
+    ctrl = app.ctrl
+    client = next(iter(app.server.get_clients().values()))
+    page.get_by_role("tab", name="Map").click()
+    for label in ("Rows", "Columns"):
+        field = page.get_by_label(label, exact=True)
+        field.fill("21")
+        field.press("Enter")
+    page.get_by_label("Map generator").click()
+    page.get_by_role("option", name="Maze (depth-first)", exact=True).click()
+    seed = page.get_by_label("Generator seed", exact=True)
+    seed.fill("3")
+    seed.press("Enter")
+    _settle(page, frames=4)
+    page.get_by_role("button", name="Generate", exact=True).click()
+    _wait(lambda: ctrl.grid.rows == 21 and "maze" in ctrl.view().map.name)
+    _settle(page)
+    page.get_by_label("Click tool").click()
+    page.get_by_role("option", name="Erase obstacles (drag a box)", exact=True).click()
+    _wait(lambda: ctrl.view().tool == "clear")
+
+    def drag(first: tuple[int, int], last: tuple[int, int], release: bool = True) -> None:
+        a, b = cell_xy(ctrl.grid, client, first, VIEWPORT), cell_xy(ctrl.grid, client, last, VIEWPORT)
+        page.mouse.move(a[0] - 12, a[1] - 8)
+        _settle(page, frames=2)
+        page.mouse.down()
+        page.mouse.move(b[0] + 12, b[1] + 8, steps=8)
+        if release:
+            page.mouse.up()
+
+    before = int(ctrl.grid.occupancy.sum())
+    drag((8, 8), (12, 12))  # a plaza in the middle
+    _wait(lambda: int(ctrl.grid.occupancy.sum()) < before)
+    _settle(page)
+    drag((2, 13), (5, 18), release=False)  # the next box, mid-drag
+    _settle(page)
+    page.screenshot(path=str(out / "painted_maze.png"))
+    page.mouse.up()
+    _settle(page)
     page.get_by_label("Click tool").click()
     page.get_by_role("option", name="Toggle obstacle", exact=True).click()
 
@@ -191,6 +242,80 @@ def flight(app: Any, page: Any, out: Path) -> None:
     page.get_by_text("Follow camera").click()
 
 
+def explain(app: Any, page: Any, out: Path) -> None:
+    """Explain mode: IACA paused after 5 iterations, the next iteration's best ant a few decisions into its walk."""
+    ctrl = app.ctrl
+    ctrl.load_bundled("classic_matlab_aco_20x20_G")
+    ctrl.set_algorithm("iaca")
+    page.get_by_role("tab", name="Plan").click()
+    def paused_before(iteration: int) -> bool:
+        state = ctrl.runner.between_iterations()
+        return state is not None and state.next_iteration == iteration
+
+    for it in range(2, 7):
+        ctrl.step()
+        _wait(lambda: paused_before(it))  # noqa: B023 - waited on at once
+    page.get_by_text("Explain the next iteration", exact=True).first.click()  # open the folder
+    page.get_by_role("button", name="Explain the next iteration").click()
+    view = next(iter(app.views.values()))
+    _wait(lambda: view.explain.explanation is not None)
+    for i in range(6):
+        page.get_by_role("button", name="Next step").click()
+        _wait(lambda: view.explain.cursor == i + 1)  # noqa: B023 - waited on at once
+    page.get_by_text("Step 7 of", exact=False).first.wait_for(timeout=30_000)
+    page.locator("table").filter(has_text="p (eq. 2)").scroll_into_view_if_needed()
+    import numpy as np  # a close view of the ant's cell, so its labels read (right of it: the panel)
+
+    grid, cell = ctrl.grid, view.explain.explanation.walk.step(view.explain.cursor).cell
+    x, y = grid.world(np.array([cell]))[0]
+    r = grid.cell_size
+    look_at = np.array([x + 2.2 * r, y - 0.5 * r, 0.0])
+    with view.client.atomic():
+        view.client.camera.look_at = look_at
+        view.client.camera.position = look_at + np.array([0.0, -4.0 * r, 6.5 * r])
+    page.mouse.move(5, 5)  # no tooltip left over from the last click
+    _settle(page)
+    page.screenshot(path=str(out / "explain.png"))
+    view.explain.close()
+    ctrl.stop()
+    ctrl.wait_idle(30)
+
+
+def city3d(app: Any, page: Any, out: Path) -> None:
+    """A 3D city (bundled ``city_32x32x8``) with E moved onto a tall roof: IACA's smoothed path climbing to it,
+    the UAV half-way along, the pheromone per column on the ground."""
+    import numpy as np
+
+    ctrl = app.ctrl
+    ctrl.load_bundled("city_32x32x8")
+    grid = ctrl.grid
+    h = np.where(grid.heights < grid.levels, grid.heights, -1)
+    h[: grid.rows * 2 // 3, :] = -1  # a roof in the far (bottom-right) third, so the path climbs on its way there
+    h[:, : grid.cols * 2 // 3] = -1
+    r, c = (int(v) for v in np.unravel_index(int(np.argmax(h)), h.shape))
+    ctrl.set_settings3d(level=int(h[r, c]))
+    ctrl.set_goal((r, c))
+    ctrl.set_algorithm("iaca")
+    ctrl.set_speed(math.inf)
+    ctrl.start()
+    ctrl.wait_idle(120)
+    page.get_by_role("tab", name="Fly").click()
+    page.get_by_text("Flies the smoothed path of", exact=False).wait_for(timeout=30_000)
+    ctrl.flight.set_options(speed=6.0)
+    page.get_by_role("button", name="Fly", exact=True).click()
+    _wait(lambda: ctrl.flight.view().path is not None and ctrl.flight.view().playing)
+    length = ctrl.flight.view().path.length
+    _wait(lambda: ctrl.flight.view().distance >= 0.6 * length)
+    page.get_by_role("button", name="Pause", exact=True).click()
+    ctrl.set_tool("height")
+    page.get_by_role("tab", name="Map").click()
+    page.get_by_text("Start/goal level").first.scroll_into_view_if_needed()
+    _settle(page)
+    page.screenshot(path=str(out / "city3d.png"))
+    ctrl.set_tool("obstacle")
+    ctrl.flight.reset()
+
+
 def classroom(browser: Any, out: Path) -> None:
     """A student's browser following the presenter's IACA run (private sessions, presenter broadcasting)."""
     from app.server import start_app
@@ -227,6 +352,7 @@ def classroom(browser: Any, out: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m app.screenshots", description=__doc__.splitlines()[0])
     parser.add_argument("outdir", type=Path)
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="take only these (e.g. city3d classroom)")
     args = parser.parse_args(argv)
     try:
         from playwright.sync_api import sync_playwright
@@ -247,11 +373,14 @@ def main(argv: list[str] | None = None) -> int:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
             page = _open(browser, f"http://127.0.0.1:{server.get_port()}/")
-            for shot in (map_editing, run_heatmap, compare, optimal_search, flight):
+            for shot in (map_editing, painted_maze, run_heatmap, compare, optimal_search, flight, explain, city3d):
+                if args.only and shot.__name__ not in args.only:
+                    continue
                 shot(app, page, args.outdir)
                 print(f"wrote {args.outdir / (shot.__name__ + '.png')}", flush=True)
-            classroom(browser, args.outdir)
-            print(f"wrote {args.outdir / 'classroom.png'}", flush=True)
+            if not args.only or "classroom" in args.only:
+                classroom(browser, args.outdir)
+                print(f"wrote {args.outdir / 'classroom.png'}", flush=True)
             browser.close()
     finally:
         app.close()
