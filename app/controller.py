@@ -35,15 +35,19 @@ from typing import Any
 
 import numpy as np
 
+from app import map3d
 from app.flight import Flight
 from app.history import MapHistory, MapStep
 from app.maptools import GENERATOR, GENERATOR_SEED, MAZE_METHOD, generated_map, paint_grid, random_map
 from app.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, RunView, Status, StreamFactory
 from planner.algorithms import ALGORITHM_NAMES, make_config, make_stream
 from planner.grid import RULE_NAMES, Grid, Rule, UnreachableGoal
-from planner.mapfile import MAX_FILE_BYTES, MapError, MapFile, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json
+from planner.mapfile import (
+    MAX_FILE_BYTES, AnyMapFile, MapError, MapFile, MapFile3D, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json,
+)
 from planner.params import SAFE_INT, ParamError, Spec, spec
 from planner.pool import UNBOUNDED, ComputePool
+from planner.voxel import AnyGrid, VoxelGrid
 
 __all__ = ["APP_MAX_SIDE", "COMPARE_ALGORITHMS", "CompareEntry", "Controller", "MapState", "Refused", "RunView",
            "Status", "TOOLS", "View", "default_params"]
@@ -54,8 +58,10 @@ APP_MAX_SIDE = 256
 """Largest number of rows or columns the app edits (uploads and new maps)."""
 
 MIN_SIDE = 2
-TOOLS = ("obstacle", "start", "goal", "fill", "clear", "inspect")
+TOOLS = ("obstacle", "start", "goal", "fill", "clear", "inspect", "height")
 """``inspect`` changes nothing: the browser shows the clicked cell's numbers (app/explain_view.py)."""
+TOOLS_2D = TOOLS[:-1]
+"""The tools of a 2-D map; ``height`` (:mod:`app.map3d`) is for 3-D maps only."""
 PAINT_TOOLS = ("fill", "clear")
 """The tools that paint: a click fills (or clears) one cell, a dragged box every cell inside it (app/maptools.py)."""
 
@@ -80,17 +86,17 @@ class MapState:
     """The current map. ``version`` grows by one on every change.
 
     Attributes:
-        grid: the map.
+        grid: the map (2-D, or 3-D: :mod:`app.map3d`).
         name: its name (user text: escape it wherever it is shown).
         version: grows by one on every change.
         mapfile: the file it was opened from (None once edited, or for a new blank map).
         edited: changed since it was opened.
     """
 
-    grid: Grid
+    grid: AnyGrid
     name: str
     version: int
-    mapfile: MapFile | None = None
+    mapfile: AnyMapFile | None = None
     edited: bool = False
 
 
@@ -107,6 +113,7 @@ class View:
     speed: float
     undo_steps: int = 0
     redo_steps: int = 0
+    settings3d: map3d.Settings3D = map3d.Settings3D()
 
 
 def default_params() -> dict[str, dict[str, Any]]:
@@ -129,7 +136,7 @@ class Controller:
         pool: the server's compute pool, shared by every session (default: unbounded).
     """
 
-    def __init__(self, mapfile: MapFile, stream_factory: StreamFactory = make_stream,
+    def __init__(self, mapfile: AnyMapFile, stream_factory: StreamFactory = make_stream,
                  pool: ComputePool = UNBOUNDED) -> None:
         self._lock = threading.RLock()
         self._listeners: list[Callable[[], None]] = []
@@ -137,6 +144,7 @@ class Controller:
         self._map = MapState(grid=self._checked_grid(mapfile), name=mapfile.name, version=1, mapfile=mapfile)
         self._history = MapHistory()
         self._tool = "obstacle"
+        self._settings3d = map3d.Settings3D()
         self._params = default_params()
         self._algorithm = "iaca"
         self._seed = 0
@@ -190,16 +198,17 @@ class Controller:
                 map=self._map, run=self.runner.view(), tool=self._tool, algorithm=self._algorithm,
                 params=dict(self._params.get(self._algorithm, {})), seed=self._seed, speed=self.runner.speed,
                 undo_steps=self._history.undo_steps, redo_steps=self._history.redo_steps,
+                settings3d=self._settings3d,
             )
 
     @property
-    def grid(self) -> Grid:
+    def grid(self) -> AnyGrid:
         with self._lock:
             return self._map.grid
 
     # ----------------------------------------------------------------- map
     @staticmethod
-    def _checked_grid(mapfile: MapFile) -> Grid:
+    def _checked_grid(mapfile: AnyMapFile) -> AnyGrid:
         if mapfile.rows > APP_MAX_SIDE or mapfile.cols > APP_MAX_SIDE:
             raise Refused(
                 f"{mapfile.name}: {mapfile.rows}x{mapfile.cols} is larger than the app's limit of "
@@ -209,8 +218,8 @@ class Controller:
             raise Refused(f"{mapfile.name}: a map needs at least two cells")
         return mapfile.to_grid()
 
-    def _edit(self, make: Callable[[Grid], Grid | None], name: str | None = None,
-              mapfile: MapFile | None = None) -> None:
+    def _edit(self, make: Callable[[Any], AnyGrid | None], name: str | None = None,
+              mapfile: AnyMapFile | None = None) -> None:
         """Apply ``make`` to the current grid under the lock; None from it means no change.
 
         The run is stopped and cleared; if one was going, every listener is told why.
@@ -225,19 +234,25 @@ class Controller:
             self._history.record(_step(self._map))
             self._map = MapState(grid=grid, name=name or self._map.name, version=self._map.version + 1,
                                  mapfile=mapfile, edited=mapfile is None and name is None)
+            self._tool_for(grid)
             stopped = self.runner.clear()
             self.flight.set_path(None, grid.cell_size)
         if stopped:
             self._announce("Run stopped", "run stopped: the map was edited")
         self._notify()
 
-    def _cell(self, grid: Grid, cell: tuple[int, int]) -> tuple[int, int]:
+    def _tool_for(self, grid: AnyGrid) -> None:
+        """Caller holds the lock: the Height tool is for 3-D maps, so a 2-D map takes Toggle obstacle instead."""
+        if self._tool not in TOOLS_2D and not map3d.is_3d(grid):
+            self._tool = "obstacle"
+
+    def _cell(self, grid: AnyGrid, cell: tuple[int, int]) -> tuple[int, int]:
         ok = isinstance(cell, (tuple, list)) and len(cell) == 2 and all(
             isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell)
         if not ok:
             raise Refused(f"a cell is two whole numbers (row, column), got {str(cell)[:40]}")
         rc = (int(cell[0]), int(cell[1]))
-        if not grid.in_bounds(rc):
+        if not (0 <= rc[0] < grid.rows and 0 <= rc[1] < grid.cols):
             raise Refused(f"cell {list(rc)} is outside the {grid.rows}x{grid.cols} map")
         return rc
 
@@ -248,8 +263,10 @@ class Controller:
             Refused: for the start or goal cell, or a cell off the map.
         """
 
-        def make(grid: Grid) -> Grid:
+        def make(grid: AnyGrid) -> AnyGrid:
             rc = self._cell(grid, cell)
+            if isinstance(grid, VoxelGrid):
+                return map3d.toggle_column(grid, rc)
             if rc == grid.start:
                 raise Refused("the start cell cannot be an obstacle: move the start first")
             if rc == grid.goal:
@@ -269,8 +286,10 @@ class Controller:
         self._move_endpoint(cell, "goal")
 
     def _move_endpoint(self, cell: tuple[int, int], which: str) -> None:
-        def make(grid: Grid) -> Grid | None:
+        def make(grid: AnyGrid) -> AnyGrid | None:
             rc = self._cell(grid, cell)
+            if isinstance(grid, VoxelGrid):
+                return map3d.move_endpoint(grid, rc, self._settings3d.level, which)
             if grid.occupancy[rc]:
                 raise Refused(f"the {which} cannot be on an obstacle (cell {list(rc)})")
             current, other = (grid.start, grid.goal) if which == "start" else (grid.goal, grid.start)
@@ -291,10 +310,13 @@ class Controller:
         """
         with self._lock:
             tool = self._tool
+        if tool == "height":
+            self.edit_height(cell)
+            return None
         if tool in PAINT_TOOLS:
             grid = self.grid
             rc = self._cell(grid, cell)
-            mask = np.zeros(grid.occupancy.shape, dtype=bool)
+            mask = np.zeros((grid.rows, grid.cols), dtype=bool)
             mask[rc] = True
             return self.paint(mask, fill=tool == "fill", shape=(grid.rows, grid.cols))
         if tool == "inspect":
@@ -318,7 +340,10 @@ class Controller:
         """
         note: list[str | None] = [None]
 
-        def make(grid: Grid) -> Grid:
+        def make(grid: AnyGrid) -> AnyGrid:
+            if isinstance(grid, VoxelGrid):
+                new3, note[0] = map3d.paint_columns(grid, cells, bool(fill), self._settings3d.paint_height, shape)
+                return new3
             new, note[0] = paint_grid(grid, cells, bool(fill), shape)
             return new
 
@@ -345,6 +370,7 @@ class Controller:
             grid = step.grid()
             self._map = MapState(grid=grid, name=step.name, version=self._map.version + 1, mapfile=step.mapfile,
                                  edited=step.edited)
+            self._tool_for(grid)
             stopped = self.runner.clear()
             self.flight.set_path(None, grid.cell_size)
         if stopped:
@@ -355,15 +381,53 @@ class Controller:
         if not isinstance(tool, str) or tool not in TOOLS:
             raise Refused(f"unknown edit tool {tool!r}; choose one of {', '.join(TOOLS)}")
         with self._lock:
+            if tool not in TOOLS_2D and not map3d.is_3d(self._map.grid):
+                raise Refused("the Height tool is for 3-D maps: open a 3-D map (a city or a terrain) first")
             self._tool = tool
         self._notify()
+
+    # ------------------------------------------------------------ 3-D maps
+    def edit_height(self, cell: tuple[int, int]) -> None:
+        """A Height click on a 3-D map's column: one level up, one down, or the Paint height (:mod:`app.map3d`).
+
+        Raises:
+            Refused: on a 2-D map, off the map, or for an edit that would bury S or E (the map stays).
+        """
+
+        def make(grid: AnyGrid) -> AnyGrid | None:
+            rc = self._cell(grid, cell)
+            if not isinstance(grid, VoxelGrid):
+                raise Refused("the Height tool is for 3-D maps")
+            s = self._settings3d
+            return map3d.edit_height(grid, rc, s.height_mode, s.paint_height)
+
+        self._edit(make)
+
+    def set_settings3d(self, height_mode: str | None = None, paint_height: int | None = None,
+                       level: int | None = None) -> None:
+        """Change the 3-D tools' settings (each checked against its spec in :mod:`app.map3d`)."""
+        with self._lock:
+            s = self._settings3d
+            self._settings3d = map3d.Settings3D(
+                height_mode=s.height_mode if height_mode is None else checked(map3d.HEIGHT_MODE, height_mode),
+                paint_height=s.paint_height if paint_height is None else int(checked(map3d.PAINT_HEIGHT, paint_height)),
+                level=s.level if level is None else int(checked(map3d.LEVEL, level)),
+            )
+        self._notify()
+
+    def generate_3d(self, kind: str, rows: int, cols: int, levels: int, seed: int) -> None:
+        """Open a seeded 3-D city or terrain (``uav-aco generate KIND --rows --cols --levels --seed`` writes the same)."""
+        mapfile = map3d.generated(checked(map3d.KIND_3D_SPEC, kind), checked(ROWS, rows), checked(COLS, cols),
+                                  checked(map3d.LEVELS, levels), checked(map3d.SEED_3D, seed))
+        self.load_mapfile(mapfile)
 
     def new_blank(self, rows: int, cols: int) -> None:
         """A blank map of ``rows`` x ``cols``, start top-left, goal bottom-right."""
         rows, cols = checked(ROWS, rows), checked(COLS, cols)
 
         def make(grid: Grid) -> Grid:
-            return Grid(np.zeros((rows, cols), bool), (0, 0), (rows - 1, cols - 1), grid.rule, grid.cell_size)
+            rule = Rule(grid.rule.value) if grid.rule.value in RULE_NAMES else Rule.CORNER  # a 3-D rule "6" is not 2-D
+            return Grid(np.zeros((rows, cols), bool), (0, 0), (rows - 1, cols - 1), rule, grid.cell_size)
 
         self._edit(make, name=f"blank_{rows}x{cols}")
 
@@ -376,7 +440,9 @@ class Controller:
         """
         density, seed = checked(DENSITY, density), checked(OBSTACLE_SEED, seed)
 
-        def make(grid: Grid) -> Grid:
+        def make(grid: AnyGrid) -> AnyGrid:
+            if not isinstance(grid, Grid):
+                raise Refused("random obstacles are for 2-D maps: on a 3-D map, generate a city or a terrain")
             return random_map(grid, density, int(seed))
 
         self._edit(make, name=f"random_{density:.2f}_seed{int(seed)}")
@@ -392,13 +458,16 @@ class Controller:
             Refused: for a value out of its range, or a map the generator cannot make.
         """
         args = (checked(GENERATOR, kind), checked(ROWS, rows), checked(COLS, cols), checked(GENERATOR_SEED, seed),
-                checked(MAZE_METHOD, method), checked(DENSITY, density), self.grid.rule.value)
+                checked(MAZE_METHOD, method), checked(DENSITY, density),
+                "corner" if map3d.is_3d(self.grid) else self.grid.rule.value)
         self.load_mapfile(generated_map(*args))
 
     def clear_all(self) -> None:
         """Remove every obstacle."""
 
-        def make(grid: Grid) -> Grid | None:
+        def make(grid: AnyGrid) -> AnyGrid | None:
+            if isinstance(grid, VoxelGrid):
+                return map3d.cleared(grid)
             if not grid.occupancy.any():
                 return None
             return Grid(np.zeros_like(grid.occupancy), grid.start, grid.goal, grid.rule, grid.cell_size)
@@ -407,11 +476,14 @@ class Controller:
 
     def set_rule(self, rule: str) -> None:
         """Change the movement rule (the map's cells stay)."""
+        if map3d.is_3d(self.grid):
+            self._edit(lambda g: map3d.with_rule(g, rule) if map3d.is_3d(g) else None)
+            return
         if not isinstance(rule, str) or rule not in RULE_NAMES:
             raise Refused(f"unknown movement rule {rule!r}; choose one of {', '.join(RULE_NAMES)}")
         self._edit(lambda g: None if g.rule is Rule(rule) else g.with_rule(rule))
 
-    def load_mapfile(self, mapfile: MapFile) -> None:
+    def load_mapfile(self, mapfile: AnyMapFile) -> None:
         grid = self._checked_grid(mapfile)
         self._edit(lambda _: grid, name=mapfile.name, mapfile=mapfile)
 
@@ -436,6 +508,7 @@ class Controller:
             raise Refused(f"{label}: file is {len(content)} bytes, over the {MAX_FILE_BYTES}-byte limit")
         if len(content) == 0:
             raise Refused(f"{label}: the file is empty")
+        mapfile: AnyMapFile
         try:
             if label.lower().endswith(".map"):
                 mapfile = movingai_to_mapfile(content, PurePath(label).stem or "movingai")
@@ -454,10 +527,13 @@ class Controller:
         with self._lock:
             state = self._map
         name = state.name if not state.edited or state.name.endswith("_edited") else f"{state.name}_edited"
-        if state.mapfile is not None and not state.edited:
-            mf = MapFile.from_grid(state.grid, name=name, description=state.mapfile.description, source=state.mapfile.source)
+        description, source = (state.mapfile.description, state.mapfile.source) if (
+            state.mapfile is not None and not state.edited) else (None, None)
+        mf: AnyMapFile
+        if isinstance(state.grid, VoxelGrid):
+            mf = MapFile3D.from_grid(state.grid, name=name, description=description, source=source)
         else:
-            mf = MapFile.from_grid(state.grid, name=name)
+            mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
         return f"{safe_filename(name)}.json", mf.to_json().encode("utf-8")
 
     # ------------------------------------------------------------ run files
@@ -508,7 +584,8 @@ class Controller:
         """What Fork copies: the map (with its file), the algorithm, its parameters and the seed."""
         with self._lock:
             return {"map": self._map, "algorithm": self._algorithm,
-                    "params": {k: dict(v) for k, v in self._params.items()}, "seed": self._seed}
+                    "params": {k: dict(v) for k, v in self._params.items()}, "seed": self._seed,
+                    "settings3d": self._settings3d}
 
     def fork_from(self, other: Controller) -> None:
         """Become a copy of ``other``'s map, parameters and speed (its run is not copied: press Run)."""
@@ -518,9 +595,11 @@ class Controller:
             self._params = state["params"]
             self._algorithm = state["algorithm"]
             self._seed = state["seed"]
+            self._settings3d = state.get("settings3d", self._settings3d)
             self._history.record(_step(self._map))  # a fork replaces the map: Undo gives this browser's back
             self._map = MapState(grid=m.grid, name=m.name, version=self._map.version + 1,
                                  mapfile=m.mapfile, edited=m.edited)
+            self._tool_for(m.grid)
             self.runner.clear()
             self.flight.set_path(None, m.grid.cell_size)
         self.runner.set_speed(other.runner.speed)  # the pace the class just watched

@@ -35,7 +35,7 @@ from planner.explain import (
     COLONY_ALGORITHMS, Explanation, IterationInputs, explain_iteration, inspect_cell, iteration_inputs,
     run_key_for_seed,
 )
-from planner.grid import UnreachableGoal
+from planner.grid import Grid, UnreachableGoal
 from planner.params import Spec
 
 BEST = "the iteration's best ant"
@@ -49,6 +49,8 @@ MOVE_RGB = (0, 220, 255)
 WALK_Z = 0.26
 """Above every run line (planner lines sit at 0.12-0.22 cells)."""
 LABEL_Z = 0.3
+LABEL_HEIGHT = 0.15
+"""Label text height in cells (three lines fit in one cell)."""
 WALK_CELLS_SHOWN = 60
 """The panel lists a walk in full up to this many cells, else its first and last halves."""
 
@@ -164,8 +166,7 @@ class ExplainView:
                               "of a paused run")
             if view.algorithm not in COLONY_ALGORITHMS:
                 raise Refused("explain mode explains the ant colonies: choose BACA or IACA")
-            grid = view.map.grid
-            _refuse_3d(grid)
+            grid = _refuse_3d(view.map.grid)
             grid.require_reachable()
             config = make_config(view.algorithm, **view.params)
             return iteration_inputs(grid, view.algorithm, config, None, run_key_for_seed(view.seed), 1)
@@ -213,7 +214,7 @@ class ExplainView:
 
     def _inspect_text(self, ctrl: Controller, cell: tuple[int, int]) -> str:
         view = ctrl.view()
-        grid = view.map.grid
+        grid = _refuse_3d(view.map.grid)
         if not grid.in_bounds(cell):
             raise Refused(f"cell {list(cell)} is outside the {grid.rows}x{grid.cols} map")
         run, paused = view.run, ctrl.runner.between_iterations()
@@ -270,7 +271,7 @@ class ExplainView:
                 xy = grid.world(np.array([c.cell]))[0]
                 label.position = np.array([xy[0], xy[1], LABEL_Z * r])
                 mark = "» " if c.direction == step.choice else ""  # type: ignore[union-attr]
-                label.text = f"{mark}p {c.p:.3f}\nτ^α {c.tau_alpha:.3g}\nη^β {c.eta_beta:.3g}"
+                label.text = f"{mark}p {c.p:.3f}\nτ^α {c.tau_alpha:.2g}\nη^β {c.eta_beta:.2g}"
                 label.visible = True
             for label in self._labels[len(cands):]:
                 label.visible = False
@@ -285,7 +286,10 @@ class ExplainView:
 
     def _label(self, i: int) -> viser.LabelHandle:
         while len(self._labels) <= i:
-            self._labels.append(self.scene.add_label(f"/explain/candidate_{len(self._labels)}", "", font_screen_scale=0.7,
+            # Sized in the scene (a fraction of a cell), so that the labels of neighbouring cells do not overlap.
+            r = self.explanation.walk.grid.cell_size if self.explanation is not None else 1.0
+            self._labels.append(self.scene.add_label(f"/explain/candidate_{len(self._labels)}", "",
+                                                     font_size_mode="scene", font_scene_height=LABEL_HEIGHT * r,
                                                      anchor="center-center", visible=False))
         return self._labels[i]
 
@@ -308,9 +312,11 @@ class _Null:
         return None
 
 
-def _refuse_3d(grid: Any) -> None:
-    if getattr(grid, "is_3d", False):
-        raise Refused("explain mode shows 2D maps only for now")
+def _refuse_3d(grid: Any) -> Grid:
+    """``grid`` if it is a 2-D map; :class:`Refused` for a 3-D one."""
+    if not isinstance(grid, Grid):
+        raise Refused("explain mode and Inspect work on 2D maps only for now")
+    return grid
 
 
 IDLE_TEXT = ("_Pause a run (or before Run) and press **Explain the next iteration**: the chosen ant's every decision, "
@@ -343,14 +349,14 @@ def explain_markdown(ex: Explanation, cursor: int) -> str:
     step = walk.step(cursor)
     lines = [head, "", f"**Step {cursor + 1} of {walk.n_steps}** at [{step.cell[0]}, {step.cell[1]}]", ""]
     if step.candidates:
-        lines += ["| move to | tau | tau^alpha | eta^beta | p (eq. 2) | P (eq. 6) |", "|---|---|---|---|---|---|"]
+        lines += ["| move to | tau^alpha | eta^beta | p (eq. 2) | P (eq. 6) |", "|---|---|---|---|---|"]
         for c in step.candidates:
             cell = f"[{c.cell[0]}, {c.cell[1]}]"
             if c.direction == step.choice:
-                cell = f"**{cell} (chosen)**"
+                cell = f"**{cell} chosen**"
             elif c.best:
-                cell = f"{cell} (best)"
-            lines.append(f"| {cell} | {c.tau:.4g} | {c.tau_alpha:.4g} | {c.eta_beta:.4g} | {c.p:.6f} | {c.p_rule:.6f} |")
+                cell = f"{cell} best"
+            lines.append(f"| {cell} | {c.tau_alpha:.4g} | {c.eta_beta:.3g} | {c.p:.4f} | {c.p_rule:.4f} |")
         lines.append("")
     to = "" if step.to is None else f" → [{step.to[0]}, {step.to[1]}]"
     lines += [f"{step.describe()}{to}", "", f"Walk so far: {_cells(so_far)}"]

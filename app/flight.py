@@ -3,7 +3,10 @@
 The smoothed path is a dense polyline of world (x, y) points. The UAV rests
 over the start, climbs to the chosen altitude over the first stretch of the
 path, cruises, and descends over the last stretch, always turned (yaw about
-z) towards its direction of travel. Pure numpy, so it is tested without a
+z) towards its direction of travel. On a 3-D map the polyline is of (x, y, z)
+points: the UAV flies at the path's own height, with its climbs (the chosen
+altitude does not apply), rising from its pad onto the path over the first
+stretch and settling onto the goal's over the last. Pure numpy, so it is tested without a
 browser; the app's animation thread only advances the distance.
 """
 
@@ -30,31 +33,38 @@ class FlightPath:
 
     Attributes:
         points: ``(k, 2) float64`` world (x, y), k >= 2.
-        cumulative: ``(k,) float64`` distance along the polyline at each point.
-        rest_z: height of the UAV resting on the ground (world units).
+        cumulative: ``(k,) float64`` distance along the polyline at each point (in 3-D: along the 3-D curve).
+        rest_z: height of the UAV resting on the ground (world units); in 3-D, how far below the path's
+            ends the UAV rests (on the pads of S and E).
         ramp: length of the climb and of the descent along the path.
+        heights: ``(k,) float64`` world z of each point of a 3-D path, or None for a 2-D one.
     """
 
     points: NDArray[np.float64]
     cumulative: NDArray[np.float64]
     rest_z: float
     ramp: float
+    heights: NDArray[np.float64] | None = None
 
     @classmethod
     def from_points(cls, points: NDArray[np.floating], rest_z: float, cell_size: float = 1.0) -> "FlightPath":
-        """Build from ``(k, 2)`` world points; repeated points are dropped.
+        """Build from ``(k, 2)`` world points, or ``(k, 3)`` ones of a 3-D path; repeated points are dropped.
 
         Raises:
             ValueError: if fewer than two distinct points remain.
         """
-        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        a = np.asarray(points, dtype=np.float64)
+        dim = 3 if a.ndim == 2 and a.shape[1] == 3 else 2
+        p = a.reshape(-1, dim)
         if len(p):
-            keep = np.concatenate([[True], np.hypot(*np.diff(p, axis=0).T) > 1e-9])
+            keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-9])
             p = p[keep]
         if len(p) < 2:
             raise ValueError("a flight path needs at least two distinct points")
-        cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-        return cls(points=p, cumulative=cum, rest_z=float(rest_z), ramp=min(1.5 * cell_size, cum[-1] / 3))
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        heights = None if dim == 2 else np.ascontiguousarray(p[:, 2])
+        return cls(points=np.ascontiguousarray(p[:, :2]), cumulative=cum, rest_z=float(rest_z),
+                   ramp=min(1.5 * cell_size, cum[-1] / 3), heights=heights)
 
     @property
     def length(self) -> float:
@@ -68,10 +78,14 @@ class FlightPath:
         return np.array([x, y])
 
     def z_at(self, distance: float, altitude: float) -> float:
-        """Height after ``distance``: a smooth climb from ``rest_z`` to ``altitude`` and back down."""
+        """Height after ``distance``: a smooth climb from ``rest_z`` to ``altitude`` and back down
+        (3-D: the path's own height, from ``rest_z`` below its start up onto it and down at its end)."""
         edge = min(max(distance, 0.0), max(self.length - distance, 0.0))
         t = min(edge / self.ramp, 1.0) if self.ramp > 0 else 1.0
         smooth = t * t * (3 - 2 * t)
+        if self.heights is not None:
+            s = min(max(distance, 0.0), self.length)
+            return float(np.interp(s, self.cumulative, self.heights)) - self.rest_z * (1.0 - smooth)
         return self.rest_z + (altitude - self.rest_z) * smooth
 
     def trajectory(self, altitude: float) -> NDArray[np.float64]:
@@ -158,8 +172,10 @@ class Flight:
             return FlightView(self._path, self._source, self._distance, self._playing, self._speed,
                               self._altitude, self._loop, self._cell, self._version)
 
-    def set_path(self, points: NDArray[np.float64] | None, cell_size: float, source: str = "") -> None:
-        """Fly ``points`` (``(k, 2)`` world points) from now on; a new path puts the UAV back on the start."""
+    def set_path(self, points: NDArray[np.float64] | None, cell_size: float, source: str = "",
+                 level_height: float | None = None) -> None:
+        """Fly ``points`` (``(k, 2)`` world points, or ``(k, 3)`` on a 3-D map of that ``level_height``)
+        from now on; a new path puts the UAV back on the start."""
         with self._lock:
             if points is self._points and cell_size == self._cell:
                 return
@@ -168,7 +184,10 @@ class Flight:
             self._path = None
             if points is not None and len(points) >= 2:
                 try:
-                    self._path = FlightPath.from_points(points, UAV_REST_Z * cell_size, cell_size)
+                    rest = UAV_REST_Z * cell_size
+                    if level_height is not None:  # 3-D: the path runs through voxel centres, half a level up
+                        rest = 0.5 * level_height - UAV_REST_Z * cell_size
+                    self._path = FlightPath.from_points(points, rest, cell_size)
                 except ValueError:
                     self._path = None
             self._source = source if self._path is not None else ""

@@ -10,7 +10,8 @@ Each step is stored compactly: the occupancy packed to one bit a cell
 (8 KiB for a 256x256 map) with S, E, the rule and the cell size, the map's
 name, whether it was edited, and the file it was opened from (shared, not
 copied). A restored :class:`~planner.grid.Grid` is rebuilt from them, so the
-per-map move tables of old maps are not kept alive.
+per-map move tables of old maps are not kept alive. A 3-D map keeps its
+building heights instead (one byte a column) with its levels and level height.
 
 The class is not thread-safe: the controller calls it under its own lock.
 """
@@ -23,7 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.grid import Grid, Rule
-from planner.mapfile import MapFile
+from planner.mapfile import AnyMapFile
+from planner.voxel import AnyGrid, Rule3D, VoxelGrid
 
 __all__ = ["HISTORY_LIMIT", "MapHistory", "MapStep"]
 
@@ -45,29 +47,45 @@ class MapStep:
         name: the map's name (user text).
         mapfile: the file the map was opened from, or None.
         edited: whether it was edited since it was opened.
+        heights: a 3-D map's ``(rows, cols) uint8`` column heights (clipped to ``levels``), else None
+            (then ``bits`` is empty and ``start``, ``goal`` are ``(row, col, level)``).
+        levels, level_height: a 3-D map's.
     """
 
     bits: NDArray[np.uint8]
     shape: tuple[int, int]
-    start: tuple[int, int]
-    goal: tuple[int, int]
-    rule: Rule
+    start: tuple[int, ...]
+    goal: tuple[int, ...]
+    rule: Rule | Rule3D
     cell_size: float
     name: str
-    mapfile: MapFile | None
+    mapfile: AnyMapFile | None
     edited: bool
+    heights: NDArray[np.uint8] | None = None
+    levels: int = 0
+    level_height: float = 1.0
 
     @classmethod
-    def of(cls, grid: Grid, name: str, mapfile: MapFile | None, edited: bool) -> MapStep:
+    def of(cls, grid: AnyGrid, name: str, mapfile: AnyMapFile | None, edited: bool) -> MapStep:
+        if isinstance(grid, VoxelGrid):
+            heights = np.minimum(grid.heights, grid.levels).astype(np.uint8)
+            heights.flags.writeable = False
+            return cls(np.zeros(0, np.uint8), (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size,
+                       name, mapfile, edited, heights, grid.levels, grid.level_height)
         bits = np.packbits(grid.occupancy.ravel())
         bits.flags.writeable = False
         return cls(bits, (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size, name, mapfile, edited)
 
-    def grid(self) -> Grid:
+    def grid(self) -> AnyGrid:
         """The map's grid, rebuilt."""
+        if self.heights is not None:
+            s, g = self.start, self.goal
+            return VoxelGrid(self.heights.astype(np.int64), self.levels, (s[0], s[1], s[2]), (g[0], g[1], g[2]),
+                             Rule3D(self.rule.value), self.cell_size, self.level_height)
         rows, cols = self.shape
         occ = np.unpackbits(self.bits, count=rows * cols).astype(bool).reshape(rows, cols)
-        return Grid(occ, self.start, self.goal, self.rule, self.cell_size)
+        return Grid(occ, (self.start[0], self.start[1]), (self.goal[0], self.goal[1]), Rule(self.rule.value),
+                    self.cell_size)
 
 
 class MapHistory:

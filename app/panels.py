@@ -35,6 +35,7 @@ from app.controller import (
 from app.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
 from app.scene import BEST_RGB, COMPARE_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions
 from planner.grid import RULE_NAMES
+from planner.voxel import RULE_NAMES_3D
 from planner.mapfile import MAX_FILE_BYTES, bundled_map_names
 from planner.params import SAFE_INT, ParamError, Spec, specs_for
 
@@ -43,8 +44,11 @@ log = logging.getLogger("uav-aco.app")
 ALGORITHM_LABELS = {"baca": "BACA", "iaca": "IACA", "ga": "GA", "optimal": "Optimal (A*)"}
 TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set goal",
                "fill": "Paint obstacles (drag a box)", "clear": "Erase obstacles (drag a box)",
-               "inspect": "Inspect a cell (pheromone, heuristic)"}
+               "inspect": "Inspect a cell (pheromone, heuristic)",
+               "height": "Height (3D: raise, lower or paint a building)"}
 HEAT_LABELS = {"linear": "normalized per frame (linear)", "log": "log-scaled, normalized per frame"}
+ALL_RULE_NAMES = RULE_NAMES + tuple(r for r in RULE_NAMES_3D if r not in RULE_NAMES)
+"""The Movement rule dropdown's options on 2-D maps and on 3-D ones (:mod:`app.panel3d` shows each map's)."""
 OTHER_MAP = "(another map)"
 """The Bundled map dropdown's entry while the map shown is not one of the bundled maps as bundled."""
 
@@ -172,6 +176,10 @@ def build_tool_panel(gui: viser.GuiApi, ctx: Context) -> ToolPanel:
 
 def map_status_markdown(view: View) -> str:
     grid = view.map.grid
+    if grid.is_3d:
+        from app.panel3d import status_markdown  # the 3-D map panel's module (it imports this one)
+
+        return status_markdown(view)
     edited = " (edited)" if view.map.edited else ""
     return (
         f"**{md(view.map.name, 60)}**{edited} · {grid.rows}x{grid.cols} · rule `{grid.rule.value}` · "
@@ -287,7 +295,7 @@ def _wire_map_panel(p: MapPanel, ctx: Context, names: tuple[str, ...]) -> None:
         event.client.send_file_download(name, data, save_immediately=True)
 
     p.gui_download.on_click(guarded("Download", download))
-    bind(p.gui_rule, choice("Movement rule", RULE_NAMES), lambda v: ctx.act().set_rule(v),
+    bind(p.gui_rule, choice("Movement rule", ALL_RULE_NAMES), lambda v: ctx.act().set_rule(v),
          lambda: ctx.shown().grid.rule.value)
 
 

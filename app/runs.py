@@ -164,7 +164,7 @@ class PausedRun:
         version: the runner's version when read.
     """
 
-    grid: Grid
+    grid: AnyGrid
     algorithm: str
     config: Any
     seed: int
@@ -181,7 +181,7 @@ class _Run:
     mode: str
     algorithm: str
     total: int
-    grid: Grid
+    grid: AnyGrid
     stop: threading.Event = field(default_factory=threading.Event)
     paused: bool = False
     steps: int = 0
@@ -280,6 +280,8 @@ class Runner:
             run = self._run
             if run is None or run.mode != "single" or not run.waiting or not self._current(run):
                 return None
+            if not isinstance(run.grid, Grid):  # explain mode reads 2-D runs only
+                return None
             snap = run.snapshot
             tau = None if snap is None else snap.extra.get("tau")
             key = None if snap is None else snap.extra.get("run_key")
@@ -295,7 +297,7 @@ class Runner:
             return self.view(), (None if self._run is None else self._run.replay)
 
     # ----------------------------------------------------------------- runs
-    def start(self, grid: Grid, algorithm: str, config: Any, seed: int, total: int, paused: bool = False) -> None:
+    def start(self, grid: AnyGrid, algorithm: str, config: Any, seed: int, total: int, paused: bool = False) -> None:
         """Start a single run (stopping any other first). The caller has checked that E is reachable."""
         with self._start_lock:
             self._refuse_if_closed()
@@ -311,7 +313,7 @@ class Runner:
             run.thread.start()
         self._notify()
 
-    def compare(self, grid: Grid, configs: dict[str, Any], seed: int) -> None:
+    def compare(self, grid: AnyGrid, configs: dict[str, Any], seed: int) -> None:
         """Run the algorithms of ``configs`` one after the other on ``grid`` with the same seed."""
         with self._start_lock:
             self._refuse_if_closed()

@@ -43,6 +43,7 @@ from app.panels import (
 )
 from app.maptools import CameraView, RectPainter, cells_in_rect, screen_rect
 from app.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
+from app.panel3d import Map3DPanel, View3DPanel, build_map3d_panel, build_view3d_panel, update_map3d, update_settings3d
 from app.replay import build_replay_button
 from app.scene import MapScene, instance_transforms, marker_scale
 
@@ -247,11 +248,13 @@ class ClientView:
             build_key_parameters(gui, self, self.parameter_panel, slider=True)
             build_key_parameters(gui, self, self.parameter_panel, slider=False)
             self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)
+            self.view3d_panel: View3DPanel = build_view3d_panel(gui, self.scene, self.redraw)
             self.run_files_panel: RunFilesPanel = build_run_files_panel(gui, self)
             self.gui_record_replay = build_replay_button(gui, self, guarded, lambda: draw_options(self.display_panel))
         with tabs.add_tab("Map", viser.Icon.MAP):
             self.history_panel: HistoryPanel = build_history_panel(gui, self)
             self.map_panel: MapPanel = build_map_panel(gui, self)
+            self.map3d_panel: Map3DPanel = build_map3d_panel(gui, self, self.map_panel)
         with tabs.add_tab("Compare", viser.Icon.CHART_LINE):
             self.compare_panel: ComparePanel = build_compare_panel(gui, self)
             self.compare_exports: ExportButtons = build_export_buttons(gui, self)
@@ -373,7 +376,7 @@ class ClientView:
             options = draw_options(self.display_panel)
             grid = view.map.grid
             ctrl.flight.set_path(view.run.smoothed if len(view.run.smoothed) >= 2 else None, grid.cell_size,
-                                 view.run.smoothed_from)
+                                 view.run.smoothed_from, level_height=getattr(grid, "level_height", None))
             flight = ctrl.flight.view()
             with self.client.atomic():
                 resized = self._draw_map(view, who)
@@ -409,6 +412,7 @@ class ClientView:
         old = self.scene.grid
         self.scene.set_map(view.map)
         update_map_panel(self.map_panel, view)
+        update_map3d(self.map3d_panel, self.view3d_panel, self.tool_panel, self.map_panel, view, self.scene)
         update_history_panel(self.history_panel, view)
         self._drawn["map"] = (who, view.map.version)
         self._drawn.pop("run", None)
@@ -417,10 +421,12 @@ class ClientView:
         return old is not None and (old.rows, old.cols, old.cell_size) != (grid.rows, grid.cols, grid.cell_size)
 
     def _draw_settings(self, view: View, ctrl: Controller, who: int) -> None:
-        key = (who, view.tool, view.algorithm, view.seed, view.speed, tuple(sorted(view.params.items())), view.map.version)
+        key = (who, view.tool, view.algorithm, view.seed, view.speed, tuple(sorted(view.params.items())), view.map.version,
+               view.settings3d)
         if self._drawn.get("settings") == key:
             return
         update_tool_panel(self.tool_panel, view)
+        update_settings3d(self.map3d_panel, view)
         self.painter.enable(view.tool in PAINT_TOOLS)  # a left-drag paints a box only with a paint tool
         update_plan_panels(self.algorithm_panel, self.parameter_panel, view, ctrl)
         update_run_panel(self.run_panel, view)

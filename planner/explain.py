@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.colony import ColonySetup, ant_seeds, run_key, walk_colony
-from planner.grid import Grid
+from planner.voxel import AnyGrid
 
 COLONY_ALGORITHMS = ("baca", "iaca")
 
@@ -76,7 +76,7 @@ class Candidate:
     """
 
     direction: int
-    cell: tuple[int, int]
+    cell: tuple[int, ...]
     tau: float
     tau_alpha: float
     eta_beta: float
@@ -105,14 +105,14 @@ class Step:
     """
 
     index: int
-    cell: tuple[int, int]
+    cell: tuple[int, ...]
     kind: str
     candidates: tuple[Candidate, ...]
     q: float | None
     q0: float
     r: float | None
     choice: int | None
-    to: tuple[int, int] | None
+    to: tuple[int, ...] | None
 
     def describe(self) -> str:
         """Eq. (6)'s draw in words: ``q = 0.41 < q0 = 0.57: exploit`` or ``explore: roulette r = ...``."""
@@ -150,7 +150,7 @@ class AntWalk:
         length: its length in world units (inf if it died).
     """
 
-    grid: Grid
+    grid: AnyGrid
     seed: int
     alpha: float
     q0: float
@@ -235,7 +235,7 @@ def _first_best(w: NDArray[np.float64]) -> int:
     return best_k
 
 
-def explain_ant(grid: Grid, tau: NDArray[np.float64], eta_pow: NDArray[np.float64], alpha: float, eta_scale: float,
+def explain_ant(grid: AnyGrid, tau: NDArray[np.float64], eta_pow: NDArray[np.float64], alpha: float, eta_scale: float,
                 q0: float, seed: int, backtrack: bool) -> AntWalk:
     """Walk one ant as :func:`planner.colony.walk_colony` does, recording every decision.
 
@@ -309,7 +309,7 @@ def explain_ant(grid: Grid, tau: NDArray[np.float64], eta_pow: NDArray[np.float6
         tos.append(cur)
         qs.append(q)
         rs.append(r)
-    cells = grid.cells(np.array(path, dtype=np.int64)) if path else np.zeros((0, 2), np.int32)
+    cells = grid.cells(np.array(path, dtype=np.int64))  # (0, 2) or (0, 3) for an ant that died
     return AntWalk(
         grid=grid, seed=int(seed), alpha=alpha, q0=q0, eta_scale=eta_scale, tau=tau_c, eta_pow=eta_c,
         at=_ro(np.array(at, dtype=np.int32)), weights=_ro(np.array(weights, dtype=np.float64).reshape(-1, n_dirs)),
@@ -354,7 +354,7 @@ def _ro(a: NDArray[Any]) -> NDArray[Any]:
 
 
 # ------------------------------------------------------------ a run's next iteration
-def colony_setup(grid: Grid, algorithm: str, config: Any) -> ColonySetup:
+def colony_setup(grid: AnyGrid, algorithm: str, config: Any) -> ColonySetup:
     """The :class:`~planner.colony.ColonySetup` a BACA or IACA run of ``config`` uses on ``grid``.
 
     Raises:
@@ -399,7 +399,7 @@ class IterationInputs:
         seeds: ``(n_ants,) uint64`` the ants' stream seeds.
     """
 
-    grid: Grid
+    grid: AnyGrid
     algorithm: str
     iteration: int
     n_ants: int
@@ -416,7 +416,7 @@ class IterationInputs:
     seeds: NDArray[np.uint64]
 
 
-def iteration_inputs(grid: Grid, algorithm: str, config: Any, tau: NDArray[np.float64] | None, key: int,
+def iteration_inputs(grid: AnyGrid, algorithm: str, config: Any, tau: NDArray[np.float64] | None, key: int,
                      iteration: int) -> IterationInputs:
     """What iteration ``iteration`` of a run (``key``: its ``run_key``) will walk with.
 
@@ -536,15 +536,16 @@ class CellInfo(NamedTuple):
     goal_distance: float
 
 
-def inspect_cell(grid: Grid, tau: NDArray[np.float64], eta: NDArray[np.float64], cell: tuple[int, int]) -> CellInfo:
+def inspect_cell(grid: AnyGrid, tau: NDArray[np.float64], eta: NDArray[np.float64], cell: tuple[int, ...]) -> CellInfo:
     """A cell's pheromone, heuristic and distance to E (``tau`` and ``eta``: ``(n_cells, K)`` per move).
 
     Raises:
         ValueError: for a cell off the map.
     """
-    if not grid.in_bounds(cell):
-        raise ValueError(f"cell {list(cell)} is outside the {grid.rows}x{grid.cols} map")
-    i = grid.index(cell)
+    rc: Any = tuple(int(v) for v in cell)  # (row, col), or (row, col, level) on a 3-D map
+    if len(rc) != len(grid.shape) or not grid.in_bounds(rc):
+        raise ValueError(f"cell {list(cell)} is outside the {'x'.join(map(str, grid.shape))} map")
+    i = grid.index(rc)
     legal = grid.tables.neighbors[i] >= 0
     pher = float(np.asarray(tau, dtype=np.float64)[i][legal].mean()) if legal.any() else 0.0
     heur = float(np.asarray(eta)[i][legal].mean()) if legal.any() else math.nan

@@ -53,8 +53,8 @@ def test_explain_mode_on_a_paused_iaca_run_shows_eq2_and_the_real_walk(app: Any,
     for _ in range(3):  # every step shown has eq. (2)'s probabilities, summing to 1
         step = ex.walk.step(p.view.explain.cursor)
         probs = shown_probabilities(p, step.index, ex.walk.n_steps)
-        assert len(probs) >= 1 and math.isclose(sum(probs), 1.0, abs_tol=1e-5)
-        np.testing.assert_allclose(probs, [c.p for c in step.candidates], atol=1e-6)
+        assert len(probs) >= 1 and math.isclose(sum(probs), 1.0, abs_tol=len(probs) * 5e-5)  # 4 decimals each
+        np.testing.assert_allclose(probs, [c.p for c in step.candidates], atol=5e-5)
         p.page.get_by_text(step.describe(), exact=False).first.wait_for(timeout=30_000)
         before = p.view.explain.cursor
         p.page.get_by_role("button", name="Next step").click()
@@ -79,7 +79,7 @@ def test_the_inspect_tool_shows_a_cells_numbers_and_changes_nothing(app: Any, op
     p.choose("Click tool", "Inspect a cell (pheromone, heuristic)")
     wait_for(lambda: p.ctrl.view().tool == "inspect", what="the inspect tool")
     p.click_cell((6, 2))
-    shown = p.page.get_by_text("Inspect [6, 2]", exact=False).first
+    shown = p.page.locator("p").filter(has_text="Inspect [6, 2]").first
     shown.wait_for(timeout=30_000)
     text = shown.inner_text()
     goal = p.ctrl.grid.goal

@@ -61,7 +61,7 @@ def paused_at(ctrl: Controller, iteration: int) -> None:
 
 def table_probabilities(text: str) -> list[float]:
     rows = [line for line in text.splitlines() if line.startswith("| ") and "move to" not in line]
-    return [float(line.strip("|").split("|")[4]) for line in rows]
+    return [float(line.strip("|").split("|")[3]) for line in rows]
 
 
 def test_the_explained_best_ant_is_the_path_the_run_then_takes(session: tuple[Controller, ExplainView]) -> None:
@@ -72,7 +72,9 @@ def test_the_explained_best_ant_is_the_path_the_run_then_takes(session: tuple[Co
         ex = ev.start()
         assert ex.inputs.iteration == ctrl.view().run.snapshot.iteration + 1  # type: ignore[union-attr]
         assert ev.gui_table is not None and "p (eq. 2)" in ev.gui_table.content
-        assert math.isclose(sum(table_probabilities(ev.gui_table.content)), 1.0, abs_tol=1e-5)
+        probs = table_probabilities(ev.gui_table.content)
+        assert len(probs) == len(ex.walk.step(0).candidates)
+        assert math.isclose(sum(probs), 1.0, abs_tol=len(probs) * 5e-5)  # 4 decimals each
         labels = [h for h in ev._labels if h.visible]
         assert len(labels) == len(ex.walk.step(0).candidates)
         ev.next_step()
@@ -167,6 +169,6 @@ def test_the_markdown_names_the_draw() -> None:
     ex = explain_iteration(iteration_inputs(grid, "iaca", make_config("iaca", ants=6), None, 11, 1), "best")
     text = explain_markdown(ex, 0)
     step = ex.walk.step(0)
-    assert step.describe() in text and "(chosen)" in text
+    assert step.describe() in text and " chosen**" in text
     assert f"ant {ex.ant + 1} of 6" in text
     assert "Walk: " in explain_markdown(ex, ex.walk.n_steps)

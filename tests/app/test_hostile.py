@@ -70,7 +70,7 @@ def test_crafted_gui_messages_for_every_control_change_nothing_and_log_no_traceb
                                                               "GuiImageMessage", "GuiUplotMessage", "GuiProgressBarMessage")]
     assert len(controls) > 40  # every control of the panel is attacked
     skip = {"Random obstacles", "New blank map", "Clear all obstacles", "Open bundled map", "Paper defaults",
-            "Download map (JSON)", "Compare BACA / IACA / GA", "Generate"}  # buttons: a click is their only value
+            "Download map (JSON)", "Compare BACA / IACA / GA", "Generate", "Generate 3D map"}  # buttons: a click is their only value
     for c in controls:
         if c.label in skip:
             continue

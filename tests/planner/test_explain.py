@@ -269,3 +269,22 @@ def test_bad_requests_are_refused() -> None:
     for bad in (4, -1, True, "3", 1.5):
         with pytest.raises(ValueError, match="ant must be"):
             explain_iteration(inputs, bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("rule", ["corner", "no-corner-cut", "6"])
+def test_the_explained_walk_is_the_kernels_in_3d(rule: str) -> None:
+    from planner.voxel import VoxelGrid
+
+    heights = np.random.default_rng(5).integers(0, 4, (7, 7))
+    heights[0, 0] = heights[6, 6] = 0
+    grid = VoxelGrid(heights, 3, (0, 0, 0), (6, 6, 2), rule)
+    assert grid.tables.neighbors.shape[1] == 26
+    for algorithm, stuck in (("iaca", "backtrack"), ("baca", "die")):
+        inputs = iteration_inputs(grid, algorithm, make_config(algorithm, ants=8, stuck=stuck), rough_tau(grid, 3),
+                                  77, 4)
+        assert_same_ants(grid, inputs.tau, inputs.eta_pow, inputs.alpha, inputs.eta_scale, inputs.q0, inputs.seeds,
+                         inputs.backtrack)
+    step = explain_iteration(inputs, 0).walk.step(0)
+    assert len(step.cell) == 3 and all(len(c.cell) == 3 for c in step.candidates)
+    assert inspect_cell(grid, inputs.tau, inputs.eta, (0, 0, 0)).goal_distance == pytest.approx(
+        float(grid.goal_distance[0]) * grid.cell_size)
