@@ -32,6 +32,7 @@ from app.runs import StreamFactory
 from app.scene import camera_pose
 from app.view import ClientView, FrameBudget
 from planner.algorithms import make_stream
+from planner.colony import set_default_threads
 from planner.mapfile import DEFAULT_MAP, MapError, MapFile, load_map
 from planner.pool import ComputePool
 
@@ -227,6 +228,7 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessio
         MapError: if the map cannot be opened.
     """
     mapfile = load_map(map_ref or DEFAULT_MAP)
+    set_default_threads(1)  # each run's ants on one thread: the compute pool already runs one iteration per core
     threading.Thread(target=_warm_up, name="numba-warmup", daemon=True).start()
     try:
         Controller(mapfile).close()  # refuse a map the app cannot open before binding anything
