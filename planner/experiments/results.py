@@ -152,22 +152,31 @@ def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
 
 
 def optima_table() -> str:
-    """Markdown: the exact optimum of every bundled map under every movement rule."""
+    """Markdown: the exact optimum of every bundled map under every movement rule (2-D maps, then 3-D maps)."""
     from planner.grid import RULE_NAMES, UnreachableGoal
-    from planner.mapfile import bundled_map_names, load_map
+    from planner.mapfile import MapFile3D, bundled_map_names, load_map
     from planner.optimal import shortest_path
+    from planner.voxel import RULE_NAMES_3D
 
-    lines = ["| map | size | " + " | ".join(f"`{r}`" for r in RULE_NAMES) + " |", "|---|---|" + "---|" * len(RULE_NAMES)]
-    for name in bundled_map_names():
-        mf = load_map(name)
-        cells = []
-        for rule in RULE_NAMES:
-            try:
-                cells.append(f"{shortest_path(mf.to_grid(rule)).length:.4f}")
-            except UnreachableGoal:
-                cells.append("unreachable")
-        lines.append(f"| {name} | {mf.rows}x{mf.cols} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    maps = [(name, load_map(name)) for name in bundled_map_names()]
+    out = []
+    for rules, three_d in ((RULE_NAMES, False), (RULE_NAMES_3D, True)):
+        lines = ["| map | size | " + " | ".join(f"`{r}`" for r in rules) + " |", "|---|---|" + "---|" * len(rules)]
+        for name, mf in maps:
+            if isinstance(mf, MapFile3D) != three_d:
+                continue
+            cells = []
+            for rule in rules:
+                try:
+                    res = shortest_path(mf.to_grid(rule))
+                    cells.append(f"{res.length:.4f}" if res.reachable else "unreachable")
+                except UnreachableGoal:
+                    cells.append("unreachable")
+            size = f"{mf.rows}x{mf.cols}x{mf.levels}" if isinstance(mf, MapFile3D) else f"{mf.rows}x{mf.cols}"
+            lines.append(f"| {name} | {size} | " + " | ".join(cells) + " |")
+        if len(lines) > 2:
+            out.append("\n".join(lines))
+    return "\n\nThe 3-D maps (26 neighbours, their own rules):\n\n".join(out)
 
 
 # -------------------------------------------------------------------- render
