@@ -24,6 +24,7 @@ the state stays as it was. Parameters are checked against their
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import re
@@ -61,6 +62,8 @@ MIN_SIDE = 2
 TOOLS = ("obstacle", "start", "goal", "fill", "clear", "inspect", "height")
 """``inspect`` changes nothing: the browser shows the clicked cell's numbers (app/explain_view.py)."""
 TOOLS_2D = TOOLS[:-1]
+TOOLS_3D = tuple(t for t in TOOLS if t != "inspect")
+"""The tools a 3-D map offers: Inspect (like explain mode) works on 2-D maps only for now."""
 """The tools of a 2-D map; ``height`` (:mod:`app.map3d`) is for 3-D maps only."""
 PAINT_TOOLS = ("fill", "clear")
 """The tools that paint: a click fills (or clears) one cell, a dragged box every cell inside it (app/maptools.py)."""
@@ -243,7 +246,7 @@ class Controller:
 
     def _tool_for(self, grid: AnyGrid) -> None:
         """Caller holds the lock: the Height tool is for 3-D maps, so a 2-D map takes Toggle obstacle instead."""
-        if self._tool not in TOOLS_2D and not map3d.is_3d(grid):
+        if self._tool not in (TOOLS_3D if map3d.is_3d(grid) else TOOLS_2D):
             self._tool = "obstacle"
 
     def _cell(self, grid: AnyGrid, cell: tuple[int, int]) -> tuple[int, int]:
@@ -383,6 +386,8 @@ class Controller:
         with self._lock:
             if tool not in TOOLS_2D and not map3d.is_3d(self._map.grid):
                 raise Refused("the Height tool is for 3-D maps: open a 3-D map (a city or a terrain) first")
+            if tool not in TOOLS_3D and map3d.is_3d(self._map.grid):
+                raise Refused("Inspect works on 2-D maps only for now (like explain mode)")
             self._tool = tool
         self._notify()
 
@@ -408,10 +413,16 @@ class Controller:
         """Change the 3-D tools' settings (each checked against its spec in :mod:`app.map3d`)."""
         with self._lock:
             s = self._settings3d
+            grid = self._map.grid
+            # On a 3-D map the ranges are the map's own: heights 0..levels (levels: no-fly), levels 0..levels-1.
+            paint_spec, level_spec = map3d.PAINT_HEIGHT, map3d.LEVEL
+            if map3d.is_3d(grid):
+                paint_spec = dataclasses.replace(paint_spec, hi=grid.levels)  # type: ignore[union-attr]
+                level_spec = dataclasses.replace(level_spec, hi=grid.levels - 1)  # type: ignore[union-attr]
             self._settings3d = map3d.Settings3D(
                 height_mode=s.height_mode if height_mode is None else checked(map3d.HEIGHT_MODE, height_mode),
-                paint_height=s.paint_height if paint_height is None else int(checked(map3d.PAINT_HEIGHT, paint_height)),
-                level=s.level if level is None else int(checked(map3d.LEVEL, level)),
+                paint_height=s.paint_height if paint_height is None else int(checked(paint_spec, paint_height)),
+                level=s.level if level is None else int(checked(level_spec, level)),
             )
         self._notify()
 
@@ -564,7 +575,10 @@ class Controller:
         with self._lock:
             if runfile.algorithm not in self._params:
                 raise Refused(f"algorithm {runfile.algorithm!r} is not available in this install")
-        seed = checked(SEED, runfile.seed)
+        try:
+            seed = checked(SEED, runfile.seed)
+        except Refused as exc:  # the app's seeds stop at 2**53 - 1 (what a browser's number keeps exactly)
+            raise Refused(f"{PurePath(filename or 'run').name[:80] or 'run'}: {exc}") from None
         grid = self._checked_grid(runfile.mapfile)
         self._edit(lambda _: grid, name=runfile.mapfile.name, mapfile=runfile.mapfile)  # stops and clears a run
         with self._lock:

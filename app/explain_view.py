@@ -72,6 +72,10 @@ class ExplainView:
         self.cursor = 0
         """The step shown: 0..n_steps (n_steps: the ant has finished)."""
         self._source: tuple[int, int] | None = None  # (id of the session, its map version) explained
+        self._run_mark: tuple[int, int] = (0, 0)  # (runs started, iterations done) when the explanation was made
+        self.stale = False
+        """The explained iteration has run since (or another run started): the walk stays shown, marked so."""
+        self._of_paused = False  # explaining a paused run's next iteration (else the next Run's first)
         self._good = {"which": BEST, "ant": ANT.default}
         self._labels: list[viser.LabelHandle] = []
         self.walk_line = scene.add_line_segments("/explain/walk", np.zeros((1, 2, 3), np.float32),
@@ -98,6 +102,8 @@ class ExplainView:
                                      hint="1 is the first ant of the iteration")
             gui_start = gui.add_button("Explain the next iteration", icon=viser.Icon.SCHOOL)
             gui_steps = gui.add_button_group("Ant", STEP_BUTTONS)
+            gui_zoom = gui.add_button("Zoom to the ant", icon=viser.Icon.ZOOM_IN,
+                                      hint="move this browser's camera close to the ant, so the labels read")
             gui_close = gui.add_button("Close explain mode", icon=viser.Icon.X)
             self.gui_table = gui.add_markdown(IDLE_TEXT)
         bind(gui_which, choice("Explain", ANT_CHOICES), lambda v: self._good.__setitem__("which", v),
@@ -108,6 +114,7 @@ class ExplainView:
 
         gui_start.on_click(guarded("Explain", explain))
         gui_close.on_click(guarded("Explain", lambda e: self.close()))
+        gui_zoom.on_click(guarded("Explain", lambda e: self.zoom()))
 
         def press(event: Any) -> None:
             option = event.target.value
@@ -140,10 +147,31 @@ class ExplainView:
             raise Refused(f"choose {BEST!r} or {BY_NUMBER!r}")
         ex = explain_iteration(inputs, target)
         with self._lock:
-            self.explanation, self.cursor = ex, 0
-            self._source = (id(ctrl), ctrl.view().map.version)
+            self.explanation, self.cursor, self.stale = ex, 0, False
+            view = ctrl.view()
+            self._source = (id(ctrl), view.map.version)
+            self._run_mark = (ctrl.runner.runs_started, len(view.run.best_so_far))
+            self._of_paused = ctrl.runner.between_iterations() is not None
             self._draw()
         return ex
+
+    def zoom(self) -> None:
+        """Move this browser's camera close above the explained ant's current cell (its labels then read)."""
+        client = getattr(self.ctx, "client", None)
+        with self._lock:
+            ex = self.explanation
+            if ex is None:
+                raise Refused("press Explain the next iteration first")
+            walk = ex.walk
+            cell = walk.step(self.cursor).cell if self.cursor < walk.n_steps else walk.walk_at(self.cursor)[-1]
+            x, y = walk.grid.world(np.array([cell]))[0][:2]
+        if client is None:
+            return
+        r = walk.grid.cell_size
+        look_at = np.array([x, y, 0.0])
+        with client.atomic():
+            client.camera.look_at = look_at
+            client.camera.position = look_at + np.array([0.0, -3.0 * r, 5.0 * r])
 
     def _inputs(self, ctrl: Controller) -> IterationInputs:
         """What the next iteration walks with: the paused run's, or the next Run's first iteration."""
@@ -198,10 +226,15 @@ class ExplainView:
             self._draw()
 
     def sync(self, view: View, ctrl: Controller) -> None:
-        """Called with every frame: a new map (or another session shown) ends the explanation."""
+        """Called with every frame: a new map (or another session shown) ends the explanation; once the
+        explained iteration has run (or another run has started) the walk stays, marked as past."""
         with self._lock:
             if self._source is not None and self._source != (id(ctrl), view.map.version):
                 self.close()
+            elif self.explanation is not None and not self.stale and \
+                    self._run_mark != (ctrl.runner.runs_started, len(view.run.best_so_far)):
+                self.stale = True
+                self._draw()
 
     # ---------------------------------------------------------------- inspect
     def inspect(self, cell: tuple[int, int]) -> str:
@@ -282,7 +315,7 @@ class ExplainView:
             else:
                 self.move_line.visible = False
             if self.gui_table is not None:
-                self.gui_table.content = explain_markdown(ex, self.cursor)
+                self.gui_table.content = explain_markdown(ex, self.cursor, stale=self.stale, of_paused=self._of_paused)
 
     def _label(self, i: int) -> viser.LabelHandle:
         while len(self._labels) <= i:
@@ -331,14 +364,23 @@ def _cells(path: NDArray[np.int32]) -> str:
     return " → ".join(cells)
 
 
-def explain_markdown(ex: Explanation, cursor: int) -> str:
-    """The panel's text for step ``cursor`` of the explained ant (``cursor == n_steps``: it has finished)."""
+def explain_markdown(ex: Explanation, cursor: int, stale: bool = False, of_paused: bool = True) -> str:
+    """The panel's text for step ``cursor`` of the explained ant (``cursor == n_steps``: it has finished).
+
+    ``stale``: the iteration has run since (say so); ``of_paused``: the paused run's next iteration, else the
+    first iteration of the next Run (with the panel's parameters and seed).
+    """
     inp, walk = ex.inputs, ex.walk
     who = "the iteration's best" if ex.is_best else ("no ant reaches E this iteration" if ex.best < 0 else
                                                      f"the best is ant {ex.best + 1}")
     xi = f" · xi^beta {inp.eta_scale:.4g}" if math.isfinite(inp.xi) else ""
     head = (f"**{ALGORITHM_LABELS[inp.algorithm]}, iteration {inp.iteration} · ant {ex.ant + 1} of {inp.n_ants}** "
             f"({who})\n\nalpha {inp.alpha:g} · beta {inp.beta:g} · q0 {inp.q0:.4f}{xi}")
+    if not of_paused:
+        head = "_The first iteration of the next Run (the panel's parameters and seed)._\n\n" + head
+    if stale:
+        head = ("_This iteration has run since (or another run started): press **Explain the next iteration** "
+                "for the next one._\n\n" + head)
     so_far = walk.walk_at(cursor)
     if cursor >= walk.n_steps:
         if walk.reached:

@@ -25,7 +25,7 @@ from typing import Any
 import viser
 
 from app import map3d
-from app.controller import COLS, ROWS, TOOLS, TOOLS_2D, Refused, View
+from app.controller import COLS, ROWS, TOOLS_2D, TOOLS_3D, Refused, View
 from app.panels import MapPanel, ToolPanel, TOOL_LABELS, Context, bind, choice, guarded, md
 from app.scene import MapScene
 from planner.grid import RULE_NAMES
@@ -149,7 +149,7 @@ def update_map3d(panel: Map3DPanel, view_panel: View3DPanel, tools: ToolPanel, m
     """A new map: the 3-D controls shown or hidden, the sliders' ranges, the tools and rules of its kind."""
     grid = view.map.grid
     levels = grid.levels if isinstance(grid, VoxelGrid) else 0
-    _set_options(tools.gui_tool, tuple(TOOL_LABELS[t] for t in (TOOLS if levels else TOOLS_2D)))
+    _set_options(tools.gui_tool, tuple(TOOL_LABELS[t] for t in (TOOLS_3D if levels else TOOLS_2D)))
     _set_options(map_panel.gui_rule, RULE_NAMES_3D if levels else RULE_NAMES)
     map_panel.gui_rule.value = grid.rule.value  # type: ignore[misc]  # viser's setter; mypy sees the props field
     if levels == panel.levels:

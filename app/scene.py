@@ -65,6 +65,9 @@ CASING_EXTRA = 3.0
 """Pixels by which a line's casing is wider than the line."""
 CASING_DROP = 0.03
 """How far (cells) a casing lies below its line."""
+CASING_DROP_BY = {"smoothed": 0.06}
+"""The smoothed path's casing lies under the best path's red line (0.22 - 0.06 = 0.16 < 0.18), so that on a
+finished run the red shows beside the orange instead of vanishing under the orange line's dark casing."""
 LINE_Z = {"iteration": 0.12, "optimal": 0.15, "best": 0.18, "smoothed": 0.22, "compare": 0.2}
 LINE_WIDTH = {"iteration": 2.5, "optimal": 2.0, "best": 4.5, "smoothed": 3.5, "flight": 2.0, "compare": 3.5}
 """Line widths in screen pixels, so paths stay readable on a 128x128 map as on a 20x20 one."""
@@ -368,7 +371,8 @@ class MapScene:
             if segments is None or len(segments) == 0:
                 casing.visible = False
             else:
-                drop = np.array([0.0, 0.0, CASING_DROP * (self.grid.cell_size if self.grid is not None else 1.0)], np.float32)
+                depth = CASING_DROP_BY.get(name, CASING_DROP) * (self.grid.cell_size if self.grid is not None else 1.0)
+                drop = np.array([0.0, 0.0, depth], np.float32)
                 casing.points = segments - drop
                 casing.visible = True
         if segments is None or len(segments) == 0:

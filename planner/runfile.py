@@ -265,6 +265,8 @@ def _validate(raw: Any, label: str) -> RunFile:
         shown = raw.get("format")
         hint = " (this is a map file: open it as a map)" if shown == "uav-aco-map" else ""
         raise RunError(f"{label}: format: expected 'uav-aco-run', got {str(shown)[:40]!r}{hint}")
+    if "format" not in raw and not {"map", "algorithm", "result", "params"} & raw.keys():
+        raise RunError(f"{label}: not a uav-aco run file (it has none of the fields map, algorithm, params, result)")
     try:
         return RunFile.model_validate(raw)
     except ValidationError as exc:

@@ -172,3 +172,28 @@ def test_the_markdown_names_the_draw() -> None:
     assert step.describe() in text and " chosen**" in text
     assert f"ant {ex.ant + 1} of 6" in text
     assert "Walk: " in explain_markdown(ex, ex.walk.n_steps)
+
+
+def test_once_the_explained_iteration_has_run_the_walk_stays_marked_as_past(session: tuple[Controller, ExplainView]) -> None:
+    ctrl, ev = session
+    ex = ev.start()  # before any run: the next Run's first iteration
+    assert ev.gui_table is not None and "first iteration of the next Run" in ev.gui_table.content
+    ev.sync(ctrl.view(), ctrl)
+    assert not ev.stale
+    ev.finish()
+    ctrl.step()
+    paused_at(ctrl, 1)
+    ev.sync(ctrl.view(), ctrl)
+    assert ev.stale and "has run since" in ev.gui_table.content
+    assert ev.explanation is ex  # the walk is still shown, to compare with the run's path
+    np.testing.assert_array_equal(ev.shown_walk(), ctrl.view().run.snapshot.iteration_best_path)  # type: ignore[union-attr]
+    ev.start()  # the paused run's next iteration: fresh, not past, and not "the next Run"
+    assert not ev.stale and "has run since" not in ev.gui_table.content
+    assert "next Run" not in ev.gui_table.content
+    ctrl.stop()
+
+
+def test_zoom_needs_an_explanation() -> None:
+    ev = ExplainView(Ctx(None), viser.ViserServer(host="127.0.0.1", port=0, verbose=False).scene)  # type: ignore[arg-type]
+    with pytest.raises(Refused):
+        ev.zoom()

@@ -85,9 +85,9 @@ def test_a_height_click_that_is_refused_leaves_the_map(ctrl: Controller, mode: s
     assert ctrl.view().map is before
 
 
-def test_the_paint_height_is_clipped_to_the_map_and_its_top_is_a_no_fly_column(ctrl: Controller) -> None:
+def test_a_paint_height_of_the_maps_levels_paints_a_no_fly_column(ctrl: Controller) -> None:
     ctrl.set_tool("height")
-    ctrl.set_settings3d(height_mode="paint", paint_height=20)  # more than the map's 5 levels
+    ctrl.set_settings3d(height_mode="paint", paint_height=5)  # the map's 5 levels: a no-fly column
     ctrl.apply_tool((3, 3))
     g = voxel(ctrl)
     assert g.heights[3, 3] == 5 and g.occupancy[3, 3].all()
@@ -155,12 +155,20 @@ def test_start_inside_a_building_is_refused_and_nothing_changes(ctrl: Controller
 
 
 def test_a_level_above_the_map_is_refused(ctrl: Controller) -> None:
-    ctrl.set_settings3d(level=7)  # a valid setting, but this map has levels 0..4
+    with pytest.raises(Refused, match=r"level must be in 0\.\.4"):  # this map's levels, not every map's
+        ctrl.set_settings3d(level=7)
+    with pytest.raises(Refused, match=r"paint_height must be in 0\.\.5"):
+        ctrl.set_settings3d(paint_height=6)
+    # A level set on a taller map stays set when a lower one opens; it is refused where it is used.
+    mf = ctrl.view().map.mapfile
+    ctrl.generate_3d("city", 12, 12, 8, 1)
+    ctrl.set_settings3d(level=7)
+    ctrl.load_mapfile(mf)
     before = ctrl.view().map
     with pytest.raises(Refused, match="levels are 0 to 4"):
         ctrl.set_goal((0, 7))
     assert ctrl.view().map is before
-    with pytest.raises(Refused, match="level must be in 0..63"):
+    with pytest.raises(Refused, match=r"level must be in 0\.\.4"):
         ctrl.set_settings3d(level=-1)
     with pytest.raises(Refused, match="height_mode"):
         ctrl.set_settings3d(height_mode="sideways")

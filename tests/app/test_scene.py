@@ -295,3 +295,34 @@ def test_readout_names_the_chosen_algorithm_escapes_a_star_and_shows_q0_only_for
     assert c.wait_idle(30)
     assert "rho / q0" in readout_markdown(c.view())
     c.close()
+
+
+def test_on_a_finished_run_the_best_path_lies_above_the_smoothed_paths_casing() -> None:
+    # Drawn bottom to top: the best path's casing, the smoothed path's casing, the red best path, the orange
+    # smoothed path; so where the two paths coincide the red still shows beside the orange.
+    import math
+
+    import viser
+
+    from app.controller import Controller
+    from app.scene import DrawOptions, MapScene
+    from planner.mapfile import load_map
+
+    c = Controller(load_map("classic_matlab_aco_20x20_G"))
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        scene = MapScene(server.scene, lambda client, cell: None)
+        scene.set_map(c.view().map)
+        c.set_speed(math.inf)
+        c.set_param("iaca", "iterations", 5)
+        c.start()
+        assert c.wait_idle(60)
+        scene.draw_run(c.view().run, DrawOptions())
+        z = {name: float(np.asarray(h.points)[..., 2].max()) for name, h in
+             (("best", scene.lines["best"]), ("smoothed", scene.lines["smoothed"]),
+              ("best_casing", scene.casings["best"]), ("smoothed_casing", scene.casings["smoothed"]))}
+        assert scene.lines["smoothed"].visible and scene.casings["smoothed"].visible
+        assert z["best_casing"] < z["smoothed_casing"] < z["best"] < z["smoothed"], z
+    finally:
+        c.close()
+        server.stop()

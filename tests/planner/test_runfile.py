@@ -292,3 +292,10 @@ def test_a_3d_map_run_file_replays() -> None:
     rf = parse_run_json(make_run_file(mf, "iaca", config.as_dict(), 2, report).to_json())
     assert rf.map["version"] == 2 and all(len(cell) == 3 for cell in rf.result.best_path)
     assert replay(rf)[1] == []
+
+
+def test_a_json_object_that_is_no_run_file_at_all_says_so_in_plain_words() -> None:
+    from planner.runfile import RunError, parse_run_json
+
+    with pytest.raises(RunError, match=r"^x.json: not a uav-aco run file \(it has none of the fields"):
+        parse_run_json(b'{"not": "a run"}', "x.json")
