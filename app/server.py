@@ -199,6 +199,9 @@ def start_app(mapfile: Any, host: str = "127.0.0.1", port: int = 8080, sessions:
     ``presenter_host`` (127.0.0.1, this machine only, unless inside a container): ``app.presenter_server``.
     """
     install_message_guard()
+    # An app process walks each run's ants on one thread: its compute pool already runs one planner iteration
+    # per core, for every session (set for the process: the colony's default, see planner.colony).
+    set_default_threads(1)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     presenter = None
     try:
@@ -228,7 +231,6 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessio
         MapError: if the map cannot be opened.
     """
     mapfile = load_map(map_ref or DEFAULT_MAP)
-    set_default_threads(1)  # each run's ants on one thread: the compute pool already runs one iteration per core
     threading.Thread(target=_warm_up, name="numba-warmup", daemon=True).start()
     try:
         Controller(mapfile).close()  # refuse a map the app cannot open before binding anything

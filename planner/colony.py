@@ -461,11 +461,13 @@ walked short paths takes more of them."""
 class _Walker:
     """The per-iteration work of one run, on up to ``threads`` threads (the kernels release the GIL).
 
-    The ants are cut into chunks; the calling thread and ``threads - 1`` pool threads take chunks one by one
-    until none is left, each with its own scratch arrays. Every ant draws from its own stream, so the result
-    is the same for any split. Evaporation and the per-cell pheromone map are split by cell ranges; the
-    deposit (a few thousand additions) stays on one thread. The first iteration runs on one thread and
-    times its walk; later ones run in parallel only if that took longer than :data:`PARALLEL_MIN_S`.
+    The ants are cut into chunks; the calling thread and up to ``threads - 1`` pool threads take chunks one
+    by one until none is left, each with its own scratch arrays. The calling thread never waits for a pool
+    thread to start: the pool is shared by every run of the process, and a helper that comes late finds no
+    chunk left and returns. Every ant draws from its own stream, so the result is the same for any split.
+    Evaporation and the per-cell pheromone map are split by cell ranges the same way; the deposit (a few
+    thousand additions) stays on one thread. The first iteration runs on one thread and times its walk;
+    later ones run in parallel only if that took longer than :data:`PARALLEL_MIN_S`.
     """
 
     def __init__(self, grid: AnyGrid, n_ants: int, threads: int) -> None:
@@ -473,7 +475,7 @@ class _Walker:
         n_chunks = min(n_ants, self.threads * CHUNKS_PER_THREAD) if self.threads > 1 else 1
         bounds = np.linspace(0, n_ants, n_chunks + 1).round().astype(int)
         self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
-        cells = np.linspace(0, grid.n_cells, self.threads + 1).round().astype(int)
+        cells = np.linspace(0, grid.n_cells, len(self.chunks) + 1).round().astype(int)
         self.cell_ranges = [(int(lo), int(hi)) for lo, hi in zip(cells[:-1], cells[1:])]
         self.scratch = [(np.zeros(grid.n_cells, dtype=np.bool_), np.zeros(grid.n_cells, dtype=np.int32))
                         for _ in range(self.threads)]
@@ -481,11 +483,38 @@ class _Walker:
         self.n_ants = n_ants
         self.parallel: bool | None = None  # decided after the first iteration
 
-    def _together(self, work: Callable[[int], int]) -> int:
-        """``work(t)`` on this thread (t = 0) and on the pool's threads (t = 1..), summed."""
+    def _share(self, n_jobs: int, job: Callable[[int, int], int]) -> int:
+        """``job(i, t)`` for every ``i`` in ``0..n_jobs-1`` (``t``: the scratch slot of the thread running it), on
+        this thread and on any pool thread that starts in time; returns the sum. Waits only for jobs taken."""
         assert self.pool is not None
-        futures = [self.pool.submit(work, t) for t in range(1, self.threads)]
-        return work(0) + sum(f.result() for f in futures)
+        order = itertools.count()  # next() is atomic under the GIL: each job is taken once
+        results = [0] * n_jobs
+        errors: list[BaseException] = []
+        finished = [0]
+        done = threading.Condition()
+
+        def participate(t: int) -> None:
+            for i in order:
+                if i >= n_jobs:
+                    return
+                try:
+                    results[i] = job(i, t)
+                except BaseException as exc:  # noqa: BLE001 - handed to the calling thread below
+                    errors.append(exc)
+                finally:
+                    with done:
+                        finished[0] += 1
+                        if finished[0] == n_jobs:
+                            done.notify_all()
+
+        for t in range(1, self.threads):
+            self.pool.submit(participate, t)
+        participate(0)
+        with done:
+            done.wait_for(lambda: finished[0] == n_jobs)
+        if errors:
+            raise errors[0]
+        return sum(results)
 
     def walk(self, args: tuple, seeds: NDArray[np.uint64], paths: NDArray[np.int32], dirs: NDArray[np.int8],
              path_lens: NDArray[np.int32], lengths: NDArray[np.float64], ant_steps: NDArray[np.int64],
@@ -498,20 +527,14 @@ class _Walker:
             if self.parallel is None:
                 self.parallel = self.pool is not None and time.perf_counter() - t > PARALLEL_MIN_S
             return ok
-        order = itertools.count()  # next() is atomic under the GIL: each chunk is taken once
 
-        def take_chunks(t: int) -> int:
+        def chunk(i: int, t: int) -> int:
             visited, marked = self.scratch[t]
-            done = 0
-            for i in order:
-                if i >= len(self.chunks):
-                    return done
-                lo, hi = self.chunks[i]
-                done += int(kernel(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
-                                   visited, marked, ant_steps[lo:hi], *tail))
-            return done  # pragma: no cover - count() never ends
+            lo, hi = self.chunks[i]
+            return int(kernel(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
+                              visited, marked, ant_steps[lo:hi], *tail))
 
-        return self._together(take_chunks)
+        return self._share(len(self.chunks), chunk)
 
     def update(self, tau: NDArray[np.float64], rho: float, q: float, paths: NDArray[np.int32], dirs: NDArray[np.int8],
                path_lens: NDArray[np.int32], lengths: NDArray[np.float64], inv_moves: NDArray[np.float64],
@@ -523,17 +546,17 @@ class _Walker:
             _cell_pheromone(tau, inv_moves, cell_out, 0, tau.shape[0])
             return
 
-        def evaporate(t: int) -> int:
-            _evaporate(tau, 1.0 - rho, *self.cell_ranges[t])
+        def evaporate(i: int, t: int) -> int:
+            _evaporate(tau, 1.0 - rho, *self.cell_ranges[i])
             return 0
 
-        def cell_map(t: int) -> int:
-            _cell_pheromone(tau, inv_moves, cell_out, *self.cell_ranges[t])
+        def cell_map(i: int, t: int) -> int:
+            _cell_pheromone(tau, inv_moves, cell_out, *self.cell_ranges[i])
             return 0
 
-        self._together(evaporate)
+        self._share(len(self.cell_ranges), evaporate)
         _deposit(tau, q, paths, dirs, path_lens, lengths)
-        self._together(cell_map)
+        self._share(len(self.cell_ranges), cell_map)
 
 
 def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:

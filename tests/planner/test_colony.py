@@ -306,3 +306,44 @@ def test_ants_of_an_iteration_split_into_chunks_that_cover_them_once() -> None:
         assert len(walker.chunks) <= max(1, walker.threads * CHUNKS_PER_THREAD) and walker.threads <= threads
         cells = [c for lo, hi in walker.cell_ranges for c in range(lo, hi)]
         assert cells == list(range(grid.n_cells))
+
+
+def test_concurrent_runs_share_the_thread_pool_and_each_gets_its_own_result(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Runs of one process share the ants' thread pool; a run never waits for a pool thread busy with another
+    # run (it walks the chunks itself), and every run's stream is still its seed's.
+    import threading
+
+    import planner.colony
+
+    monkeypatch.setattr(planner.colony, "PARALLEL_MIN_S", 0.0)
+    grid = load_map("classic_matlab_aco_20x20_G").to_grid()
+    cfg = IACAConfig(ants=24, iterations=15)
+    expected = {seed: [s.iteration_best_length for s in iaca(grid, cfg, np.random.default_rng(seed), threads=1)]
+                for seed in range(4)}
+    got: dict[int, list[float]] = {}
+
+    def go(seed: int) -> None:
+        got[seed] = [s.iteration_best_length for s in iaca(grid, cfg, np.random.default_rng(seed), threads=2)]
+
+    workers = [threading.Thread(target=go, args=(seed,)) for seed in range(4)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join(60)
+    assert got == expected
+
+
+def test_an_error_in_a_chunk_reaches_the_run() -> None:
+    from planner.colony import _Walker
+
+    grid = load_map("classic_matlab_aco_20x20_G").to_grid()
+    walker = _Walker(grid, 40, 2)
+
+    def job(i: int, t: int) -> int:
+        if i == 3:
+            raise RuntimeError("chunk 3 failed")
+        return 1
+
+    with pytest.raises(RuntimeError, match="chunk 3"):
+        walker._share(len(walker.chunks), job)
+    assert walker._share(len(walker.chunks), lambda i, t: i) == sum(range(len(walker.chunks)))
