@@ -63,7 +63,7 @@ def run_once(grid: Any, threads: int, iterations: int = 100, ants: int = 50) -> 
     return wall, snap.elapsed_s, steps
 
 
-KERNELS = ("walk_colony", "_evaporate", "_deposit", "_cell_pheromone", "ant_seeds", "_iteration_summary", "_path_cells")
+KERNELS = ("walk_colony", "_evaporate", "_deposit", "_cell_map", "ant_seeds", "_iteration_summary", "_path_cells")
 """The compiled kernels of an iteration: the walk (eqs. 2, 6), eq. (4), the per-cell pheromone map, the ants' seeds,
 the iteration's best ant and mean, its path as cells."""
 

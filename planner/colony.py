@@ -269,18 +269,34 @@ def walk_colony(
 
 
 @numba.njit(cache=True, nogil=True)
-def _evaporate(tau: NDArray[np.float64], keep: float, lo: int, hi: int) -> None:
-    """``tau <- keep * tau`` on the cells ``lo..hi-1`` (eq. 4's evaporation, ``keep = 1 - rho``)."""
+def _evaporate(tau: NDArray[np.float64], keep: float, sums: NDArray[np.float64], lo: int, hi: int) -> None:
+    """``tau <- keep * tau`` on the cells ``lo..hi-1`` (eq. 4's evaporation, ``keep = 1 - rho``), and each
+    cell's new row sum into ``sums`` (the per-cell pheromone map then needs no second pass over ``tau``)."""
+    n_dirs = tau.shape[1]
     for c in range(lo, hi):
-        for k in range(tau.shape[1]):
+        for k in range(n_dirs):
             tau[c, k] *= keep
+        # Four running sums, not one: a single chain of additions waits on each one (the loop is bound by the
+        # latency of the adds); the order is fixed, so the sum is the same on any number of threads.
+        s0 = s1 = s2 = s3 = 0.0
+        k = 0
+        while k + 4 <= n_dirs:
+            s0 += tau[c, k]
+            s1 += tau[c, k + 1]
+            s2 += tau[c, k + 2]
+            s3 += tau[c, k + 3]
+            k += 4
+        while k < n_dirs:
+            s0 += tau[c, k]
+            k += 1
+        sums[c] = (s0 + s1) + (s2 + s3)
 
 
 @numba.njit(cache=True, nogil=True)
-def _deposit(tau: NDArray[np.float64], q: float, paths: NDArray[np.int32], dirs: NDArray[np.int8],
-             path_lens: NDArray[np.int32], lengths: NDArray[np.float64]) -> None:
+def _deposit(tau: NDArray[np.float64], sums: NDArray[np.float64], q: float, paths: NDArray[np.int32],
+             dirs: NDArray[np.int8], path_lens: NDArray[np.int32], lengths: NDArray[np.float64]) -> None:
     """Eq. (4)'s deposit: ``Q / L_k`` on each move of each ant that reached E, both ways (the opposite of
-    direction ``k`` is ``K - 1 - k``, see planner.grid and planner.voxel)."""
+    direction ``k`` is ``K - 1 - k``, see planner.grid and planner.voxel); ``sums`` follow."""
     last = tau.shape[1] - 1
     for a in range(paths.shape[0]):
         n = path_lens[a]
@@ -290,8 +306,19 @@ def _deposit(tau: NDArray[np.float64], q: float, paths: NDArray[np.int32], dirs:
         for i in range(1, n):
             k = dirs[a, i]
             prev = paths[a, i - 1]
+            nxt = paths[a, i]
             tau[prev, k] += dep
-            tau[paths[a, i], last - k] += dep
+            tau[nxt, last - k] += dep
+            sums[prev] += dep
+            sums[nxt] += dep
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_map(sums: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32], lo: int,
+              hi: int) -> None:
+    """The per-cell pheromone (the mean over a cell's legal moves) from the row sums."""
+    for c in range(lo, hi):
+        out[c] = sums[c] * inv_moves[c]
 
 
 def evaporate_and_deposit(
@@ -305,8 +332,9 @@ def evaporate_and_deposit(
     lengths: NDArray[np.float64],
 ) -> None:
     """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways."""
-    _evaporate(tau, 1.0 - rho, 0, tau.shape[0])
-    _deposit(tau, q, paths, dirs, path_lens, lengths)
+    sums = np.empty(tau.shape[0])
+    _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])
+    _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
 
 
 def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
@@ -449,9 +477,14 @@ def _path_cells(path: NDArray[np.int32], n: int, cols: int, levels: int) -> NDAr
     return out
 
 
-PARALLEL_MIN_S = 0.0005
+PARALLEL_MIN_S = 0.001
 """An iteration's work is split over threads only once walking its ants takes longer than this (seconds) on
-one thread: below it, handing work to another thread costs more than it saves (a 20x20 map takes ~0.1 ms)."""
+one thread: below it, handing work to another thread costs more than it saves (a 20x20 map takes ~0.1 ms,
+a 64x64 one ~0.3 ms, the 64x64x16 city ~4 ms)."""
+
+PARALLEL_PROBE = 3
+"""Iterations walked on one thread first; the fastest of them decides (the first alone can be slow: cold caches,
+ants wandering on a uniform pheromone)."""
 
 CHUNKS_PER_THREAD = 4
 """Ants are handed out in this many chunks per thread, first come first served, so that a thread whose ants
@@ -481,7 +514,9 @@ class _Walker:
                         for _ in range(self.threads)]
         self.pool = _executor(self.threads - 1) if self.threads > 1 else None
         self.n_ants = n_ants
-        self.parallel: bool | None = None  # decided after the first iteration
+        self.sums = np.zeros(grid.n_cells)  # each cell's pheromone row sum, kept by evaporation and deposit
+        self.parallel: bool | None = None  # decided after the first PARALLEL_PROBE iterations
+        self._probe: list[float] = []
 
     def _share(self, n_jobs: int, job: Callable[[int, int], int]) -> int:
         """``job(i, t)`` for every ``i`` in ``0..n_jobs-1`` (``t``: the scratch slot of the thread running it), on
@@ -525,7 +560,9 @@ class _Walker:
             visited, marked = self.scratch[0]
             ok = int(kernel(*args, seeds, paths, dirs, path_lens, lengths, visited, marked, ant_steps, *tail))
             if self.parallel is None:
-                self.parallel = self.pool is not None and time.perf_counter() - t > PARALLEL_MIN_S
+                self._probe.append(time.perf_counter() - t)
+                if self.pool is None or len(self._probe) >= PARALLEL_PROBE:
+                    self.parallel = self.pool is not None and min(self._probe) > PARALLEL_MIN_S
             return ok
 
         def chunk(i: int, t: int) -> int:
@@ -539,24 +576,21 @@ class _Walker:
     def update(self, tau: NDArray[np.float64], rho: float, q: float, paths: NDArray[np.int32], dirs: NDArray[np.int8],
                path_lens: NDArray[np.int32], lengths: NDArray[np.float64], inv_moves: NDArray[np.float64],
                cell_out: NDArray[np.float32]) -> None:
-        """Eq. (4) on ``tau``, then the per-cell pheromone map into ``cell_out``."""
+        """Eq. (4) on ``tau``, then the per-cell pheromone map into ``cell_out`` (one pass over ``tau``)."""
+        sums = self.sums
         if self.pool is None or not self.parallel:
-            _evaporate(tau, 1.0 - rho, 0, tau.shape[0])
-            _deposit(tau, q, paths, dirs, path_lens, lengths)
-            _cell_pheromone(tau, inv_moves, cell_out, 0, tau.shape[0])
+            _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])
+            _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
+            _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
             return
 
         def evaporate(i: int, t: int) -> int:
-            _evaporate(tau, 1.0 - rho, *self.cell_ranges[i])
-            return 0
-
-        def cell_map(i: int, t: int) -> int:
-            _cell_pheromone(tau, inv_moves, cell_out, *self.cell_ranges[i])
+            _evaporate(tau, 1.0 - rho, sums, *self.cell_ranges[i])
             return 0
 
         self._share(len(self.cell_ranges), evaporate)
-        _deposit(tau, q, paths, dirs, path_lens, lengths)
-        self._share(len(self.cell_ranges), cell_map)
+        _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
+        _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
 
 
 def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
