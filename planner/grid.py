@@ -32,6 +32,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 from functools import cached_property
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,13 +68,22 @@ class Rule(str, Enum):
     @classmethod
     def parse(cls, value: "Rule | str") -> "Rule":
         """Return the rule named by ``value``, with a clear error otherwise."""
-        if isinstance(value, Rule):
-            return value
-        try:
-            return cls(str(value))
-        except ValueError:
-            names = ", ".join(r.value for r in cls)
-            raise ValueError(f"unknown movement rule {value!r}; choose one of: {names}") from None
+        return parse_rule(cls, value)
+
+
+_RuleT = TypeVar("_RuleT", bound=Enum)
+
+
+def parse_rule(cls: type[_RuleT], value: object, where: str = "") -> _RuleT:
+    """The member of the rule enum ``cls`` named by ``value``, or ValueError listing the names (``where``: e.g.
+    " for a 3-D map")."""
+    if isinstance(value, cls):
+        return value
+    try:
+        return cls(str(value))
+    except ValueError:
+        names = ", ".join(str(r.value) for r in cls)
+        raise ValueError(f"unknown movement rule {str(value)[:40]!r}{where}; choose one of: {names}") from None
 
 
 RULE_NAMES: tuple[str, ...] = tuple(r.value for r in Rule)
@@ -230,11 +240,7 @@ class Grid:
 
     def require_reachable(self) -> None:
         """Raise :class:`UnreachableGoal` if E cannot be reached from S."""
-        if not self.reachable():
-            raise UnreachableGoal(
-                f"the goal {list(self.goal)} cannot be reached from the start {list(self.start)} "
-                f"under movement rule {self.rule.value!r}"
-            )
+        require_reachable(self)
 
     @cached_property
     def component_of_start(self) -> NDArray[np.bool_]:
@@ -268,6 +274,15 @@ class Grid:
             if b not in nbr[a]:
                 return f"illegal move {list(self.cell(a))} -> {list(self.cell(b))} under rule {self.rule.value}"
         return None
+
+
+def require_reachable(grid: "Grid | Any") -> None:
+    """Raise :class:`UnreachableGoal` if ``grid``'s E cannot be reached from its S (2-D or 3-D)."""
+    if not grid.reachable():
+        raise UnreachableGoal(
+            f"the goal {list(grid.goal)} cannot be reached from the start {list(grid.start)} "
+            f"under movement rule {grid.rule.value!r}"
+        )
 
 
 def reachable_from(neighbors: NDArray[np.int32], source: int) -> NDArray[np.bool_]:

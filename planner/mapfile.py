@@ -271,6 +271,31 @@ def _format_validation_error(err: ValidationError) -> str:
     return "; ".join(parts)
 
 
+def read_json(data: bytes | str, label: str, max_bytes: int, error: type[Exception]) -> Any:
+    """Strict JSON of an untrusted file: at most ``max_bytes``, UTF-8, no NaN/Infinity, not nested too deeply.
+
+    Raises:
+        ``error``: one line, ``label: what is wrong``.
+    """
+    if isinstance(data, bytes):
+        if len(data) > max_bytes:
+            raise error(f"{label}: file is {len(data)} bytes, over the {max_bytes}-byte limit")
+        try:
+            data = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise error(f"{label}: not a text file (not valid UTF-8)") from None
+    try:
+        return json.loads(data, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise error(f"{label}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
+    except _NonFinite as exc:
+        raise error(f"{label}: not valid JSON ({exc} is not a JSON number)") from None
+    except RecursionError:
+        raise error(f"{label}: not valid JSON (arrays or objects nested too deeply)") from None
+    except ValueError as exc:  # e.g. an integer literal over Python's 4300-digit limit
+        raise error(f"{label}: not valid JSON ({str(exc).split(':')[0]})") from None
+
+
 def parse_map_json(data: bytes | str, label: str = "map") -> AnyMapFile:
     """Parse and validate map JSON.
 
@@ -278,23 +303,7 @@ def parse_map_json(data: bytes | str, label: str = "map") -> AnyMapFile:
         MapError: with one message naming the field and the problem.
     """
     label = _display(label)
-    if isinstance(data, bytes):
-        if len(data) > MAX_FILE_BYTES:
-            raise MapError(f"{label}: file is {len(data)} bytes, over the {MAX_FILE_BYTES}-byte limit")
-        try:
-            data = data.decode("utf-8")
-        except UnicodeDecodeError:
-            raise MapError(f"{label}: not a text file (not valid UTF-8)") from None
-    try:
-        raw = json.loads(data, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as exc:
-        raise MapError(f"{label}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
-    except _NonFinite as exc:
-        raise MapError(f"{label}: not valid JSON ({exc} is not a JSON number)") from None
-    except RecursionError:
-        raise MapError(f"{label}: not valid JSON (arrays or objects nested too deeply)") from None
-    except ValueError as exc:  # e.g. an integer literal over Python's 4300-digit limit
-        raise MapError(f"{label}: not valid JSON ({str(exc).split(':')[0]})") from None
+    raw = read_json(data, label, MAX_FILE_BYTES, MapError)
     if not isinstance(raw, dict):
         raise MapError(f"{label}: expected a JSON object with the map's fields")
     if raw.get("format", "uav-aco-map") != "uav-aco-map":

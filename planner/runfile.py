@@ -37,7 +37,7 @@ from pydantic import (
 )
 
 from planner.algorithms import ALGORITHM_NAMES, make_config, parameter_names
-from planner.mapfile import MAX_FILE_BYTES, AnyMapFile, MapError, parse_map_json
+from planner.mapfile import MAX_FILE_BYTES, AnyMapFile, MapError, parse_map_json, read_json
 from planner.params import BY_NAME, ParamError
 from planner.pipeline import PlanReport
 
@@ -238,14 +238,6 @@ def make_run_file(mapfile: AnyMapFile, algorithm: str, params: dict[str, Any], s
 
 
 # ----------------------------------------------------------------- reading
-class _NonFinite(ValueError):
-    pass
-
-
-def _refuse_constant(name: str) -> Any:
-    raise _NonFinite(name)
-
-
 def _message(err: ValidationError) -> str:
     parts = []
     for e in err.errors():
@@ -282,23 +274,7 @@ def parse_run_json(data: bytes | str, label: str = "run") -> RunFile:
         RunError: with one line naming the field and the problem.
     """
     label = label if label.isprintable() else repr(label)
-    if isinstance(data, bytes):
-        if len(data) > MAX_RUN_BYTES:
-            raise RunError(f"{label}: file is {len(data)} bytes, over the {MAX_RUN_BYTES}-byte limit")
-        try:
-            data = data.decode("utf-8")
-        except UnicodeDecodeError:
-            raise RunError(f"{label}: not a text file (not valid UTF-8)") from None
-    try:
-        raw = json.loads(data, parse_constant=_refuse_constant)
-    except json.JSONDecodeError as exc:
-        raise RunError(f"{label}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
-    except _NonFinite as exc:
-        raise RunError(f"{label}: not valid JSON ({exc} is not a JSON number)") from None
-    except RecursionError:
-        raise RunError(f"{label}: not valid JSON (arrays or objects nested too deeply)") from None
-    except ValueError as exc:
-        raise RunError(f"{label}: not valid JSON ({str(exc).split(':')[0]})") from None
+    raw = read_json(data, label, MAX_RUN_BYTES, RunError)
     return _validate(raw, label)
 
 

@@ -39,7 +39,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import Grid, MoveTables, UnreachableGoal, reachable_from
+from planner.grid import Grid, MoveTables, parse_rule, reachable_from, require_reachable
 
 DIRECTIONS_3D: NDArray[np.int64] = np.array(
     [d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0)], dtype=np.int64
@@ -67,13 +67,7 @@ class Rule3D(str, Enum):
     @classmethod
     def parse(cls, value: "Rule3D | str") -> "Rule3D":
         """Return the rule named by ``value``, with a clear error otherwise (2-D-only rules included)."""
-        if isinstance(value, Rule3D):
-            return value
-        try:
-            return cls(str(value))
-        except ValueError:
-            names = ", ".join(r.value for r in cls)
-            raise ValueError(f"unknown movement rule {str(value)[:40]!r} for a 3-D map; choose one of: {names}") from None
+        return parse_rule(cls, value, " for a 3-D map")
 
 
 RULE_NAMES_3D: tuple[str, ...] = tuple(r.value for r in Rule3D)
@@ -294,11 +288,8 @@ class VoxelGrid:  # noqa: PLR0904 - the planners' grid interface
         return bool(self.component_of_start[self.goal_index])
 
     def require_reachable(self) -> None:
-        if not self.reachable():
-            raise UnreachableGoal(
-                f"the goal {list(self.goal)} cannot be reached from the start {list(self.start)} "
-                f"under movement rule {self.rule.value!r}"
-            )
+        """Raise :class:`~planner.grid.UnreachableGoal` if E cannot be reached from S."""
+        require_reachable(self)
 
     # ------------------------------------------------------------ path tools
     def path_length(self, path: NDArray[np.integer]) -> float:
