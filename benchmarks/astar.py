@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from planner import mapfile
-from planner.grid import Grid
-from planner.optimal import shortest_lengths
+from planner.maps import mapfile
+from planner.maps.grid import Grid
+from planner.algorithms.optimal import shortest_lengths
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "movingai"
 

@@ -25,9 +25,9 @@ import time
 import numpy as np
 import viser
 
-from app.server import App
-from planner.grid import Grid
-from planner.mapfile import DEFAULT_MAP, MapFile, load_map
+from app.web.server import App
+from planner.maps.grid import Grid
+from planner.maps.mapfile import DEFAULT_MAP, MapFile, load_map
 
 SIZES = (20, 64, 128)
 

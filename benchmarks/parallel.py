@@ -26,11 +26,11 @@ from typing import Any
 
 import numpy as np
 
-import planner.colony as colony
-from planner.algorithms import make_config
-from planner.iaca import iaca
-from planner.mapfile import load_map
-from planner.voxel import VoxelGrid
+import planner.algorithms.colony as colony
+from planner.algorithms.registry import make_config
+from planner.algorithms.iaca import iaca
+from planner.maps.mapfile import load_map
+from planner.maps.voxel import VoxelGrid
 
 
 def maps() -> list[tuple[str, Any]]:
@@ -46,7 +46,7 @@ def maps() -> list[tuple[str, Any]]:
 
 
 def _as_2d(flat: VoxelGrid) -> Any:
-    from planner.grid import Grid
+    from planner.maps.grid import Grid
 
     return Grid(flat.heights[:, :] > 0, flat.start[:2], flat.goal[:2], "corner")
 

@@ -26,9 +26,9 @@ import time
 
 import numpy as np
 
-from planner.algorithms import make_config
-from planner.mapfile import load_map
-from planner.optimal import shortest_path
+from planner.algorithms.registry import make_config
+from planner.maps.mapfile import load_map
+from planner.algorithms.optimal import shortest_path
 from planner.pipeline import plan
 
 MAPS = (("classic_matlab_aco_20x20_G", 100), ("project_30x30_blocks", 300))
@@ -98,8 +98,8 @@ def bench_lddya(runs: int, iaca_runs: int = 20) -> None:
         lddya_lengths.append(float(planner.best_way_len))
     config = make_config("iaca")
     ours, our_lengths = [], []
-    from planner.algorithms import make_stream
-    from planner.stream import run
+    from planner.algorithms.registry import make_stream
+    from planner.algorithms.stream import run
 
     for seed in range(iaca_runs):
         t0 = time.perf_counter()
@@ -116,8 +116,8 @@ def bench_cold_compile() -> None:
     print("\n## First run with a cold numba cache (fresh cache folder, separate process)")
     code = (
         "import time; t=time.perf_counter();"
-        "import numpy as np; from planner.mapfile import load_map; from planner.algorithms import make_config, make_stream;"
-        "from planner.stream import run; g=load_map('classic_matlab_aco_20x20_G').to_grid();"
+        "import numpy as np; from planner.maps.mapfile import load_map; from planner.algorithms.registry import make_config, make_stream;"
+        "from planner.algorithms.stream import run; g=load_map('classic_matlab_aco_20x20_G').to_grid();"
         "t1=time.perf_counter(); run(make_stream('iaca', g, make_config('iaca'), np.random.default_rng(0)));"
         "t2=time.perf_counter(); run(make_stream('iaca', g, make_config('iaca'), np.random.default_rng(0)));"
         "t3=time.perf_counter(); print(f'{t1-t:.2f} {t2-t1:.2f} {t3-t2:.3f}')"
@@ -130,7 +130,7 @@ def bench_cold_compile() -> None:
 
 def bench_3d(runs: int) -> None:
     """``uav-aco bench --3d`` on the bundled 3-D maps, short: gaps to the 3-D optimum and the 3-D gain."""
-    from app.cli import main as cli
+    from app.cli.main import main as cli
 
     print(f"\n## 3-D maps: uav-aco bench --3d --runs {runs} --iterations 100")
     with tempfile.TemporaryDirectory() as out:

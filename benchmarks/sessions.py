@@ -1,6 +1,6 @@
 """Many browsers at once: GUI round-trip, frame rate and memory per session in private mode.
 
-A real app server (``app.server.start_app``, private sessions, bound to
+A real app server (``app.web.server.start_app``, private sessions, bound to
 127.0.0.1) runs in a process of its own (``--serve``), so that the simulated
 browsers (:class:`benchmarks.wsclient.SimClient`, one receiver thread each)
 never share its GIL. They do share this machine's cores with it, as the
@@ -72,8 +72,8 @@ CLICK_TIMEOUT_S = 10.0
 
 def bench_map(side: int = 64, density: float = 0.2) -> Any:
     """Random obstacles (seeded) with a reachable goal, corner to corner."""
-    from planner.grid import Grid
-    from planner.mapfile import MapFile
+    from planner.maps.grid import Grid
+    from planner.maps.mapfile import MapFile
 
     for seed in range(100):
         occ = np.random.default_rng(seed).random((side, side)) < density
@@ -110,7 +110,7 @@ def serve(lifetime_s: float) -> int:
                 errors.append(f"{record.name}: {record.getMessage()}"[:300])
 
     logging.getLogger().addHandler(Count())
-    from app.server import start_app
+    from app.web.server import start_app
     from benchmarks.frames import quiet_viser
     from planner.warmup import warm_up
 

@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from benchmarks.wsclient import SimClient
-from planner.grid import Grid
-from planner.mapfile import MapFile
+from planner.maps.grid import Grid
+from planner.maps.mapfile import MapFile
 
 
 class SlowClient(SimClient):
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--delay", type=float, default=0.5, help="seconds a slow browser takes over each frame")
     p.add_argument("--window", type=float, default=8.0)
     args = p.parse_args(argv)
-    from app.server import start_app
+    from app.web.server import start_app
     from benchmarks.frames import quiet_viser
     from planner.warmup import warm_up
 

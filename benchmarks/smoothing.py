@@ -6,10 +6,10 @@ import time
 
 import numpy as np
 
-from planner.grid import Grid
-from planner.mapfile import load_map
-from planner.optimal import shortest_path
-from planner.smoothing import smooth_path
+from planner.maps.grid import Grid
+from planner.maps.mapfile import load_map
+from planner.algorithms.optimal import shortest_path
+from planner.smoothing.spline import smooth_path
 
 
 def bench(label: str, grid: Grid, path: np.ndarray, reps: int = 200) -> None:

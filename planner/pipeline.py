@@ -15,12 +15,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.algorithms import make_stream
-from planner.grid import Grid
-from planner.optimal import OptimalResult
-from planner.pool import UNBOUNDED, Cancelled, ComputePool
-from planner.stream import EMPTY_PATH, RunResult, Snapshot, run
-from planner.voxel import AnyGrid
+from planner.algorithms.registry import make_stream
+from planner.maps.grid import Grid
+from planner.algorithms.optimal import OptimalResult
+from planner.algorithms.pool import UNBOUNDED, Cancelled, ComputePool
+from planner.algorithms.stream import EMPTY_PATH, RunResult, Snapshot, run
+from planner.maps.voxel import AnyGrid
 
 StreamFactory = Callable[[str, AnyGrid, Any, np.random.Generator], Iterator[Snapshot]]
 
@@ -141,8 +141,8 @@ def plan(
         UnreachableGoal: before anything runs, if E cannot be reached.
         ValueError: for a bad parameter.
     """
-    from planner.optimal import shortest_path
-    from planner.smoothing import smooth_path
+    from planner.algorithms.optimal import shortest_path
+    from planner.smoothing.spline import smooth_path
 
     def cancelled() -> bool:
         return stop is not None and stop.is_set()

@@ -6,22 +6,22 @@ whether it reproduced the run::
 
     {"format": "uav-aco-run", "version": 1, "uav_aco_version": "0.1.0",
      "environment": {"python": "3.11.2", "numpy": "2.4.6", "numba": "0.68.1"},
-     "map": {...a map file object (planner.mapfile), its rule included...},
+     "map": {...a map file object (planner.maps.mapfile), its rule included...},
      "algorithm": "iaca", "params": {...every parameter of the algorithm...}, "seed": 1,
      "result": {"best_length": 28.97, "found_at": 37, "optimal_length": 28.38, "iterations": 100,
                 "stopped": false, "best_path": [[19, 0], ...], "smoothed_length": 27.9,
                 "history": {"best_so_far": [...], "iteration_best": [...], "mean": [...]}}}
 
-``map`` is parsed by :func:`planner.mapfile.parse_map_json`, so a run file
+``map`` is parsed by :func:`planner.maps.mapfile.parse_map_json`, so a run file
 accepts whatever map versions a map file does. ``params`` must name every
 parameter of the algorithm (a default that changes between versions must not
 change a replay silently), each checked against its
-:class:`~planner.params.Spec` and the algorithm's config. Lengths with no path
+:class:`~planner.algorithms.params.Spec` and the algorithm's config. Lengths with no path
 (inf) and means with no ant at E (nan) are ``null``. ``iterations`` below the
 configured count means the run was stopped there; a replay stops at the same
 iteration.
 
-Pydantic lives only here and in :mod:`planner.mapfile`, at the file-format edge of the core.
+Pydantic lives only here and in :mod:`planner.maps.mapfile`, at the file-format edge of the core.
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ from pydantic import (
     model_validator,
 )
 
-from planner.algorithms import ALGORITHM_NAMES, make_config, parameter_names
-from planner.mapfile import MAX_FILE_BYTES, AnyMapFile, MapError, parse_map_json, read_json
-from planner.params import BY_NAME, ParamError
+from planner.algorithms.registry import ALGORITHM_NAMES, make_config, parameter_names
+from planner.maps.mapfile import MAX_FILE_BYTES, AnyMapFile, MapError, parse_map_json, read_json
+from planner.algorithms.params import BY_NAME, ParamError
 from planner.pipeline import PlanReport
 
 MAX_RUN_BYTES = MAX_FILE_BYTES

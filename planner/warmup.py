@@ -14,12 +14,12 @@ import numpy as np
 
 def warm_up() -> float:
     """Run every compiled kernel once on a tiny map. Returns the seconds it took."""
-    from planner.baca import BACAConfig, baca
-    from planner.ga import GAConfig, ga
-    from planner.grid import Grid
-    from planner.iaca import IACAConfig, iaca
-    from planner.optimal import shortest_path
-    from planner.smoothing import smooth_path
+    from planner.algorithms.baca import BACAConfig, baca
+    from planner.algorithms.ga import GAConfig, ga
+    from planner.maps.grid import Grid
+    from planner.algorithms.iaca import IACAConfig, iaca
+    from planner.algorithms.optimal import shortest_path
+    from planner.smoothing.spline import smooth_path
 
     t0 = time.perf_counter()
     grid = Grid(np.zeros((3, 3), dtype=bool), (0, 0), (2, 2))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import strategies as st
 
-from planner.grid import RULE_NAMES, Grid
+from planner.maps.grid import RULE_NAMES, Grid
 
 
 @st.composite

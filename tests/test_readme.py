@@ -108,7 +108,7 @@ def cli_args(command: str) -> argparse.Namespace | None:
     ws = words(command)
     if not ws or not ws[0].endswith("uav-aco"):
         return None
-    from app.cli import build_parser
+    from app.cli.main import build_parser
 
     return build_parser().parse_args(ws[1:])
 
@@ -167,7 +167,7 @@ def check_exit(proc: subprocess.CompletedProcess[str], command: str) -> None:
 
 def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path) -> None:
     """What a command of the README must have printed or written, by its own arguments."""
-    from planner.mapfile import load_map
+    from planner.maps.mapfile import load_map
 
     args = cli_args(command)
     if args is None:
@@ -179,7 +179,7 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
         assert proc.stdout.splitlines()[0].startswith(f"{rf.algorithm} on {rf.mapfile.name} ("), proc.stdout
         assert "\nreproduced: " in proc.stdout and "(same as the run file)" in proc.stdout, proc.stdout
     elif args.command == "plan":
-        from planner.mapfile import DEFAULT_MAP
+        from planner.maps.mapfile import DEFAULT_MAP
 
         # map, --algorithm and --seed parse as None when not given (so that --run can refuse them): the defaults
         args.map = args.map or DEFAULT_MAP
@@ -210,13 +210,13 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             if args.algorithm == "optimal":
                 assert "gap 0.00%" in proc.stdout
     elif args.command == "convert":
-        from planner.optimal import shortest_path
+        from planner.algorithms.optimal import shortest_path
 
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
         mf = load_map(str(cwd / args.output))
         if args.file.suffix == ".png":  # a height map: a 3-D map of the PNG's size whose E is reachable
-            from planner.mapfile import MapFile3D
-            from planner.voxel import VoxelGrid
+            from planner.maps.mapfile import MapFile3D
+            from planner.maps.voxel import VoxelGrid
 
             assert isinstance(mf, MapFile3D) and mf.levels == args.levels, mf
             grid = mf.to_grid()
@@ -227,7 +227,7 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             assert (list(mf.start), list(mf.goal)) == ([int(f[5]), int(f[4])], [int(f[7]), int(f[6])])
             assert abs(shortest_path(mf.to_grid()).length - float(f[8])) < 1e-6
     elif args.command == "generate":
-        from planner.generate import GENERATORS_3D, generate, generate_3d
+        from planner.maps.generate import GENERATORS_3D, generate, generate_3d
 
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
         written = load_map(str(cwd / args.output))
@@ -243,7 +243,7 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
                  {"ablation.md", "ablation.csv", "ablation_runs.csv"} if ablation else
                  {"runs.csv", "summary.md", "convergence.png", "paths.png"})
         from planner.experiments.bench3d import BUNDLED_3D_MAPS
-        from planner.experiments.cli import DEFAULT_BENCH_MAPS
+        from app.cli.experiments import DEFAULT_BENCH_MAPS
 
         args.maps = args.maps or list(BUNDLED_3D_MAPS if args.three_d else DEFAULT_BENCH_MAPS)  # None: the default maps
         if args.three_d:
@@ -262,7 +262,7 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             else:
                 RECORDED[bench_key(args)] = rows
     elif args.command == "record":
-        from app.recording import read_replay
+        from app.session.recording import read_replay
 
         assert f"wrote {args.output}" in proc.stderr
         if args.output.suffix == ".viser":
@@ -342,7 +342,7 @@ def fetch(url: str) -> str:
 
 
 def check_server(command: str, cwd: Path, docker: bool = False) -> None:
-    from planner.mapfile import DEFAULT_MAP, load_map
+    from planner.maps.mapfile import DEFAULT_MAP, load_map
 
     args = cli_args(command)
     make_vars = dict(w.split("=", 1) for w in words(command)[1:] if "=" in w) if words(command)[0] == "make" else {}
@@ -440,7 +440,7 @@ def test_readme_command(command: str, scratch: Path) -> None:
 
 def test_the_readme_map_example_is_a_real_file() -> None:
     """The "Maps" section's JSON is docs/examples/demo.json, which `plan` reads (see the commands)."""
-    from planner.mapfile import load_map
+    from planner.maps.mapfile import load_map
 
     (example,) = [body for lang, body in fenced_blocks(README.read_text()) if lang == "json"]
     path = ROOT / "docs" / "examples" / "demo.json"

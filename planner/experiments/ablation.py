@@ -7,7 +7,7 @@ of them (2^3 = 8 variants); a change that is off is replaced by BACA's own
 choice:
 
 * eq. (5) off: ``eta_mode="goal"``, BACA's default heuristic
-  ``eta_j = 1 / d_jE`` (the classic code's; :mod:`planner.baca`), without the
+  ``eta_j = 1 / d_jE`` (the classic code's; :mod:`planner.algorithms.baca`), without the
   factor ``xi``. On, IACA's ``xi / (d_ij + d_jE)**2``; its ``xi`` is common to
   every move of a step and changes no probability, so what eq. (5) changes is
   the squared distance ``d_ij + d_jE``;
@@ -41,7 +41,7 @@ from planner.experiments.stats import describe, mann_whitney_p, relative_change
 CHANGES = ("eq5", "eq6-7", "eq8")
 CHANGE_LABELS = {"eq5": "eq. (5) heuristic", "eq6-7": "eqs. (6)-(7) dynamic q0", "eq8": "eq. (8) adaptive rho"}
 BACA_RHO = 0.3
-"""BACA's fixed evaporation rate (``planner.params``' default of ``rho``), used where eq. (8) is off."""
+"""BACA's fixed evaporation rate (``planner.algorithms.params``' default of ``rho``), used where eq. (8) is off."""
 ALPHA = 0.05
 
 

@@ -39,7 +39,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.iaca import q0_dynamic, rho_schedule
+from planner.algorithms.iaca import q0_dynamic, rho_schedule
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import Grid
+from planner.maps.grid import Grid
 
 _EPS = 1e-9
 

@@ -32,7 +32,7 @@ def algorithm_parameters(algorithm: str, spec: MapSpec, iterations: int | None =
     Raises:
         ValueError: for an unknown algorithm or a bad parameter.
     """
-    from planner.algorithms import make_config
+    from planner.algorithms.registry import make_config
 
     params: dict[str, Any] = {}
     if algorithm != "optimal":

@@ -103,7 +103,7 @@ def premature_note(records: Sequence[PathRecord], ablation: Any = None) -> str:
     frac = sum(r.best_found_at for r in iaca) / sum(r.iterations for r in iaca)
     if frac > 0.25:
         return ""
-    from planner.iaca import rho_schedule
+    from planner.algorithms.iaca import rho_schedule
 
     first = next((r for r in iaca if r.parameters.get("rho_mode") == "adaptive"), None)
     beta = float(iaca[0].parameters.get("beta", 7.0))

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from planner.experiments.report import by_algorithm, label
 from planner.experiments.runner import FunctionRecord, MapSpec, PathRecord
-from planner.voxel import VoxelGrid
+from planner.maps.voxel import VoxelGrid
 
 COLORS = {"baca": "tab:blue", "iaca": "tab:red", "ga": "tab:green",
           "acor": "tab:blue", "iacor": "tab:red", "acor+eq7": "tab:orange", "acor+eq8": "tab:purple"}
@@ -69,7 +69,7 @@ def plot_convergence(path: Path, maps: Sequence[MapSpec], records: Sequence[Path
 
 def plot_paths(path: Path, maps: Sequence[MapSpec], records: Sequence[PathRecord]) -> None:
     """``paths.png``: each algorithm's best run's path and its smoothed curve over the map, with the optimum."""
-    from planner.optimal import shortest_path
+    from planner.algorithms.optimal import shortest_path
 
     fig, axes = _figure(len(maps), 6.0, 7.0)
     for ax, spec in zip(axes, maps):

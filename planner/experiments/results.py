@@ -136,8 +136,8 @@ def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
     import numpy as np
 
     from planner.experiments.anyangle import any_angle_length
-    from planner.optimal import shortest_path
-    from planner.smoothing import smooth_path
+    from planner.algorithms.optimal import shortest_path
+    from planner.smoothing.spline import smooth_path
 
     out = {}
     for spec in maps:
@@ -153,10 +153,10 @@ def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
 
 def optima_table() -> str:
     """Markdown: the exact optimum of every bundled map under every movement rule (2-D maps, then 3-D maps)."""
-    from planner.grid import RULE_NAMES, UnreachableGoal
-    from planner.mapfile import MapFile3D, bundled_map_names, load_map
-    from planner.optimal import shortest_path
-    from planner.voxel import RULE_NAMES_3D
+    from planner.maps.grid import RULE_NAMES, UnreachableGoal
+    from planner.maps.mapfile import MapFile3D, bundled_map_names, load_map
+    from planner.algorithms.optimal import shortest_path
+    from planner.maps.voxel import RULE_NAMES_3D
 
     maps = [(name, load_map(name)) for name in bundled_map_names()]
     out = []

@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.grid import Grid
-from planner.voxel import AnyGrid
-from planner.mapfile import AnyMapFile, load_map, parse_map_json
+from planner.maps.grid import Grid
+from planner.maps.voxel import AnyGrid
+from planner.maps.mapfile import AnyMapFile, load_map, parse_map_json
 
 SMALL_MAP_CELLS = 20 * 20
 """Maps with at most this many cells default to 100 iterations, larger ones to 300 (paper section 5.2)."""
@@ -173,7 +173,7 @@ def agents_of(parameters: dict[str, Any]) -> int:
 @functools.lru_cache(maxsize=None)
 def warm_up(algorithm: str) -> None:
     """Load (or compile) the compiled kernels of ``algorithm`` once per process, so no run's time includes it."""
-    from planner.algorithms import make_config
+    from planner.algorithms.registry import make_config
     from planner.pipeline import plan
 
     grid = Grid(np.zeros((3, 3), dtype=bool), (0, 0), (2, 2))
@@ -183,7 +183,7 @@ def warm_up(algorithm: str) -> None:
 
 def run_path_task(task: PathTask) -> PathRecord:
     """Execute one grid planning run (pure function of ``task``)."""
-    from planner.algorithms import make_config
+    from planner.algorithms.registry import make_config
     from planner.pipeline import plan
 
     warm_up(task.algorithm)
@@ -264,7 +264,7 @@ def run_task(task: PathTask | FunctionTask) -> PathRecord | FunctionRecord:
     import multiprocessing
 
     if multiprocessing.parent_process() is not None:
-        from planner.colony import set_default_threads
+        from planner.algorithms.colony import set_default_threads
 
         set_default_threads(1)
     if isinstance(task, PathTask):

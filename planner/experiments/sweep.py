@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.cli import ALGORITHM_FLAGS, Flag
+from app.cli.plan import ALGORITHM_FLAGS, Flag
 from planner.experiments.executors import execute
 from planner.experiments.runner import MapSpec, PathRecord, PathTask, default_iterations, run_seeds, run_task
 from planner.experiments.stats import describe, hit_rate
@@ -73,9 +73,9 @@ def combination_parameters(algorithm: str, spec: MapSpec, combo: dict[str, Any])
     """Every config field of ``algorithm`` for one combination, through ``uav-aco plan``'s flag rules.
 
     Raises:
-        planner.cli.CLIError: for a flag that does not apply or a bad value.
+        app.cli.plan.CLIError: for a flag that does not apply or a bad value.
     """
-    from planner.cli import config_from_args
+    from app.cli.plan import config_from_args
 
     ns = argparse.Namespace(**{dest: None for dest in sweepable_actions()})
     for key, value in combo.items():

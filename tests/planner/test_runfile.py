@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from app.cli import main
-from planner.algorithms import make_config
-from planner.grid import Grid
-from planner.mapfile import MapFile, load_map
+from app.cli.main import main
+from planner.algorithms.registry import make_config
+from planner.maps.grid import Grid
+from planner.maps.mapfile import MapFile, load_map
 from planner.pipeline import PlanReport, plan
 from planner.runfile import (
     MAX_RUN_BYTES, RunError, RunFile, environment_differences, make_run_file, parse_run_json, replay,
@@ -279,7 +279,7 @@ def test_the_default_map_and_seed_still_apply_without_run(capsys: pytest.Capture
 
 def test_a_3d_map_run_file_replays() -> None:
     """Run files take whatever map versions map files do (a version-2 map: [r, c, l] cells)."""
-    from planner.mapfile import MapError, bundled_map_names
+    from planner.maps.mapfile import MapError, bundled_map_names
 
     if "city_32x32x8" not in bundled_map_names():
         pytest.skip("no bundled 3D map in this tree")

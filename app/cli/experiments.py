@@ -1,0 +1,253 @@
+"""The ``bench``, ``sweep`` and ``results`` subcommands of ``uav-aco``.
+
+:func:`add_experiment_parsers` is called by :mod:`app.cli.main`; every handler
+returns an exit code and raises :class:`app.cli.plan.CLIError` for a user error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from app.cli.plan import CLIError
+from planner.maps.mapfile import DEFAULT_MAP
+
+DEFAULT_BENCH_MAPS = (DEFAULT_MAP, "project_30x30_blocks")
+FUNCTION_ALIASES = {"baca": "acor", "iaca": "iacor"}
+
+
+def add_experiment_parsers(sub: Any) -> None:
+    """Add ``bench``, ``sweep`` and ``results`` to the console script's subparsers."""
+    _add_bench(sub)
+    _add_sweep(sub)
+    _add_results(sub)
+
+
+def _executor_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("where the runs go")
+    g.add_argument("--workers", type=int, help="local worker processes (default: the number of cores; 1: this process)")
+    g.add_argument("--dask", metavar="ADDRESS", help="submit to a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    g.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def _add_bench(sub: Any) -> None:
+    p = sub.add_parser("bench", help="run the paper's experiments (Tables 4/5, Table 3 with --functions, "
+                                     "an ablation of IACA with --ablation)",
+                       description="Run every (map, algorithm, seed) with the paper's parameters and write "
+                                   "runs.csv, summary.md, convergence.png and paths.png; with --functions, Table 3; "
+                                   "with --ablation, IACA with each of its three changes on or off (8 variants) "
+                                   "beside BACA, written to ablation.md, ablation.csv and ablation_runs.csv.")
+    p.add_argument("--maps", nargs="+", metavar="NAME|FILE", default=None,
+                   help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)}; "
+                        "with --3d the bundled 3-D maps)")
+    p.add_argument("--algorithms", default=None,
+                   help="comma-separated: baca,iaca,ga (default all); with --functions: ACO_R variants "
+                        "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all)")
+    p.add_argument("--runs", type=int, default=20, help="runs per map and algorithm (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
+    p.add_argument("--iterations", type=int,
+                   help="iterations (GA: generations); default 100 on 20x20 maps, 300 on larger ones; "
+                        "with --functions, ACO_R iterations (default 3000)")
+    p.add_argument("--rule", help="movement rule for every map (default: each map's own)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--functions", action="store_true", help="run Table 3 (Sphere and Alpine, ACO_R) instead of the maps")
+    mode.add_argument("--3d", dest="three_d", action="store_true",
+                      help="the bundled 3-D maps (unless --maps names others): gap to the exact 3-D optimum, and how "
+                           "much shorter the 3-D optimum is than the 2-D optimum at the start's level (gain_3d.md)")
+    mode.add_argument("--ablation", action="store_true",
+                      help="ablation of IACA on the maps: eq. (5), eqs. (6)-(7) and eq. (8) each on or off "
+                           "(off: BACA's heuristic 1/d_jE, q0 = 0, fixed rho = 0.3), beside BACA")
+    p.add_argument("--dim", type=int, default=30, help="dimension of the test functions (default 30)")
+    p.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder (default bench_out)")
+    _executor_arguments(p)
+    p.set_defaults(func=cmd_bench)
+
+
+def _add_sweep(sub: Any) -> None:
+    from planner.algorithms.registry import ALGORITHM_NAMES
+    from planner.experiments.sweep import sweepable_actions
+
+    p = sub.add_parser("sweep", help="parameter sensitivity: every combination of the values given",
+                       description="Sweep any algorithm parameter over comma-separated values, e.g. "
+                                   "--alpha 0.5,1,2 --beta 3,5,7,9; writes sweep.csv and a heatmap per pair.")
+    p.add_argument("map", help="map file or bundled map name")
+    p.add_argument("--algorithm", "-a", choices=[a for a in ALGORITHM_NAMES if a != "optimal"], default="iaca")
+    p.add_argument("--runs", type=int, default=10, help="runs per combination (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
+    p.add_argument("--rule", help="movement rule (default: the map's)")
+    p.add_argument("--out", type=Path, default=Path("bench_out/sweep"), help="output folder (default bench_out/sweep)")
+    g = p.add_argument_group("parameters to sweep (comma-separated values; unswept ones keep the paper's defaults)")
+    for dest, action in sweepable_actions().items():
+        g.add_argument(*action.option_strings, dest=dest, metavar="V1,V2,...", help=action.help)
+    _executor_arguments(p)
+    p.set_defaults(func=cmd_sweep)
+
+
+def _add_results(sub: Any) -> None:
+    p = sub.add_parser("results", help="regenerate docs/RESULTS.md (Tables 3-5, figures, sweep) from scratch",
+                       description="Rerun every experiment of docs/RESULTS.md and rewrite it and docs/results/.")
+    p.add_argument("--docs", type=Path, default=Path("docs"), help="docs folder (default docs)")
+    p.add_argument("--runs", type=int, default=20, help="runs per map/function and algorithm (default 20)")
+    p.add_argument("--sweep-runs", type=int, default=10, help="runs per sweep combination (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--iterations", type=int, help="override the grid iterations (default: the paper's 100/300)")
+    p.add_argument("--function-iterations", type=int, default=3000, help="ACO_R iterations for Table 3 (default 3000)")
+    _executor_arguments(p)
+    p.set_defaults(func=cmd_results)
+
+
+# -------------------------------------------------------------- handlers
+def _require_bench_extra(args: argparse.Namespace) -> None:
+    """Refuse at once, before any run, when a module of the ``bench`` extra that the command imports is missing.
+
+    Every command needs matplotlib (figures) and tqdm (progress); ``--dask``
+    also needs dask.distributed (lddya, also in the extra, is only for ``make bench``).
+
+    Raises:
+        CLIError: one line with the install command.
+    """
+    import importlib.util
+
+    wanted = ["matplotlib", "tqdm"] + (["dask.distributed"] if getattr(args, "dask", None) else [])
+    missing = []
+    for name in wanted:
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):  # a missing parent package, or a module set to None
+            found = False
+        if not found:
+            missing.append(name)
+    if missing:
+        pip = Path(sys.executable).with_name("pip")
+        shown = _relative(pip) if pip.exists() else f"{_relative(Path(sys.executable))} -m pip"
+        root = Path(__file__).resolve().parents[2]
+        target = f"-e '{_relative(root)}[bench]'" if (root / "pyproject.toml").is_file() else "'uav-aco[bench]'"
+        raise CLIError(f"this command needs the bench extra ({', '.join(missing)} not installed): "
+                       f"{shown} install {target}")
+
+
+def _relative(path: Path) -> str:
+    """``path`` relative to the working directory when it lies below it (``.`` for the directory itself)."""
+    try:
+        return str(path.absolute().relative_to(Path.cwd().absolute()))
+    except ValueError:
+        return str(path)
+
+
+def _check_counts(args: argparse.Namespace) -> None:
+    for name in ("runs", "iterations", "workers", "sweep_runs", "function_iterations", "dim"):
+        value = getattr(args, name, None)
+        if isinstance(value, int) and value < 1:  # sweep flags are strings, checked by the configs
+            raise CLIError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
+    if getattr(args, "seed", 0) < 0:
+        raise CLIError(f"--seed must be >= 0, got {args.seed}")
+
+
+def _split(text: str, allowed: tuple[str, ...], aliases: dict[str, str] | None = None) -> list[str]:
+    names = [(aliases or {}).get(t.strip(), t.strip()) for t in text.split(",") if t.strip()]
+    bad = [n for n in names if n not in allowed]
+    if bad or not names:
+        raise CLIError(f"unknown algorithm {', '.join(bad) or '(none)'}; choose from: {', '.join(allowed)}")
+    return list(dict.fromkeys(names))
+
+
+def _load_maps(refs: list[str], rule: str | None) -> list[Any]:
+    from planner.experiments.runner import MapSpec
+
+    specs = [MapSpec.load(ref, rule) for ref in refs]
+    for spec in specs:
+        spec.grid().require_reachable()
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise CLIError(f"two maps have the same name: {', '.join(names)}")
+    return specs
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    _require_bench_extra(args)  # before anything runs
+    from planner.experiments.acor import VARIANTS
+    from planner.experiments.bench import PATH_ALGORITHMS, run_bench, run_functions
+
+    _check_counts(args)
+    opts = dict(workers=args.workers, dask=args.dask, progress=not args.no_progress)
+    if args.maps is None:
+        from planner.experiments.bench3d import BUNDLED_3D_MAPS
+
+        args.maps = list(BUNDLED_3D_MAPS if args.three_d else DEFAULT_BENCH_MAPS)
+    if args.ablation:
+        from planner.experiments.ablation import run_ablation
+
+        if args.algorithms is not None:
+            raise CLIError("--algorithms does not apply to --ablation (it runs BACA and the 8 IACA variants)")
+        maps = _load_maps(args.maps, args.rule)
+        ao = run_ablation(maps, args.runs, args.seed, args.out, iterations=args.iterations, **opts)  # type: ignore[arg-type]
+        print(ao.files[2].read_text())
+        files = ao.files
+    elif args.functions:
+        variants = _split(args.algorithms or ",".join(VARIANTS), tuple(VARIANTS), FUNCTION_ALIASES)
+        fo = run_functions(["sphere", "alpine"], variants, args.runs, args.seed, args.out,
+                           iterations=args.iterations, dim=args.dim, **opts)  # type: ignore[arg-type]
+        print(fo.files[1].read_text())
+        files = fo.files
+    else:
+        algorithms = _split(args.algorithms or ",".join(PATH_ALGORITHMS), PATH_ALGORITHMS)
+        maps = _load_maps(args.maps, args.rule)
+        gain = None
+        if args.three_d:
+            from planner.experiments.bench3d import gain_3d, gain_markdown
+
+            try:
+                gain = gain_markdown([gain_3d(spec) for spec in maps])  # before anything runs: a 2-D map is refused
+            except ValueError as exc:
+                raise CLIError(str(exc)) from None
+        bo = run_bench(maps, algorithms, args.runs, args.seed, args.out, iterations=args.iterations, **opts)  # type: ignore[arg-type]
+        print(bo.files[1].read_text())
+        files = bo.files
+        if gain is not None:
+            (args.out / "gain_3d.md").write_text(gain)
+            print(gain)
+            files = [*files, args.out / "gain_3d.md"]
+    print("wrote " + ", ".join(str(f) for f in files), file=sys.stderr)
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    _require_bench_extra(args)  # before anything runs
+    from planner.experiments.sweep import parse_values, run_sweep, sweep_markdown, sweepable_actions
+
+    _check_counts(args)
+    swept: dict[str, list[Any]] = {}
+    for dest, action in sweepable_actions().items():
+        text = getattr(args, dest, None)
+        if text is not None:
+            try:
+                swept[dest] = parse_values(action, text)
+            except ValueError as exc:
+                raise CLIError(str(exc)) from None
+    if not swept:
+        raise CLIError("nothing to sweep: give at least one parameter, e.g. --alpha 0.5,1,2 --beta 3,5,7,9")
+    # a flag given one value is held fixed, not an axis of the heatmaps
+    fixed = {k: v[0] for k, v in swept.items() if len(v) == 1}
+    swept = {k: v for k, v in swept.items() if len(v) > 1} or {k: [v] for k, v in fixed.items()}
+    fixed = {k: v for k, v in fixed.items() if k not in swept}
+    (spec,) = _load_maps([args.map], args.rule)
+    so = run_sweep(spec, args.algorithm, swept, args.runs, args.seed, args.out, fixed=fixed,
+                   workers=args.workers, dask=args.dask, progress=not args.no_progress)
+    print(sweep_markdown(so.points, so.records[0].optimal_length))
+    print("wrote " + ", ".join(str(f) for f in so.files), file=sys.stderr)
+    return 0
+
+
+def cmd_results(args: argparse.Namespace) -> int:
+    _require_bench_extra(args)  # before anything runs
+    from planner.experiments.results import ResultsSetup, generate_results
+
+    _check_counts(args)
+    setup = ResultsSetup(runs=args.runs, sweep_runs=args.sweep_runs, seed=args.seed, iterations=args.iterations,
+                         function_iterations=args.function_iterations, workers=args.workers, dask=args.dask,
+                         progress=not args.no_progress)
+    path, seconds = generate_results(args.docs, setup)
+    print(f"wrote {path} in {seconds:.0f} s", file=sys.stderr)
+    return 0

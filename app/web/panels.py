@@ -1,0 +1,815 @@
+"""The GUI panels of one browser, one function each, on that browser's own ``client.gui``.
+
+Every ``build_*`` function adds one panel's controls and wires them to a
+:class:`Context` (the browser's view: which session it acts on and which one it
+shows), returning the handles in a small dataclass; every ``update_*``
+function redraws a panel from a :class:`~app.session.controller.View`.
+
+Every value a browser sends is untrusted. Each control is wired through
+:func:`bind` (values) or :func:`guarded` (buttons): the value is checked
+against its :class:`~planner.algorithms.params.Spec` (type, finiteness, range,
+membership in the dropdown's options) before anything acts on it; a bad
+value, or an action the session refuses, becomes one red notification naming
+the control for that browser alone, and the control is set back to the
+session's value. Nothing a user typed (map names, file names) is ever shown
+as markup: :func:`md` escapes it.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import viser
+from numpy.typing import NDArray
+
+from app.web.colormap import SCALES, legend_image
+from app.session.controller import (
+    APP_MAX_SIDE, COLS, COMPARE_ALGORITHMS, DENSITY, OBSTACLE_SEED, ROWS, SEED, TOOLS, Controller, Refused, RunView, Status, View,
+)
+from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
+from app.web.scene import BEST_RGB, COMPARE_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions
+from planner.maps.grid import RULE_NAMES
+from planner.maps.voxel import RULE_NAMES_3D
+from planner.maps.mapfile import MAX_FILE_BYTES, bundled_map_names
+from planner.algorithms.params import SAFE_INT, ParamError, Spec, specs_for
+
+log = logging.getLogger("uav-aco.app")
+
+ALGORITHM_LABELS = {"baca": "BACA", "iaca": "IACA", "ga": "GA", "optimal": "Optimal (A*)"}
+TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set goal",
+               "fill": "Paint obstacles (drag a box)", "clear": "Erase obstacles (drag a box)",
+               "inspect": "Inspect a cell (pheromone, heuristic)",
+               "height": "Height (3D: raise, lower or paint a building)"}
+HEAT_LABELS = {"linear": "normalized per frame (linear)", "log": "log-scaled, normalized per frame"}
+ALL_RULE_NAMES = RULE_NAMES + tuple(r for r in RULE_NAMES_3D if r not in RULE_NAMES)
+"""The Movement rule dropdown's options on 2-D maps and on 3-D ones (:mod:`app.web.panel3d` shows each map's)."""
+OTHER_MAP = "(another map)"
+"""The Bundled map dropdown's entry while the map shown is not one of the bundled maps as bundled."""
+
+SPEED_MAX = 200
+"""The Iterations / s slider's top: as fast as the planner goes."""
+
+# The app's own controls, checked like the algorithm parameters.
+SPEED = Spec("speed", "Iterations / s", "int", 25, 1, SPEED_MAX)
+FLY_SPEED = Spec("flight_speed", "Speed (cells / s)", "float", FLIGHT_SPEED[2], FLIGHT_SPEED[0], FLIGHT_SPEED[1], 0.5)
+FLY_ALTITUDE = Spec("altitude", "Altitude (cells)", "float", FLIGHT_ALTITUDE[2], FLIGHT_ALTITUDE[0], FLIGHT_ALTITUDE[1], 0.1)
+FLAG = Spec("flag", "checkbox", "bool", False)
+
+
+def choice(name: str, options: tuple[str, ...]) -> Spec:
+    """The spec of a dropdown: its value must be one of its options."""
+    return Spec(name, name, "choice", options[0], choices=options)
+
+
+_MD_SPECIAL = frozenset("\\`*_{}[]()#+-.!|~<>&\"'=:/")
+
+
+def md(text: object, limit: int = 120) -> str:
+    """User text as plain text inside markdown: one line, at most ``limit`` characters, and every character
+    that HTML or markdown could read as syntax written as a numeric character reference (``&#46;``), which
+    the renderer shows as the character itself and never parses as a tag, link, image or emphasis."""
+    t = " ".join(str(text).replace("\u2060", "").split())
+    if len(t) > limit:
+        t = t[: limit - 1] + "…"
+    # GFM turns "www.", "http(s)://" and e-mail addresses in plain text into links: an invisible word joiner
+    # (U+2060) inside each of those keeps them text, and leaves every other character (numbers too) alone.
+    t = _AUTOLINK.sub(lambda m: m.group(0)[:-1] + "\u2060" + m.group(0)[-1], t)
+    return "".join(f"&#{ord(c)};" if c in _MD_SPECIAL else c for c in t)
+
+
+_AUTOLINK = re.compile(r"(?i)(?:www\.|https?:|ftp:|mailto:|\w@)")
+
+
+def plain(text: object, limit: int = 200) -> str:
+    """User text for a notification (shown as text): one line, at most ``limit`` characters."""
+    t = " ".join(str(text).split())
+    return t if len(t) <= limit else t[: limit - 1] + "…"
+
+
+class Context(Protocol):
+    """What a panel acts on: one browser's view of a session."""
+
+    def act(self) -> Controller:
+        """The session a user action changes. Raises :class:`Refused` while the browser only follows."""
+        ...
+
+    def shown(self) -> Controller:
+        """The session the browser shows (its own, or the presenter's while following)."""
+        ...
+
+
+def notify_client(client: viser.ClientHandle | None, title: str, body: str, error: bool = True) -> None:
+    """A notification for one browser (red for errors, closing itself after a few seconds)."""
+    if client is None:
+        return
+    client.add_notification(plain(title, 80), plain(body), color="red" if error else "green",
+                            auto_close_seconds=8.0 if error else 4.0, with_close_button=True)
+
+
+def guarded(title: str, action: Callable[[Any], None],
+            on_refused: Callable[[], None] | None = None) -> Callable[[Any], None]:
+    """Wrap a GUI callback: skip programmatic events, report refusals to the browser that acted."""
+
+    def callback(event: Any) -> None:
+        client = getattr(event, "client", None)
+        if client is None:
+            return
+        try:
+            action(event)
+        except (Refused, ParamError) as exc:
+            notify_client(client, title, str(exc))
+            _revert(on_refused)
+        except Exception as exc:  # noqa: BLE001 - nothing a browser sends may kill the server
+            log.exception("unexpected error in %s", title)
+            notify_client(client, title, f"internal error: {type(exc).__name__}")
+            _revert(on_refused)
+
+    return callback
+
+
+def _revert(on_refused: Callable[[], None] | None) -> None:
+    if on_refused is None:
+        return
+    try:
+        on_refused()
+    except Exception:  # noqa: BLE001 - the notification is already shown
+        log.exception("could not set a control back")
+
+
+def bind(handle: Any, spec: Spec, apply: Callable[[Any], None], current: Callable[[], Any],
+         title: str | None = None) -> None:
+    """Wire a value control: check the incoming value against ``spec``, then ``apply`` it.
+
+    A bad value (or one ``apply`` refuses) is reported naming the control, and
+    the control is set back to ``current()``, the session's value.
+    """
+
+    def act(event: Any) -> None:
+        apply(spec.check(event.target.value))
+
+    handle.on_update(guarded(title or spec.label, act, on_refused=lambda: setattr(handle, "value", current())))
+
+
+# ------------------------------------------------------------------ tool
+@dataclass
+class ToolPanel:
+    gui_tool: viser.GuiDropdownHandle[str]
+    gui_status: viser.GuiMarkdownHandle
+
+
+def build_tool_panel(gui: viser.GuiApi, ctx: Context) -> ToolPanel:
+    """The click tool (toggle obstacle / set start / set goal) and a one-line map status."""
+    labels = tuple(TOOL_LABELS[t] for t in TOOLS)
+    gui_tool = gui.add_dropdown("Click tool", labels, initial_value=labels[0], hint="what a click on a tile does")
+    by_label = {v: k for k, v in TOOL_LABELS.items()}
+    bind(gui_tool, choice("Click tool", labels), lambda v: ctx.act().set_tool(by_label[v]),
+         lambda: TOOL_LABELS[ctx.shown().view().tool])
+    gui_status = gui.add_markdown("")
+    return ToolPanel(gui_tool, gui_status)
+
+
+def map_status_markdown(view: View) -> str:
+    grid = view.map.grid
+    if grid.is_3d:
+        from app.web.panel3d import status_markdown  # the 3-D map panel's module (it imports this one)
+
+        return status_markdown(view)
+    edited = " (edited)" if view.map.edited else ""
+    return (
+        f"**{md(view.map.name, 60)}**{edited} · {grid.rows}x{grid.cols} · rule `{grid.rule.value}` · "
+        f"S {list(grid.start)} · E {list(grid.goal)} · {int(grid.occupancy.sum())} obstacles"
+    )
+
+
+def update_tool_panel(panel: ToolPanel, view: View) -> None:
+    panel.gui_tool.value = TOOL_LABELS[view.tool]  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    panel.gui_status.content = map_status_markdown(view)
+
+
+# ------------------------------------------------------------------- map
+@dataclass
+class MapPanel:
+    gui_rows: viser.GuiNumberHandle[int]
+    gui_cols: viser.GuiNumberHandle[int]
+    gui_new: viser.GuiButtonHandle
+    gui_density: viser.GuiSliderHandle[float]
+    gui_random_seed: viser.GuiNumberHandle[int]
+    gui_random: viser.GuiButtonHandle
+    gui_clear: viser.GuiButtonHandle
+    gui_bundled: viser.GuiDropdownHandle[str]
+    gui_load: viser.GuiButtonHandle
+    gui_upload: viser.GuiUploadButtonHandle
+    gui_download: viser.GuiButtonHandle
+    gui_rule: viser.GuiDropdownHandle[str]
+    shape: tuple[int, int] = (0, 0)
+    """The map size the Rows and Columns fields were last set to."""
+    good: dict[str, Any] = field(default_factory=dict)
+    """The last accepted value of each of this panel's own fields."""
+    generators: Any = None
+    """The generators beside Random obstacles (:class:`app.web.maptools_gui.GeneratorPanel`)."""
+
+
+def build_map_panel(gui: viser.GuiApi, ctx: Context) -> MapPanel:
+    """New blank map, random obstacles, clear, bundled maps, upload, download, movement rule."""
+    grid = ctx.shown().grid
+    with gui.add_folder("New map"):
+        gui_rows = gui.add_number("Rows", grid.rows, min=int(ROWS.lo), max=int(ROWS.hi), step=1)
+        gui_cols = gui.add_number("Columns", grid.cols, min=int(COLS.lo), max=int(COLS.hi), step=1)
+        gui_new = gui.add_button("New blank map", hint=f"up to {APP_MAX_SIDE}x{APP_MAX_SIDE}")
+        gui_density = gui.add_slider("Density", min=DENSITY.lo, max=DENSITY.hi, step=DENSITY.step, initial_value=DENSITY.default)
+        gui_random_seed = gui.add_number("Obstacle seed", OBSTACLE_SEED.default, min=int(OBSTACLE_SEED.lo), max=int(OBSTACLE_SEED.hi), step=1)
+        gui_random = gui.add_button("Random obstacles", hint="keeps the size, start and goal")
+        gui_clear = gui.add_button("Clear all obstacles")
+        from app.web.maptools_gui import build_generator_panel  # the map tools' own module (it imports this one)
+
+        generators = build_generator_panel(gui, ctx, lambda: panel.good)
+    with gui.add_folder("Open and save"):
+        names = (OTHER_MAP, *bundled_map_names())
+        gui_bundled = gui.add_dropdown("Bundled map", names, initial_value=OTHER_MAP)
+        gui_load = gui.add_button("Open bundled map")
+        gui_upload = gui.add_upload_button(
+            "Upload map (.json or .map)", icon=viser.Icon.UPLOAD,
+            hint=f"our JSON map format or a Moving AI .map, up to {MAX_FILE_BYTES // 1024**2} MiB and {APP_MAX_SIDE} cells a side",
+        )
+        gui_download = gui.add_button("Download map (JSON)", icon=viser.Icon.DOWNLOAD,
+                                      hint="the map in the CLI's format: uav-aco plan accepts it")
+    gui_rule = gui.add_dropdown("Movement rule", RULE_NAMES, initial_value=grid.rule.value,
+                                hint="corner: the paper's; no-corner-cut: Moving AI's; 4: no diagonals")
+    panel = MapPanel(gui_rows, gui_cols, gui_new, gui_density, gui_random_seed, gui_random, gui_clear,
+                     gui_bundled, gui_load, gui_upload, gui_download, gui_rule)
+    panel.good = {"rows": grid.rows, "cols": grid.cols, "density": DENSITY.default, "seed": OBSTACLE_SEED.default,
+                  "bundled": OTHER_MAP}
+    panel.generators = generators
+    _wire_map_panel(panel, ctx, names)
+    return panel
+
+
+def _keep(panel: MapPanel, key: str, handle: Any, spec: Spec) -> None:
+    """A field that only holds a value for a button: checked on every change, set back when bad."""
+
+    def store(value: Any) -> None:
+        panel.good[key] = value
+
+    bind(handle, spec, store, lambda: panel.good[key])
+
+
+def _wire_map_panel(p: MapPanel, ctx: Context, names: tuple[str, ...]) -> None:
+    _keep(p, "rows", p.gui_rows, ROWS)
+    _keep(p, "cols", p.gui_cols, COLS)
+    _keep(p, "density", p.gui_density, DENSITY)
+    _keep(p, "seed", p.gui_random_seed, OBSTACLE_SEED)
+    _keep(p, "bundled", p.gui_bundled, choice("Bundled map", names))
+    p.gui_new.on_click(guarded("New map", lambda e: ctx.act().new_blank(p.good["rows"], p.good["cols"])))
+
+    def random(event: Any) -> None:
+        if not ctx.act().random_obstacles(p.good["density"], p.good["seed"]):
+            notify_client(event.client, "Random obstacles", "the goal cannot be reached on this map: edit it or try another seed")
+
+    p.gui_random.on_click(guarded("Random obstacles", random))
+    p.gui_clear.on_click(guarded("Clear", lambda e: ctx.act().clear_all()))
+
+    def load(event: Any) -> None:
+        if p.good["bundled"] == OTHER_MAP:
+            raise Refused("choose a map in the Bundled map list first")
+        ctx.act().load_bundled(p.good["bundled"])
+
+    p.gui_load.on_click(guarded("Open map", load))
+
+    def upload(event: Any) -> None:
+        f = event.target.value
+        name = f.name if isinstance(f.name, str) else "upload"
+        content = f.content if isinstance(f.content, bytes) else b""
+        ctx.act().upload(name, content)
+        notify_client(event.client, "Map uploaded", f"opened {name}", error=False)
+
+    p.gui_upload.on_upload(guarded("Upload refused", upload))
+
+    def download(event: Any) -> None:
+        name, data = ctx.shown().download()
+        event.client.send_file_download(name, data, save_immediately=True)
+
+    p.gui_download.on_click(guarded("Download", download))
+    bind(p.gui_rule, choice("Movement rule", ALL_RULE_NAMES), lambda v: ctx.act().set_rule(v),
+         lambda: ctx.shown().grid.rule.value)
+
+
+def update_map_panel(panel: MapPanel, view: View) -> None:
+    grid = view.map.grid
+    panel.gui_rule.value = grid.rule.value  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    bundled = view.map.name if (not view.map.edited and view.map.name in bundled_map_names()) else OTHER_MAP
+    panel.good["bundled"] = bundled
+    panel.gui_bundled.value = bundled  # type: ignore[misc]
+    if panel.shape != (grid.rows, grid.cols):  # leave a size the user is typing alone
+        panel.shape = (grid.rows, grid.cols)
+        panel.good["rows"], panel.good["cols"] = grid.rows, grid.cols
+        panel.gui_rows.value, panel.gui_cols.value = grid.rows, grid.cols  # type: ignore[misc]  # viser's setter; mypy sees the props field
+
+
+# ------------------------------------------------------------------ plan
+@dataclass
+class AlgorithmPanel:
+    gui_algorithm: viser.GuiDropdownHandle[str]
+
+
+def build_algorithm_panel(gui: viser.GuiApi, ctx: Context) -> AlgorithmPanel:
+    """The algorithm dropdown: BACA, IACA, GA, Optimal (A*)."""
+    params = _params_of(ctx.shown())
+    by_label = {ALGORITHM_LABELS[a]: a for a in ALGORITHM_LABELS if a in params}
+    gui_algorithm = gui.add_dropdown("Algorithm", tuple(by_label), initial_value=ALGORITHM_LABELS[ctx.shown().view().algorithm])
+    bind(gui_algorithm, choice("Algorithm", tuple(by_label)), lambda v: ctx.act().set_algorithm(by_label[v]),
+         lambda: ALGORITHM_LABELS[ctx.shown().view().algorithm])
+    return AlgorithmPanel(gui_algorithm)
+
+
+@dataclass
+class ParameterPanel:
+    gui_seed: viser.GuiNumberHandle[int]
+    gui_defaults: viser.GuiButtonHandle
+    folders: dict[str, viser.GuiFolderHandle] = field(default_factory=dict)
+    controls: dict[tuple[str, str], Any] = field(default_factory=dict)
+
+
+def build_key_parameters(gui: viser.GuiApi, ctx: Context, panel: ParameterPanel, slider: bool) -> None:
+    """One folder per algorithm with its parameters (only the chosen algorithm's shown).
+
+    With ``slider`` the class parameters (ants, iterations, alpha, beta, rho, q0, ...) as
+    sliders; without, the others as number fields and dropdowns.
+    """
+    view = ctx.shown().view()
+    for algo in ALGORITHM_LABELS:
+        specs = [s for s in specs_for(algo) if s.slider == slider]
+        if algo not in _params_of(ctx.shown()) or (not specs and algo != "optimal"):
+            continue
+        title = f"{ALGORITHM_LABELS[algo]} parameters" if slider else f"More {ALGORITHM_LABELS[algo]} parameters"
+        if algo == "optimal" and not slider:
+            continue
+        with gui.add_folder(title, visible=algo == view.algorithm, expand_by_default=slider) as folder:
+            panel.folders[f"{algo}:{slider}"] = folder
+            for s in specs:
+                panel.controls[(algo, s.name)] = _param_control(gui, ctx, algo, s, ctx.shown().params(algo)[s.name])
+            if algo == "optimal":
+                gui.add_markdown("A\\* has no parameters: it gives the exact optimum.")
+
+
+def build_parameter_panel(gui: viser.GuiApi, ctx: Context) -> ParameterPanel:
+    """The seed and Paper defaults (the parameter folders are added by :func:`build_key_parameters`)."""
+    view = ctx.shown().view()
+    gui_seed = gui.add_number("Seed", view.seed, min=int(SEED.lo), max=int(SEED.hi), step=1, hint="seed of the run's random generator")
+    gui_defaults = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE,
+                                  hint="back to the values of the paper's Tables 1 and 2")
+    bind(gui_seed, SEED, lambda v: ctx.act().set_seed(v), lambda: ctx.shown().view().seed)
+    gui_defaults.on_click(guarded("Paper defaults", lambda e: ctx.act().reset_params(ctx.act().view().algorithm)))
+    return ParameterPanel(gui_seed, gui_defaults)
+
+
+def _params_of(ctrl: Controller) -> dict[str, dict[str, Any]]:
+    out = {}
+    for algo in ALGORITHM_LABELS:
+        try:
+            out[algo] = ctrl.params(algo)
+        except KeyError:
+            continue
+    return out
+
+
+def _param_control(gui: viser.GuiApi, ctx: Context, algo: str, s: Spec, value: Any) -> Any:
+    hint = s.help or None
+    if s.kind == "choice":
+        handle: Any = gui.add_dropdown(s.label, s.choices, initial_value=value, hint=hint)
+    elif s.slider:
+        handle = gui.add_slider(s.label, min=s.lo, max=s.hi, step=s.step, initial_value=value, hint=hint)
+    elif s.kind == "int":
+        handle = gui.add_number(s.label, int(value), min=int(s.lo), max=int(s.hi), step=max(1, int(s.step)), hint=hint)
+    else:
+        handle = gui.add_number(s.label, float(value), min=s.lo, max=s.hi, step=s.step, hint=hint)
+    bind(handle, s, lambda v: ctx.act().set_param(algo, s.name, v), lambda: ctx.shown().params(algo)[s.name],
+         title=f"{ALGORITHM_LABELS[algo]}: {s.label}")
+    return handle
+
+
+def update_plan_panels(algorithm: AlgorithmPanel, parameters: ParameterPanel, view: View, ctrl: Controller) -> None:
+    """Show the chosen algorithm's folders and every control at the session's value."""
+    algorithm.gui_algorithm.value = ALGORITHM_LABELS[view.algorithm]  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    parameters.gui_seed.value = view.seed  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    for key, folder in parameters.folders.items():
+        folder.visible = key.split(":")[0] == view.algorithm
+    params = _params_of(ctrl)
+    for (algo, name), handle in parameters.controls.items():
+        value = params.get(algo, {}).get(name)
+        if value is not None:
+            handle.value = value
+
+
+# ------------------------------------------------------------------- run
+@dataclass
+class RunPanel:
+    gui_buttons: viser.GuiButtonGroupHandle
+    gui_speed: viser.GuiSliderHandle[int]
+    gui_progress: Any  # viser.GuiProgressBarHandle (not exported by viser's package namespace)
+    gui_readout: viser.GuiMarkdownHandle
+    gui_chart: viser.GuiUplotHandle
+
+
+RUN_BUTTONS = ("Run", "Pause", "Step", "Stop")
+
+
+def build_run_panel(gui: viser.GuiApi, ctx: Context) -> RunPanel:
+    """Run / Pause / Step / Stop, speed, progress, the live readout and the convergence chart."""
+    gui_buttons = gui.add_button_group("Planner", RUN_BUTTONS)
+    gui_speed = gui.add_slider("Iterations / s", min=SPEED.lo, max=SPEED.hi, step=1, initial_value=SPEED.default,
+                               hint=f"how many iterations per second are shown ({SPEED_MAX}: as fast as the planner goes)")
+    gui_progress = gui.add_progress_bar(0.0)
+    gui_readout = gui.add_markdown(readout_markdown(ctx.shown().view()))
+    gui_chart = gui.add_uplot(
+        data=empty_chart(4), series=CONVERGENCE_SERIES, title="Convergence (path length per iteration)",
+        scales={"x": {"time": False}, "y": {"auto": True}}, aspect=1.5, legend={"show": True, "live": False},
+        axes=CHART_AXES, padding=CHART_PADDING,
+    )
+
+    def press(event: Any) -> None:
+        option = event.target.value
+        if not isinstance(option, str) or option not in ("Run", "Pause", "Resume", "Step", "Stop"):
+            raise Refused(f"unknown planner button {plain(option, 30)!r}")
+        ctrl = ctx.act()
+        if option == "Run":
+            ctrl.start()
+        elif option in ("Pause", "Resume"):
+            ctrl.resume() if ctrl.view().run.status is Status.PAUSED else ctrl.pause()
+        elif option == "Step":
+            ctrl.step()
+        else:
+            ctrl.stop()
+
+    gui_buttons.on_click(guarded("Planner", press))
+    bind(gui_speed, SPEED, lambda v: ctx.act().set_speed(math.inf if v >= SPEED_MAX else float(v)),
+         lambda: _speed_value(ctx.shown().view().speed))
+    return RunPanel(gui_buttons, gui_speed, gui_progress, gui_readout, gui_chart)
+
+
+def _speed_value(speed: float) -> int:
+    return SPEED_MAX if not math.isfinite(speed) else int(round(speed))
+
+
+CHART_AXES: tuple[Any, ...] = ({"label": "iteration"}, {"label": "path length", "size": 56})
+CHART_PADDING = (14, 10, 0, 0)
+"""Room above the plot, so the top y label is not cut in half."""
+
+
+@dataclass
+class DisplayPanel:
+    gui_heat: viser.GuiCheckboxHandle
+    gui_scale: viser.GuiDropdownHandle[str]
+    gui_legend: viser.GuiMarkdownHandle
+    gui_optimal: viser.GuiCheckboxHandle
+    good: dict[str, Any] = field(default_factory=dict)
+    """The accepted display options (never the raw control values)."""
+
+
+def build_display_panel(gui: viser.GuiApi, on_change: Callable[[], None]) -> DisplayPanel:
+    """Heatmap on/off and scale with its legend, and the optimal path as a ghost line (this browser's own view)."""
+    with gui.add_folder("Display", expand_by_default=False):
+        gui_heat = gui.add_checkbox("Pheromone heatmap", True)
+        gui_scale = gui.add_dropdown("Heatmap scale", SCALES, initial_value=DEFAULT_SCALE)
+        gui_legend = gui.add_markdown(legend_markdown(DEFAULT_SCALE))
+        gui.add_image(legend_image(256, 12), format="png")
+        gui.add_markdown("<small>least pheromone (left) to most (right); dark grey boxes are obstacles</small>")
+        gui_optimal = gui.add_checkbox("Show optimal path (ghost)", False, hint="an exact optimum by A*, as a dashed line")
+        gui.add_markdown(LINES_LEGEND)
+    panel = DisplayPanel(gui_heat, gui_scale, gui_legend, gui_optimal)
+    good = {"heat": True, "scale": DEFAULT_SCALE, "optimal": False}
+    panel.good = good
+
+    def setter(key: str) -> Callable[[Any], None]:
+        def apply(value: Any) -> None:
+            good[key] = value
+            gui_legend.content = legend_markdown(str(good["scale"]))
+            on_change()
+
+        return apply
+
+    bind(gui_heat, FLAG, setter("heat"), lambda: good["heat"], title="Pheromone heatmap")
+    bind(gui_scale, choice("Heatmap scale", tuple(SCALES)), setter("scale"), lambda: good["scale"])
+    bind(gui_optimal, FLAG, setter("optimal"), lambda: good["optimal"], title="Show optimal path")
+    return panel
+
+
+DEFAULT_SCALE = "log"
+
+
+def _hex(rgb: tuple[int, int, int]) -> str:
+    return "#%02x%02x%02x" % rgb
+
+
+def _swatch(rgb: tuple[int, int, int]) -> str:
+    return f"<span style='color:{_hex(rgb)}'>&#9632;</span>"
+
+
+LINES_LEGEND = (
+    f"<small>Lines: {_swatch(BEST_RGB)} best so far (thick), {_swatch(ITERATION_RGB)} this iteration's best, "
+    f"{_swatch(SMOOTHED_RGB)} smoothed path, dashed {_swatch(OPTIMAL_RGB)} the optimum.</small>"
+)
+CONVERGENCE_SERIES: tuple[Any, ...] = (
+    {"label": "iteration"},
+    {"label": "best so far", "stroke": _hex(BEST_RGB), "width": 2},
+    {"label": "iteration best", "stroke": "#7a7a7a", "width": 1},
+    {"label": "optimum", "stroke": "#111111", "width": 1, "dash": [6, 4]},
+)
+
+
+def empty_chart(n_series: int) -> tuple[NDArray[np.float64], ...]:
+    """uPlot needs at least one point; a single nan point draws nothing."""
+    return tuple(np.array([0.0 if i == 0 else np.nan]) for i in range(n_series))
+
+
+def _finite(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.where(np.isfinite(a), a, np.nan)
+
+
+def chart_scales(iterations: int, series: tuple[NDArray[np.float64], ...] = ()) -> dict[str, Any]:
+    """The x axis spans the whole run from its start, so the curves grow to the right.
+
+    The y range is set from the finite values of ``series``: the data hold nan
+    where there is no length yet (before the first path, or for an algorithm
+    of a Compare still waiting), and uPlot's own auto-range turns nan into an
+    empty chart.
+    """
+    y: dict[str, Any] = {"auto": True}
+    finite = np.concatenate([np.asarray(a, dtype=np.float64).ravel() for a in series] or [np.zeros(0)])
+    finite = finite[np.isfinite(finite)]
+    if len(finite):
+        # Rounded outwards to a coarse step, so the range (and with it the chart's options) changes
+        # only a few times a run rather than every frame.
+        lo, hi = float(finite.min()), float(finite.max())
+        step = _nice_step(max(hi - lo, 1.0) / 4)
+        y = {"auto": False, "range": (math.floor(lo / step - 0.25) * step, math.ceil(hi / step + 0.25) * step)}
+    if iterations < 2:
+        return {"x": {"time": False}, "y": y}
+    return {"x": {"time": False, "auto": False, "range": (1, iterations)}, "y": y}
+
+
+def _nice_step(raw: float) -> float:
+    """The smallest of 1, 2, 5 times a power of ten that is at least ``raw``."""
+    power = 10.0 ** math.floor(math.log10(raw))
+    return next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw)
+
+
+def chart_data(run: RunView) -> tuple[NDArray[np.float64], ...]:
+    """``(iteration, best so far, iteration best, optimum)`` arrays for the convergence chart."""
+    n = len(run.best_so_far)
+    if n == 0:
+        return empty_chart(4)
+    x = np.arange(1, n + 1, dtype=np.float64)
+    return x, _finite(run.best_so_far), _finite(run.iteration_best), np.full(n, run.optimum)
+
+
+def legend_markdown(scale: str) -> str:
+    return f"Tile colour: pheromone on **viridis**, {HEAT_LABELS.get(scale, md(scale))} (darkest = least on this frame)."
+
+
+def _fmt(v: float, digits: int = 4) -> str:
+    return f"{v:.{digits}f}" if math.isfinite(v) else "-"
+
+
+def algorithm_label(name: str) -> str:
+    """The algorithm's label as markdown (A* escaped, so it is not read as emphasis)."""
+    return md(ALGORITHM_LABELS.get(name, name))
+
+
+def readout_markdown(view: View) -> str:
+    """The live readout of the run: iteration, lengths, gap, ants, rho/q0, time."""
+    run = view.run
+    if run.mode is None:
+        return f"_No run. Press **Run** to plan with {algorithm_label(view.algorithm)}._"
+    queued = f" · queued ({run.queued} ahead)" if run.queued > 0 else ""
+    if run.mode == "compare":
+        return f"**Compare** · {run.status.value}{queued} · {md(run.message)}"
+    snap = run.snapshot
+    head = f"**{algorithm_label(run.algorithm)}** · {run.status.value}{queued}"
+    if run.frontier is not None and (snap is None or run.searching):
+        return head + f" · A\\* search: {len(run.frontier)} cells closed so far"
+    if snap is None:
+        return head + (f" · {md(run.message)}" if run.message else " · starting")
+    best = snap.best_length
+    gap = (best / run.optimum - 1) * 100 if math.isfinite(best) and run.optimum > 0 else math.nan
+    total = f" / {run.total}" if run.total else ""
+    rows = [
+        ("Generation" if run.algorithm == "ga" else "Iteration", f"{snap.iteration}{total}"),
+        ("Best length", _fmt(best)),
+        ("Optimum (A\\*)", _fmt(run.optimum)),
+        ("Gap to optimum", f"{_fmt(gap, 2)} %"),
+    ]
+    if run.algorithm != "optimal":
+        who = "individuals" if run.algorithm == "ga" else "ants"
+        rows += [("Best found at", f"iteration {run.best_found_at}" if math.isfinite(best) else "-"),
+                 (f"{who.capitalize()} at E / failed", f"{snap.successes} / {snap.dead}")]
+    if run.algorithm == "iaca" and math.isfinite(snap.rho):
+        rows.append(("rho / q0", f"{_fmt(snap.rho, 3)} / {_fmt(snap.q0, 3)}"))
+    elif math.isfinite(snap.rho):
+        rows.append(("rho", _fmt(snap.rho, 3)))
+    rows.append(("Planner time", f"{snap.elapsed_s * 1000:.1f} ms"))
+    if len(run.smoothed):
+        rows.append(("Smoothed length", _fmt(run.smoothed_length)))
+    table = "\n".join(f"| {k} | {v} |" for k, v in rows)
+    note = f"\n\n{md(run.message)}" if run.message else ""
+    return f"{head}\n\n| | |\n|---|---|\n{table}{note}"
+
+
+def progress_value(run: RunView) -> float:
+    if run.mode is None:
+        return 0.0
+    if run.status is Status.DONE:
+        return 100.0
+    if run.mode == "compare":
+        done = sum(e.done for e in run.compare)
+        return 100.0 * done / max(len(run.compare), 1)
+    if run.snapshot is None or run.total <= 0:
+        return 0.0
+    return min(100.0, 100.0 * run.snapshot.iteration / run.total)
+
+
+def update_run_panel(panel: RunPanel, view: View, chart: bool = True) -> None:
+    run = view.run
+    panel.gui_readout.content = readout_markdown(view)
+    panel.gui_progress.value = progress_value(run)
+    panel.gui_progress.animated = run.status is Status.RUNNING
+    panel.gui_buttons.options = ("Run", "Resume" if run.status is Status.PAUSED else "Pause", "Step", "Stop")
+    panel.gui_speed.value = _speed_value(view.speed)  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    if chart and run.mode != "compare":
+        data = chart_data(run)
+        panel.gui_chart.scales = chart_scales(max(run.total, len(run.best_so_far)), data[1:])
+        panel.gui_chart.data = data
+
+
+def draw_options(panel: DisplayPanel) -> DrawOptions:
+    """The accepted display options (a value a browser sent is used only once :func:`bind` accepted it)."""
+    g = panel.good
+    return DrawOptions(heat_scale=g.get("scale", DEFAULT_SCALE), show_heat=bool(g.get("heat", True)),
+                       show_optimal=bool(g.get("optimal", False)))
+
+
+# --------------------------------------------------------------- compare
+@dataclass
+class ComparePanel:
+    gui_compare: viser.GuiButtonHandle
+    gui_chart: viser.GuiUplotHandle
+    gui_table: viser.GuiMarkdownHandle
+
+
+COMPARE_SERIES: tuple[Any, ...] = (
+    {"label": "iteration"},
+    *({"label": ALGORITHM_LABELS[a], "stroke": _hex(COMPARE_RGB[a]), "width": 2} for a in COMPARE_ALGORITHMS),
+    {"label": "optimum", "stroke": "#111111", "width": 1, "dash": [6, 4]},
+)
+
+
+def build_compare_panel(gui: viser.GuiApi, ctx: Context) -> ComparePanel:
+    """Compare BACA, IACA and GA on this map and seed: curves, paths, the Table 4 columns."""
+    gui.add_markdown("Runs BACA, IACA and GA one after the other with the same seed and the parameters of the Plan tab.")
+    gui_compare = gui.add_button("Compare BACA / IACA / GA", icon=viser.Icon.CHART_LINE)
+    gui_chart = gui.add_uplot(data=empty_chart(len(COMPARE_SERIES)), series=COMPARE_SERIES, title="Best so far",
+                              scales={"x": {"time": False}, "y": {"auto": True}}, aspect=1.6,
+                              legend={"show": True, "live": False}, axes=CHART_AXES, padding=CHART_PADDING)
+    gui_table = gui.add_markdown(compare_table_markdown(None))
+    gui_compare.on_click(guarded("Compare", lambda e: ctx.act().compare()))
+    return ComparePanel(gui_compare, gui_chart, gui_table)
+
+
+def compare_chart_data(run: RunView) -> tuple[NDArray[np.float64], ...]:
+    entries = {e.algorithm: e for e in run.compare}
+    n = max((len(e.best_so_far) for e in run.compare), default=0)
+    if n == 0:
+        return empty_chart(len(COMPARE_SERIES))
+    cols = []
+    for algo in COMPARE_ALGORITHMS:
+        col = np.full(n, np.nan)
+        if algo in entries:
+            h = _finite(entries[algo].best_so_far)
+            col[: len(h)] = h
+        cols.append(col)
+    return (np.arange(1, n + 1, dtype=np.float64), *cols, np.full(n, run.optimum))
+
+
+def paper_compare_row(algorithm: str, map_name: str | None) -> str | None:
+    """The paper's Table 4 row of ``algorithm`` as a Compare-table row, on the classic 20x20 map only (else None)."""
+    from planner.experiments.paper import CLASSIC_20, paper_value
+
+    if map_name != CLASSIC_20:
+        return None
+    v = {m: paper_value(CLASSIC_20, algorithm, m) for m in ("length", "time", "cells", "iterations")}
+    if any(x is None for x in v.values()):
+        return None
+    return (f"| _paper {algorithm_label(algorithm)}_ | {v['length']:g} | {v['time']:g} s (MATLAB) | {v['cells']:.0f} | "
+            f"{v['iterations']:.0f} | not printed |")
+
+
+def compare_table_markdown(run: RunView | None, map_name: str | None = None) -> str:
+    """The columns of the paper's Table 4 plus the smoothed length.
+
+    ``map_name``: the bundled map the run is on (None for an edited or uploaded map); on the classic 20x20 map
+    (``classic_matlab_aco_20x20_G``) a row with the paper's Table 4 numbers follows each algorithm's row.
+    """
+    from planner.experiments.paper import CLASSIC_20, CLASSIC_20_ANY_ANGLE, paper_value
+
+    head = "| | Length | ms | Cells | Conv. at | Smoothed |\n|---|---|---|---|---|---|\n"
+    if run is None or run.mode != "compare":
+        return head + "| _press Compare_ | | | | | |"
+    rows = []
+    for e in run.compare:
+        name = algorithm_label(e.algorithm)
+        if not e.done:
+            rows.append(f"| {name} | {'running' if len(e.best_so_far) else 'waiting'} | | | | |")
+        else:
+            rows.append(f"| {name} | {_fmt(e.length)} | {1000 * e.time_s:.1f} | {e.cells} | {e.found_at or '-'} | "
+                        f"{_fmt(e.smoothed_length)} |")
+        paper = paper_compare_row(e.algorithm, map_name)
+        if paper:
+            rows.append(paper)
+    note = ""
+    if any(paper_compare_row(e.algorithm, map_name) for e in run.compare):
+        note = (" _paper_ rows: the paper's Table 4, whose times are MATLAB seconds on the authors' laptop (not "
+                f"comparable); its IACA length {paper_value(CLASSIC_20, 'iaca', 'length'):g} is below this map's "
+                f"any-angle bound {CLASSIC_20_ANY_ANGLE}, so it "
+                "is not a path length on this map.")
+    return (head + "\n".join(rows) + f"\n\nOptimum (A\\*): {_fmt(run.optimum)}. Columns of the paper's Table 4: "
+            "path length, planner time, path cells, the iteration the best was first found; plus the smoothed length."
+            + note)
+
+
+def update_compare_panel(panel: ComparePanel, run: RunView, map_name: str | None = None) -> None:
+    """Redraw the Compare tab; ``map_name`` (None for an edited map) adds the paper's rows on its 20x20 map."""
+    if run.mode == "compare":
+        total = max([len(e.best_so_far) for e in run.compare] + [run.total])
+        data = compare_chart_data(run)
+        panel.gui_chart.scales = chart_scales(total, data[1:])
+        panel.gui_chart.data = data
+        panel.gui_table.content = compare_table_markdown(run, map_name)
+    elif run.mode is None:
+        panel.gui_chart.data = empty_chart(len(COMPARE_SERIES))
+        panel.gui_table.content = compare_table_markdown(None, map_name)
+
+
+# ---------------------------------------------------------------- flight
+@dataclass
+class FlightPanel:
+    gui_buttons: viser.GuiButtonGroupHandle
+    gui_speed: viser.GuiSliderHandle[float]
+    gui_altitude: viser.GuiSliderHandle[float]
+    gui_loop: viser.GuiCheckboxHandle
+    gui_follow: viser.GuiCheckboxHandle
+    gui_status: viser.GuiMarkdownHandle
+    follow: list[bool] = field(default_factory=lambda: [False])
+    """Whether this browser's camera chases the UAV (this browser's own choice)."""
+
+
+def build_flight_panel(gui: viser.GuiApi, ctx: Context, on_camera: Callable[[bool], None]) -> FlightPanel:
+    """Fly / Pause / Reset along the smoothed path; speed, altitude, loop; this browser's follow camera."""
+    gui_buttons = gui.add_button_group("Flight", ("Fly", "Pause", "Reset"))
+    gui_speed = gui.add_slider(FLY_SPEED.label, min=FLY_SPEED.lo, max=FLY_SPEED.hi, step=FLY_SPEED.step, initial_value=FLY_SPEED.default)
+    gui_altitude = gui.add_slider(FLY_ALTITUDE.label, min=FLY_ALTITUDE.lo, max=FLY_ALTITUDE.hi, step=FLY_ALTITUDE.step,
+                                  initial_value=FLY_ALTITUDE.default)
+    gui_loop = gui.add_checkbox("Loop", False)
+    gui_follow = gui.add_checkbox("Follow camera", False, hint="this browser's camera chases the UAV; untick to get the map view back")
+    gui_status = gui.add_markdown("_No smoothed path yet: run a planner (Plan tab)._")
+    panel = FlightPanel(gui_buttons, gui_speed, gui_altitude, gui_loop, gui_follow, gui_status)
+
+    def press(event: Any) -> None:
+        option = event.target.value
+        flight = ctx.act().flight
+        actions = {"Fly": flight.play, "Pause": flight.pause, "Reset": flight.reset}
+        if option not in actions:
+            raise Refused(f"unknown flight button {plain(option, 30)!r}")
+        try:
+            actions[option]()
+        except ValueError as exc:
+            raise Refused(str(exc)) from None
+
+    def follow(value: bool) -> None:
+        panel.follow[0] = value
+        on_camera(value)
+
+    gui_buttons.on_click(guarded("Flight", press))
+    bind(gui_speed, FLY_SPEED, lambda v: ctx.act().flight.set_options(speed=v), lambda: ctx.shown().flight.view().speed)
+    bind(gui_altitude, FLY_ALTITUDE, lambda v: ctx.act().flight.set_options(altitude=v), lambda: ctx.shown().flight.view().altitude)
+    bind(gui_loop, FLAG, lambda v: ctx.act().flight.set_options(loop=v), lambda: ctx.shown().flight.view().loop, title="Loop")
+    bind(gui_follow, FLAG, follow, lambda: panel.follow[0], title="Follow camera")
+    return panel
+
+
+def flight_status_markdown(f: FlightView) -> str:
+    if f.path is None:
+        return "_No smoothed path yet: run a planner (Plan tab)._"
+    source = f"the smoothed path of **{algorithm_label(f.source)}**" if f.source else "the smoothed path"
+    return f"Flies {source} · {f.state} · {f.distance:.1f} / {f.path.length:.1f}"
+
+
+def update_flight_panel(panel: FlightPanel, f: FlightView) -> None:
+    panel.gui_status.content = flight_status_markdown(f)
+    panel.gui_speed.value = f.speed  # type: ignore[misc]
+    panel.gui_altitude.value = f.altitude  # type: ignore[misc]
+    panel.gui_loop.value = f.loop  # type: ignore[misc]

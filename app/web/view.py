@@ -1,0 +1,464 @@
+"""One browser's view: its own panels and scene, drawing one session, its own or the presenter's.
+
+A :class:`ClientView` builds the panels on ``client.gui`` and the scene on
+``client.scene`` (viser's per-client API), so nothing it draws reaches another
+browser, and its camera is its own. It subscribes to the session it shows and
+draws in a drawer thread of its own: whenever the session changes, at most
+:data:`MAX_FPS` frames a second, each frame's updates in one
+``client.atomic()`` block. That per-browser drawer is also the throttle: a
+slow browser makes only its own drawer skip frames (the latest state is
+always drawn, the stale ones are dropped), never anyone else's; and a
+:class:`FrameBudget` shared by all drawers spreads the frames of a busy room
+so that drawing never takes the CPU that clicks and runs need.
+
+While it follows the presenter (:meth:`follow`), it shows the presenter's
+session read-only: every action is refused with a pointer to Fork and Stop
+following, and the browser's own session waits, untouched, for its return.
+A frame that fails to draw stops that browser's own run with one notification
+(never one per iteration), and the drawer carries on.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+
+from app.session.controller import PAINT_TOOLS, Controller, Refused, View
+from app.web.files_panel import ExportButtons, RunFilesPanel, build_export_buttons, build_run_files_panel
+from app.web.explain_view import ExplainView
+from app.session.flight import FlightView
+from app.web.panels import (
+    AlgorithmPanel, ComparePanel, DisplayPanel, FlightPanel, MapPanel, ParameterPanel, RunPanel, ToolPanel,
+    build_algorithm_panel, build_compare_panel, build_display_panel, build_flight_panel, build_key_parameters,
+    build_map_panel, build_parameter_panel, build_run_panel, build_tool_panel, draw_options, guarded, notify_client,
+    update_compare_panel, update_flight_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel,
+)
+from app.session.maptools import CameraView, RectPainter, cells_in_rect, screen_rect
+from app.web.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
+from app.web.panel3d import Map3DPanel, View3DPanel, build_map3d_panel, build_view3d_panel, update_map3d, update_settings3d
+from app.web.replay import build_replay_button
+from app.web.scene import MapScene, instance_transforms, marker_scale
+
+if TYPE_CHECKING:
+    from app.web.server import App
+
+log = logging.getLogger("uav-aco.app")
+
+MAX_FPS = 30.0
+"""Most frames a second one browser's drawer sends, whatever the planner's speed."""
+URGENT_S = 0.25
+"""For this long after a browser's own action, its frames skip the shared budget (so a click answers at once)."""
+
+
+class FrameBudget:
+    """The drawing time all browsers' drawers may spend together, shared out evenly.
+
+    Drawing a frame costs a few milliseconds of Python (the heat image's PNG
+    encoding is most of it), and every drawer competes for the same
+    interpreter lock as the runs and viser's callbacks. Each drawer waits
+    ``interval()`` between frames: 1/:data:`MAX_FPS` while few browsers are
+    busy, and ``busy browsers x mean frame time / share`` once their frames
+    would take more than ``share`` of one core, so that a room of 30 browsers
+    gets fewer frames each instead of slowing every click and every run.
+    A browser's own actions are answered at once (:data:`URGENT_S`).
+
+    Args:
+        share: the fraction of one core that drawing may use.
+    """
+
+    def __init__(self, share: float = 0.5) -> None:
+        self.share = share
+        self._lock = threading.Lock()
+        self._mean_s = 0.004
+        self._busy: dict[int, float] = {}
+
+    def record(self, who: int, seconds: float) -> None:
+        """A frame of drawer ``who`` took ``seconds``."""
+        with self._lock:
+            self._mean_s = 0.9 * self._mean_s + 0.1 * seconds
+            self._busy[who] = time.monotonic()
+
+    def interval(self) -> float:
+        """Seconds a drawer waits between two frames now."""
+        now = time.monotonic()
+        with self._lock:
+            for who, at in list(self._busy.items()):
+                if now - at > 1.0:
+                    del self._busy[who]
+            busy = len(self._busy)
+            mean = self._mean_s
+        return max(1.0 / MAX_FPS, busy * mean / self.share)
+
+FOLLOWING_BANNER = ("### Following the presenter\n"
+                    "You see the presenter's map and run, read-only. **Fork** copies them into your own sandbox; "
+                    "**Stop following** takes you back to yours, as you left it.")
+
+
+class ClientView:
+    """The panels, scene and drawer of one browser.
+
+    Args:
+        app: the server's app (for broadcast and presenter actions).
+        client: the browser.
+        own: this browser's own session (shared by all in ``shared`` mode).
+        presenter: whether this browser came in on the presenter's port.
+        drawer: start the drawer thread (benchmarks call :meth:`draw_frame` themselves instead).
+    """
+
+    def __init__(self, app: App, client: viser.ClientHandle, own: Controller, presenter: bool = False,
+                 drawer: bool = True, budget: FrameBudget | None = None) -> None:
+        self.app = app
+        self.budget = budget or FrameBudget()
+        self._urgent_until = 0.0
+        self.client = client
+        self.own = own
+        self.presenter = presenter
+        self._followed: Controller | None = None
+        self._lock = threading.RLock()
+        self._dirty = threading.Event()
+        self._closing = threading.Event()
+        self._draw_lock = threading.Lock()
+        self._drawn: dict[str, Any] = {}
+        self._failed_at: object = None
+        self._framed = False
+        self._own_camera: tuple[Any, Any, Any] | None = None
+        self._restore_camera: tuple[Any, Any, Any] | None = None
+        self.frame_times: deque[float] = deque(maxlen=500)
+        client.scene.set_up_direction("+z")
+        # No environment map: it washes the tile colours out (and costs ~100 KB per client).
+        client.scene.configure_environment_map(None)
+        self.scene = MapScene(client.scene, self._on_cell_click)
+        self.painter = RectPainter(client.scene, self._on_rect)
+        self.explain = ExplainView(self, client.scene)
+        self._build_gui()
+        self._unsubscribe = self._watch(own)
+        self.draw_frame()
+        self._drawer = threading.Thread(target=self._draw_loop, name=f"drawer-{client.client_id}", daemon=True)
+        if drawer:
+            self._drawer.start()
+
+    # ------------------------------------------------------------ context
+    def act(self) -> Controller:
+        """The session a user action of this browser changes (refused while it follows the presenter)."""
+        self._urgent_until = time.monotonic() + URGENT_S  # answer this browser's own action at once
+        with self._lock:
+            if self._followed is not None:
+                raise Refused("you are following the presenter (read-only): press Fork to get an editable copy, "
+                              "or Stop following to go back to your own map")
+            return self.own
+
+    def shown(self) -> Controller:
+        with self._lock:
+            return self._followed if self._followed is not None else self.own
+
+    @property
+    def following(self) -> bool:
+        with self._lock:
+            return self._followed is not None
+
+    def _watch(self, ctrl: Controller) -> Callable[[], None]:
+        off_change = ctrl.subscribe(self._dirty.set)
+        off_events = ctrl.subscribe_events(self._on_event)
+
+        def off() -> None:
+            off_change()
+            off_events()
+
+        return off
+
+    def _on_event(self, title: str, body: str) -> None:
+        notify_client(self.client, title, body)
+
+    def follow(self, ctrl: Controller | None) -> None:
+        """Show ``ctrl`` read-only (the presenter's session), or with None go back to this browser's own."""
+        with self._lock:
+            if ctrl is self._followed or ctrl is self.own:
+                return
+            starting = self._followed is None
+            self._unsubscribe()
+            self._followed = ctrl
+            self._unsubscribe = self._watch(self.shown())
+            self._drawn.clear()
+            if starting:  # keep this browser's own view of its own map, to give it back afterwards
+                cam = self.client.camera
+                self._own_camera = (np.array(cam.position), np.array(cam.look_at), np.array(cam.up_direction))
+                self._framed = False
+            elif ctrl is None and self._own_camera is not None:
+                position, look_at, up = self._own_camera
+                self._own_camera = None
+                self._restore_camera = (position, look_at, up)
+                self._framed = True
+        self.gui_banner.visible = ctrl is not None
+        self.gui_fork.visible = ctrl is not None
+        self.gui_unfollow.visible = ctrl is not None
+        self._dirty.set()
+
+    def fork(self) -> None:
+        """Copy the followed session's map and parameters into this browser's own, and stop following."""
+        with self._lock:
+            followed = self._followed
+        if followed is None:
+            raise Refused("you are not following anyone")
+        self.own.fork_from(followed)
+        self.follow(None)
+        notify_client(self.client, "Forked", "the presenter's map and parameters are now in your own sandbox", error=False)
+
+    # ---------------------------------------------------------------- gui
+    def _build_gui(self) -> None:
+        gui = self.client.gui
+        gui.configure_theme(show_share_button=False, control_width="medium", brand_color=(30, 90, 230))
+        gui.set_panel_label("uav-aco: UAV path planning")
+        self.gui_banner = gui.add_markdown(FOLLOWING_BANNER, visible=False)
+        self.gui_fork = gui.add_button("Fork: copy to my sandbox", icon=viser.Icon.COPY, visible=False)
+        self.gui_unfollow = gui.add_button("Stop following", icon=viser.Icon.X, visible=False)
+        self.gui_fork.on_click(guarded("Fork", lambda e: self.fork()))
+        self.gui_unfollow.on_click(guarded("Stop following", lambda e: self.follow(None)))
+        self.gui_broadcast: viser.GuiCheckboxHandle | None = None
+        if self.presenter:
+            with gui.add_folder("Presenter"):
+                gui.add_markdown("You are the **presenter**. Broadcast makes every other browser follow your map, "
+                                 "run, heatmap, chart and flight, read-only.")
+                self.gui_broadcast = gui.add_checkbox("Broadcast to every browser", False)
+                self.gui_audience = gui.add_markdown("")
+            broadcast = self.gui_broadcast
+
+            def toggle(event: Any) -> None:
+                value = event.target.value
+                if not isinstance(value, bool):
+                    raise Refused("Broadcast must be on or off")
+                self.app.set_broadcast(self, value)
+
+            broadcast.on_update(guarded("Broadcast", toggle, on_refused=lambda: setattr(broadcast, "value", self.app.broadcaster is self)))
+        self.tool_panel: ToolPanel = build_tool_panel(gui, self)
+        self.explain.build_inspect(gui)
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Plan", viser.Icon.ROUTE):
+            self.algorithm_panel: AlgorithmPanel = build_algorithm_panel(gui, self)
+            self.run_panel: RunPanel = build_run_panel(gui, self)
+            self.explain.build_panel(gui)
+            self.parameter_panel: ParameterPanel = build_parameter_panel(gui, self)
+            build_key_parameters(gui, self, self.parameter_panel, slider=True)
+            build_key_parameters(gui, self, self.parameter_panel, slider=False)
+            self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)
+            self.view3d_panel: View3DPanel = build_view3d_panel(gui, self.scene, self.redraw)
+            self.run_files_panel: RunFilesPanel = build_run_files_panel(gui, self)
+            self.gui_record_replay = build_replay_button(gui, self, guarded, lambda: draw_options(self.display_panel))
+        with tabs.add_tab("Map", viser.Icon.MAP):
+            self.history_panel: HistoryPanel = build_history_panel(gui, self)
+            self.map_panel: MapPanel = build_map_panel(gui, self)
+            self.map3d_panel: Map3DPanel = build_map3d_panel(gui, self, self.map_panel)
+        with tabs.add_tab("Compare", viser.Icon.CHART_LINE):
+            self.compare_panel: ComparePanel = build_compare_panel(gui, self)
+            self.compare_exports: ExportButtons = build_export_buttons(gui, self)
+        with tabs.add_tab("Fly", viser.Icon.DRONE):
+            self.flight_panel: FlightPanel = build_flight_panel(gui, self, self._on_follow_camera)
+        self.tabs = tabs
+
+    def _on_follow_camera(self, follow: bool) -> None:
+        if not follow:
+            self.scene.frame_camera(self.client)  # give the map view back
+        self._dirty.set()
+
+    def _on_cell_click(self, client: viser.ClientHandle | None, cell: tuple[int, int]) -> None:
+        if client is not None and client.client_id != self.client.client_id:
+            return
+        try:
+            if self.shown().view().tool == "inspect":  # read-only: allowed while following, too
+                self.explain.inspect(cell)
+                return
+            note = self.act().apply_tool(cell)
+        except Refused as exc:
+            notify_client(self.client, "Edit refused", str(exc))
+        except Exception as exc:  # noqa: BLE001 - a click must never kill the server
+            log.exception("click on %s failed", cell)
+            notify_client(self.client, "Edit failed", f"internal error: {type(exc).__name__}")
+        else:
+            if note:
+                notify_client(self.client, "Painted", note, error=False)
+
+    def _on_rect(self, client: viser.ClientHandle | None, corner_a: Any, corner_b: Any) -> None:
+        """A box dragged with a paint tool: fill or clear every cell whose drawn top centre it covers
+        (app/session/maptools.py), through this browser's camera, on the map this browser shows."""
+        if client is not None and client.client_id != self.client.client_id:
+            return
+        try:
+            lo, hi = screen_rect(corner_a, corner_b)
+            ctrl = self.act()
+            tool, grid = ctrl.view().tool, self.scene.grid
+            if tool not in PAINT_TOOLS or grid is None:
+                raise Refused("choose a paint tool (Click tool) to paint a box")
+            positions, scales = instance_transforms(grid)
+            tops = positions.astype(np.float64)
+            tops[:, 2] = scales[:, 2]
+            mask = cells_in_rect(tops, CameraView.of(self.client.camera), lo, hi).reshape(grid.rows, grid.cols)
+            note = ctrl.paint(mask, fill=tool == "fill", shape=(grid.rows, grid.cols))
+        except Refused as exc:
+            notify_client(self.client, "Paint refused", str(exc))
+        except Exception as exc:  # noqa: BLE001 - a gesture must never kill the server
+            log.exception("painting a box failed")
+            notify_client(self.client, "Paint failed", f"internal error: {type(exc).__name__}")
+        else:
+            if note:
+                notify_client(self.client, "Painted", note, error=False)
+
+    # ------------------------------------------------------------ drawing
+    def redraw(self) -> None:
+        """Ask the drawer for a frame (display options changed)."""
+        self._drawn.pop("options", None)
+        self._dirty.set()
+
+    def _draw_loop(self) -> None:
+        """Draw the latest state when it is due: every 1/MAX_FPS s, or at the shared budget's pace.
+
+        While the room is busy, a change that follows this browser's own action is answered at once
+        with a light frame (the panels), and the scene follows at the budget's pace.
+        """
+        last = 0.0
+        pending = False
+        while not self._closing.is_set():
+            woke = self._dirty.wait(timeout=0.02 if pending else 0.5)
+            if self._closing.is_set():
+                break
+            now = time.monotonic()
+            urgent = now < self._urgent_until
+            gap = 1.0 / MAX_FPS if urgent else self.budget.interval()
+            try:
+                if woke:
+                    self._dirty.clear()
+                    pending = True
+                    if urgent and self.budget.interval() > 1.0 / MAX_FPS and now - last < gap:
+                        self.draw_frame(light=True)
+                if pending and now - last >= gap:
+                    pending, last = False, now
+                    self.draw_frame()
+            except Exception as exc:  # noqa: BLE001 - keep drawing later frames
+                pending = False
+                self._frame_failed(exc)
+
+    def _frame_failed(self, exc: Exception) -> None:
+        """Stop this browser's own run once, with one notification; log the first failure of each run only."""
+        ctrl = self.shown()
+        key = (id(ctrl), ctrl.runner.runs_started)  # once per run (and once for the map between runs)
+        if key == self._failed_at:
+            return
+        self._failed_at = key
+        log.exception("drawing a frame for client %s failed", self.client.client_id)
+        if ctrl is self.own and ctrl.runner.active:
+            ctrl.stop()
+        notify_client(self.client, "Display failed", f"drawing failed ({type(exc).__name__}); the run was stopped")
+
+    def draw_frame(self, light: bool = False) -> None:
+        """Send what changed since the last frame, in one ``client.atomic()`` block.
+
+        A ``light`` frame (the answer to this browser's own action while the room is busy) sends
+        the panels only: the scene follows with the next full frame, within the shared budget.
+        """
+        with self._draw_lock:
+            t0 = time.perf_counter()
+            ctrl = self.shown()
+            view = ctrl.view()
+            who = id(ctrl)
+            if light and self._drawn.get("map") == (who, view.map.version):
+                with self.client.atomic():
+                    self._draw_settings(view, ctrl, who)
+                    if self._drawn.get("light") != (who, view.run.version):
+                        update_run_panel(self.run_panel, view, chart=False)
+                        self._drawn["light"] = (who, view.run.version)
+                return
+            options = draw_options(self.display_panel)
+            grid = view.map.grid
+            ctrl.flight.set_path(view.run.smoothed if len(view.run.smoothed) >= 2 else None, grid.cell_size,
+                                 view.run.smoothed_from, level_height=getattr(grid, "level_height", None))
+            flight = ctrl.flight.view()
+            with self.client.atomic():
+                resized = self._draw_map(view, who)
+                self.explain.sync(view, ctrl)
+                self._draw_settings(view, ctrl, who)
+                if (self._drawn.get("run") != (who, view.run.version) or self._drawn.get("options") != options
+                        or resized):
+                    self.scene.draw_run(view.run, options)
+                    update_run_panel(self.run_panel, view)
+                    update_compare_panel(self.compare_panel, view.run, None if view.map.edited else view.map.name)
+                    self._drawn["run"], self._drawn["options"] = (who, view.run.version), options
+                if self._drawn.get("flight") != (who, flight.version) or resized:
+                    self._draw_flight(flight)
+                    self._drawn["flight"] = (who, flight.version)
+            if self._restore_camera is not None:
+                position, look_at, up = self._restore_camera
+                self._restore_camera = None
+                with self.client.atomic():
+                    self.client.camera.up_direction = up
+                    self.client.camera.position = position
+                    self.client.camera.look_at = look_at
+            elif resized or not self._framed:
+                self.scene.frame_camera(self.client)
+                self._framed = True
+            elapsed = time.perf_counter() - t0
+            self.frame_times.append(elapsed)
+            self.budget.record(id(self), elapsed)
+
+    def _draw_map(self, view: View, who: int) -> bool:
+        """Re-send the grid if the map changed. Returns True if its size changed."""
+        if self._drawn.get("map") == (who, view.map.version):
+            return False
+        old = self.scene.grid
+        self.scene.set_map(view.map)
+        update_map_panel(self.map_panel, view)
+        update_map3d(self.map3d_panel, self.view3d_panel, self.tool_panel, self.map_panel, view, self.scene)
+        update_history_panel(self.history_panel, view)
+        self._drawn["map"] = (who, view.map.version)
+        self._drawn.pop("run", None)
+        self._drawn.pop("flight", None)
+        grid = view.map.grid
+        return old is not None and (old.rows, old.cols, old.cell_size) != (grid.rows, grid.cols, grid.cell_size)
+
+    def _draw_settings(self, view: View, ctrl: Controller, who: int) -> None:
+        key = (who, view.tool, view.algorithm, view.seed, view.speed, tuple(sorted(view.params.items())), view.map.version,
+               view.settings3d)
+        if self._drawn.get("settings") == key:
+            return
+        update_tool_panel(self.tool_panel, view)
+        update_settings3d(self.map3d_panel, view)
+        self.painter.enable(view.tool in PAINT_TOOLS)  # a left-drag paints a box only with a paint tool
+        update_plan_panels(self.algorithm_panel, self.parameter_panel, view, ctrl)
+        update_run_panel(self.run_panel, view)
+        self._drawn["settings"] = key
+
+    def _draw_flight(self, f: FlightView) -> None:
+        update_flight_panel(self.flight_panel, f)
+        grid = self.scene.grid
+        if grid is None:
+            return
+        path = f.path
+        if path is None or (not f.playing and f.distance == 0):
+            self.scene.show_flight_path(None)
+            self.scene.rest_uav()
+            return
+        r = grid.cell_size
+        altitude = f.altitude * r
+        self.scene.show_flight_path(path.trajectory(altitude))
+        position, wxyz = path.pose(f.distance, altitude)
+        self.scene.uav.position = position
+        self.scene.uav.wxyz = wxyz
+        if self.flight_panel.follow[0]:
+            yaw = path.yaw_at(f.distance)
+            k = marker_scale(grid)
+            back = np.array([-math.cos(yaw), -math.sin(yaw), 0.0]) * 4.0 * r * k + np.array([0.0, 0.0, 4.5 * r * k])
+            self.client.camera.position = position + back
+            self.client.camera.look_at = position
+
+    def close(self) -> None:
+        """Stop the drawer and stop watching the session."""
+        self._closing.set()
+        self._dirty.set()
+        self._unsubscribe()
+        if self._drawer.is_alive() and threading.current_thread() is not self._drawer:
+            self._drawer.join(timeout=2.0)

@@ -1,0 +1,644 @@
+"""Shared ant-colony engine behind BACA and IACA (paper sections 3 and 4).
+
+Each iteration ``m`` ants start at S and walk to unvisited free neighbours
+until they reach E or have nowhere to go. At every step an ant either takes
+the best allowed move (with probability ``q0``, eq. 6) or draws one by
+roulette with probability proportional to ``tau_ij**alpha * eta_ij**beta``
+(eq. 2). After all ants have walked, pheromone evaporates and every ant that
+reached E deposits ``Q / L_k`` on each of its moves, both ways (eq. 4).
+
+Pheromone lives on moves: ``tau`` is ``(n_cells, K) float64``, one value per
+(cell, direction), with direction ``k`` and ``K - 1 - k`` opposite (K = 8 on a
+2-D grid, :mod:`planner.maps.grid`; 26 on a 3-D one, :mod:`planner.maps.voxel`). The ant
+walk and the deposit are compiled with numba (cached on disk) and release the
+GIL. Randomness: the caller's ``numpy.random.Generator`` gives one 64-bit key
+per run (:func:`run_key`); every ant of every iteration then draws from its
+own SplitMix64 stream seeded by (key, iteration, ant) (:func:`ant_seeds`). So
+the ants of an iteration walk in parallel on any number of threads
+(:func:`default_threads`, ``UAV_ACO_THREADS``) and the same seed and
+parameters give an identical stream whatever that number.
+
+The algorithm modules (:mod:`planner.algorithms.baca`, :mod:`planner.algorithms.iaca`) supply the
+heuristic table and the per-iteration schedule of ``rho``, ``q0`` and ``xi``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.algorithms.stream import EMPTY_PATH, Snapshot
+from planner.maps.voxel import AnyGrid, VoxelGrid
+
+STUCK_POLICIES = ("die", "backtrack")
+
+GOAL_ETA = 100.0
+"""eta of the goal cell itself under the goal-distance heuristic (1/0 is undefined;
+the classic MATLAB code uses 100)."""
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """What one iteration uses: evaporation ``rho``, threshold ``q0``, heuristic factor ``xi``."""
+
+    rho: float
+    q0: float
+    xi: float
+
+
+# ------------------------------------------------------------ random streams
+# Every ant of every iteration has its own random stream (SplitMix64, Steele, Lea and Flood 2014),
+# seeded from the run's key, the iteration and the ant's number: the ants of an iteration can walk in
+# any order, on any number of threads, and draw the very same numbers.
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11, _S32 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11), np.uint64(32)
+_TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _mix64(z: np.uint64) -> np.uint64:
+    """SplitMix64's output function (a bijection of 64-bit words)."""
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _uniform(state: NDArray[np.uint64]) -> float:
+    """The next number in [0, 1) of the stream whose state is ``state[0]`` (advanced in place)."""
+    state[0] += _GOLDEN
+    return float(_mix64(state[0]) >> _S11) * _TO_UNIT
+
+
+@numba.njit(cache=True, nogil=True)
+def ant_seeds(key: np.uint64, iteration: int, n_ants: int) -> NDArray[np.uint64]:
+    """``(n_ants,) uint64`` initial stream states of the ants of one iteration (1-based) of the run ``key``."""
+    out = np.empty(n_ants, dtype=np.uint64)
+    base = _mix64(key ^ _mix64(np.uint64(iteration) * _GOLDEN))
+    for a in range(n_ants):
+        out[a] = _mix64(base + (np.uint64(a) << _S32) + np.uint64(a))
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def ant_uniforms(seed: np.uint64, n: int) -> NDArray[np.float64]:
+    """The first ``n`` numbers an ant whose stream starts at ``seed`` draws (for tests and explain mode)."""
+    state = np.empty(1, dtype=np.uint64)
+    state[0] = seed
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = _uniform(state)
+    return out
+
+
+def run_key(rng: np.random.Generator) -> np.uint64:
+    """The 64-bit key of a run's ant streams, drawn once from the run's generator."""
+    return np.uint64(rng.integers(0, 2**64, dtype=np.uint64))
+
+
+# ------------------------------------------------------------------ the walk
+@numba.njit(cache=True, nogil=True, inline="always")
+def _move_weights(
+    cur: int, neighbors: NDArray[np.int32], visited: NDArray[np.bool_], tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64], alpha: float, eta_scale: float, weights: NDArray[np.float64],
+) -> tuple[float, int, int]:
+    """Eq. (2)'s numerators ``tau**alpha * eta**beta`` of the allowed moves from ``cur`` into ``weights``
+    (-1 where a move is not allowed). Returns (their total, the best move, the number allowed)."""
+    total = 0.0
+    best_k = -1
+    best_w = -1.0
+    n_cand = 0
+    for k in range(neighbors.shape[1]):
+        nb = neighbors[cur, k]
+        if nb < 0 or visited[nb]:
+            weights[k] = -1.0
+            continue
+        t = tau[cur, k]
+        w = (t if alpha == 1.0 else t**alpha) * (eta_pow[cur, k] * eta_scale)
+        weights[k] = w
+        total += w
+        n_cand += 1
+        if w > best_w:
+            best_w = w
+            best_k = k
+    return total, best_k, n_cand
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _choose_move(
+    weights: NDArray[np.float64], total: float, best_k: int, n_cand: int, q0: float, state: NDArray[np.uint64]
+) -> int:
+    """Eq. (6): the best move with probability ``q0``, else roulette by eq. (2).
+
+    Draws: one number ``q`` (only when ``q0 > 0``), then one for the roulette (only when ``q >= q0``).
+    """
+    if q0 > 0.0 and _uniform(state) < q0:
+        return best_k
+    if total > 0.0:
+        r = _uniform(state) * total
+        acc = 0.0
+        choice = best_k
+        for k in range(weights.shape[0]):
+            if weights[k] >= 0.0:
+                acc += weights[k]
+                choice = k
+                if acc > r:
+                    break
+        return choice
+    # Every weight underflowed: pick uniformly among the candidates.
+    pick = int(_uniform(state) * n_cand)
+    for k in range(weights.shape[0]):
+        if weights[k] >= 0.0:
+            if pick == 0:
+                return k
+            pick -= 1
+    return best_k
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _counted_length(dirs: NDArray[np.int8], n: int, dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
+                    counts: NDArray[np.int64]) -> float:
+    """Length in cells of a path of ``n`` cells whose moves are ``dirs[1:n]``: the number of moves of each
+    length class times that length, summed in class order (see grid.path_cost), so equal paths give equal floats."""
+    counts[:] = 0
+    for i in range(1, n):
+        counts[dir_class[dirs[i]]] += 1
+    out = 0.0
+    for c in range(class_len.shape[0]):
+        out += counts[c] * class_len[c]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def walk_colony(
+    neighbors: NDArray[np.int32],
+    tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64],
+    alpha: float,
+    eta_scale: float,
+    q0: float,
+    start: int,
+    goal: int,
+    backtrack: bool,
+    seeds: NDArray[np.uint64],
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+    visited: NDArray[np.bool_],
+    marked: NDArray[np.int32],
+    ant_steps: NDArray[np.int64],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+) -> int:
+    """Walk ants of one iteration (eqs. 2 and 6). Returns the number of ants that reached E.
+
+    Args:
+        neighbors: ``(n_cells, K) int32`` move targets, -1 if illegal (K = 8 in 2D, 26 in 3D).
+        tau: ``(n_cells, K) float64`` pheromone per move.
+        eta_pow: ``(n_cells, K) float64`` heuristic ``eta**beta`` per move.
+        alpha: pheromone exponent.
+        eta_scale: common factor of every heuristic value (``xi**beta``).
+        q0: probability of taking the best move instead of roulette.
+        start, goal: cell indices of S and E.
+        backtrack: stuck ants step back (dead ends stay forbidden) instead of dying.
+        seeds: ``(n_ants,) uint64`` each ant's random stream (:func:`ant_seeds`).
+        paths: ``(n_ants, max_len) int32`` out: visited cells, in order.
+        dirs: ``(n_ants, max_len) int8`` out: direction of the move *into* each cell.
+        path_lens: ``(n_ants,) int32`` out: number of cells in each path (0 if the ant died).
+        lengths: ``(n_ants,) float64`` out: path length (cell units); inf if the ant died.
+        visited, marked: ``(n_cells,)`` scratch arrays (all False / any).
+        ant_steps: ``(n_ants,) int64`` out: moves each ant made, steps back included.
+        dir_class, class_len: the length class of each direction and the length of each class (grid.MoveTables).
+    """
+    weights = np.empty(neighbors.shape[1])
+    counts = np.zeros(class_len.shape[0], dtype=np.int64)
+    state = np.empty(1, dtype=np.uint64)
+    succeeded = 0
+    for a in range(paths.shape[0]):
+        state[0] = seeds[a]
+        cur = start
+        visited[cur] = True
+        marked[0] = cur
+        n_marked = 1
+        paths[a, 0] = cur
+        dirs[a, 0] = -1
+        n = 1
+        moves = 0
+        while cur != goal:
+            total, best_k, n_cand = _move_weights(cur, neighbors, visited, tau, eta_pow, alpha, eta_scale, weights)
+            if n_cand == 0:
+                if not backtrack or n == 1:
+                    n = 0  # the ant dies
+                    break
+                n -= 1  # step back; the dead end stays visited, so it is never entered again
+            else:
+                choice = _choose_move(weights, total, best_k, n_cand, q0, state)
+                cur = neighbors[cur, choice]
+                visited[cur] = True
+                marked[n_marked] = cur
+                n_marked += 1
+                paths[a, n] = cur
+                dirs[a, n] = choice
+                n += 1
+            cur = paths[a, n - 1]
+            moves += 1
+        for i in range(n_marked):
+            visited[marked[i]] = False
+        path_lens[a] = n
+        ant_steps[a] = moves
+        if n > 0:
+            lengths[a] = _counted_length(dirs[a], n, dir_class, class_len, counts)
+            succeeded += 1
+        else:
+            lengths[a] = np.inf
+    return succeeded
+
+
+@numba.njit(cache=True, nogil=True)
+def _evaporate(tau: NDArray[np.float64], keep: float, sums: NDArray[np.float64], lo: int, hi: int) -> None:
+    """``tau <- keep * tau`` on the cells ``lo..hi-1`` (eq. 4's evaporation, ``keep = 1 - rho``), and each
+    cell's new row sum into ``sums`` (the per-cell pheromone map then needs no second pass over ``tau``)."""
+    n_dirs = tau.shape[1]
+    for c in range(lo, hi):
+        for k in range(n_dirs):
+            tau[c, k] *= keep
+        # Four running sums, not one: a single chain of additions waits on each one (the loop is bound by the
+        # latency of the adds); the order is fixed, so the sum is the same on any number of threads.
+        s0 = s1 = s2 = s3 = 0.0
+        k = 0
+        while k + 4 <= n_dirs:
+            s0 += tau[c, k]
+            s1 += tau[c, k + 1]
+            s2 += tau[c, k + 2]
+            s3 += tau[c, k + 3]
+            k += 4
+        while k < n_dirs:
+            s0 += tau[c, k]
+            k += 1
+        sums[c] = (s0 + s1) + (s2 + s3)
+
+
+@numba.njit(cache=True, nogil=True)
+def _deposit(tau: NDArray[np.float64], sums: NDArray[np.float64], q: float, paths: NDArray[np.int32],
+             dirs: NDArray[np.int8], path_lens: NDArray[np.int32], lengths: NDArray[np.float64]) -> None:
+    """Eq. (4)'s deposit: ``Q / L_k`` on each move of each ant that reached E, both ways (the opposite of
+    direction ``k`` is ``K - 1 - k``, see planner.maps.grid and planner.maps.voxel); ``sums`` follow."""
+    last = tau.shape[1] - 1
+    for a in range(paths.shape[0]):
+        n = path_lens[a]
+        if n < 2:
+            continue
+        dep = q / lengths[a]
+        for i in range(1, n):
+            k = dirs[a, i]
+            prev = paths[a, i - 1]
+            nxt = paths[a, i]
+            tau[prev, k] += dep
+            tau[nxt, last - k] += dep
+            sums[prev] += dep
+            sums[nxt] += dep
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_map(sums: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32], lo: int,
+              hi: int) -> None:
+    """The per-cell pheromone (the mean over a cell's legal moves) from the row sums."""
+    for c in range(lo, hi):
+        out[c] = sums[c] * inv_moves[c]
+
+
+def evaporate_and_deposit(
+    tau: NDArray[np.float64],
+    neighbors: NDArray[np.int32],
+    rho: float,
+    q: float,
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+) -> None:
+    """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways."""
+    sums = np.empty(tau.shape[0])
+    _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])
+    _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
+
+
+def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
+    """``(n_cells,) float64``: 1 / (number of legal moves) of each cell, 0 where it has none (per map, once)."""
+    count = (neighbors >= 0).sum(axis=1).astype(np.float64)
+    return np.divide(1.0, count, out=np.zeros_like(count), where=count > 0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32],
+                    lo: int, hi: int) -> None:
+    for c in range(lo, hi):
+        total = 0.0
+        for k in range(tau.shape[1]):
+            total += tau[c, k]
+        out[c] = total * inv_moves[c]
+
+
+def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], shape: tuple[int, ...]) -> NDArray[np.float32]:
+    """``(rows, cols) float32`` (``(rows, cols, levels)`` in 3-D) per-cell pheromone: the mean of tau over a cell's
+    legal moves (0 for obstacles).
+
+    ``tau`` is 0 on illegal moves (it starts so and only legal moves get deposits), so the row sum is the legal sum.
+    """
+    out = np.empty(tau.shape[0], dtype=np.float32)
+    _cell_pheromone(tau, inv_moves, out, 0, tau.shape[0])
+    return out.reshape(shape)
+
+
+def goal_distance_eta(grid: AnyGrid) -> NDArray[np.float64]:
+    """Heuristic ``eta_j = 1 / d_jE`` per move (the classic MATLAB code), ``(n_cells, 8)``; E itself gets :data:`GOAL_ETA`."""
+    d = grid.goal_distance
+    eta_cell = np.divide(1.0, d, out=np.full_like(d, GOAL_ETA), where=d > 0)
+    return _per_move(grid, eta_cell[np.maximum(grid.tables.neighbors, 0)])
+
+
+def step_eta(grid: AnyGrid) -> NDArray[np.float64]:
+    """Heuristic ``eta_ij = 1 / d_ij`` per move (eq. 3 as printed), ``(n_cells, 8)``."""
+    step = grid.tables.step
+    return _per_move(grid, np.divide(1.0, step, out=np.zeros_like(step), where=step > 0))
+
+
+def _per_move(grid: AnyGrid, values: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.where(grid.tables.neighbors >= 0, values, 0.0)
+
+
+@dataclass(frozen=True)
+class ColonySetup:
+    """Everything the shared loop needs that the algorithm module decides."""
+
+    n_ants: int
+    alpha: float
+    beta: float
+    q: float
+    tau0: float
+    iterations: int
+    stuck: str
+    eta: NDArray[np.float64]
+    schedule: Callable[[int], Schedule]
+
+
+def colony_stream(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator,
+                  threads: int | None = None) -> Iterator[Snapshot]:
+    """Validate, then return the snapshot generator of an ant-colony run.
+
+    Args:
+        threads: how many threads the ants of an iteration walk on (default :func:`default_threads`);
+            the stream is the same for any number.
+
+    Raises:
+        UnreachableGoal: at once, before any ant is sent, if E cannot be reached from S.
+    """
+    grid.require_reachable()
+    return _colony_iterations(grid, setup, rng, default_threads() if threads is None else max(1, int(threads)))
+
+
+_DEFAULT_THREADS: int | None = None
+
+
+def set_default_threads(n: int | None) -> None:
+    """Make :func:`default_threads` return ``n`` (None: back to every core). The app sets 1: its compute pool
+    already runs one planner per core."""
+    global _DEFAULT_THREADS
+    _DEFAULT_THREADS = None if n is None else max(1, int(n))
+
+
+def default_threads() -> int:
+    """Threads an iteration's ants walk on unless told otherwise: every core (``UAV_ACO_THREADS`` overrides)."""
+    if _DEFAULT_THREADS is not None:
+        return _DEFAULT_THREADS
+    env = os.environ.get("UAV_ACO_THREADS", "")
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    return max(1, os.cpu_count() or 1)
+
+
+_EXECUTOR: ThreadPoolExecutor | None = None
+_EXECUTOR_LOCK = threading.Lock()
+MIN_ANTS_PER_THREAD = 4
+"""An iteration splits its ants over threads only in chunks of at least this many ants."""
+
+
+def _executor(workers: int) -> ThreadPoolExecutor:
+    global _EXECUTOR
+    with _EXECUTOR_LOCK:
+        if _EXECUTOR is None or _EXECUTOR._max_workers < workers:
+            _EXECUTOR = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="uav-aco-ants")
+        return _EXECUTOR
+
+
+@numba.njit(cache=True, nogil=True)
+def _iteration_summary(lengths: NDArray[np.float64], ant_steps: NDArray[np.int64]) -> tuple[int, float, int]:
+    """(the first shortest ant or -1, the mean length of the ants that reached E or nan, the moves of all ants)."""
+    best, total, n, steps = -1, 0.0, 0, 0
+    for a in range(lengths.shape[0]):
+        steps += ant_steps[a]
+        if lengths[a] < np.inf:
+            total += lengths[a]
+            n += 1
+            if best < 0 or lengths[a] < lengths[best]:
+                best = a
+    return best, (total / n if n else np.nan), steps
+
+
+@numba.njit(cache=True, nogil=True)
+def _path_cells(path: NDArray[np.int32], n: int, cols: int, levels: int) -> NDArray[np.int32]:
+    """``(n, 2)`` (row, col) cells of the first ``n`` cell indices of ``path``; ``(n, 3)`` (row, col, level) if ``levels``."""
+    if levels == 0:
+        out = np.empty((n, 2), dtype=np.int32)
+        for i in range(n):
+            out[i, 0] = path[i] // cols
+            out[i, 1] = path[i] % cols
+        return out
+    out = np.empty((n, 3), dtype=np.int32)
+    for i in range(n):
+        rc = path[i] // levels
+        out[i, 0] = rc // cols
+        out[i, 1] = rc % cols
+        out[i, 2] = path[i] % levels
+    return out
+
+
+PARALLEL_MIN_S = 0.001
+"""An iteration's work is split over threads only once walking its ants takes longer than this (seconds) on
+one thread: below it, handing work to another thread costs more than it saves (a 20x20 map takes ~0.1 ms,
+a 64x64 one ~0.3 ms, the 64x64x16 city ~4 ms)."""
+
+PARALLEL_PROBE = 3
+"""Iterations walked on one thread first; the fastest of them decides (the first alone can be slow: cold caches,
+ants wandering on a uniform pheromone)."""
+
+CHUNKS_PER_THREAD = 4
+"""Ants are handed out in this many chunks per thread, first come first served, so that a thread whose ants
+walked short paths takes more of them."""
+
+
+class _Walker:
+    """The per-iteration work of one run, on up to ``threads`` threads (the kernels release the GIL).
+
+    The ants are cut into chunks; the calling thread and up to ``threads - 1`` pool threads take chunks one
+    by one until none is left, each with its own scratch arrays. The calling thread never waits for a pool
+    thread to start: the pool is shared by every run of the process, and a helper that comes late finds no
+    chunk left and returns. Every ant draws from its own stream, so the result is the same for any split.
+    Evaporation and the per-cell pheromone map are split by cell ranges the same way; the deposit (a few
+    thousand additions) stays on one thread. The first iteration runs on one thread and times its walk;
+    later ones run in parallel only if that took longer than :data:`PARALLEL_MIN_S`.
+    """
+
+    def __init__(self, grid: AnyGrid, n_ants: int, threads: int) -> None:
+        self.threads = max(1, min(threads, n_ants // MIN_ANTS_PER_THREAD))
+        n_chunks = min(n_ants, self.threads * CHUNKS_PER_THREAD) if self.threads > 1 else 1
+        bounds = np.linspace(0, n_ants, n_chunks + 1).round().astype(int)
+        self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
+        cells = np.linspace(0, grid.n_cells, len(self.chunks) + 1).round().astype(int)
+        self.cell_ranges = [(int(lo), int(hi)) for lo, hi in zip(cells[:-1], cells[1:])]
+        self.scratch = [(np.zeros(grid.n_cells, dtype=np.bool_), np.zeros(grid.n_cells, dtype=np.int32))
+                        for _ in range(self.threads)]
+        self.pool = _executor(self.threads - 1) if self.threads > 1 else None
+        self.n_ants = n_ants
+        self.sums = np.zeros(grid.n_cells)  # each cell's pheromone row sum, kept by evaporation and deposit
+        self.parallel: bool | None = None  # decided after the first PARALLEL_PROBE iterations
+        self._probe: list[float] = []
+
+    def _share(self, n_jobs: int, job: Callable[[int, int], int]) -> int:
+        """``job(i, t)`` for every ``i`` in ``0..n_jobs-1`` (``t``: the scratch slot of the thread running it), on
+        this thread and on any pool thread that starts in time; returns the sum. Waits only for jobs taken."""
+        assert self.pool is not None
+        order = itertools.count()  # next() is atomic under the GIL: each job is taken once
+        results = [0] * n_jobs
+        errors: list[BaseException] = []
+        finished = [0]
+        done = threading.Condition()
+
+        def participate(t: int) -> None:
+            for i in order:
+                if i >= n_jobs:
+                    return
+                try:
+                    results[i] = job(i, t)
+                except BaseException as exc:  # noqa: BLE001 - handed to the calling thread below
+                    errors.append(exc)
+                finally:
+                    with done:
+                        finished[0] += 1
+                        if finished[0] == n_jobs:
+                            done.notify_all()
+
+        for t in range(1, self.threads):
+            self.pool.submit(participate, t)
+        participate(0)
+        with done:
+            done.wait_for(lambda: finished[0] == n_jobs)
+        if errors:
+            raise errors[0]
+        return sum(results)
+
+    def walk(self, args: tuple, seeds: NDArray[np.uint64], paths: NDArray[np.int32], dirs: NDArray[np.int8],
+             path_lens: NDArray[np.int32], lengths: NDArray[np.float64], ant_steps: NDArray[np.int64],
+             tail: tuple) -> int:
+        kernel: Any = walk_colony
+        if self.pool is None or not self.parallel:
+            t = time.perf_counter()
+            visited, marked = self.scratch[0]
+            ok = int(kernel(*args, seeds, paths, dirs, path_lens, lengths, visited, marked, ant_steps, *tail))
+            if self.parallel is None:
+                self._probe.append(time.perf_counter() - t)
+                if self.pool is None or len(self._probe) >= PARALLEL_PROBE:
+                    self.parallel = self.pool is not None and min(self._probe) > PARALLEL_MIN_S
+            return ok
+
+        def chunk(i: int, t: int) -> int:
+            visited, marked = self.scratch[t]
+            lo, hi = self.chunks[i]
+            return int(kernel(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
+                              visited, marked, ant_steps[lo:hi], *tail))
+
+        return self._share(len(self.chunks), chunk)
+
+    def update(self, tau: NDArray[np.float64], rho: float, q: float, paths: NDArray[np.int32], dirs: NDArray[np.int8],
+               path_lens: NDArray[np.int32], lengths: NDArray[np.float64], inv_moves: NDArray[np.float64],
+               cell_out: NDArray[np.float32]) -> None:
+        """Eq. (4) on ``tau``, then the per-cell pheromone map into ``cell_out`` (one pass over ``tau``)."""
+        sums = self.sums
+        if self.pool is None or not self.parallel:
+            _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])
+            _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
+            _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
+            return
+
+        def evaporate(i: int, t: int) -> int:
+            _evaporate(tau, 1.0 - rho, sums, *self.cell_ranges[i])
+            return 0
+
+        self._share(len(self.cell_ranges), evaporate)
+        _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
+        _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
+
+
+def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
+    t_start = time.perf_counter()
+    tables = grid.tables
+    nbr = tables.neighbors
+    max_len = grid.n_free
+    tau = np.where(nbr >= 0, setup.tau0, 0.0)
+    eta_pow = setup.eta**setup.beta
+    paths = np.zeros((setup.n_ants, max_len), dtype=np.int32)
+    dirs = np.zeros((setup.n_ants, max_len), dtype=np.int8)
+    path_lens = np.zeros(setup.n_ants, dtype=np.int32)
+    lengths = np.zeros(setup.n_ants, dtype=np.float64)
+    ant_steps = np.zeros(setup.n_ants, dtype=np.int64)
+    inv_moves = legal_move_weights(nbr)
+    walker = _Walker(grid, setup.n_ants, threads)
+    tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
+    tau_view.flags.writeable = False
+    key = run_key(rng)
+    levels = grid.levels if isinstance(grid, VoxelGrid) else 0
+    r = grid.cell_size
+    best_path, best_len = EMPTY_PATH, math.inf
+    busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
+    for it in range(1, setup.iterations + 1):
+        t_it = time.perf_counter()
+        sch = setup.schedule(it)
+        args = (nbr, tau, eta_pow, float(setup.alpha), float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
+                float(sch.q0), grid.start_index, grid.goal_index, setup.stuck == "backtrack")
+        seeds = ant_seeds(key, it, setup.n_ants)
+        ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, (tables.dir_class, tables.class_len))
+        cell_map = np.empty(grid.n_cells, dtype=np.float32)
+        walker.update(tau, float(sch.rho), float(setup.q), paths, dirs, path_lens, lengths, inv_moves, cell_map)
+        it_path, it_len, mean = EMPTY_PATH, math.inf, math.nan
+        a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
+        if ok:
+            it_len = float(lengths[a]) * r
+            it_path = _path_cells(paths[a], int(path_lens[a]), grid.cols, levels)
+            it_path.flags.writeable = False
+            mean = mean_cells * r
+            if it_len < best_len - 1e-12:
+                best_len, best_path = it_len, it_path
+        pheromone = cell_map.reshape(grid.shape)
+        pheromone.flags.writeable = False
+        busy += time.perf_counter() - t_it
+        yield Snapshot(
+            iteration=it, iteration_best_path=it_path, iteration_best_length=it_len,
+            best_path=best_path, best_length=best_len, mean_length=mean,
+            successes=int(ok), dead=setup.n_ants - int(ok),
+            pheromone=pheromone, rho=sch.rho, q0=sch.q0, xi=sch.xi, elapsed_s=busy,
+            extra={"ant_steps": steps, "tau": tau_view, "run_key": int(key)},
+        )

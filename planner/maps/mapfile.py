@@ -1,0 +1,510 @@
+"""Map files: the project's JSON format, Moving AI ``.map`` files, bundled maps.
+
+The JSON format of a 2-D map (``format`` ``uav-aco-map``, ``version`` 1)::
+
+    {"format": "uav-aco-map", "version": 1, "name": "...", "rows": R, "cols": C,
+     "cell_size": 1.0, "rule": "corner", "start": [row, col], "goal": [row, col],
+     "grid": ["0010...", ...], "description": "...", "source": "..."}
+
+``start`` and ``goal`` are 0-based ``[row, col]``; ``grid`` is a list of
+``rows`` strings of ``cols`` characters ``0`` (free) or ``1`` (obstacle). A list
+of lists of 0/1 integers is also accepted on input. Maps are limited to
+:data:`MAX_SIDE` cells a side and files to :data:`MAX_FILE_BYTES`.
+
+A 3-D map is ``version`` 2 (:class:`MapFile3D`, :mod:`planner.maps.voxel`)::
+
+    {"format": "uav-aco-map", "version": 2, "name": "...", "rows": R, "cols": C, "levels": L,
+     "cell_size": 1.0, "level_height": 1.0, "rule": "corner", "start": [row, col, level],
+     "goal": [row, col, level], "heights": [[h, ...], ...], "description": "...", "source": "..."}
+
+``heights[row][col]`` is the building height of a column in levels (a voxel is
+blocked iff its level is below it); rules are ``corner``, ``no-corner-cut`` and
+``6``. Version-1 files are read exactly as before.
+
+Input is strict: booleans never pass as numbers (``rows``, ``cols``,
+``start``, ``goal``, ``version``, ``cell_size``; grid cells are the integers
+0/1 or the characters ``0``/``1``), ``cell_size`` is a finite number in
+[:data:`MIN_CELL_SIZE`, :data:`MAX_CELL_SIZE`], and the JSON may not use
+``NaN``/``Infinity`` (nor nest so deep that the parser would overflow).
+
+Pydantic lives only here, at the file-format edge of the core.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError, field_validator, model_validator
+
+from planner.maps.grid import RULE_NAMES, Grid, Rule
+from planner.maps.voxel import MAX_LEVELS, MAX_VOXELS, RULE_NAMES_3D, Rule3D, VoxelGrid
+
+MAX_SIDE = 1024
+"""Largest number of rows or columns a map may have."""
+
+MAX_FILE_BYTES = 4 * 1024 * 1024
+"""Largest map file (JSON or Moving AI) that is read."""
+
+MIN_CELL_SIZE = 1e-6
+MAX_CELL_SIZE = 1e6
+"""Range of ``cell_size`` (world units per cell): finite, and far from under- or overflow in the lengths."""
+
+PASSABLE_MOVINGAI = frozenset(".GS")
+KNOWN_MOVINGAI = frozenset(".GS@OTW")
+
+
+class MapError(ValueError):
+    """A map file or map data is invalid; the message names the field and the problem."""
+
+
+class MapFile(BaseModel):
+    """Validated contents of a uav-aco map file."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    format: Literal["uav-aco-map"] = "uav-aco-map"
+    version: Literal[1] = 1
+    name: StrictStr = Field(min_length=1, max_length=200)
+    rows: StrictInt = Field(ge=1, le=MAX_SIDE)
+    cols: StrictInt = Field(ge=1, le=MAX_SIDE)
+    cell_size: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
+    rule: StrictStr = Rule.CORNER.value
+    start: tuple[StrictInt, StrictInt]
+    goal: tuple[StrictInt, StrictInt]
+    grid: list[StrictStr]
+    description: StrictStr | None = None
+    source: StrictStr | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _name_printable(cls, value: str) -> str:
+        if not value.isprintable():  # a newline or escape sequence would reach terminals, titles and file names
+            raise ValueError("must not contain control characters (newlines, tabs, escapes)")
+        return value
+
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version_not_bool(cls, value: Any) -> Any:
+        if isinstance(value, bool) or not isinstance(value, int):  # Literal[1] alone lets true and 1.0 through
+            raise ValueError("must be the integer 1")
+        return value
+
+    @field_validator("rule")
+    @classmethod
+    def _rule_known(cls, value: str) -> str:
+        if value not in RULE_NAMES:
+            raise ValueError(f"unknown movement rule {_shown(value)}; choose one of: {', '.join(RULE_NAMES)}")
+        return value
+
+    @field_validator("grid", mode="before")
+    @classmethod
+    def _grid_to_strings(cls, value: Any) -> Any:
+        if isinstance(value, list):
+            out = []
+            for i, row in enumerate(value):
+                if isinstance(row, list):
+                    if not all(isinstance(v, int) and not isinstance(v, bool) and v in (0, 1) for v in row):
+                        raise ValueError(f"row {i} must hold only the integers 0 and 1")
+                    out.append("".join(str(v) for v in row))
+                else:
+                    out.append(row)
+            return out
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "MapFile":
+        if len(self.grid) != self.rows:
+            raise ValueError(f"grid has {len(self.grid)} rows but rows is {self.rows}")
+        for i, row in enumerate(self.grid):
+            if len(row) != self.cols:
+                raise ValueError(f"grid row {i} has {len(row)} cells but cols is {self.cols} (ragged rows)")
+            bad = set(row) - {"0", "1"}
+            if bad:
+                raise ValueError(f"grid row {i} has characters {sorted(bad)}; only '0' and '1' are allowed")
+        for label, (r, c) in (("start", self.start), ("goal", self.goal)):
+            if not (0 <= r < self.rows and 0 <= c < self.cols):
+                raise ValueError(f"{label} [{r}, {c}] is outside the {self.rows}x{self.cols} grid (0-based)")
+            if self.grid[r][c] == "1":
+                raise ValueError(f"{label} [{r}, {c}] is on an obstacle")
+        if tuple(self.start) == tuple(self.goal):
+            raise ValueError("start and goal are the same cell")
+        return self
+
+    # ------------------------------------------------------------ conversion
+    def to_grid(self, rule: Rule | str | None = None) -> Grid:
+        occ = np.array([[ch == "1" for ch in row] for row in self.grid], dtype=bool)
+        return Grid(occ, self.start, self.goal, Rule.parse(rule or self.rule), self.cell_size)
+
+    @classmethod
+    def from_grid(cls, grid: Grid, name: str, description: str | None = None, source: str | None = None) -> "MapFile":
+        rows = ["".join("1" if v else "0" for v in row) for row in grid.occupancy]
+        return cls(
+            name=name, rows=grid.rows, cols=grid.cols, cell_size=grid.cell_size, rule=grid.rule.value,
+            start=grid.start, goal=grid.goal, grid=rows, description=description, source=source,
+        )
+
+    def to_json(self) -> str:
+        return self.model_dump_json(indent=1, exclude_none=True) + "\n"
+
+
+MAX_SIDE_3D = 256
+"""Largest number of rows or columns a 3-D map may have (and at most :data:`planner.maps.voxel.MAX_VOXELS` voxels)."""
+
+MAX_HEIGHT = 10_000
+"""Largest building height in a map file (any height of ``levels`` or more is a no-fly column)."""
+
+
+class MapFile3D(BaseModel):
+    """Validated contents of a version-2 (3-D) uav-aco map file: building heights on a grid (see :mod:`planner.maps.voxel`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    format: Literal["uav-aco-map"] = "uav-aco-map"
+    version: Literal[2] = 2
+    name: StrictStr = Field(min_length=1, max_length=200)
+    rows: StrictInt = Field(ge=1, le=MAX_SIDE_3D)
+    cols: StrictInt = Field(ge=1, le=MAX_SIDE_3D)
+    levels: StrictInt = Field(ge=1, le=MAX_LEVELS)
+    cell_size: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
+    level_height: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
+    rule: StrictStr = Rule3D.CORNER.value
+    start: tuple[StrictInt, StrictInt, StrictInt]
+    goal: tuple[StrictInt, StrictInt, StrictInt]
+    heights: list[list[Annotated[int, Field(strict=True, ge=0, le=MAX_HEIGHT)]]]
+    description: StrictStr | None = None
+    source: StrictStr | None = None
+
+    _name_printable = field_validator("name")(MapFile._name_printable.__func__)  # type: ignore[attr-defined]
+
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version_not_bool(cls, value: Any) -> Any:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError("must be the integer 2")
+        return value
+
+    @field_validator("rule")
+    @classmethod
+    def _rule_known(cls, value: str) -> str:
+        if value not in RULE_NAMES_3D:
+            raise ValueError(f"unknown movement rule {_shown(value)} for a 3-D map; choose one of: {', '.join(RULE_NAMES_3D)}")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "MapFile3D":
+        if self.rows * self.cols * self.levels > MAX_VOXELS:
+            raise ValueError(f"{self.rows}x{self.cols}x{self.levels} is over the {MAX_VOXELS}-voxel limit")
+        if len(self.heights) != self.rows:
+            raise ValueError(f"heights has {len(self.heights)} rows but rows is {self.rows}")
+        for i, row in enumerate(self.heights):
+            if len(row) != self.cols:
+                raise ValueError(f"heights row {i} has {len(row)} columns but cols is {self.cols} (ragged rows)")
+        for label, (r, c, lev) in (("start", self.start), ("goal", self.goal)):
+            if not (0 <= r < self.rows and 0 <= c < self.cols and 0 <= lev < self.levels):
+                raise ValueError(f"{label} [{r}, {c}, {lev}] is outside the {self.rows}x{self.cols}x{self.levels} map (0-based)")
+            if lev < self.heights[r][c]:
+                raise ValueError(f"{label} [{r}, {c}, {lev}] is inside a building (height {self.heights[r][c]})")
+        if tuple(self.start) == tuple(self.goal):
+            raise ValueError("start and goal are the same voxel")
+        return self
+
+    def to_grid(self, rule: Rule3D | str | None = None) -> VoxelGrid:
+        return VoxelGrid(np.array(self.heights, dtype=np.int64), self.levels, self.start, self.goal,
+                         Rule3D.parse(rule or self.rule), self.cell_size, self.level_height)
+
+    @classmethod
+    def from_grid(cls, grid: VoxelGrid, name: str, description: str | None = None,
+                  source: str | None = None) -> "MapFile3D":
+        return cls(
+            name=name, rows=grid.rows, cols=grid.cols, levels=grid.levels, cell_size=grid.cell_size,
+            level_height=grid.level_height, rule=grid.rule.value, start=grid.start, goal=grid.goal,
+            heights=grid.heights.tolist(), description=description, source=source,
+        )
+
+    def to_json(self) -> str:
+        """The file's text: one line per field, one line per row of heights."""
+        data = self.model_dump(exclude_none=True)
+        heights = data.pop("heights")
+        lines = [f" {json.dumps(k)}: {json.dumps(v)}" for k, v in data.items()]
+        rows = ",\n  ".join(json.dumps(row, separators=(",", ":")) for row in heights)
+        lines.append(f' "heights": [\n  {rows}\n ]')
+        return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+AnyMapFile = MapFile | MapFile3D
+"""A 2-D (version 1) or 3-D (version 2) map file."""
+
+
+def _shown(value: Any, limit: int = 40) -> str:
+    """A user's value for a one-line message: strings quoted and cut short, anything else by its JSON type."""
+    if isinstance(value, str):
+        return repr(value[:limit]) + ("..." if len(value) > limit else "")
+    names = {bool: "a boolean", int: "a number", float: "a number", list: "an array", dict: "an object", type(None): "null"}
+    return names.get(type(value), type(value).__name__)
+
+
+def _display(label: str) -> str:
+    """A file name or label safe to put in a one-line message (control characters escaped)."""
+    return label if label.isprintable() else repr(label)
+
+
+class _NonFinite(ValueError):
+    pass
+
+
+def _refuse_constant(name: str) -> Any:
+    raise _NonFinite(name)
+
+
+def _format_validation_error(err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"])
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"].endswith("_type") and "input" in e:  # a wrong type: say which (true is not 1)
+            msg += f", got {_shown(e['input'])}"
+        parts.append(f"{loc}: {msg}" if loc else msg)
+    return "; ".join(parts)
+
+
+def read_json(data: bytes | str, label: str, max_bytes: int, error: type[Exception]) -> Any:
+    """Strict JSON of an untrusted file: at most ``max_bytes``, UTF-8, no NaN/Infinity, not nested too deeply.
+
+    Raises:
+        ``error``: one line, ``label: what is wrong``.
+    """
+    if isinstance(data, bytes):
+        if len(data) > max_bytes:
+            raise error(f"{label}: file is {len(data)} bytes, over the {max_bytes}-byte limit")
+        try:
+            data = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise error(f"{label}: not a text file (not valid UTF-8)") from None
+    try:
+        return json.loads(data, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise error(f"{label}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
+    except _NonFinite as exc:
+        raise error(f"{label}: not valid JSON ({exc} is not a JSON number)") from None
+    except RecursionError:
+        raise error(f"{label}: not valid JSON (arrays or objects nested too deeply)") from None
+    except ValueError as exc:  # e.g. an integer literal over Python's 4300-digit limit
+        raise error(f"{label}: not valid JSON ({str(exc).split(':')[0]})") from None
+
+
+def parse_map_json(data: bytes | str, label: str = "map") -> AnyMapFile:
+    """Parse and validate map JSON.
+
+    Raises:
+        MapError: with one message naming the field and the problem.
+    """
+    label = _display(label)
+    raw = read_json(data, label, MAX_FILE_BYTES, MapError)
+    if not isinstance(raw, dict):
+        raise MapError(f"{label}: expected a JSON object with the map's fields")
+    if raw.get("format", "uav-aco-map") != "uav-aco-map":
+        raise MapError(f"{label}: format: expected 'uav-aco-map', got {_shown(raw.get('format'))}")
+    model: type[MapFile] | type[MapFile3D] = MapFile3D if raw.get("version") == 2 and raw.get("version") is not True else MapFile
+    try:
+        return model.model_validate(raw)
+    except ValidationError as exc:
+        raise MapError(f"{label}: {_format_validation_error(exc)}") from None
+    except RecursionError:  # not reached by anything json.loads returns, but never a traceback
+        raise MapError(f"{label}: arrays or objects nested too deeply") from None
+
+
+def parse_movingai(data: bytes | str, name: str = "movingai", max_side: int = MAX_SIDE) -> tuple[np.ndarray, str]:
+    """Parse a Moving AI ``.map`` (CRLF or LF line ends).
+
+    ``.``, ``G`` and ``S`` are passable; ``@``, ``O``, ``T`` and ``W`` blocked.
+    Maps over ``max_side`` cells a side are refused (the app's limit by default;
+    the benchmark tests read the 1491-wide orz900d with a larger one).
+
+    Returns:
+        ``(occupancy, name)``: ``(height, width) bool`` and the name.
+
+    Raises:
+        MapError: on a malformed header, wrong sizes or unknown characters.
+    """
+    if isinstance(data, bytes):
+        if len(data) > MAX_FILE_BYTES:
+            raise MapError(f"{name}: file is {len(data)} bytes, over the {MAX_FILE_BYTES}-byte limit")
+        try:
+            data = data.decode("ascii")
+        except UnicodeDecodeError:
+            raise MapError(f"{name}: not a Moving AI .map file (non-ASCII bytes)") from None
+    lines = data.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    header: dict[str, str] = {}
+    i = 0
+    while i < len(lines) and lines[i].strip() != "map":
+        parts = lines[i].split()
+        if len(parts) == 2:
+            header[parts[0]] = parts[1]
+        elif lines[i].strip():
+            raise MapError(f"{name}: not a Moving AI .map file (bad header line {i + 1}: {lines[i][:40]!r})")
+        i += 1
+        if i > 10:
+            break
+    if i >= len(lines) or lines[i].strip() != "map":
+        raise MapError(f"{name}: not a Moving AI .map file (no 'map' line after the header)")
+    try:
+        height, width = int(header["height"]), int(header["width"])
+    except (KeyError, ValueError):
+        raise MapError(f"{name}: header must give integer 'height' and 'width'") from None
+    if not (1 <= height <= max_side and 1 <= width <= max_side):
+        raise MapError(f"{name}: size {height}x{width} is outside 1..{max_side} a side")
+    body = [ln for ln in lines[i + 1 :]]
+    while body and body[-1] == "":
+        body.pop()
+    if len(body) != height:
+        raise MapError(f"{name}: header says height {height} but there are {len(body)} rows")
+    occ = np.zeros((height, width), dtype=bool)
+    for r, row in enumerate(body):
+        if len(row) != width:
+            raise MapError(f"{name}: row {r} has {len(row)} cells but width is {width}")
+        unknown = set(row) - KNOWN_MOVINGAI
+        if unknown:
+            raise MapError(f"{name}: row {r} has unknown characters {sorted(unknown)}")
+        occ[r] = [ch not in PASSABLE_MOVINGAI for ch in row]
+    return occ, name
+
+
+SCENARIO_FIELDS = ("bucket", "map", "map width", "map height", "start x", "start y", "goal x", "goal y", "optimal length")
+"""The fields of one problem line of a Moving AI ``.scen`` file, in order."""
+
+
+def _scenario_problem(
+    text: str, index: int, label: str
+) -> tuple[tuple[int, int], tuple[int, int], float, tuple[int, int], int]:
+    """Problem ``index`` of a .scen file: start, goal (row, col), optimal length, map (width, height), file line number."""
+    label = _display(label)
+    problems = [(n, ln) for n, ln in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), 1)
+                if n > 1 and ln.strip()]
+    if not 0 <= index < len(problems):
+        raise MapError(f"{label}: scenario index {index} is out of range (the file has {len(problems)} problems)")
+    lineno, line = problems[index]
+    f = line.split("\t") if "\t" in line else line.split()
+    where = f"{label}: line {lineno}"
+    if len(f) < len(SCENARIO_FIELDS):
+        raise MapError(f"{where}: expected {len(SCENARIO_FIELDS)} fields ({', '.join(SCENARIO_FIELDS)}), got {len(f)}")
+    ints = []
+    for name, v in zip(SCENARIO_FIELDS[2:8], f[2:8]):
+        v = v.strip()
+        if not (v.isascii() and v.isdigit() and len(v) <= 9):
+            raise MapError(f"{where}: {name} must be a non-negative integer, got {_shown(v, 20)}")
+        ints.append(int(v))
+    width, height, sx, sy, gx, gy = ints
+    try:
+        opt = float(f[8])
+    except ValueError:
+        opt = math.nan
+    if not (math.isfinite(opt) and opt >= 0):
+        raise MapError(f"{where}: optimal length must be a finite number >= 0, got {_shown(f[8].strip(), 20)}")
+    return (sy, sx), (gy, gx), opt, (width, height), lineno
+
+
+def parse_scenario_line(
+    text: str, index: int, label: str = "scenario"
+) -> tuple[tuple[int, int], tuple[int, int], float]:
+    """Start, goal (as (row, col)) and optimal length of problem ``index`` (0-based) of a .scen file.
+
+    Raises:
+        MapError: naming ``label`` and the file's line number if the line is malformed.
+    """
+    start, goal, opt, _, _ = _scenario_problem(text, index, label)
+    return start, goal, opt
+
+
+def first_free_corners(occ: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]]:
+    """A default start (first free cell from the top-left) and goal (from the bottom-right)."""
+    free = np.flatnonzero(~occ.ravel())
+    if len(free) < 2:
+        raise MapError("the map needs at least two free cells")
+    cols = occ.shape[1]
+    return divmod(int(free[0]), cols), divmod(int(free[-1]), cols)
+
+
+def movingai_to_mapfile(
+    data: bytes | str, name: str, scenario: str | None = None, index: int = 0, source: str | None = None,
+    scenario_label: str = "scenario",
+) -> MapFile:
+    """Convert a Moving AI map (and optionally one scenario line) to a :class:`MapFile`.
+
+    Without a scenario the start is the first free cell from the top-left and
+    the goal the last free cell; the rule is ``no-corner-cut`` (Moving AI's).
+    ``scenario_label`` (the scenario file's name) prefixes errors in the scenario.
+    """
+    shown = _display(name)
+    occ, _ = parse_movingai(data, shown)
+    desc = None
+    if scenario is not None:
+        start, goal, opt, size, lineno = _scenario_problem(scenario, index, scenario_label)
+        height, width = occ.shape
+        if size != (width, height):
+            raise MapError(f"{_display(scenario_label)}: line {lineno}: the scenario is for a {size[0]}x{size[1]} map "
+                           f"but {shown} is {width}x{height} (width x height)")
+        for what, (r, c) in (("start", start), ("goal", goal)):
+            where = f"{_display(scenario_label)}: line {lineno}: {what} (x {c}, y {r})"
+            if not (r < height and c < width):
+                raise MapError(f"{where} is outside the {width}x{height} map {shown}")
+            if occ[r, c]:
+                raise MapError(f"{where} is on an obstacle of {shown}")
+        desc = f"Moving AI scenario {index}: optimal length {opt} under no-corner-cut"
+    else:
+        start, goal = first_free_corners(occ)
+    rows = ["".join("1" if v else "0" for v in row) for row in occ]
+    raw = dict(name=name, rows=occ.shape[0], cols=occ.shape[1], rule=Rule.NO_CORNER_CUT.value,
+               start=list(start), goal=list(goal), grid=rows, description=desc, source=source)
+    try:
+        return MapFile.model_validate(raw)
+    except ValidationError as exc:
+        raise MapError(f"{shown}: {_format_validation_error(exc)}") from None
+
+
+# ------------------------------------------------------------- bundled maps
+def static_maps_dir() -> Path:
+    """Folder of the bundled maps: inside the installed package, or the repo's ``static_maps/``."""
+    package = Path(__file__).resolve().parents[1]
+    for cand in (package / "static_maps", package.parent / "static_maps"):
+        if cand.is_dir():
+            return cand
+    raise MapError("bundled maps folder not found (static_maps/)")
+
+
+DEFAULT_MAP = "classic_matlab_aco_20x20_G"
+"""Name of the bundled map the app and CLI open by default (the classic 20x20 map)."""
+
+
+def bundled_map_names() -> list[str]:
+    names = sorted(p.stem for p in static_maps_dir().glob("*.json"))
+    if DEFAULT_MAP in names:
+        names.remove(DEFAULT_MAP)
+        names.insert(0, DEFAULT_MAP)
+    return names
+
+
+def load_map(ref: str | Path) -> AnyMapFile:
+    """Load a map by file path (JSON or Moving AI ``.map``) or by bundled name.
+
+    Raises:
+        MapError: if there is no such file or bundled map, or it is invalid.
+    """
+    path = Path(ref)
+    if not path.is_file():
+        bundled = static_maps_dir() / f"{ref}.json"
+        if bundled.is_file():
+            path = bundled
+        else:
+            names = ", ".join(bundled_map_names())
+            raise MapError(f"{_display(str(ref))}: no such map file or bundled map (bundled: {names})")
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise MapError(f"{_display(str(path))}: file is {size} bytes, over the {MAX_FILE_BYTES}-byte limit")
+    data = path.read_bytes()
+    if path.suffix.lower() == ".map":
+        return movingai_to_mapfile(data, path.stem)
+    return parse_map_json(data, str(path))

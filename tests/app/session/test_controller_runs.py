@@ -1,0 +1,197 @@
+"""Save run, Open run and the convergence downloads of a Controller, without a browser."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from app.session.controller import Controller, Refused, Status
+from planner.maps.grid import Grid
+from planner.maps.mapfile import MapFile, load_map
+from planner.algorithms.params import SAFE_INT
+from planner.runfile import parse_run_json
+
+
+def small_map() -> MapFile:
+    occ = np.zeros((7, 9), dtype=bool)
+    occ[1:5, 4] = True
+    return MapFile.from_grid(Grid(occ, (6, 0), (0, 8)), name="small")
+
+
+@pytest.fixture
+def ctrl() -> Iterator[Controller]:
+    c = Controller(small_map())
+    c.set_speed(math.inf)
+    yield c
+    c.close()
+
+
+def finish(c: Controller) -> None:
+    assert c.wait_idle(60)
+    assert c.view().run.status in (Status.DONE, Status.STOPPED)
+
+
+def quick(c: Controller, algorithm: str = "iaca", seed: int = 5) -> None:
+    c.set_algorithm(algorithm)
+    if algorithm in ("baca", "iaca"):
+        c.set_param(algorithm, "ants", 8)
+        c.set_param(algorithm, "iterations", 12)
+    elif algorithm == "ga":
+        c.set_param("ga", "population", 10)
+        c.set_param("ga", "generations", 6)
+    c.set_seed(seed)
+
+
+def test_save_run_without_a_finished_run_is_refused(ctrl: Controller) -> None:
+    with pytest.raises(Refused, match="no finished run"):
+        ctrl.save_run()
+    with pytest.raises(Refused, match="no finished run"):
+        ctrl.convergence_file("csv")
+
+
+def test_save_run_holds_the_map_parameters_seed_and_result(ctrl: Controller) -> None:
+    quick(ctrl, "iaca", seed=7)
+    ctrl.set_rule("no-corner-cut")
+    ctrl.start()
+    finish(ctrl)
+    ctrl.set_seed(99)  # changed after the run: the file keeps the run's own seed
+    name, data = ctrl.save_run()
+    rf = parse_run_json(data)
+    run = ctrl.view().run
+    assert name.endswith(".run.json") and "iaca" in name
+    assert rf.algorithm == "iaca" and rf.seed == 7 and rf.params == ctrl.params("iaca")
+    assert rf.mapfile.to_grid().rule.value == "no-corner-cut"
+    assert np.array_equal(rf.mapfile.to_grid().occupancy, ctrl.grid.occupancy)
+    assert rf.result.history.best_so_far == [v if math.isfinite(v) else None for v in run.best_so_far.tolist()]
+    assert rf.result.best_path == run.snapshot.best_path.tolist()  # type: ignore[union-attr]
+
+
+def test_open_run_restores_everything_and_run_gives_the_identical_stream(ctrl: Controller) -> None:
+    quick(ctrl, "baca", seed=3)
+    ctrl.set_param("baca", "beta", 4.5)
+    ctrl.toggle_obstacle((3, 2))
+    ctrl.start()
+    finish(ctrl)
+    _, data = ctrl.save_run()
+    saved = parse_run_json(data)
+    other = Controller(load_map("classic_matlab_aco_20x20_G"))  # a fresh session elsewhere
+    other.set_speed(math.inf)
+    try:
+        message = other.open_run("mine.run.json", data)
+        assert "Press Run" in message
+        v = other.view()
+        assert v.algorithm == "baca" and v.seed == 3 and other.params("baca") == ctrl.params("baca")
+        assert np.array_equal(other.grid.occupancy, ctrl.grid.occupancy) and other.grid.start == ctrl.grid.start
+        assert v.run.mode is None  # the result is not restored: Run replays it
+        other.start()
+        finish(other)
+        run = other.view().run
+        assert run.best_so_far.tolist() == ctrl.view().run.best_so_far.tolist()
+        assert run.iteration_best.tolist() == ctrl.view().run.iteration_best.tolist()
+        assert run.snapshot.best_path.tolist() == saved.result.best_path  # type: ignore[union-attr]
+        assert parse_run_json(other.save_run()[1]).result == saved.result
+    finally:
+        other.close()
+
+
+def _state(c: Controller) -> tuple[object, ...]:
+    v = c.view()
+    return v.map, v.algorithm, v.seed, json.dumps({a: c.params(a) for a in ("baca", "iaca", "ga")})
+
+
+def _good_file(c: Controller) -> dict[str, object]:
+    quick(c, "iaca")
+    c.start()
+    finish(c)
+    return json.loads(c.save_run()[1])
+
+
+@pytest.mark.parametrize("edit, expected", [
+    (lambda d: d.update(seed=SAFE_INT + 1), "seed must be"),
+    (lambda d: d["params"].update(alpha=-1), "params: alpha"),
+    (lambda d: d.update(format="uav-aco-map"), "this is a map file"),
+    (lambda d: d["map"].update(rows=300, grid=["0" * d["map"]["cols"]] * 300), "larger than the app's limit"),
+])
+def test_a_bad_run_file_is_refused_and_changes_nothing(ctrl: Controller, edit, expected: str) -> None:
+    d = _good_file(ctrl)
+    ctrl.set_algorithm("ga")
+    before = _state(ctrl)
+    run_before = ctrl.view().run
+    edit(d)
+    with pytest.raises(Refused, match=expected) as info:
+        ctrl.open_run("bad.json", json.dumps(d).encode())
+    assert "\n" not in str(info.value)
+    assert _state(ctrl) == before and ctrl.view().run is not None and ctrl.view().run.version == run_before.version
+
+
+@pytest.mark.parametrize("content, expected", [(b"", "the file is empty"), (b"{", "not valid JSON")])
+def test_an_empty_or_broken_upload_is_refused(ctrl: Controller, content: bytes, expected: str) -> None:
+    before = _state(ctrl)
+    with pytest.raises(Refused, match=expected):
+        ctrl.open_run("../../etc/x.json", content)
+    assert _state(ctrl) == before
+
+
+def test_a_compare_is_not_saved_as_a_run_but_its_csv_has_every_algorithm(ctrl: Controller) -> None:
+    for algo in ("baca", "iaca", "ga"):
+        quick(ctrl, algo, seed=2)
+    ctrl.compare()
+    finish(ctrl)
+    with pytest.raises(Refused, match="a Compare is three"):
+        ctrl.save_run()
+    name, data = ctrl.convergence_file("csv")
+    assert name.endswith(".csv") and "compare" in name
+    rows = list(csv.DictReader(io.StringIO(data.decode())))
+    for entry in ctrl.view().run.compare:
+        mine = [r for r in rows if r["algorithm"] == entry.algorithm]
+        got = [float(r["best_so_far"]) if r["best_so_far"] else math.inf for r in mine]
+        assert got == entry.best_so_far.tolist() and [int(r["iteration"]) for r in mine] == list(range(1, len(got) + 1))
+
+
+def test_the_csv_of_a_run_is_its_history(ctrl: Controller) -> None:
+    quick(ctrl, "iaca")
+    ctrl.start()
+    finish(ctrl)
+    (report,) = ctrl.view().run.reports
+    rows = list(csv.DictReader(io.StringIO(ctrl.convergence_file("csv")[1].decode())))
+    h = report.result.history
+    assert len(rows) == len(h["best_so_far"])
+
+    def col(name: str) -> list[float]:
+        return [float(r[name]) if r[name] else math.nan for r in rows]
+
+    np.testing.assert_array_equal(col("best_so_far"), np.where(np.isinf(h["best_so_far"]), np.nan, h["best_so_far"]))
+    np.testing.assert_array_equal(col("iteration_best"), np.where(np.isinf(h["iteration_best"]), np.nan, h["iteration_best"]))
+    np.testing.assert_array_equal(col("mean"), h["mean"])
+    assert [int(r["successes"]) for r in rows] == h["successes"]
+
+
+def test_the_png_chart_is_drawn_like_the_bench_figures(ctrl: Controller) -> None:
+    pytest.importorskip("matplotlib")
+    import imageio.v3 as iio
+
+    quick(ctrl, "iaca")
+    ctrl.start()
+    finish(ctrl)
+    name, data = ctrl.convergence_file("png")
+    assert name.endswith(".png") and data[:8] == b"\x89PNG\r\n\x1a\n"
+    img = iio.imread(io.BytesIO(data))
+    assert img.shape[:2] == (462, 660)  # bench's 6 x 4.2 inch panel at 110 dpi
+    red = (img[..., 0] > 180) & (img[..., 1] < 80) & (img[..., 2] < 80)  # IACA's tab:red curve
+    assert red.sum() > 100
+
+
+def test_a_map_name_with_dollars_does_not_break_the_chart(ctrl: Controller) -> None:
+    pytest.importorskip("matplotlib")
+    mf = small_map().model_copy(update={"name": "a $\\frac{ $ map"})
+    ctrl.load_mapfile(mf)
+    quick(ctrl, "iaca")
+    ctrl.start()
+    finish(ctrl)
+    assert ctrl.convergence_file("png")[1][:4] == b"\x89PNG"
