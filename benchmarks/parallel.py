@@ -30,12 +30,12 @@ import planner.algorithms.colony as colony
 from planner.algorithms.registry import make_config
 from planner.algorithms.iaca import iaca
 from planner.maps.mapfile import load_map
-from planner.maps.voxel import VoxelGrid
+from planner.maps.grid import Grid
 
 
 def maps() -> list[tuple[str, Any]]:
     city = load_map("city_64x64x16").to_grid()
-    assert isinstance(city, VoxelGrid)
+    assert city.ndim == 3
     flat = load_map("city_64x64x16").to_grid().at_level(0)  # type: ignore[union-attr]
     return [
         ("20x20 classic (2-D)", load_map("classic_matlab_aco_20x20_G").to_grid()),
@@ -45,7 +45,7 @@ def maps() -> list[tuple[str, Any]]:
     ]
 
 
-def _as_2d(flat: VoxelGrid) -> Any:
+def _as_2d(flat: Grid) -> Any:
     from planner.maps.grid import Grid
 
     return Grid(flat.heights[:, :] > 0, flat.start[:2], flat.goal[:2], "corner")

@@ -20,9 +20,9 @@ from planner.maps.grid import Grid
 from planner.algorithms.optimal import OptimalResult
 from planner.algorithms.pool import UNBOUNDED, Cancelled, ComputePool
 from planner.algorithms.stream import EMPTY_PATH, RunResult, Snapshot, run
-from planner.maps.voxel import AnyGrid
+from planner.maps.grid import Grid
 
-StreamFactory = Callable[[str, AnyGrid, Any, np.random.Generator], Iterator[Snapshot]]
+StreamFactory = Callable[[str, Grid, Any, np.random.Generator], Iterator[Snapshot]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,7 +102,7 @@ def _num(v: float) -> float | None:
 
 
 def plan(
-    grid: AnyGrid,
+    grid: Grid,
     algorithm: str,
     config: Any,
     seed: int,

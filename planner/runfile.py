@@ -36,9 +36,9 @@ from pydantic import (
     model_validator,
 )
 
-from planner.algorithms.registry import ALGORITHM_NAMES, make_config, parameter_names
-from planner.maps.mapfile import MAX_FILE_BYTES, AnyMapFile, MapError, parse_map_json, read_json
-from planner.algorithms.params import BY_NAME, ParamError
+from planner.algorithms.registry import AlgorithmConfig, get, make_config
+from planner.maps.mapfile import MAX_FILE_BYTES, MapFile, MapError, parse_map_json, read_json
+from planner.algorithms.params import ParamError
 from planner.pipeline import PlanReport
 
 MAX_RUN_BYTES = MAX_FILE_BYTES
@@ -114,7 +114,7 @@ class RunFile(BaseModel):
     params: dict[str, Any]
     seed: StrictInt = Field(ge=0)
     result: RunSummary
-    _mapfile: AnyMapFile = PrivateAttr()
+    _mapfile: MapFile = PrivateAttr()
 
     @field_validator("version", mode="before")
     @classmethod
@@ -126,8 +126,7 @@ class RunFile(BaseModel):
     @field_validator("algorithm")
     @classmethod
     def _known_algorithm(cls, value: str) -> str:
-        if value not in ALGORITHM_NAMES:
-            raise ValueError(f"unknown algorithm {value[:40]!r}; choose one of: {', '.join(ALGORITHM_NAMES)}")
+        get(value)  # UnknownAlgorithm (a ValueError) names the registered ones, plugins included
         return value
 
     @field_validator("map")
@@ -141,7 +140,8 @@ class RunFile(BaseModel):
 
     @model_validator(mode="after")
     def _valid_params(self) -> "RunFile":
-        names = parameter_names(self.algorithm)
+        algorithm = get(self.algorithm)
+        names = list(algorithm.parameter_names)
         missing = [n for n in names if n not in self.params]
         unknown = sorted(set(self.params) - set(names))
         if unknown:
@@ -149,8 +149,8 @@ class RunFile(BaseModel):
         if missing:
             raise ValueError(f"params: missing {', '.join(missing)} (a run file names every parameter of {self.algorithm})")
         try:
-            checked = {n: BY_NAME[n].check(self.params[n]) if n in BY_NAME else self.params[n] for n in names}
-            make_config(self.algorithm, **checked)
+            checked = {n: algorithm.spec(n).check(self.params[n]) for n in names}
+            algorithm.make_config(**checked)
         except (ParamError, ValueError, TypeError) as exc:
             raise ValueError(f"params: {exc}") from None
         self.params.clear()
@@ -163,18 +163,19 @@ class RunFile(BaseModel):
 
     # ------------------------------------------------------------ derived
     @property
-    def mapfile(self) -> AnyMapFile:
+    def mapfile(self) -> MapFile:
         """The run's map (its rule is the run's rule)."""
         return self._mapfile
 
-    def config(self) -> Any:
+    def config(self) -> AlgorithmConfig:
         """The algorithm's config with the file's parameters."""
         return make_config(self.algorithm, **self.params)
 
     @property
     def total_iterations(self) -> int:
         """Iterations (GA: generations) the run was configured for; 1 for the optimum."""
-        return int(self.params.get("iterations", self.params.get("generations", 1)))
+        counter = get(self.algorithm).iterations
+        return int(self.params[counter]) if counter is not None else 1
 
     def to_json(self) -> str:
         """The file's text (``NaN``/``Infinity`` never appear: no-path values are null).
@@ -223,7 +224,7 @@ def summary_of(report: PlanReport) -> RunSummary:
     )
 
 
-def make_run_file(mapfile: AnyMapFile, algorithm: str, params: dict[str, Any], seed: int, report: PlanReport) -> RunFile:
+def make_run_file(mapfile: MapFile, algorithm: str, params: dict[str, Any], seed: int, report: PlanReport) -> RunFile:
     """The run file of a run of ``algorithm`` with ``params`` and ``seed`` on ``mapfile`` that gave ``report``.
 
     ``mapfile`` must carry the rule the run used.

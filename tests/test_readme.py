@@ -215,12 +215,12 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
         mf = load_map(str(cwd / args.output))
         if args.file.suffix == ".png":  # a height map: a 3-D map of the PNG's size whose E is reachable
-            from planner.maps.mapfile import MapFile3D
-            from planner.maps.voxel import VoxelGrid
+            from planner.maps.mapfile import MapFile
+            from planner.maps.grid import Grid
 
-            assert isinstance(mf, MapFile3D) and mf.levels == args.levels, mf
+            assert mf.version == 2 and mf.levels == args.levels, mf
             grid = mf.to_grid()
-            assert isinstance(grid, VoxelGrid) and grid.reachable()
+            assert grid.ndim == 3 and grid.reachable()
         if args.scen:
             lines = [x for x in (cwd / args.scen).read_text().splitlines()[1:] if x.strip()]
             f = lines[args.index].split("\t")

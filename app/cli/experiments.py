@@ -1,7 +1,7 @@
 """The ``bench``, ``sweep`` and ``results`` subcommands of ``uav-aco``.
 
 :func:`add_experiment_parsers` is called by :mod:`app.cli.main`; every handler
-returns an exit code and raises :class:`app.cli.plan.CLIError` for a user error.
+returns an exit code and raises :class:`app.cli.common.CLIError` for a user error.
 """
 
 from __future__ import annotations
@@ -11,7 +11,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from app.cli.plan import CLIError
+from app.cli.common import CLIError
+from app.cli.plan import algorithm_help
+from planner.algorithms.registry import contenders
 from planner.maps.mapfile import DEFAULT_MAP
 
 DEFAULT_BENCH_MAPS = (DEFAULT_MAP, "project_30x30_blocks")
@@ -43,7 +45,7 @@ def _add_bench(sub: Any) -> None:
                    help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)}; "
                         "with --3d the bundled 3-D maps)")
     p.add_argument("--algorithms", default=None,
-                   help="comma-separated: baca,iaca,ga (default all); with --functions: ACO_R variants "
+                   help=f"comma-separated: {','.join(contenders())} (default baca,iaca,ga); with --functions: ACO_R variants "
                         "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all)")
     p.add_argument("--runs", type=int, default=20, help="runs per map and algorithm (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
@@ -66,21 +68,20 @@ def _add_bench(sub: Any) -> None:
 
 
 def _add_sweep(sub: Any) -> None:
-    from planner.algorithms.registry import ALGORITHM_NAMES
-    from planner.experiments.sweep import sweepable_actions
+    from planner.experiments.sweep import sweepable_options
 
     p = sub.add_parser("sweep", help="parameter sensitivity: every combination of the values given",
                        description="Sweep any algorithm parameter over comma-separated values, e.g. "
                                    "--alpha 0.5,1,2 --beta 3,5,7,9; writes sweep.csv and a heatmap per pair.")
     p.add_argument("map", help="map file or bundled map name")
-    p.add_argument("--algorithm", "-a", choices=[a for a in ALGORITHM_NAMES if a != "optimal"], default="iaca")
+    p.add_argument("--algorithm", "-a", choices=contenders(), default="iaca", help=algorithm_help(contenders()))
     p.add_argument("--runs", type=int, default=10, help="runs per combination (default 10)")
     p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
     p.add_argument("--rule", help="movement rule (default: the map's)")
     p.add_argument("--out", type=Path, default=Path("bench_out/sweep"), help="output folder (default bench_out/sweep)")
     g = p.add_argument_group("parameters to sweep (comma-separated values; unswept ones keep the paper's defaults)")
-    for dest, action in sweepable_actions().items():
-        g.add_argument(*action.option_strings, dest=dest, metavar="V1,V2,...", help=action.help)
+    for dest, option in sweepable_options().items():
+        g.add_argument(option.flag, dest=dest, metavar="V1,V2,...", help=option.help)
     _executor_arguments(p)
     p.set_defaults(func=cmd_sweep)
 
@@ -192,7 +193,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(fo.files[1].read_text())
         files = fo.files
     else:
-        algorithms = _split(args.algorithms or ",".join(PATH_ALGORITHMS), PATH_ALGORITHMS)
+        algorithms = _split(args.algorithms or ",".join(PATH_ALGORITHMS), contenders())
         maps = _load_maps(args.maps, args.rule)
         gain = None
         if args.three_d:
@@ -215,15 +216,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     _require_bench_extra(args)  # before anything runs
-    from planner.experiments.sweep import parse_values, run_sweep, sweep_markdown, sweepable_actions
+    from planner.experiments.sweep import parse_values, run_sweep, sweep_markdown, sweepable_options
 
     _check_counts(args)
     swept: dict[str, list[Any]] = {}
-    for dest, action in sweepable_actions().items():
+    for dest, option in sweepable_options().items():
         text = getattr(args, dest, None)
         if text is not None:
             try:
-                swept[dest] = parse_values(action, text)
+                swept[dest] = parse_values(option, text)
             except ValueError as exc:
                 raise CLIError(str(exc)) from None
     if not swept:

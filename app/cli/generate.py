@@ -4,7 +4,7 @@
 ``planner.maps.generate.generate("maze", rows=41, cols=41, seed=3)``. Without ``-o`` the JSON goes
 to standard output; ``-o`` overwrites, as ``convert -o`` does. A flag that does not apply to
 the kind is an error, as for ``plan``. ``city`` and ``terrain`` write version-2 (3D) map files
-(:class:`planner.maps.mapfile.MapFile3D`), with E reachable from S under ``--rule``.
+(:class:`planner.maps.mapfile.MapFile`), with E reachable from S under ``--rule``.
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from app.cli.plan import CLIError, seed_type
+from app.cli.common import CLIError, seed_type
 from planner.maps.generate import (
     GENERATORS_2D, GENERATORS_3D, MAX_LEVELS, MAX_SIDE, MAZE_METHODS, MIN_SIDE, generate, generate_3d,
 )
 from planner.maps.grid import RULE_NAMES
-from planner.maps.mapfile import AnyMapFile, parse_map_json
-from planner.maps.voxel import RULE_NAMES_3D
+from planner.maps.mapfile import MapFile, parse_map_json
+from planner.maps.grid import RULE_NAMES_3D
 
 # Which kinds each optional flag applies to (the rest are refused by name).
 APPLIES: dict[str, tuple[str, ...]] = {
@@ -112,7 +112,7 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_generate(args: argparse.Namespace) -> int:
     options = _options(args)
     kind = args.kind
-    mf: AnyMapFile
+    mf: MapFile
     if kind in GENERATORS_2D:
         method = options.pop("method", None)
         mf = generate(kind, rows=args.rows, cols=args.cols, seed=args.seed, method=method, **options)

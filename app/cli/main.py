@@ -6,36 +6,15 @@ import argparse
 import sys
 from typing import Any
 
-from app.cli.plan import USER_ERRORS, CLIError, OneLineParser, add_convert_parser, add_plan_parser
+from app.cli.common import USER_ERRORS, CLIError, OneLineParser, host_type, port_type
 from app.cli.generate import add_generate_parser
+from app.cli.plan import add_convert_parser, add_plan_parser
+from app.cli.replay import add_replay_parsers
+
+__all__ = ["PORT_TRIES", "build_parser", "check_can_listen", "host_type", "main", "port_type"]
 
 PORT_TRIES = 1000
 """How many ports from ``--port`` up viser tries when one is taken (its own loop; mirrored by the pre-flight check)."""
-
-
-def port_type(text: str) -> int:
-    """The argparse type of ``--port``: an integer in 0..65535 (argparse prefixes the flag's name)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer from 0 to 65535, got {text[:40]!r}") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"must be from 0 to 65535 (0: any free port), got {value}")
-    return value
-
-
-def host_type(text: str) -> str:
-    """The argparse type of ``--host``: an IPv4/IPv6 address literal or ``localhost``; no name is looked up."""
-    import ipaddress
-
-    if text.lower() == "localhost":
-        return "localhost"
-    try:
-        return str(ipaddress.ip_address(text))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected an IP address (e.g. 127.0.0.1, 0.0.0.0, ::1) or localhost, got {text[:60]!r}"
-        ) from None
 
 
 def check_can_listen(host: str, port: int) -> None:
@@ -122,8 +101,6 @@ def build_parser() -> argparse.ArgumentParser:
     add_plan_parser(sub)
     add_convert_parser(sub)
     add_generate_parser(sub)
-    from app.cli.replay import add_replay_parsers
-
     add_replay_parsers(sub)
     try:
         from app.cli.experiments import add_experiment_parsers

@@ -10,8 +10,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from planner.algorithms.registry import ALGORITHM_NAMES
-from app.cli.plan import CLIError, add_algorithm_arguments, config_from_args, seed_type
+from app.cli.common import CLIError, host_type, port_type, seed_type
+from app.cli.plan import add_algorithm_arguments, algorithm_help, config_from_args
+from planner.algorithms.registry import names
 from planner.maps.grid import RULE_NAMES
 from planner.maps.mapfile import DEFAULT_MAP
 
@@ -21,13 +22,11 @@ MAX_REPLAY_FILE_BYTES = 256 * 2**20
 
 def add_replay_parsers(sub: Any) -> None:
     """Register ``record`` and ``replay`` on the console script's subparsers."""
-    from app.cli.main import host_type, port_type
-
     p = sub.add_parser("record", help="plan a path headless and record the run as a .viser replay",
                        description="Plan a path headless (as `plan` does) and record the run as a .viser replay: "
                                    "the grid, every iteration's paths, heatmap and chart, then the UAV's flight.")
     p.add_argument("map", nargs="?", default=DEFAULT_MAP, help=f"map file or bundled map name (default: {DEFAULT_MAP})")
-    p.add_argument("--algorithm", "-a", choices=ALGORITHM_NAMES, default="iaca")
+    p.add_argument("--algorithm", "-a", choices=names(), default="iaca", help=algorithm_help())
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the run's random generator (default 0)")
     p.add_argument("--rule", choices=RULE_NAMES, help="movement rule (default: the map's)")
     p.add_argument("-o", "--output", type=Path, required=True,

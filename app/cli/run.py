@@ -14,7 +14,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from planner.maps.mapfile import AnyMapFile
+from planner.maps.mapfile import MapFile
+from app.cli.common import CLIError, print_plan, strict_json
 from planner.pipeline import PlanReport
 from planner.runfile import MAX_RUN_BYTES, RunError, environment_differences, make_run_file, parse_run_json, replay
 
@@ -33,8 +34,6 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_conflicts(args: argparse.Namespace, flags: list[str]) -> None:
     """With ``--run``, the map, algorithm, seed, rule and parameters come from the file: refuse any given."""
-    from app.cli.plan import CLIError
-
     given = [f for f in flags if getattr(args, f.lstrip("-").replace("-", "_"), None) is not None]
     if getattr(args, "map", None) is not None:
         given.insert(0, "a map")
@@ -54,7 +53,7 @@ def read_run_file(path: Path) -> Any:
     return parse_run_json(path.read_bytes(), shown)
 
 
-def save_run_file(path: Path, mapfile: AnyMapFile, grid: Any, algorithm: str, config: Any, seed: int,
+def save_run_file(path: Path, mapfile: MapFile, grid: Any, algorithm: str, config: Any, seed: int,
                   report: PlanReport) -> None:
     """Write the run file of ``report`` (the map with the rule the run used) and say so on standard error."""
     mf = mapfile.model_copy(update={"rule": grid.rule.value})
@@ -75,7 +74,6 @@ def reproduced_line(report: PlanReport, differences: list[str]) -> str:
 
 def cmd_plan_run(args: argparse.Namespace) -> int:
     """``uav-aco plan --run FILE``: plan the file's run again, print it and whether it was reproduced."""
-    from app.cli.plan import print_plan, strict_json
     from planner.warmup import warm_up
 
     runfile = read_run_file(args.run)

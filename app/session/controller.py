@@ -44,11 +44,11 @@ from app.session.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, 
 from planner.algorithms.registry import ALGORITHM_NAMES, make_config, make_stream
 from planner.maps.grid import RULE_NAMES, Grid, Rule, UnreachableGoal
 from planner.maps.mapfile import (
-    MAX_FILE_BYTES, AnyMapFile, MapError, MapFile, MapFile3D, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json,
+    MAX_FILE_BYTES, MapFile, MapError, MapFile, MapFile, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json,
 )
 from planner.algorithms.params import SAFE_INT, ParamError, Spec, spec
 from planner.algorithms.pool import UNBOUNDED, ComputePool
-from planner.maps.voxel import AnyGrid, VoxelGrid
+from planner.maps.grid import Grid
 
 __all__ = ["APP_MAX_SIDE", "COMPARE_ALGORITHMS", "CompareEntry", "Controller", "MapState", "Refused", "RunView",
            "Status", "TOOLS", "View", "default_params"]
@@ -96,10 +96,10 @@ class MapState:
         edited: changed since it was opened.
     """
 
-    grid: AnyGrid
+    grid: Grid
     name: str
     version: int
-    mapfile: AnyMapFile | None = None
+    mapfile: MapFile | None = None
     edited: bool = False
 
 
@@ -139,7 +139,7 @@ class Controller:
         pool: the server's compute pool, shared by every session (default: unbounded).
     """
 
-    def __init__(self, mapfile: AnyMapFile, stream_factory: StreamFactory = make_stream,
+    def __init__(self, mapfile: MapFile, stream_factory: StreamFactory = make_stream,
                  pool: ComputePool = UNBOUNDED) -> None:
         self._lock = threading.RLock()
         self._listeners: list[Callable[[], None]] = []
@@ -205,13 +205,13 @@ class Controller:
             )
 
     @property
-    def grid(self) -> AnyGrid:
+    def grid(self) -> Grid:
         with self._lock:
             return self._map.grid
 
     # ----------------------------------------------------------------- map
     @staticmethod
-    def _checked_grid(mapfile: AnyMapFile) -> AnyGrid:
+    def _checked_grid(mapfile: MapFile) -> Grid:
         if mapfile.rows > APP_MAX_SIDE or mapfile.cols > APP_MAX_SIDE:
             raise Refused(
                 f"{mapfile.name}: {mapfile.rows}x{mapfile.cols} is larger than the app's limit of "
@@ -221,8 +221,8 @@ class Controller:
             raise Refused(f"{mapfile.name}: a map needs at least two cells")
         return mapfile.to_grid()
 
-    def _edit(self, make: Callable[[Any], AnyGrid | None], name: str | None = None,
-              mapfile: AnyMapFile | None = None) -> None:
+    def _edit(self, make: Callable[[Any], Grid | None], name: str | None = None,
+              mapfile: MapFile | None = None) -> None:
         """Apply ``make`` to the current grid under the lock; None from it means no change.
 
         The run is stopped and cleared; if one was going, every listener is told why.
@@ -244,12 +244,12 @@ class Controller:
             self._announce("Run stopped", "run stopped: the map was edited")
         self._notify()
 
-    def _tool_for(self, grid: AnyGrid) -> None:
+    def _tool_for(self, grid: Grid) -> None:
         """Caller holds the lock: the Height tool is for 3-D maps, so a 2-D map takes Toggle obstacle instead."""
-        if self._tool not in (TOOLS_3D if map3d.is_3d(grid) else TOOLS_2D):
+        if self._tool not in (TOOLS_3D if grid.ndim == 3 else TOOLS_2D):
             self._tool = "obstacle"
 
-    def _cell(self, grid: AnyGrid, cell: tuple[int, int]) -> tuple[int, int]:
+    def _cell(self, grid: Grid, cell: tuple[int, int]) -> tuple[int, int]:
         ok = isinstance(cell, (tuple, list)) and len(cell) == 2 and all(
             isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell)
         if not ok:
@@ -266,9 +266,9 @@ class Controller:
             Refused: for the start or goal cell, or a cell off the map.
         """
 
-        def make(grid: AnyGrid) -> AnyGrid:
+        def make(grid: Grid) -> Grid:
             rc = self._cell(grid, cell)
-            if isinstance(grid, VoxelGrid):
+            if grid.ndim == 3:
                 return map3d.toggle_column(grid, rc)
             if rc == grid.start:
                 raise Refused("the start cell cannot be an obstacle: move the start first")
@@ -289,9 +289,9 @@ class Controller:
         self._move_endpoint(cell, "goal")
 
     def _move_endpoint(self, cell: tuple[int, int], which: str) -> None:
-        def make(grid: AnyGrid) -> AnyGrid | None:
+        def make(grid: Grid) -> Grid | None:
             rc = self._cell(grid, cell)
-            if isinstance(grid, VoxelGrid):
+            if grid.ndim == 3:
                 return map3d.move_endpoint(grid, rc, self._settings3d.level, which)
             if grid.occupancy[rc]:
                 raise Refused(f"the {which} cannot be on an obstacle (cell {list(rc)})")
@@ -343,8 +343,8 @@ class Controller:
         """
         note: list[str | None] = [None]
 
-        def make(grid: AnyGrid) -> AnyGrid:
-            if isinstance(grid, VoxelGrid):
+        def make(grid: Grid) -> Grid:
+            if grid.ndim == 3:
                 new3, note[0] = map3d.paint_columns(grid, cells, bool(fill), self._settings3d.paint_height, shape)
                 return new3
             new, note[0] = paint_grid(grid, cells, bool(fill), shape)
@@ -384,9 +384,9 @@ class Controller:
         if not isinstance(tool, str) or tool not in TOOLS:
             raise Refused(f"unknown edit tool {tool!r}; choose one of {', '.join(TOOLS)}")
         with self._lock:
-            if tool not in TOOLS_2D and not map3d.is_3d(self._map.grid):
+            if tool not in TOOLS_2D and self._map.grid.ndim == 2:
                 raise Refused("the Height tool is for 3-D maps: open a 3-D map (a city or a terrain) first")
-            if tool not in TOOLS_3D and map3d.is_3d(self._map.grid):
+            if tool not in TOOLS_3D and self._map.grid.ndim == 3:
                 raise Refused("Inspect works on 2-D maps only for now (like explain mode)")
             self._tool = tool
         self._notify()
@@ -399,9 +399,9 @@ class Controller:
             Refused: on a 2-D map, off the map, or for an edit that would bury S or E (the map stays).
         """
 
-        def make(grid: AnyGrid) -> AnyGrid | None:
+        def make(grid: Grid) -> Grid | None:
             rc = self._cell(grid, cell)
-            if not isinstance(grid, VoxelGrid):
+            if grid.ndim == 2:
                 raise Refused("the Height tool is for 3-D maps")
             s = self._settings3d
             return map3d.edit_height(grid, rc, s.height_mode, s.paint_height)
@@ -416,7 +416,7 @@ class Controller:
             grid = self._map.grid
             # On a 3-D map the ranges are the map's own: heights 0..levels (levels: no-fly), levels 0..levels-1.
             paint_spec, level_spec = map3d.PAINT_HEIGHT, map3d.LEVEL
-            if map3d.is_3d(grid):
+            if grid.ndim == 3:
                 paint_spec = dataclasses.replace(paint_spec, hi=grid.levels)  # type: ignore[union-attr]
                 level_spec = dataclasses.replace(level_spec, hi=grid.levels - 1)  # type: ignore[union-attr]
             self._settings3d = map3d.Settings3D(
@@ -451,7 +451,7 @@ class Controller:
         """
         density, seed = checked(DENSITY, density), checked(OBSTACLE_SEED, seed)
 
-        def make(grid: AnyGrid) -> AnyGrid:
+        def make(grid: Grid) -> Grid:
             if not isinstance(grid, Grid):
                 raise Refused("random obstacles are for 2-D maps: on a 3-D map, generate a city or a terrain")
             return random_map(grid, density, int(seed))
@@ -470,14 +470,14 @@ class Controller:
         """
         args = (checked(GENERATOR, kind), checked(ROWS, rows), checked(COLS, cols), checked(GENERATOR_SEED, seed),
                 checked(MAZE_METHOD, method), checked(DENSITY, density),
-                "corner" if map3d.is_3d(self.grid) else self.grid.rule.value)
+                "corner" if self.grid.ndim == 3 else self.grid.rule.value)
         self.load_mapfile(generated_map(*args))
 
     def clear_all(self) -> None:
         """Remove every obstacle."""
 
-        def make(grid: AnyGrid) -> AnyGrid | None:
-            if isinstance(grid, VoxelGrid):
+        def make(grid: Grid) -> Grid | None:
+            if grid.ndim == 3:
                 return map3d.cleared(grid)
             if not grid.occupancy.any():
                 return None
@@ -487,14 +487,14 @@ class Controller:
 
     def set_rule(self, rule: str) -> None:
         """Change the movement rule (the map's cells stay)."""
-        if map3d.is_3d(self.grid):
-            self._edit(lambda g: map3d.with_rule(g, rule) if map3d.is_3d(g) else None)
+        if self.grid.ndim == 3:
+            self._edit(lambda g: map3d.with_rule(g, rule) if g.ndim == 3 else None)
             return
         if not isinstance(rule, str) or rule not in RULE_NAMES:
             raise Refused(f"unknown movement rule {rule!r}; choose one of {', '.join(RULE_NAMES)}")
         self._edit(lambda g: None if g.rule is Rule(rule) else g.with_rule(rule))
 
-    def load_mapfile(self, mapfile: AnyMapFile) -> None:
+    def load_mapfile(self, mapfile: MapFile) -> None:
         grid = self._checked_grid(mapfile)
         self._edit(lambda _: grid, name=mapfile.name, mapfile=mapfile)
 
@@ -519,7 +519,7 @@ class Controller:
             raise Refused(f"{label}: file is {len(content)} bytes, over the {MAX_FILE_BYTES}-byte limit")
         if len(content) == 0:
             raise Refused(f"{label}: the file is empty")
-        mapfile: AnyMapFile
+        mapfile: MapFile
         try:
             if label.lower().endswith(".map"):
                 mapfile = movingai_to_mapfile(content, PurePath(label).stem or "movingai")
@@ -540,9 +540,9 @@ class Controller:
         name = state.name if not state.edited or state.name.endswith("_edited") else f"{state.name}_edited"
         description, source = (state.mapfile.description, state.mapfile.source) if (
             state.mapfile is not None and not state.edited) else (None, None)
-        mf: AnyMapFile
-        if isinstance(state.grid, VoxelGrid):
-            mf = MapFile3D.from_grid(state.grid, name=name, description=description, source=source)
+        mf: MapFile
+        if state.grid.ndim == 3:
+            mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
         else:
             mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
         return f"{safe_filename(name)}.json", mf.to_json().encode("utf-8")

@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import Grid, Rule
-from planner.maps.mapfile import AnyMapFile
-from planner.maps.voxel import AnyGrid, Rule3D, VoxelGrid
+from planner.maps.mapfile import MapFile
+from planner.maps.grid import Grid, Rule
 
 __all__ = ["HISTORY_LIMIT", "MapHistory", "MapStep"]
 
@@ -56,18 +56,18 @@ class MapStep:
     shape: tuple[int, int]
     start: tuple[int, ...]
     goal: tuple[int, ...]
-    rule: Rule | Rule3D
+    rule: Rule | Rule
     cell_size: float
     name: str
-    mapfile: AnyMapFile | None
+    mapfile: MapFile | None
     edited: bool
     heights: NDArray[np.uint8] | None = None
     levels: int = 0
     level_height: float = 1.0
 
     @classmethod
-    def of(cls, grid: AnyGrid, name: str, mapfile: AnyMapFile | None, edited: bool) -> MapStep:
-        if isinstance(grid, VoxelGrid):
+    def of(cls, grid: Grid, name: str, mapfile: MapFile | None, edited: bool) -> MapStep:
+        if grid.ndim == 3:
             heights = np.minimum(grid.heights, grid.levels).astype(np.uint8)
             heights.flags.writeable = False
             return cls(np.zeros(0, np.uint8), (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size,
@@ -76,12 +76,11 @@ class MapStep:
         bits.flags.writeable = False
         return cls(bits, (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size, name, mapfile, edited)
 
-    def grid(self) -> AnyGrid:
+    def grid(self) -> Grid:
         """The map's grid, rebuilt."""
         if self.heights is not None:
             s, g = self.start, self.goal
-            return VoxelGrid(self.heights.astype(np.int64), self.levels, (s[0], s[1], s[2]), (g[0], g[1], g[2]),
-                             Rule3D(self.rule.value), self.cell_size, self.level_height)
+            return Grid(self.heights.astype(np.int64), (s[0], s[1], s[2]), (g[0], g[1], g[2]), rule=Rule(self.rule.value), cell_size=self.cell_size, levels=self.levels, level_height=self.level_height)
         rows, cols = self.shape
         occ = np.unpackbits(self.bits, count=rows * cols).astype(bool).reshape(rows, cols)
         return Grid(occ, (self.start[0], self.start[1]), (self.goal[0], self.goal[1]), Rule(self.rule.value),

@@ -1,6 +1,6 @@
 """Editing a 3-D map in the app: building heights, start and goal at a level, rules, files (beyond the paper).
 
-A 3-D map (:class:`planner.maps.voxel.VoxelGrid`) is a grid of columns with a
+A 3-D map (:class:`planner.maps.grid.Grid`) is a grid of columns with a
 building height each, in levels; a height of ``levels`` or more blocks the
 whole column (a no-fly zone). The app's tools act on a column (the box a
 click ray hits first, :func:`app.web.scene.ray_pick`):
@@ -31,9 +31,9 @@ from numpy.typing import NDArray
 
 from app.session.runs import Refused
 from planner.maps.generate import generate_3d
-from planner.maps.mapfile import MapFile3D
+from planner.maps.mapfile import MapFile
 from planner.algorithms.params import Spec
-from planner.maps.voxel import MAX_LEVELS, RULE_NAMES_3D, Rule3D, VoxelGrid
+from planner.maps.grid import Grid, MAX_LEVELS, RULE_NAMES_3D, Rule
 
 __all__ = ["HEIGHT_MODES", "HEIGHT_MODE", "KINDS_3D", "KIND_3D_SPEC", "LEVEL", "LEVELS", "PAINT_HEIGHT", "SEED_3D", "Settings3D",
            "cleared", "edit_height", "generated", "is_3d", "move_endpoint", "paint_columns", "toggle_column",
@@ -67,18 +67,17 @@ class Settings3D:
     level: int = LEVEL.default
 
 
-def is_3d(grid: Any) -> TypeGuard[VoxelGrid]:
+def is_3d(grid: Any) -> TypeGuard[Grid]:
     """Whether ``grid`` is a 3-D map."""
-    return bool(getattr(grid, "is_3d", False))
+    return isinstance(grid, Grid) and grid.ndim == 3
 
 
-def _with(grid: VoxelGrid, heights: NDArray[np.int64] | None = None, start: tuple[int, int, int] | None = None,
-          goal: tuple[int, int, int] | None = None, rule: Rule3D | None = None) -> VoxelGrid:
-    return VoxelGrid(grid.heights if heights is None else heights, grid.levels, start or grid.start, goal or grid.goal,
-                     rule or grid.rule, grid.cell_size, grid.level_height)
+def _with(grid: Grid, heights: NDArray[np.int64] | None = None, start: tuple[int, int, int] | None = None,
+          goal: tuple[int, int, int] | None = None, rule: Rule | None = None) -> Grid:
+    return Grid(grid.heights if heights is None else heights, start or grid.start, goal or grid.goal, rule=rule or grid.rule, cell_size=grid.cell_size, levels=grid.levels, level_height=grid.level_height)
 
 
-def _check_endpoints(grid: VoxelGrid, rc: tuple[int, int], height: int) -> None:
+def _check_endpoints(grid: Grid, rc: tuple[int, int], height: int) -> None:
     """Refuse a column height that would put S or E inside the building."""
     for name, v in (("start", grid.start), ("goal", grid.goal)):
         if v[:2] == rc and v[2] < height:
@@ -86,16 +85,16 @@ def _check_endpoints(grid: VoxelGrid, rc: tuple[int, int], height: int) -> None:
                           f"move the {name} first, or set it at a higher level")
 
 
-def _height_text(grid: VoxelGrid, height: int) -> str:
+def _height_text(grid: Grid, height: int) -> str:
     return "a no-fly zone" if height >= grid.levels else f"height {height}"
 
 
-def column_height(grid: VoxelGrid, rc: tuple[int, int]) -> int:
+def column_height(grid: Grid, rc: tuple[int, int]) -> int:
     """The column's height, clipped to ``levels`` (every height from ``levels`` up is a no-fly zone)."""
     return min(int(grid.heights[rc]), grid.levels)
 
 
-def edit_height(grid: VoxelGrid, rc: tuple[int, int], mode: str, paint_height: int) -> VoxelGrid | None:
+def edit_height(grid: Grid, rc: tuple[int, int], mode: str, paint_height: int) -> Grid | None:
     """The map after a Height click on column ``rc``; None if nothing changes (a paint to the height it has).
 
     Raises:
@@ -122,7 +121,7 @@ def edit_height(grid: VoxelGrid, rc: tuple[int, int], mode: str, paint_height: i
     return _with(grid, heights=heights)
 
 
-def toggle_column(grid: VoxelGrid, rc: tuple[int, int]) -> VoxelGrid:
+def toggle_column(grid: Grid, rc: tuple[int, int]) -> Grid:
     """Toggle obstacle on a 3-D map: a free column becomes a no-fly zone, any other column free.
 
     Raises:
@@ -135,7 +134,7 @@ def toggle_column(grid: VoxelGrid, rc: tuple[int, int]) -> VoxelGrid:
     return _with(grid, heights=heights)
 
 
-def move_endpoint(grid: VoxelGrid, rc: tuple[int, int], level: int, which: str) -> VoxelGrid | None:
+def move_endpoint(grid: Grid, rc: tuple[int, int], level: int, which: str) -> Grid | None:
     """Move S (``which="start"``) or E to the voxel ``(row, col, level)``; None if it is there already.
 
     Raises:
@@ -156,8 +155,8 @@ def move_endpoint(grid: VoxelGrid, rc: tuple[int, int], level: int, which: str) 
     return _with(grid, start=v) if which == "start" else _with(grid, goal=v)
 
 
-def paint_columns(grid: VoxelGrid, cells: Any, fill: bool, paint_height: int,
-                  shape: tuple[int, int] | None = None) -> tuple[VoxelGrid, str | None]:
+def paint_columns(grid: Grid, cells: Any, fill: bool, paint_height: int,
+                  shape: tuple[int, int] | None = None) -> tuple[Grid, str | None]:
     """Give every column of the ``(rows, cols) bool`` mask ``cells`` the Paint height (``fill``) or 0, as one edit.
 
     The columns of S and E are skipped where the new height would bury them.
@@ -190,14 +189,14 @@ def paint_columns(grid: VoxelGrid, cells: Any, fill: bool, paint_height: int,
     return _with(grid, heights=heights), note
 
 
-def cleared(grid: VoxelGrid) -> VoxelGrid | None:
+def cleared(grid: Grid) -> Grid | None:
     """Every building removed (None if there is none)."""
     if not grid.heights.any():
         return None
-    return _with(grid, heights=np.zeros_like(grid.heights))
+    return _with(grid, heights=np.zeros(grid.heights.shape, dtype=np.int64))
 
 
-def with_rule(grid: VoxelGrid, rule: str) -> VoxelGrid | None:
+def with_rule(grid: Grid, rule: str) -> Grid | None:
     """The map under another 3-D rule (None if it has that rule).
 
     Raises:
@@ -205,10 +204,10 @@ def with_rule(grid: VoxelGrid, rule: str) -> VoxelGrid | None:
     """
     if rule not in RULE_NAMES_3D:
         raise Refused(f"movement rule {str(rule)[:40]!r} is for 2-D maps; on a 3-D map choose one of {', '.join(RULE_NAMES_3D)}")
-    return None if grid.rule is Rule3D(rule) else _with(grid, rule=Rule3D(rule))
+    return None if grid.rule is Rule(rule) else _with(grid, rule=Rule(rule))
 
 
-def generated(kind: str, rows: int, cols: int, levels: int, seed: int) -> MapFile3D:
+def generated(kind: str, rows: int, cols: int, levels: int, seed: int) -> MapFile:
     """A seeded city or terrain (``uav-aco generate KIND --rows --cols --levels --seed`` writes the same map).
 
     Raises:
@@ -218,13 +217,13 @@ def generated(kind: str, rows: int, cols: int, levels: int, seed: int) -> MapFil
         raise Refused(f"unknown 3-D map kind {str(kind)[:40]!r}; choose one of {', '.join(KINDS_3D)}")
     try:
         hf = generate_3d(kind, rows=rows, cols=cols, levels=levels, seed=seed)
-        return hf.to_mapfile(Rule3D.CORNER, source=f"uav-aco generate {kind} --rows {rows} --cols {cols} "
+        return hf.to_mapfile(Rule.CORNER, source=f"uav-aco generate {kind} --rows {rows} --cols {cols} "
                                                    f"--levels {levels} --seed {seed} --rule corner")
     except ValueError as exc:
         raise Refused(str(exc)) from None
 
 
-def summary(grid: VoxelGrid) -> str:
+def summary(grid: Grid) -> str:
     """``"12 buildings up to 5 levels, 3 no-fly columns"``: a short count of a 3-D map's columns."""
     h = np.minimum(grid.heights, grid.levels)
     buildings = int(((h > 0) & (h < grid.levels)).sum())

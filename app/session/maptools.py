@@ -71,7 +71,8 @@ def random_map(grid: Grid, density: float, seed: int) -> Grid:
     from planner.maps.generate import random_obstacles
 
     try:
-        mf = random_obstacles(grid.rows, grid.cols, density, seed, start=grid.start, goal=grid.goal, rule=grid.rule)
+        mf = random_obstacles(grid.rows, grid.cols, density, seed, start=(grid.start[0], grid.start[1]),
+                             goal=(grid.goal[0], grid.goal[1]), rule=grid.rule)
     except ValueError as exc:
         raise Refused(str(exc)) from None
     return Grid(mf.to_grid().occupancy, grid.start, grid.goal, grid.rule, grid.cell_size)

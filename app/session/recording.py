@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import Grid
-from planner.maps.voxel import AnyGrid
+from planner.maps.grid import Grid
 from planner.algorithms.stream import Snapshot
 
 MAX_FRAMES = 200
@@ -39,7 +39,7 @@ MAX_RECORDING_BYTES = 256 * 2**20
 """Largest (decompressed) recording :func:`read_replay` accepts."""
 
 
-def frame_cap(grid: AnyGrid) -> int:
+def frame_cap(grid: Grid) -> int:
     """How many snapshots a run on ``grid`` keeps: :data:`MAX_FRAMES`, fewer when the pheromone
     arrays (4 bytes a cell each) would pass :data:`FRAME_BUDGET_BYTES`, never fewer than 16."""
     return int(max(16, min(MAX_FRAMES, FRAME_BUDGET_BYTES // max(4 * grid.n_cells, 1))))
@@ -56,7 +56,7 @@ class ReplayLog:
         cap: most snapshots kept (default :func:`frame_cap`).
     """
 
-    def __init__(self, grid: AnyGrid, seed: int, cap: int | None = None) -> None:
+    def __init__(self, grid: Grid, seed: int, cap: int | None = None) -> None:
         self.grid = grid
         self.seed = int(seed)
         self.cap = max(2, int(cap if cap is not None else frame_cap(grid)))

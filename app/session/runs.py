@@ -36,7 +36,7 @@ from planner.algorithms.optimal import OptimalResult
 from planner.pipeline import PlanReport, plan
 from planner.algorithms.pool import UNBOUNDED, ComputePool
 from planner.algorithms.stream import Snapshot, best_found_at
-from planner.maps.voxel import AnyGrid
+from planner.maps.grid import Grid
 
 log = logging.getLogger("uav-aco.app")
 
@@ -45,7 +45,7 @@ FRONTIER_FRAMES = 30
 """Frames over which Optimal (A*) shows its closed set growing before its path."""
 FRONTIER_FPS = 25.0
 
-StreamFactory = Callable[[str, AnyGrid, Any, np.random.Generator], Iterator[Snapshot]]
+StreamFactory = Callable[[str, Grid, Any, np.random.Generator], Iterator[Snapshot]]
 
 
 class Refused(Exception):
@@ -164,7 +164,7 @@ class PausedRun:
         version: the runner's version when read.
     """
 
-    grid: AnyGrid
+    grid: Grid
     algorithm: str
     config: Any
     seed: int
@@ -181,7 +181,7 @@ class _Run:
     mode: str
     algorithm: str
     total: int
-    grid: AnyGrid
+    grid: Grid
     stop: threading.Event = field(default_factory=threading.Event)
     paused: bool = False
     steps: int = 0
@@ -297,7 +297,7 @@ class Runner:
             return self.view(), (None if self._run is None else self._run.replay)
 
     # ----------------------------------------------------------------- runs
-    def start(self, grid: AnyGrid, algorithm: str, config: Any, seed: int, total: int, paused: bool = False) -> None:
+    def start(self, grid: Grid, algorithm: str, config: Any, seed: int, total: int, paused: bool = False) -> None:
         """Start a single run (stopping any other first). The caller has checked that E is reachable."""
         with self._start_lock:
             self._refuse_if_closed()
@@ -313,7 +313,7 @@ class Runner:
             run.thread.start()
         self._notify()
 
-    def compare(self, grid: AnyGrid, configs: dict[str, Any], seed: int) -> None:
+    def compare(self, grid: Grid, configs: dict[str, Any], seed: int) -> None:
         """Run the algorithms of ``configs`` one after the other on ``grid`` with the same seed."""
         with self._start_lock:
             self._refuse_if_closed()

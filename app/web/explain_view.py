@@ -259,12 +259,13 @@ class ExplainView:
             tau, config, it = paused.tau, paused.config, paused.next_iteration
             source = f"the paused run, before iteration {it}"
         else:
-            config = make_config(algo, **(view.params if view.algorithm == algo else ctrl.params(algo)))
+            params = view.params if view.algorithm == algo else ctrl.params(algo)
+            config = make_config(algo, **params)
             snap = run.snapshot if run.mode == "single" and run.algorithm == algo else None
             raw = None if snap is None else snap.extra.get("tau")
             if raw is not None:
                 tau = np.array(raw, dtype=np.float64)
-                it = min(snap.iteration + 1, config.iterations) if snap is not None else 1
+                it = min(snap.iteration + 1, int(params["iterations"])) if snap is not None else 1
                 source = f"the run, after iteration {snap.iteration}" if snap is not None else "the run"
             else:
                 it, source = 1, "before the first iteration (tau0)"

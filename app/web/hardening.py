@@ -19,6 +19,10 @@ with a version that, before viser sees a message, accepts only:
   magnitude at most :data:`~planner.algorithms.params.SAFE_INT`, so nothing
   unserializable is ever stored.
 
+A number or text field's keystrokes are held until the person is done typing
+(:data:`SETTLE_S` without a newer one, or anything else sent by the same
+browser), and only that value is checked and passed on.
+
 Anything else is dropped with one warning line in the log (never a
 traceback), a notification naming the control for that browser, and the
 control's good value sent back to it. Range, finiteness of floats and
@@ -33,11 +37,13 @@ declared are refused or dropped at once.
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import math
 import numbers
 from typing import Any
 
+import viser
 from viser import _gui_api, _messages
 
 from planner.maps.mapfile import MAX_FILE_BYTES
@@ -95,7 +101,74 @@ def check_value(current: Any, value: Any) -> tuple[bool, Any]:
     return False, "this control takes no value from a browser"
 
 
+SETTLE_S = 1.0
+"""How long a number or text field must go without a keystroke before its value is taken."""
+
+_HELD: dict[tuple[int, Any], dict[str, _messages.GuiUpdateMessage]] = {}
+"""Per (GUI API, browser): the latest untaken value of each number or text field, by the control's id."""
+_TIMERS: dict[tuple[int, Any, str], Any] = {}
+
+
+def _is_typed(handle: Any) -> bool:
+    """A control whose browser sends every keystroke: a number field (not a slider) or a text field."""
+    return isinstance(handle, (viser.GuiNumberHandle, viser.GuiTextHandle))
+
+
 async def _guarded_handle_gui_updates(self: Any, client_id: Any, message: _messages.GuiUpdateMessage) -> None:
+    """Hold a typed field's keystrokes until the person is done, then check and pass on the value.
+
+    viser's number field sends its value on every keystroke: typing ``12`` into
+    Rows sends 1 (refused: too small, and written back into the field) and then
+    12 after the written-back value. Here a number or text field's update is
+    held, each newer one replacing it, and taken :data:`SETTLE_S` after the last
+    keystroke, or at once when the same browser sends anything else (a button
+    press, another control), before that: so New blank map pressed right after
+    typing uses what was typed. Nothing is written back while the person types.
+    """
+    try:
+        key = (id(self), client_id)
+        uuid = message.uuid if isinstance(message.uuid, str) else None
+        handle = self._gui_input_handle_from_uuid.get(uuid, None) if uuid is not None else None
+        held = _HELD.get(key, {})
+        for other in [u for u in held if u != uuid]:
+            await _take(self, client_id, other)
+        if handle is not None and not handle._impl.removed and _is_typed(handle):
+            _HELD.setdefault(key, {})[uuid] = message  # type: ignore[index]
+            timer = _TIMERS.pop((id(self), client_id, uuid), None)
+            if timer is not None:
+                timer.cancel()
+            loop = asyncio.get_running_loop()
+            _TIMERS[(id(self), client_id, uuid)] = loop.call_later(  # type: ignore[index]
+                SETTLE_S, lambda: loop.create_task(_take(self, client_id, uuid)))
+            return
+    except Exception:  # noqa: BLE001 - nothing a browser sends may raise on viser's event loop
+        log.warning("dropped a malformed GUI update from client %s", client_id, exc_info=log.isEnabledFor(logging.DEBUG))
+        return
+    await _check_and_pass(self, client_id, message)
+
+
+async def _take(self: Any, client_id: Any, uuid: Any) -> None:
+    """Pass on a field's held value (if it still holds one)."""
+    key = (id(self), client_id)
+    timer = _TIMERS.pop((id(self), client_id, uuid), None)
+    if timer is not None:
+        timer.cancel()
+    held = _HELD.get(key)
+    message = held.pop(uuid, None) if held is not None else None
+    if held is not None and not held:
+        del _HELD[key]
+    if message is not None:
+        await _check_and_pass(self, client_id, message)
+
+
+def forget_client(gui: Any, client_id: Any) -> None:
+    """Drop what a disconnected browser still held in ``gui`` (its fields' untaken values)."""
+    _HELD.pop((id(gui), client_id), None)
+    for key in [k for k in _TIMERS if k[:2] == (id(gui), client_id)]:
+        _TIMERS.pop(key).cancel()
+
+
+async def _check_and_pass(self: Any, client_id: Any, message: _messages.GuiUpdateMessage) -> None:
     try:
         handle = self._gui_input_handle_from_uuid.get(message.uuid, None) if isinstance(message.uuid, str) else None
         if handle is None or handle._impl.removed:

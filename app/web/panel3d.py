@@ -30,7 +30,7 @@ from app.web.panels import MapPanel, ToolPanel, TOOL_LABELS, Context, bind, choi
 from app.web.scene import MapScene
 from planner.maps.grid import RULE_NAMES
 from planner.algorithms.params import Spec
-from planner.maps.voxel import RULE_NAMES_3D, VoxelGrid
+from planner.maps.grid import Grid, RULE_NAMES_3D
 
 HEIGHT_LABELS = {"raise": "Raise by one level", "lower": "Lower by one level", "paint": "Set to the Paint height"}
 KIND_LABELS = {"city": "City (blocks and streets)", "terrain": "Terrain (smooth hills)"}
@@ -134,7 +134,7 @@ def build_view3d_panel(gui: viser.GuiApi, scene: MapScene, redraw: Callable[[], 
 
 def _level_shown(scene: MapScene, level: int, show: Callable[[], None]) -> None:
     grid = scene.grid
-    if isinstance(grid, VoxelGrid) and not 0 <= level < grid.levels:
+    if grid is not None and grid.ndim == 3 and not 0 <= level < grid.levels:
         raise Refused(f"level {level} is not on this map: its levels are 0 to {grid.levels - 1}")
     show()
 
@@ -148,7 +148,7 @@ def update_map3d(panel: Map3DPanel, view_panel: View3DPanel, tools: ToolPanel, m
                  scene: MapScene) -> None:
     """A new map: the 3-D controls shown or hidden, the sliders' ranges, the tools and rules of its kind."""
     grid = view.map.grid
-    levels = grid.levels if isinstance(grid, VoxelGrid) else 0
+    levels = grid.levels if grid.ndim == 3 else 0
     _set_options(tools.gui_tool, tuple(TOOL_LABELS[t] for t in (TOOLS_3D if levels else TOOLS_2D)))
     _set_options(map_panel.gui_rule, RULE_NAMES_3D if levels else RULE_NAMES)
     map_panel.gui_rule.value = grid.rule.value  # type: ignore[misc]  # viser's setter; mypy sees the props field
@@ -179,7 +179,7 @@ def update_settings3d(panel: Map3DPanel, view: View) -> None:
 def status_markdown(view: View) -> str:
     """The one-line status of a 3-D map: name, size, rule, S, E and its buildings."""
     grid = view.map.grid
-    assert isinstance(grid, VoxelGrid)
+    assert grid.ndim == 3
     edited = " (edited)" if view.map.edited else ""
     return (f"**{md(view.map.name, 60)}**{edited} · 3D {grid.rows}x{grid.cols}x{grid.levels} · rule `{grid.rule.value}` · "
             f"S {list(grid.start)} · E {list(grid.goal)} · {map3d.summary(grid)}")

@@ -20,7 +20,10 @@ from __future__ import annotations
 import logging
 import math
 import re
+import threading
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -33,15 +36,27 @@ from app.session.controller import (
     APP_MAX_SIDE, COLS, COMPARE_ALGORITHMS, DENSITY, OBSTACLE_SEED, ROWS, SEED, TOOLS, Controller, Refused, RunView, Status, View,
 )
 from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
-from app.web.scene import BEST_RGB, COMPARE_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions
+from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions
 from planner.maps.grid import RULE_NAMES
-from planner.maps.voxel import RULE_NAMES_3D
+from planner.maps.grid import RULE_NAMES_3D
 from planner.maps.mapfile import MAX_FILE_BYTES, bundled_map_names
-from planner.algorithms.params import SAFE_INT, ParamError, Spec, specs_for
+from planner.algorithms.params import SAFE_INT, ParamError, Spec
+from planner.algorithms.registry import algorithms, get
 
 log = logging.getLogger("uav-aco.app")
 
-ALGORITHM_LABELS = {"baca": "BACA", "iaca": "IACA", "ga": "GA", "optimal": "Optimal (A*)"}
+def algorithm_labels() -> dict[str, str]:
+    """Every registered algorithm's label, by name, in the registry's order (plugins included)."""
+    return {a.name: a.gui.label for a in algorithms()}
+
+
+ALGORITHM_LABELS = algorithm_labels()
+
+
+def algorithm_choices(ctrl: Controller) -> dict[str, str]:
+    """The algorithm dropdown's options, label -> name: every registered algorithm the session holds parameters for."""
+    params = _params_of(ctrl)
+    return {label: name for name, label in ALGORITHM_LABELS.items() if name in params}
 TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set goal",
                "fill": "Paint obstacles (drag a box)", "clear": "Erase obstacles (drag a box)",
                "inspect": "Inspect a cell (pheromone, heuristic)",
@@ -112,14 +127,59 @@ def notify_client(client: viser.ClientHandle | None, title: str, body: str, erro
                             auto_close_seconds=8.0 if error else 4.0, with_close_button=True)
 
 
-def guarded(title: str, action: Callable[[Any], None],
-            on_refused: Callable[[], None] | None = None) -> Callable[[Any], None]:
-    """Wrap a GUI callback: skip programmatic events, report refusals to the browser that acted."""
+class InOrder:
+    """Run each browser's GUI actions one at a time, in the order the browser sent them.
 
-    def callback(event: Any) -> None:
-        client = getattr(event, "client", None)
-        if client is None:
-            return
+    viser runs plain callbacks on a pool of threads, so a value typed into a
+    field and the button pressed right after it could run in either order (the
+    button then acting on the old value). A guarded callback is ``async``:
+    viser awaits it on its event loop in message order, and all it does there
+    is append the action to its browser's queue; one pool thread at a time
+    drains a browser's queue. A browser's queue exists only while it holds
+    actions.
+    """
+
+    def __init__(self, workers: int = 32) -> None:
+        self._lock = threading.Lock()
+        self._queues: dict[object, deque[Callable[[], None]]] = {}
+        self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="gui-action")
+
+    def submit(self, key: object, action: Callable[[], None]) -> None:
+        with self._lock:
+            queue = self._queues.get(key)
+            if queue is not None:
+                queue.append(action)
+                return
+            self._queues[key] = deque([action])
+        self._pool.submit(self._drain, key)
+
+    def _drain(self, key: object) -> None:
+        while True:
+            with self._lock:
+                queue = self._queues[key]
+                if not queue:
+                    del self._queues[key]
+                    return
+                action = queue.popleft()
+            try:
+                action()
+            except Exception:  # noqa: BLE001 - guarded actions report their own errors; keep draining
+                log.exception("a GUI action failed")
+
+
+IN_ORDER = InOrder()
+SETTLE_S = 1.0
+"""A refused value typed into a slider's box is reported (and set back) only after this long without a newer one."""
+
+
+def guarded(title: str, action: Callable[[Any], None],
+            on_refused: Callable[[], None] | None = None) -> Callable[[Any], Any]:
+    """Wrap a GUI callback: skip programmatic events, report refusals to the browser that acted.
+
+    The action runs after every earlier action of the same browser (:class:`InOrder`).
+    """
+
+    def run(event: Any, client: Any) -> None:
         try:
             action(event)
         except (Refused, ParamError) as exc:
@@ -129,6 +189,12 @@ def guarded(title: str, action: Callable[[Any], None],
             log.exception("unexpected error in %s", title)
             notify_client(client, title, f"internal error: {type(exc).__name__}")
             _revert(on_refused)
+
+    async def callback(event: Any) -> None:
+        client = getattr(event, "client", None)
+        if client is None:
+            return
+        IN_ORDER.submit((id(client), getattr(client, "client_id", None)), lambda: run(event, client))
 
     return callback
 
@@ -150,10 +216,34 @@ def bind(handle: Any, spec: Spec, apply: Callable[[Any], None], current: Callabl
     the control is set back to ``current()``, the session's value.
     """
 
-    def act(event: Any) -> None:
-        apply(spec.check(event.target.value))
+    name = title or spec.label
+    if not isinstance(handle, viser.GuiSliderHandle):
+        def act(event: Any) -> None:
+            apply(spec.check(event.target.value))
 
-    handle.on_update(guarded(title or spec.label, act, on_refused=lambda: setattr(handle, "value", current())))
+        handle.on_update(guarded(name, act, on_refused=lambda: setattr(handle, "value", current())))
+        return
+    # A slider's box sends every keystroke (typing 0.5 sends 0 first): a refused value is reported and set
+    # back only once the person has stopped typing, and a newer value cancels it. (Number and text fields
+    # send only the value the person settled on: app.web.hardening holds their keystrokes.)
+    pending: list[threading.Timer] = []
+
+    def refuse(client: Any, reason: str) -> None:
+        notify_client(client, name, reason)
+        _revert(lambda: setattr(handle, "value", current()))
+
+    def act_later(event: Any) -> None:
+        while pending:
+            pending.pop().cancel()
+        try:
+            apply(spec.check(event.target.value))
+        except (Refused, ParamError) as exc:
+            timer = threading.Timer(SETTLE_S, refuse, (event.client, str(exc)))
+            timer.daemon = True
+            pending.append(timer)
+            timer.start()
+
+    handle.on_update(guarded(name, act_later, on_refused=lambda: setattr(handle, "value", current())))
 
 
 # ------------------------------------------------------------------ tool
@@ -176,7 +266,7 @@ def build_tool_panel(gui: viser.GuiApi, ctx: Context) -> ToolPanel:
 
 def map_status_markdown(view: View) -> str:
     grid = view.map.grid
-    if grid.is_3d:
+    if grid.ndim == 3:
         from app.web.panel3d import status_markdown  # the 3-D map panel's module (it imports this one)
 
         return status_markdown(view)
@@ -319,8 +409,7 @@ class AlgorithmPanel:
 
 def build_algorithm_panel(gui: viser.GuiApi, ctx: Context) -> AlgorithmPanel:
     """The algorithm dropdown: BACA, IACA, GA, Optimal (A*)."""
-    params = _params_of(ctx.shown())
-    by_label = {ALGORITHM_LABELS[a]: a for a in ALGORITHM_LABELS if a in params}
+    by_label = algorithm_choices(ctx.shown())
     gui_algorithm = gui.add_dropdown("Algorithm", tuple(by_label), initial_value=ALGORITHM_LABELS[ctx.shown().view().algorithm])
     bind(gui_algorithm, choice("Algorithm", tuple(by_label)), lambda v: ctx.act().set_algorithm(by_label[v]),
          lambda: ALGORITHM_LABELS[ctx.shown().view().algorithm])
@@ -343,18 +432,18 @@ def build_key_parameters(gui: viser.GuiApi, ctx: Context, panel: ParameterPanel,
     """
     view = ctx.shown().view()
     for algo in ALGORITHM_LABELS:
-        specs = [s for s in specs_for(algo) if s.slider == slider]
-        if algo not in _params_of(ctx.shown()) or (not specs and algo != "optimal"):
+        alg = get(algo)
+        specs = [s for s in alg.specs if s.slider == slider]
+        bare = not alg.specs  # no parameters at all (A*): its first folder says so, it has no second
+        if algo not in _params_of(ctx.shown()) or (not specs and not (bare and slider)):
             continue
         title = f"{ALGORITHM_LABELS[algo]} parameters" if slider else f"More {ALGORITHM_LABELS[algo]} parameters"
-        if algo == "optimal" and not slider:
-            continue
         with gui.add_folder(title, visible=algo == view.algorithm, expand_by_default=slider) as folder:
             panel.folders[f"{algo}:{slider}"] = folder
             for s in specs:
                 panel.controls[(algo, s.name)] = _param_control(gui, ctx, algo, s, ctx.shown().params(algo)[s.name])
-            if algo == "optimal":
-                gui.add_markdown("A\\* has no parameters: it gives the exact optimum.")
+            if bare:
+                gui.add_markdown(alg.gui.note or f"{md(alg.gui.label)} has no parameters.")
 
 
 def build_parameter_panel(gui: viser.GuiApi, ctx: Context) -> ParameterPanel:
@@ -663,7 +752,7 @@ class ComparePanel:
 
 COMPARE_SERIES: tuple[Any, ...] = (
     {"label": "iteration"},
-    *({"label": ALGORITHM_LABELS[a], "stroke": _hex(COMPARE_RGB[a]), "width": 2} for a in COMPARE_ALGORITHMS),
+    *({"label": ALGORITHM_LABELS[a], "stroke": _hex(get(a).gui.color), "width": 2} for a in COMPARE_ALGORITHMS),
     {"label": "optimum", "stroke": "#111111", "width": 1, "dash": [6, 4]},
 )
 

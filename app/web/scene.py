@@ -34,7 +34,7 @@ from app.session.controller import MapState, RunView
 from app.web.models import goal_marker_mesh, quadrotor_mesh, start_marker_mesh, unit_box
 from planner.maps.grid import Grid
 from planner.algorithms.stream import Snapshot
-from planner.maps.voxel import AnyGrid, VoxelGrid
+from planner.maps.grid import Grid
 
 TILE_HEIGHT = 0.05
 OBSTACLE_HEIGHT = 0.8
@@ -82,10 +82,10 @@ class DrawOptions:
     show_optimal: bool = False
 
 
-def path_segments(grid: AnyGrid, path: NDArray[np.integer], z: float) -> NDArray[np.float32]:
+def path_segments(grid: Grid, path: NDArray[np.integer], z: float) -> NDArray[np.float32]:
     """``(n - 1, 2, 3) float32`` line segments joining the centres of a cell path at height ``z``
     (on a 3-D map: through the voxel centres, raised by ``z``)."""
-    if isinstance(grid, VoxelGrid):
+    if grid.ndim == 3:
         pts = scene3d.path_points(grid, path, z)
         return np.ascontiguousarray(np.stack([pts[:-1], pts[1:]], axis=1))
     xy = grid.world(np.asarray(path).reshape(-1, 2))
@@ -115,25 +115,25 @@ def polyline_segments(xy: NDArray[np.floating], z: float) -> NDArray[np.float32]
     return np.ascontiguousarray(np.stack([pts[:-1], pts[1:]], axis=1))
 
 
-def base_colors(grid: AnyGrid) -> NDArray[np.uint8]:
+def base_colors(grid: Grid) -> NDArray[np.uint8]:
     """``(n_cells, 3) uint8`` tile colours without a run: light free tiles, dark obstacles
     (a 3-D map: one per column, :func:`app.web.scene3d.column_colors`)."""
-    if isinstance(grid, VoxelGrid):
+    if grid.ndim == 3:
         return scene3d.column_colors(grid)
     occ = grid.occupancy.ravel()
     return np.where(occ[:, None], OBSTACLE_RGB, FREE_RGB).astype(np.uint8)
 
 
-def heat_colors(grid: AnyGrid, values: NDArray[np.floating], scale: Scale) -> NDArray[np.uint8]:
+def heat_colors(grid: Grid, values: NDArray[np.floating], scale: Scale) -> NDArray[np.uint8]:
     """``(rows, cols, 3) uint8``: free cells by viridis of ``values`` normalized over the free cells."""
     free = ~grid.occupancy
     colours = viridis(normalize(values, free, scale))
     return np.where(grid.occupancy[..., None], OBSTACLE_RGB, colours).astype(np.uint8)
 
 
-def frontier_colors(grid: AnyGrid, frontier: NDArray[np.integer], total: int) -> NDArray[np.uint8]:
+def frontier_colors(grid: Grid, frontier: NDArray[np.integer], total: int) -> NDArray[np.uint8]:
     """``(rows, cols, 3) uint8``: cells closed by A* so far by closing order (viridis over the whole search)."""
-    if isinstance(grid, VoxelGrid):
+    if grid.ndim == 3:
         return scene3d.frontier_colors(grid, frontier, total)
     out = base_colors(grid)
     idx = np.asarray(frontier, dtype=np.intp)
@@ -142,10 +142,10 @@ def frontier_colors(grid: AnyGrid, frontier: NDArray[np.integer], total: int) ->
     return out.reshape(grid.rows, grid.cols, 3)
 
 
-def instance_transforms(grid: AnyGrid) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+def instance_transforms(grid: Grid) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
     """``(n_cells, 3)`` positions and per-axis scales of the cell boxes (flat tiles, raised obstacles;
     on a 3-D map one box per column, as high as its building: :func:`app.web.scene3d.column_transforms`)."""
-    if isinstance(grid, VoxelGrid):
+    if grid.ndim == 3:
         return scene3d.column_transforms(grid)
     r = grid.cell_size
     rc = np.stack(np.divmod(np.arange(grid.n_cells), grid.cols), axis=1)
@@ -178,13 +178,13 @@ def set_png_image(handle: viser.ImageHandle, image: NDArray[np.uint8]) -> None:
     handle._data = data  # noqa: SLF001
 
 
-def marker_scale(grid: AnyGrid) -> float:
+def marker_scale(grid: Grid) -> float:
     """How many cells across the S and E markers and the UAV are: 1 up to 24 cells a side, then growing
     with the map, so that they stay readable on a projector on a 128x128 map (where they are 5 cells across)."""
     return max(1.0, max(grid.rows, grid.cols) / 24.0)
 
 
-def ray_pick(grid: AnyGrid, origin: NDArray[np.floating], direction: NDArray[np.floating]) -> tuple[int, int] | None:
+def ray_pick(grid: Grid, origin: NDArray[np.floating], direction: NDArray[np.floating]) -> tuple[int, int] | None:
     """The cell whose box a click ray hits first (box tops and sides, obstacle boxes or flat tiles), or None.
 
     Every cell is the axis-aligned box of its drawn tile or obstacle; the ray's
@@ -213,7 +213,7 @@ def ray_pick(grid: AnyGrid, origin: NDArray[np.floating], direction: NDArray[np.
     return (k // grid.cols, k % grid.cols)
 
 
-def world_to_cell(grid: AnyGrid, x: float, y: float) -> tuple[int, int] | None:
+def world_to_cell(grid: Grid, x: float, y: float) -> tuple[int, int] | None:
     """The ``(row, col)`` under world point ``(x, y)``, or None off the map.
 
     The inverse of the cell centres of :mod:`planner.maps.grid` (eq. (1) as corrected there).
@@ -223,7 +223,7 @@ def world_to_cell(grid: AnyGrid, x: float, y: float) -> tuple[int, int] | None:
     return (row, col) if grid.in_bounds((row, col)) else None
 
 
-def camera_pose(grid: AnyGrid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def camera_pose(grid: Grid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A camera position and look-at point that frame the whole map from the south, 55 degrees up.
 
     The look-at point sits right of the map's centre, so the map shows left of
@@ -252,7 +252,7 @@ class MapScene:
         self._box = unit_box()
         self._cells: viser.BatchedMeshHandle | None = None
         self._shape: tuple[int, int] | None = None
-        self.grid: AnyGrid | None = None
+        self.grid: Grid | None = None
         self._map_version = 0
         self.heat_level: int | None = None
         """On a 3-D map, the level whose pheromone the heat image shows (None: each column's maximum)."""
@@ -319,13 +319,13 @@ class MapScene:
         k = marker_scale(grid)
         for handle, cell in ((self.start, grid.start), (self.goal, grid.goal)):
             xy = grid.world(np.array([cell]))[0]
-            handle.position = np.array([xy[0], xy[1], scene3d.marker_z(grid, cell) if isinstance(grid, VoxelGrid) else TILE_HEIGHT * r])
+            handle.position = np.array([xy[0], xy[1], scene3d.marker_z(grid, cell) if grid.ndim == 3 else TILE_HEIGHT * r])
             handle.scale = r * k
         self.uav.scale = r * k
         self.rest_uav()
         self.clear_run()
 
-    def _add_cells(self, grid: AnyGrid, positions: NDArray[np.float32], scales: NDArray[np.float32],
+    def _add_cells(self, grid: Grid, positions: NDArray[np.float32], scales: NDArray[np.float32],
                    colours: NDArray[np.uint8]) -> viser.BatchedMeshHandle:
         vertices, faces = self._box
         wxyzs = np.tile(np.array([1.0, 0.0, 0.0, 0.0], dtype=np.float32), (len(positions), 1))
@@ -341,7 +341,7 @@ class MapScene:
             return
         grid = self.grid
         xy = grid.world(np.array([grid.start]))[0]
-        floor = scene3d.marker_z(grid, grid.start) - TILE_HEIGHT * grid.cell_size if isinstance(grid, VoxelGrid) else 0.0
+        floor = scene3d.marker_z(grid, grid.start) - TILE_HEIGHT * grid.cell_size if grid.ndim == 3 else 0.0
         self.uav.position = np.array([xy[0], xy[1], floor + UAV_REST_Z * grid.cell_size])
         self.uav.wxyz = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -352,7 +352,7 @@ class MapScene:
             handle.visible = False
         self._set_heat(None, lambda g: base_colors(g))
 
-    def _set_heat(self, key: object, make: Callable[[AnyGrid], NDArray[np.uint8]]) -> None:
+    def _set_heat(self, key: object, make: Callable[[Grid], NDArray[np.uint8]]) -> None:
         """Show the heat image made by ``make`` (None: hide it); re-encoded only when ``key`` changes."""
         if key is None or self.grid is None:
             self.heat.visible = False
@@ -407,12 +407,12 @@ class MapScene:
             total = 0 if run.snapshot is None else _expanded_count(run.snapshot)
             total = max(total, len(run.frontier))
             frontier = run.frontier
-            if isinstance(grid, VoxelGrid):
+            if grid.ndim == 3:
                 self._heat_at(scene3d.heat_z(grid, None))
             self._set_heat(("frontier", self._map_version, len(frontier)), lambda g: frontier_colors(g, frontier, total))
         elif run.mode == "single" and run.snapshot is not None and options.show_heat:
             snap = run.snapshot
-            if isinstance(grid, VoxelGrid):
+            if grid.ndim == 3:
                 self._heat_3d(snap, options.heat_scale)
                 return
             self._set_heat(("heat", self._map_version, snap, options.heat_scale), lambda g: heat_colors(g, snap.pheromone, options.heat_scale))
@@ -422,7 +422,7 @@ class MapScene:
     def _heat_3d(self, snap: Snapshot, scale: Scale) -> None:
         """The pheromone of a 3-D map: each column's maximum on the ground, or one level on its floor."""
         grid, level = self.grid, self.heat_level
-        assert isinstance(grid, VoxelGrid)
+        assert grid is not None and grid.ndim == 3
         self._heat_at(scene3d.heat_z(grid, level))
         self._set_heat(("heat3d", self._map_version, snap, scale, level),
                        lambda _: scene3d.heat_colors(grid, snap.pheromone, scale, level))

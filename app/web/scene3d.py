@@ -1,4 +1,4 @@
-"""Drawing a 3-D map (:class:`planner.maps.voxel.VoxelGrid`): buildings with their heights, 3-D paths, the pheromone.
+"""Drawing a 3-D map (:class:`planner.maps.grid.Grid`): buildings with their heights, 3-D paths, the pheromone.
 
 :mod:`app.web.scene` calls these where a map is 3-D, so that a 3-D map goes
 through the same scene nodes as a 2-D one:
@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.web.colormap import Scale, normalize, viridis
-from planner.maps.voxel import VoxelGrid
+from planner.maps.grid import Grid
 
 TILE_HEIGHT = 0.05
 TILE_FILL = 0.94
@@ -38,12 +38,12 @@ BLOCKED_RGB = np.array((62, 66, 78), dtype=np.uint8)
 """Heat pixels of columns (or, on one level, voxels) with no free voxel to colour."""
 
 
-def column_heights(grid: VoxelGrid) -> NDArray[np.int64]:
+def column_heights(grid: Grid) -> NDArray[np.int64]:
     """``(rows, cols) int64``: each column's height clipped to ``levels`` (``levels``: a no-fly column)."""
     return np.minimum(grid.heights, grid.levels)
 
 
-def column_transforms(grid: VoxelGrid) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+def column_transforms(grid: Grid) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
     """``(rows * cols, 3)`` positions and per-axis scales of the column boxes (they stand on z = 0)."""
     r = grid.cell_size
     n = grid.rows * grid.cols
@@ -57,7 +57,7 @@ def column_transforms(grid: VoxelGrid) -> tuple[NDArray[np.float32], NDArray[np.
     return positions, scales.astype(np.float32)
 
 
-def column_colors(grid: VoxelGrid) -> NDArray[np.uint8]:
+def column_colors(grid: Grid) -> NDArray[np.uint8]:
     """``(rows * cols, 3) uint8``: free tiles light, buildings by height, no-fly columns rose."""
     h = column_heights(grid).ravel()
     t = (h / max(grid.levels - 1, 1))[:, None]
@@ -66,18 +66,18 @@ def column_colors(grid: VoxelGrid) -> NDArray[np.uint8]:
     return np.where((h >= grid.levels)[:, None], NOFLY_RGB, out).astype(np.uint8)
 
 
-def column_top(grid: VoxelGrid, cell: tuple[int, int]) -> float:
+def column_top(grid: Grid, cell: tuple[int, int]) -> float:
     """World z of the top of a column's drawn box (what a click on it meets first from above)."""
     h = int(column_heights(grid)[cell[0], cell[1]])
     return h * grid.level_height if h > 0 else TILE_HEIGHT * grid.cell_size
 
 
-def marker_z(grid: VoxelGrid, voxel: tuple[int, ...]) -> float:
+def marker_z(grid: Grid, voxel: tuple[int, ...]) -> float:
     """Where the S or E marker stands: on the floor of its voxel, as high over it as a tile is over the ground."""
     return int(voxel[2]) * grid.level_height + TILE_HEIGHT * grid.cell_size
 
 
-def path_points(grid: VoxelGrid, path: NDArray[np.integer], lift: float) -> NDArray[np.float32]:
+def path_points(grid: Grid, path: NDArray[np.integer], lift: float) -> NDArray[np.float32]:
     """``(n, 3) float32`` world voxel centres of an ``(n, 3)`` [row, col, level] path, raised by ``lift``."""
     p = np.asarray(path).reshape(-1, 3)
     pts = grid.world(p)
@@ -85,7 +85,7 @@ def path_points(grid: VoxelGrid, path: NDArray[np.integer], lift: float) -> NDAr
     return pts.astype(np.float32)
 
 
-def heat_values(grid: VoxelGrid, pheromone: NDArray[np.floating], level: int | None) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+def heat_values(grid: Grid, pheromone: NDArray[np.floating], level: int | None) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """The ``(rows, cols)`` values a 3-D heat image shows and the mask of those that count.
 
     Args:
@@ -102,19 +102,19 @@ def heat_values(grid: VoxelGrid, pheromone: NDArray[np.floating], level: int | N
     return tau[:, :, lev], free[:, :, lev]
 
 
-def heat_colors(grid: VoxelGrid, pheromone: NDArray[np.floating], scale: Scale, level: int | None) -> NDArray[np.uint8]:
+def heat_colors(grid: Grid, pheromone: NDArray[np.floating], scale: Scale, level: int | None) -> NDArray[np.uint8]:
     """``(rows, cols, 3) uint8``: viridis of :func:`heat_values`, normalized over the cells that count."""
     values, mask = heat_values(grid, pheromone, level)
     colours = viridis(normalize(values, mask, scale))
     return np.where(mask[..., None], colours, BLOCKED_RGB).astype(np.uint8)
 
 
-def base_image(grid: VoxelGrid) -> NDArray[np.uint8]:
+def base_image(grid: Grid) -> NDArray[np.uint8]:
     """``(rows, cols, 3) uint8`` column colours, as an image."""
     return column_colors(grid).reshape(grid.rows, grid.cols, 3)
 
 
-def frontier_colors(grid: VoxelGrid, frontier: NDArray[np.integer], total: int) -> NDArray[np.uint8]:
+def frontier_colors(grid: Grid, frontier: NDArray[np.integer], total: int) -> NDArray[np.uint8]:
     """``(rows, cols, 3) uint8``: each column by the order in which A* first closed one of its voxels."""
     out = column_colors(grid)
     idx = np.asarray(frontier, dtype=np.int64)
@@ -124,7 +124,7 @@ def frontier_colors(grid: VoxelGrid, frontier: NDArray[np.integer], total: int) 
     return out.reshape(grid.rows, grid.cols, 3)
 
 
-def heat_z(grid: VoxelGrid, level: int | None) -> float:
+def heat_z(grid: Grid, level: int | None) -> float:
     """Height of the heat image: just above the tiles, or on the floor of the level shown."""
     lev = 0 if level is None else min(max(int(level), 0), grid.levels - 1)
     return lev * grid.level_height + HEAT_Z * grid.cell_size

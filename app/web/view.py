@@ -34,6 +34,7 @@ import viser
 from app.session.controller import PAINT_TOOLS, Controller, Refused, View
 from app.web.files_panel import ExportButtons, RunFilesPanel, build_export_buttons, build_run_files_panel
 from app.web.explain_view import ExplainView
+from app.web.hardening import forget_client
 from app.session.flight import FlightView
 from app.web.panels import (
     AlgorithmPanel, ComparePanel, DisplayPanel, FlightPanel, MapPanel, ParameterPanel, RunPanel, ToolPanel,
@@ -460,5 +461,6 @@ class ClientView:
         self._closing.set()
         self._dirty.set()
         self._unsubscribe()
+        forget_client(self.client.gui, self.client.client_id)
         if self._drawer.is_alive() and threading.current_thread() is not self._drawer:
             self._drawer.join(timeout=2.0)

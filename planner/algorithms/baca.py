@@ -27,7 +27,7 @@ from planner.algorithms.colony import ColonySetup, Schedule, colony_stream, goal
 from planner.maps.grid import Grid
 from planner.algorithms.params import default, spec, validate_config
 from planner.algorithms.stream import Snapshot
-from planner.maps.voxel import AnyGrid
+from planner.maps.grid import Grid
 
 BACA_HEURISTICS = spec("heuristic").choices
 
@@ -54,7 +54,7 @@ class BACAConfig:
         return asdict(self)
 
 
-def baca(grid: AnyGrid, config: BACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
+def baca(grid: Grid, config: BACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
     """Snapshot stream of a BACA run.
 
     Raises:
@@ -64,7 +64,7 @@ def baca(grid: AnyGrid, config: BACAConfig, rng: np.random.Generator, threads: i
     return colony_stream(grid, baca_setup(grid, config), rng, threads)
 
 
-def baca_setup(grid: AnyGrid, config: BACAConfig) -> ColonySetup:
+def baca_setup(grid: Grid, config: BACAConfig) -> ColonySetup:
     """What the colony loop runs for BACA: its heuristic table and fixed schedule (also read by explain mode)."""
     eta = goal_distance_eta(grid) if config.heuristic == "goal" else step_eta(grid)
     fixed = Schedule(rho=config.rho, q0=0.0, xi=math.nan)

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.algorithms.stream import EMPTY_PATH, Snapshot
-from planner.maps.voxel import AnyGrid, VoxelGrid
+from planner.maps.grid import Grid
 
 STUCK_POLICIES = ("die", "backtrack")
 
@@ -364,20 +364,20 @@ def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], sha
     return out.reshape(shape)
 
 
-def goal_distance_eta(grid: AnyGrid) -> NDArray[np.float64]:
+def goal_distance_eta(grid: Grid) -> NDArray[np.float64]:
     """Heuristic ``eta_j = 1 / d_jE`` per move (the classic MATLAB code), ``(n_cells, 8)``; E itself gets :data:`GOAL_ETA`."""
     d = grid.goal_distance
     eta_cell = np.divide(1.0, d, out=np.full_like(d, GOAL_ETA), where=d > 0)
     return _per_move(grid, eta_cell[np.maximum(grid.tables.neighbors, 0)])
 
 
-def step_eta(grid: AnyGrid) -> NDArray[np.float64]:
+def step_eta(grid: Grid) -> NDArray[np.float64]:
     """Heuristic ``eta_ij = 1 / d_ij`` per move (eq. 3 as printed), ``(n_cells, 8)``."""
     step = grid.tables.step
     return _per_move(grid, np.divide(1.0, step, out=np.zeros_like(step), where=step > 0))
 
 
-def _per_move(grid: AnyGrid, values: NDArray[np.float64]) -> NDArray[np.float64]:
+def _per_move(grid: Grid, values: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(grid.tables.neighbors >= 0, values, 0.0)
 
 
@@ -396,7 +396,7 @@ class ColonySetup:
     schedule: Callable[[int], Schedule]
 
 
-def colony_stream(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator,
+def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
                   threads: int | None = None) -> Iterator[Snapshot]:
     """Validate, then return the snapshot generator of an ant-colony run.
 
@@ -503,7 +503,7 @@ class _Walker:
     later ones run in parallel only if that took longer than :data:`PARALLEL_MIN_S`.
     """
 
-    def __init__(self, grid: AnyGrid, n_ants: int, threads: int) -> None:
+    def __init__(self, grid: Grid, n_ants: int, threads: int) -> None:
         self.threads = max(1, min(threads, n_ants // MIN_ANTS_PER_THREAD))
         n_chunks = min(n_ants, self.threads * CHUNKS_PER_THREAD) if self.threads > 1 else 1
         bounds = np.linspace(0, n_ants, n_chunks + 1).round().astype(int)
@@ -593,7 +593,7 @@ class _Walker:
         _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
 
 
-def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
+def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     tables = grid.tables
     nbr = tables.neighbors
@@ -610,7 +610,7 @@ def _colony_iterations(grid: AnyGrid, setup: ColonySetup, rng: np.random.Generat
     tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
     tau_view.flags.writeable = False
     key = run_key(rng)
-    levels = grid.levels if isinstance(grid, VoxelGrid) else 0
+    levels = grid.levels if grid.ndim == 3 else 0
     r = grid.cell_size
     best_path, best_len = EMPTY_PATH, math.inf
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot

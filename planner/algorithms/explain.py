@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.algorithms.colony import ColonySetup, ant_seeds, run_key, walk_colony
-from planner.maps.voxel import AnyGrid
+from planner.maps.grid import Grid
 
 COLONY_ALGORITHMS = ("baca", "iaca")
 
@@ -150,7 +150,7 @@ class AntWalk:
         length: its length in world units (inf if it died).
     """
 
-    grid: AnyGrid
+    grid: Grid
     seed: int
     alpha: float
     q0: float
@@ -235,7 +235,7 @@ def _first_best(w: NDArray[np.float64]) -> int:
     return best_k
 
 
-def explain_ant(grid: AnyGrid, tau: NDArray[np.float64], eta_pow: NDArray[np.float64], alpha: float, eta_scale: float,
+def explain_ant(grid: Grid, tau: NDArray[np.float64], eta_pow: NDArray[np.float64], alpha: float, eta_scale: float,
                 q0: float, seed: int, backtrack: bool) -> AntWalk:
     """Walk one ant as :func:`planner.algorithms.colony.walk_colony` does, recording every decision.
 
@@ -354,7 +354,7 @@ def _ro(a: NDArray[Any]) -> NDArray[Any]:
 
 
 # ------------------------------------------------------------ a run's next iteration
-def colony_setup(grid: AnyGrid, algorithm: str, config: Any) -> ColonySetup:
+def colony_setup(grid: Grid, algorithm: str, config: Any) -> ColonySetup:
     """The :class:`~planner.algorithms.colony.ColonySetup` a BACA or IACA run of ``config`` uses on ``grid``.
 
     Raises:
@@ -399,7 +399,7 @@ class IterationInputs:
         seeds: ``(n_ants,) uint64`` the ants' stream seeds.
     """
 
-    grid: AnyGrid
+    grid: Grid
     algorithm: str
     iteration: int
     n_ants: int
@@ -416,7 +416,7 @@ class IterationInputs:
     seeds: NDArray[np.uint64]
 
 
-def iteration_inputs(grid: AnyGrid, algorithm: str, config: Any, tau: NDArray[np.float64] | None, key: int,
+def iteration_inputs(grid: Grid, algorithm: str, config: Any, tau: NDArray[np.float64] | None, key: int,
                      iteration: int) -> IterationInputs:
     """What iteration ``iteration`` of a run (``key``: its ``run_key``) will walk with.
 
@@ -536,7 +536,7 @@ class CellInfo(NamedTuple):
     goal_distance: float
 
 
-def inspect_cell(grid: AnyGrid, tau: NDArray[np.float64], eta: NDArray[np.float64], cell: tuple[int, ...]) -> CellInfo:
+def inspect_cell(grid: Grid, tau: NDArray[np.float64], eta: NDArray[np.float64], cell: tuple[int, ...]) -> CellInfo:
     """A cell's pheromone, heuristic and distance to E (``tau`` and ``eta``: ``(n_cells, K)`` per move).
 
     Raises:

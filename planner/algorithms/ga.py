@@ -64,7 +64,7 @@ from numpy.typing import NDArray
 from planner.maps.grid import SQRT2, Grid
 from planner.algorithms.params import default, validate_config
 from planner.algorithms.stream import EMPTY_PATH, Snapshot, frozen
-from planner.maps.voxel import AnyGrid
+from planner.maps.grid import Grid
 
 
 @dataclass(frozen=True)
@@ -441,7 +441,7 @@ def crossover(
     return c1[:n1].copy(), c2[:n2].copy(), int(cut)
 
 
-def mutate(grid: AnyGrid, path: NDArray[np.integer], rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
+def mutate(grid: Grid, path: NDArray[np.integer], rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
     """Re-route the stretch of ``path`` between two random positions with a new random sub-path.
 
     Args:
@@ -461,7 +461,7 @@ def mutate(grid: AnyGrid, path: NDArray[np.integer], rng: np.random.Generator, b
     return row[:m].copy()
 
 
-def random_subpath(grid: AnyGrid, src: int, dst: int, rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
+def random_subpath(grid: Grid, src: int, dst: int, rng: np.random.Generator, bias: float = 2.0) -> NDArray[np.int64]:
     """A random loop-free path of cell indices from ``src`` to ``dst`` (empty if ``dst`` is out of reach)."""
     out = np.zeros(grid.n_cells, dtype=np.int64)
     _pos, _sub, _scratch, visited, marked = _workspace(grid.n_cells, 1)
@@ -469,7 +469,7 @@ def random_subpath(grid: AnyGrid, src: int, dst: int, rng: np.random.Generator, 
     return out[:n].copy()
 
 
-def initial_population(grid: AnyGrid, config: GAConfig, rng: np.random.Generator) -> list[NDArray[np.int64]]:
+def initial_population(grid: Grid, config: GAConfig, rng: np.random.Generator) -> list[NDArray[np.int64]]:
     """The random feasible S->E paths (cell indices) a run starts from.
 
     Raises:
@@ -485,7 +485,7 @@ def initial_population(grid: AnyGrid, config: GAConfig, rng: np.random.Generator
 class _State:
     """Population buffers of one run (two generations, swapped) and the kernels' workspace."""
 
-    def __init__(self, grid: AnyGrid, config: GAConfig) -> None:
+    def __init__(self, grid: Grid, config: GAConfig) -> None:
         comp = grid.component_of_start
         max_len = int(comp.sum())
         comp = comp.copy()
@@ -523,7 +523,7 @@ class _State:
         _evaluate(self.pop, self.lens, g.tables.neighbors, g.tables.dir_class, g.tables.class_len, self.lengths, self.counts)
 
 
-def ga(grid: AnyGrid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+def ga(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
     """Snapshot stream of a GA run, one snapshot per generation.
 
     Raises:
@@ -535,7 +535,7 @@ def ga(grid: AnyGrid, config: GAConfig, rng: np.random.Generator) -> Iterator[Sn
     return _generations(grid, config, rng)
 
 
-def _generations(grid: AnyGrid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
+def _generations(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     state = _State(grid, config)
     r = grid.cell_size

@@ -34,7 +34,7 @@ from planner.algorithms.colony import ColonySetup, Schedule, colony_stream, goal
 from planner.maps.grid import Grid
 from planner.algorithms.params import default, validate_config
 from planner.algorithms.stream import Snapshot
-from planner.maps.voxel import AnyGrid
+from planner.maps.grid import Grid
 
 
 def xi_factor(iteration: int, iter_max: int) -> float:
@@ -62,7 +62,7 @@ def rho_schedule(rho0: float, iter_max: int) -> list[float]:
     return out
 
 
-def iaca_eta(grid: AnyGrid) -> NDArray[np.float64]:
+def iaca_eta(grid: Grid) -> NDArray[np.float64]:
     """``(n_cells, 8) float64`` base heuristic ``1 / (d_ij + d_jE)**2`` of eq. (5), without ``xi``."""
     tables = grid.tables
     d_je = grid.goal_distance[np.maximum(tables.neighbors, 0)]
@@ -108,7 +108,7 @@ class IACAConfig:
         ]
 
 
-def iaca(grid: AnyGrid, config: IACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
+def iaca(grid: Grid, config: IACAConfig, rng: np.random.Generator, threads: int | None = None) -> Iterator[Snapshot]:
     """Snapshot stream of an IACA run.
 
     Raises:
@@ -118,7 +118,7 @@ def iaca(grid: AnyGrid, config: IACAConfig, rng: np.random.Generator, threads: i
     return colony_stream(grid, iaca_setup(grid, config), rng, threads)
 
 
-def iaca_setup(grid: AnyGrid, config: IACAConfig) -> ColonySetup:
+def iaca_setup(grid: Grid, config: IACAConfig) -> ColonySetup:
     """What the colony loop runs for IACA: eq. (5)'s heuristic table and the schedule of eqs. (7)-(8)
     (also read by explain mode)."""
     plan = config.schedule()

@@ -1,16 +1,16 @@
 """Exact shortest grid path by A* (not in the paper: the reference every figure is compared with).
 
-A* (Hart, Nilsson and Raphael 1968) searches the grid graph of
-:mod:`planner.maps.grid` under the grid's movement rule: the legal moves are those
-of ``grid.tables.neighbors`` and each costs what ``grid.tables.step`` says
-(1 or sqrt(2) cells by its direction). Costs are counted exactly, as numbers
-of straight and diagonal steps, so equal path costs are equal floats: ties on
-``f`` are real ties and the optimum carries no summation error. The heuristic is admissible and consistent for every rule: the octile
-distance ``(max - min) + sqrt(2) * min`` of the row and column offsets for the
-8-connected rules (``corner``, ``no-squeeze``, ``no-corner-cut`` only remove
-moves, which can only make paths longer), and the Manhattan distance for rule
-``4``. With a consistent heuristic a cell's cost is final when it is closed, so
-the first time E is closed its cost is the optimum.
+A* (Hart, Nilsson and Raphael 1968) searches the graph of a map (:mod:`planner.maps.grid`: one
+level or many) under its movement rule: the legal moves are those of ``grid.tables.neighbors`` and
+each costs its length class's length (1 or sqrt(2) cells on one level; five classes with the level
+height on more). Costs are counted exactly, as numbers of moves of each class, so equal path costs
+are equal floats: ties on ``f`` are real ties and the optimum carries no summation error. The
+heuristic is admissible and consistent for every rule (:func:`heuristic_kind`): on one level the
+octile distance ``(max - min) + sqrt(2) * min`` of the row and column offsets for the 8-connected
+rules (``corner``, ``no-squeeze``, ``no-corner-cut`` only remove moves, which can only make paths
+longer) and the Manhattan distance for rule ``4``; on more levels the Euclidean distance between
+voxel centres. With a consistent heuristic a cell's cost is final when it is closed, so the first
+time E is closed its cost is the optimum. One kernel (:func:`_astar`) serves every map.
 
 The search is compiled with numba (cached on disk): an indexed binary heap with
 decrease-key on flat arrays, ties on ``f`` broken towards the larger ``g``
@@ -36,15 +36,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.maps.grid import DIAGONAL, DIRECTIONS, Grid, Rule, UnreachableGoal
 from planner.algorithms.stream import EMPTY_PATH, Snapshot, frozen
-from planner.maps.voxel import AnyGrid
-
-_SQRT2 = math.sqrt(2.0)
-# Per direction k of planner.maps.grid.DIRECTIONS: row and column offsets, 1 for a diagonal move.
-_DR = DIRECTIONS[:, 0].astype(np.int64)
-_DC = DIRECTIONS[:, 1].astype(np.int64)
-_DIAG = DIAGONAL.astype(np.int64)
+from planner.maps.grid import Grid, UnreachableGoal
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,40 +96,60 @@ def _sift_down(heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.
     pos[node] = i
 
 
+EUCLIDEAN, OCTILE, MANHATTAN = 0, 1, 2
+"""Heuristics of :func:`_astar`: the Euclidean distance between cell centres (any map), and on one level
+the octile and Manhattan distances kept as step counts (see :func:`heuristic_kind`)."""
+
+
+def heuristic_kind(grid: Grid) -> int:
+    """The heuristic A* uses on ``grid``.
+
+    On one level, the octile distance ``(max - min) + sqrt(2) min`` of the row and column offsets (the
+    Manhattan distance under the face rule ``4``), kept as numbers of straight and diagonal steps and
+    folded into f with g's counts, so that f is exact and ties on f are real ties. On more levels, the
+    Euclidean distance between voxel centres (a move covers at least the distance it spans, so it is
+    admissible and consistent under every rule) added to g as a float. Both are what saved optima were
+    searched with, so their paths and closing orders reproduce.
+    """
+    if grid.ndim == 3:
+        return EUCLIDEAN
+    return MANHATTAN if grid.rule.face_only else OCTILE
+
+
 @numba.njit(cache=True, nogil=True)
 def _astar(
-    neighbors: NDArray[np.int32], cols: int, manhattan: bool, start: int, goal: int, stamp: int | np.int64,
-    state: NDArray[np.int32], n_straight: NDArray[np.int32], n_diag: NDArray[np.int32], parent: NDArray[np.int32],
+    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
+    coords: NDArray[np.float64], heuristic: int, start: int, goal: int, stamp: int | np.int64,
+    state: NDArray[np.int32], counts: NDArray[np.int32], gcost: NDArray[np.float64], parent: NDArray[np.int32],
     pos: NDArray[np.int32], heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.float64],
     order: NDArray[np.int32],
 ) -> int:
-    """One A* search from ``start`` to ``goal`` (cell indices) over ``(n_cells, 8) int32`` ``neighbors``.
+    """One A* search from ``start`` to ``goal`` (cell indices) over a ``(n_cells, K) int32`` move table.
 
-    A move in direction k costs ``STEP_UNIT[k]`` (what ``grid.tables.step``
-    holds). A cost is kept exactly, as its numbers of straight and diagonal
-    steps ``(a, b)``, and turned into ``a + b * sqrt(2)`` the same way every
-    time: costs equal in exact arithmetic are equal floats (sqrt(2) is
-    irrational), so ties on ``f`` are real ties and the optimum carries no
-    summation error.
+    A move in direction k costs the length of its class (``class_len[dir_class[k]]``, what
+    ``grid.tables.step`` holds). A cost is kept exactly, as its number of moves of each class
+    (``counts``, ``(n_cells, n_classes) int32``), and turned into ``sum(count * length)`` in class order
+    the same way every time: costs equal in exact arithmetic are equal floats, so ties on f are real
+    ties and the optimum carries no summation error. Ties on f are broken towards the larger g (deeper
+    cells first, which closes fewer cells on open maps). ``coords`` (``(n_cells, ndim) float64``, cell
+    units) give the heuristic (:func:`heuristic_kind`).
 
-    The per-cell work arrays (``(n_cells,) int32``) are reused between
-    searches: ``state`` is ``2 * stamp`` for a cell opened by this search and
-    ``2 * stamp + 1`` once closed; a cell's counts, ``parent`` and ``pos`` are
-    valid only then. No reset is needed as long as every search passes a
-    larger ``stamp``. ``heap``/``hf``/``hg`` hold the open cells with their f
-    and g.
+    The per-cell work arrays are reused between searches: ``state`` is ``2 * stamp`` for a cell opened by
+    this search and ``2 * stamp + 1`` once closed; a cell's counts, cost, ``parent`` and ``pos`` are valid
+    only then. No reset is needed as long as every search passes a larger ``stamp``.
 
     Returns:
-        The number ``k`` of closed cells, listed in ``order[:k]``. E was reached
-        iff ``state[goal] == 2 * stamp + 1``; then its counts give the optimum
-        and ``parent`` leads back to ``start`` (whose parent is -1).
+        The number ``k`` of closed cells, listed in ``order[:k]``. E was reached iff ``state[goal] ==
+        2 * stamp + 1``; then ``gcost[goal]`` is the optimum and ``parent`` leads back to ``start``.
     """
     is_open, is_closed = 2 * stamp, 2 * stamp + 1
-    gr, gc = goal // cols, goal % cols
-    n_straight[start], n_diag[start], parent[start], state[start] = 0, 0, -1, is_open
+    n_dirs = neighbors.shape[1]
+    n_cls = class_len.shape[0]
+    for c in range(n_cls):
+        counts[start, c] = 0
+    gcost[start], parent[start], state[start] = 0.0, -1, is_open
     heap[0], hg[0], pos[start] = start, 0.0, 0
-    dr, dc = abs(start // cols - gr), abs(start % cols - gc)
-    hf[0] = float(dr + dc) if manhattan else float(max(dr, dc) - min(dr, dc)) + min(dr, dc) * _SQRT2
+    hf[0] = _f(counts, class_len, coords, heuristic, start, goal, 0.0)
     size, k = 1, 0
     while size > 0:
         u = heap[0]
@@ -149,15 +162,16 @@ def _astar(
         k += 1
         if u == goal:
             break
-        ur, uc = u // cols, u % cols
-        for d in range(8):
+        for d in range(n_dirs):
             v = neighbors[u, d]
             if v < 0 or state[v] == is_closed:
                 continue
-            a, b = n_straight[u] + 1 - _DIAG[d], n_diag[u] + _DIAG[d]
-            gv = a + b * _SQRT2
+            cls = dir_class[d]
+            gv = 0.0
+            for c in range(n_cls):
+                gv += (counts[u, c] + (1 if c == cls else 0)) * class_len[c]
             if state[v] == is_open:
-                if not gv < n_straight[v] + n_diag[v] * _SQRT2:
+                if not gv < gcost[v]:
                     continue
                 i = pos[v]
             else:
@@ -165,24 +179,43 @@ def _astar(
                 i = size
                 size += 1
                 heap[i] = v
-            n_straight[v], n_diag[v], parent[v] = a, b, u
-            dr, dc = abs(ur + _DR[d] - gr), abs(uc + _DC[d] - gc)
-            if manhattan:
-                a += dr + dc
-            else:
-                a += max(dr, dc) - min(dr, dc)
-                b += min(dr, dc)
-            hf[i], hg[i] = a + b * _SQRT2, gv
+            for c in range(n_cls):
+                counts[v, c] = counts[u, c]
+            counts[v, cls] += 1
+            gcost[v], parent[v] = gv, u
+            hf[i], hg[i] = _f(counts, class_len, coords, heuristic, v, goal, gv), gv
             _sift_up(heap, hf, hg, pos, i)
     return k
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _f(counts: NDArray[np.int32], class_len: NDArray[np.float64], coords: NDArray[np.float64], heuristic: int,
+       v: int, goal: int, gv: float) -> float:
+    """f = g + h of cell ``v`` (whose counts and cost ``gv`` are set): see :func:`heuristic_kind`."""
+    if heuristic == EUCLIDEAN:
+        h = 0.0
+        for i in range(coords.shape[1]):
+            h += (coords[v, i] - coords[goal, i]) ** 2
+        return gv + math.sqrt(h)
+    dr = abs(int(coords[v, 0]) - int(coords[goal, 0]))
+    dc = abs(int(coords[v, 1]) - int(coords[goal, 1]))
+    a, b = counts[v, 0], counts[v, 1]
+    if heuristic == MANHATTAN:
+        a += dr + dc
+    else:
+        a += max(dr, dc) - min(dr, dc)
+        b += min(dr, dc)
+    return a * class_len[0] + b * class_len[1]
+
+
 @numba.njit(cache=True, nogil=True)
-def _work_arrays(n: int) -> tuple[NDArray[np.int32], ...]:
-    """The ``(n,) int32`` work arrays of :func:`_astar`: state (zeroed), counts, parent, pos, heap, order."""
-    return (np.zeros(n, dtype=np.int32), np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32),
+def _work_arrays(n: int, n_cls: int) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float64],
+                                              NDArray[np.int32], NDArray[np.int32], NDArray[np.int32],
+                                              NDArray[np.int32], NDArray[np.float64], NDArray[np.float64]]:
+    """The work arrays of :func:`_astar`: state (zeroed), counts, cost, parent, pos, heap, order, hf, hg."""
+    return (np.zeros(n, dtype=np.int32), np.empty((n, n_cls), dtype=np.int32), np.empty(n, dtype=np.float64),
             np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32),
-            np.empty(n, dtype=np.int32))
+            np.empty(n, dtype=np.int32), np.empty(n, dtype=np.float64), np.empty(n, dtype=np.float64))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -203,120 +236,53 @@ def _trace(parent: NDArray[np.int32], goal: int) -> NDArray[np.int32]:
 
 @numba.njit(cache=True, nogil=True)
 def _astar_path(
-    neighbors: NDArray[np.int32], cols: int, manhattan: bool, start: int, goal: int,
+    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
+    coords: NDArray[np.float64], heuristic: int, start: int, goal: int,
 ) -> tuple[NDArray[np.int32], float, NDArray[np.int32]]:
     """A* with fresh work arrays. Returns (path cell indices, length in cells, closed order)."""
-    n = neighbors.shape[0]
-    state, n_straight, n_diag, parent, pos, heap, order = _work_arrays(n)
-    hf = np.empty(n, dtype=np.float64)
-    hg = np.empty(n, dtype=np.float64)
-    k = _astar(neighbors, cols, manhattan, start, goal, np.int64(1), state, n_straight, n_diag, parent, pos, heap, hf, hg, order)
+    state, counts, gcost, parent, pos, heap, order, hf, hg = _work_arrays(neighbors.shape[0], class_len.shape[0])
+    k = _astar(neighbors, dir_class, class_len, coords, heuristic, start, goal, np.int64(1),
+               state, counts, gcost, parent, pos, heap, hf, hg, order)
     if state[goal] != 3:
         return np.empty(0, dtype=np.int32), np.inf, order[:k].copy()
-    return _trace(parent, goal), n_straight[goal] + n_diag[goal] * _SQRT2, order[:k].copy()
+    return _trace(parent, goal), gcost[goal], order[:k].copy()
 
 
 @numba.njit(cache=True, nogil=True)
 def _astar_lengths(
-    neighbors: NDArray[np.int32], cols: int, manhattan: bool, starts: NDArray[np.int64], goals: NDArray[np.int64],
+    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
+    coords: NDArray[np.float64], heuristic: int, starts: NDArray[np.int64], goals: NDArray[np.int64],
     lengths: NDArray[np.float64], expanded: NDArray[np.int64],
 ) -> None:
     """Many A* searches on one map, sharing one set of work arrays (see :func:`_astar`); lengths in cells."""
-    n = neighbors.shape[0]
-    state, n_straight, n_diag, parent, pos, heap, order = _work_arrays(n)
-    hf = np.empty(n, dtype=np.float64)
-    hg = np.empty(n, dtype=np.float64)
+    state, counts, gcost, parent, pos, heap, order, hf, hg = _work_arrays(neighbors.shape[0], class_len.shape[0])
     for i in range(starts.shape[0]):
         s, t = starts[i], goals[i]
         if s == t:
             lengths[i], expanded[i] = 0.0, 0
             continue
         stamp = i + 1
-        expanded[i] = _astar(neighbors, cols, manhattan, s, t, stamp,
-                             state, n_straight, n_diag, parent, pos, heap, hf, hg, order)
-        lengths[i] = n_straight[t] + n_diag[t] * _SQRT2 if state[t] == 2 * stamp + 1 else np.inf
-
-
-@numba.njit(cache=True, nogil=True)
-def _astar_classes(
-    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
-    coords: NDArray[np.float64], start: int, goal: int,
-) -> tuple[NDArray[np.int32], float, NDArray[np.int32]]:
-    """A* over any move table (the 3-D maps' 26 directions): each move costs its length class's length.
-
-    Like :func:`_astar`, a cost is kept exactly as its number of moves of each class and turned into
-    ``sum(count * length)`` in class order every time, so equal costs are equal floats. The heuristic is the
-    Euclidean distance between voxel centres (``coords``, in cells): a move's cost is the distance it covers,
-    so it is admissible and consistent under every rule. Returns (path cell indices, length in cells, closed order).
-    """
-    n = neighbors.shape[0]
-    n_dirs = neighbors.shape[1]
-    n_cls = class_len.shape[0]
-    state = np.zeros(n, dtype=np.int8)  # 0 new, 1 open, 2 closed
-    counts = np.zeros((n, n_cls), dtype=np.int32)
-    parent = np.full(n, -1, dtype=np.int32)
-    pos = np.empty(n, dtype=np.int32)
-    heap = np.empty(n, dtype=np.int32)
-    hf = np.empty(n, dtype=np.float64)
-    hg = np.empty(n, dtype=np.float64)
-    gcost = np.zeros(n, dtype=np.float64)
-    order = np.empty(n, dtype=np.int32)
-    gx, gy, gz = coords[goal, 0], coords[goal, 1], coords[goal, 2]
-    state[start] = 1
-    heap[0], hg[0], pos[start] = start, 0.0, 0
-    hf[0] = math.sqrt((coords[start, 0] - gx) ** 2 + (coords[start, 1] - gy) ** 2 + (coords[start, 2] - gz) ** 2)
-    size, k = 1, 0
-    while size > 0:
-        u = heap[0]
-        size -= 1
-        if size > 0:
-            heap[0], hf[0], hg[0] = heap[size], hf[size], hg[size]
-            _sift_down(heap, hf, hg, pos, size)
-        state[u] = 2
-        order[k] = u
-        k += 1
-        if u == goal:
-            break
-        for d in range(n_dirs):
-            v = neighbors[u, d]
-            if v < 0 or state[v] == 2:
-                continue
-            cls = dir_class[d]
-            gv = 0.0
-            for c in range(n_cls):
-                gv += (counts[u, c] + (1 if c == cls else 0)) * class_len[c]
-            if state[v] == 1:
-                if not gv < gcost[v]:
-                    continue
-                i = pos[v]
-            else:
-                state[v] = 1
-                i = size
-                size += 1
-                heap[i] = v
-            for c in range(n_cls):
-                counts[v, c] = counts[u, c]
-            counts[v, cls] += 1
-            gcost[v], parent[v] = gv, u
-            h = math.sqrt((coords[v, 0] - gx) ** 2 + (coords[v, 1] - gy) ** 2 + (coords[v, 2] - gz) ** 2)
-            hf[i], hg[i] = gv + h, gv
-            _sift_up(heap, hf, hg, pos, i)
-    if state[goal] != 2:
-        return np.empty(0, dtype=np.int32), np.inf, order[:k].copy()
-    return _trace(parent, goal), gcost[goal], order[:k].copy()
+        expanded[i] = _astar(neighbors, dir_class, class_len, coords, heuristic, s, t, stamp,
+                             state, counts, gcost, parent, pos, heap, hf, hg, order)
+        lengths[i] = gcost[t] if state[t] == 2 * stamp + 1 else np.inf
 
 
 # ------------------------------------------------------------------ public API
-def _cell_index(grid: AnyGrid, cell: Sequence[int] | NDArray[np.integer], label: str) -> int:
-    rc = (int(cell[0]), int(cell[1]))
+def _cell_index(grid: Grid, cell: Sequence[int] | NDArray[np.integer], label: str) -> int:
+    rc = tuple(int(v) for v in cell)
     if not grid.in_bounds(rc):
-        raise ValueError(f"{label} {list(rc)} is outside the {grid.rows}x{grid.cols} grid")
-    if grid.occupancy[rc]:
-        raise ValueError(f"{label} {list(rc)} is on an obstacle")
+        raise ValueError(f"{label} {list(rc)} is outside the {grid.size_text} {'grid' if grid.ndim == 2 else 'map'}")
+    if grid.blocked_at(rc):
+        raise ValueError(f"{label} {list(rc)} is {'on an obstacle' if grid.ndim == 2 else 'inside a building'}")
     return grid.index(rc)
 
 
-def shortest_path(grid: AnyGrid) -> OptimalResult:
+def _search_inputs(grid: Grid) -> tuple[NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], int]:
+    tables = grid.tables
+    return tables.neighbors, tables.dir_class, tables.class_len, grid.coords, heuristic_kind(grid)
+
+
+def shortest_path(grid: Grid) -> OptimalResult:
     """The exact shortest path from S to E under the grid's movement rule.
 
     Args:
@@ -326,14 +292,7 @@ def shortest_path(grid: AnyGrid) -> OptimalResult:
         The :class:`OptimalResult` (read-only arrays); if E cannot be reached,
         ``reachable`` is False, ``length`` inf and ``path`` empty.
     """
-    tables = grid.tables
-    if grid.is_3d:
-        idx, length, order = _astar_classes(tables.neighbors, tables.dir_class, tables.class_len, grid.coords,
-                                            grid.start_index, grid.goal_index)
-    else:
-        idx, length, order = _astar_path(
-            tables.neighbors, grid.cols, grid.rule is Rule.FOUR, grid.start_index, grid.goal_index,
-        )
+    idx, length, order = _astar_path(*_search_inputs(grid), grid.start_index, grid.goal_index)
     expanded = frozen(order)
     if len(idx) == 0:
         return OptimalResult(path=EMPTY_PATH, length=math.inf, expanded=expanded, reachable=False)
@@ -343,7 +302,7 @@ def shortest_path(grid: AnyGrid) -> OptimalResult:
 
 
 def shortest_lengths(
-    grid: AnyGrid, starts: NDArray[np.integer], goals: NDArray[np.integer],
+    grid: Grid, starts: NDArray[np.integer], goals: NDArray[np.integer],
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Optimal lengths between many cell pairs on one grid (its S and E are ignored).
 
@@ -359,20 +318,19 @@ def shortest_lengths(
     Raises:
         ValueError: if a cell is outside the grid or on an obstacle, or the shapes differ.
     """
-    s = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
-    t = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
+    s = np.asarray(starts, dtype=np.int64).reshape(-1, grid.ndim)
+    t = np.asarray(goals, dtype=np.int64).reshape(-1, grid.ndim)
     if s.shape != t.shape:
         raise ValueError(f"starts {s.shape} and goals {t.shape} must have the same shape")
     s_idx = np.array([_cell_index(grid, c, "start") for c in s], dtype=np.int64)
     t_idx = np.array([_cell_index(grid, c, "goal") for c in t], dtype=np.int64)
     lengths = np.empty(len(s_idx), dtype=np.float64)
     expanded = np.zeros(len(s_idx), dtype=np.int64)
-    tables = grid.tables
-    _astar_lengths(tables.neighbors, grid.cols, grid.rule is Rule.FOUR, s_idx, t_idx, lengths, expanded)
+    _astar_lengths(*_search_inputs(grid), s_idx, t_idx, lengths, expanded)
     return lengths * grid.cell_size, expanded
 
 
-def shortest_length(grid: AnyGrid, start: Sequence[int], goal: Sequence[int]) -> float:
+def shortest_length(grid: Grid, start: Sequence[int], goal: Sequence[int]) -> float:
     """Optimal length from ``start`` to ``goal`` ((row, col) cells) under the grid's rule.
 
     The grid's own S and E are ignored; its move tables are reused.
@@ -387,7 +345,7 @@ def shortest_length(grid: AnyGrid, start: Sequence[int], goal: Sequence[int]) ->
     return float(lengths[0])
 
 
-def expansion_map(grid: AnyGrid, expanded: NDArray[np.integer]) -> NDArray[np.float32]:
+def expansion_map(grid: Grid, expanded: NDArray[np.integer]) -> NDArray[np.float32]:
     """``(rows, cols) float32``: the i-th closed cell (0-based) of ``k`` gets ``(i + 1) / k``, others 0."""
     out = np.zeros(grid.n_cells, dtype=np.float32)
     k = len(expanded)
@@ -396,7 +354,7 @@ def expansion_map(grid: AnyGrid, expanded: NDArray[np.integer]) -> NDArray[np.fl
     return out.reshape(grid.shape)
 
 
-def optimal_stream(grid: AnyGrid) -> Iterator[Snapshot]:
+def optimal_stream(grid: Grid) -> Iterator[Snapshot]:
     """The optimum as a stream of one :class:`Snapshot`, like the other planners.
 
     The snapshot's ``pheromone`` is the expansion order (:func:`expansion_map`),
@@ -409,7 +367,7 @@ def optimal_stream(grid: AnyGrid) -> Iterator[Snapshot]:
     return _optimal_snapshots(grid)
 
 
-def _optimal_snapshots(grid: AnyGrid) -> Iterator[Snapshot]:
+def _optimal_snapshots(grid: Grid) -> Iterator[Snapshot]:
     t0 = time.perf_counter()
     res = shortest_path(grid)
     if not res.reachable:  # pragma: no cover - require_reachable() has already checked

@@ -21,6 +21,7 @@ from planner.experiments.runner import (
 )
 
 PATH_ALGORITHMS = ("baca", "iaca", "ga")
+"""What ``bench`` runs by default: the paper's three (any of :func:`planner.algorithms.registry.contenders` may be named)."""
 TABLE3_ANALOGUE = {"acor": "baca", "iacor": "iaca"}
 """ACO_R variants that stand for the paper's algorithms in Table 3."""
 
@@ -32,13 +33,14 @@ def algorithm_parameters(algorithm: str, spec: MapSpec, iterations: int | None =
     Raises:
         ValueError: for an unknown algorithm or a bad parameter.
     """
-    from planner.algorithms.registry import make_config
+    from planner.algorithms.registry import get
 
+    alg = get(algorithm)
     params: dict[str, Any] = {}
-    if algorithm != "optimal":
-        params["generations" if algorithm == "ga" else "iterations"] = iterations or default_iterations(spec.rows, spec.cols)
+    if alg.iterations is not None:  # the run length of an algorithm that iterates (the GA's generations)
+        params[alg.iterations] = iterations or default_iterations(spec.rows, spec.cols)
     params.update(overrides or {})
-    return tuple(sorted(make_config(algorithm, **params).as_dict().items()))
+    return tuple(sorted(alg.make_config(**params).as_dict().items()))
 
 
 def path_tasks(maps: Sequence[MapSpec], algorithms: Sequence[str], runs: int, seed: int,

@@ -1,7 +1,7 @@
 """``uav-aco bench --3d``: the planners on the bundled 3-D maps, and what flying in 3-D gains over 2-D.
 
-For each 3-D map the exact 3-D optimum (26 neighbours, :mod:`planner.maps.voxel`) is set beside the exact optimum
-of the same map flown at the start's level only (:meth:`planner.maps.voxel.VoxelGrid.at_level`: a 2-D problem on the
+For each 3-D map the exact 3-D optimum (26 neighbours, :mod:`planner.maps.grid`) is set beside the exact optimum
+of the same map flown at the start's level only (:meth:`planner.maps.grid.Grid.at_level`: a 2-D problem on the
 slice of the city at that height, 8 neighbours). The 3-D optimum can only be shorter or equal; where E's
 column is blocked at the start's level there is no 2-D path at all.
 """
@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from planner.experiments.runner import MapSpec
-from planner.maps.voxel import VoxelGrid
+from planner.maps.grid import Grid
 
 BUNDLED_3D_MAPS = ("city_32x32x8", "city_64x64x16", "terrain_64x64x16")
 """The bundled 3-D maps ``bench --3d`` runs by default."""
@@ -24,7 +24,7 @@ class Gain3D:
     """The 3-D optimum of a map beside the 2-D optimum at the start's level."""
 
     name: str
-    shape: tuple[int, int, int]
+    shape: tuple[int, ...]
     level: int
     optimum_3d: float
     optimum_2d: float  # inf: no 2-D path at that level
@@ -43,7 +43,7 @@ def gain_3d(spec: MapSpec) -> Gain3D:
     from planner.algorithms.optimal import shortest_path
 
     grid = spec.grid()
-    if not isinstance(grid, VoxelGrid):
+    if not grid.ndim == 3:
         raise ValueError(f"{spec.name} is a 2-D map; --3d needs 3-D maps (version 2)")
     level = grid.start[2]
     opt3 = shortest_path(grid).length

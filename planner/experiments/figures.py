@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from planner.experiments.report import by_algorithm, label
 from planner.experiments.runner import FunctionRecord, MapSpec, PathRecord
-from planner.maps.voxel import VoxelGrid
+from planner.maps.grid import Grid
 
 COLORS = {"baca": "tab:blue", "iaca": "tab:red", "ga": "tab:green",
           "acor": "tab:blue", "iacor": "tab:red", "acor+eq7": "tab:orange", "acor+eq8": "tab:purple"}
@@ -76,7 +76,7 @@ def plot_paths(path: Path, maps: Sequence[MapSpec], records: Sequence[PathRecord
         grid = spec.grid()
         r = grid.cell_size
         # A 3-D map from above: its building heights in grey (the paths' x, y; their climbs are not shown).
-        image = grid.heights / grid.levels if isinstance(grid, VoxelGrid) else grid.occupancy
+        image = grid.heights / grid.levels if grid.ndim == 3 else grid.occupancy
         ax.imshow(image, cmap="Greys", vmin=0, vmax=1.4, origin="upper",
                   extent=(0, grid.cols * r, 0, grid.rows * r), interpolation="nearest")
         opt = shortest_path(grid)
@@ -96,7 +96,7 @@ def plot_paths(path: Path, maps: Sequence[MapSpec], records: Sequence[PathRecord
         for cell, mark in ((grid.start, "o"), (grid.goal, "*")):
             xy = grid.world(np.asarray([cell]))
             ax.plot(xy[0, 0], xy[0, 1], mark, color="gold", mec="black", ms=11)
-        ax.set(title=f"{spec.name}" + (" (from above)" if isinstance(grid, VoxelGrid) else ""), xlim=(0, grid.cols * r), ylim=(0, grid.rows * r), aspect="equal")
+        ax.set(title=f"{spec.name}" + (" (from above)" if grid.ndim == 3 else ""), xlim=(0, grid.cols * r), ylim=(0, grid.rows * r), aspect="equal")
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.05), ncol=2, frameon=False)
     fig.savefig(path, dpi=110)
 

@@ -154,16 +154,16 @@ def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
 def optima_table() -> str:
     """Markdown: the exact optimum of every bundled map under every movement rule (2-D maps, then 3-D maps)."""
     from planner.maps.grid import RULE_NAMES, UnreachableGoal
-    from planner.maps.mapfile import MapFile3D, bundled_map_names, load_map
+    from planner.maps.mapfile import MapFile, bundled_map_names, load_map
     from planner.algorithms.optimal import shortest_path
-    from planner.maps.voxel import RULE_NAMES_3D
+    from planner.maps.grid import RULE_NAMES_3D
 
     maps = [(name, load_map(name)) for name in bundled_map_names()]
     out = []
     for rules, three_d in ((RULE_NAMES, False), (RULE_NAMES_3D, True)):
         lines = ["| map | size | " + " | ".join(f"`{r}`" for r in rules) + " |", "|---|---|" + "---|" * len(rules)]
         for name, mf in maps:
-            if isinstance(mf, MapFile3D) != three_d:
+            if mf.version == 2 != three_d:
                 continue
             cells = []
             for rule in rules:
@@ -172,7 +172,7 @@ def optima_table() -> str:
                     cells.append(f"{res.length:.4f}" if res.reachable else "unreachable")
                 except UnreachableGoal:
                     cells.append("unreachable")
-            size = f"{mf.rows}x{mf.cols}x{mf.levels}" if isinstance(mf, MapFile3D) else f"{mf.rows}x{mf.cols}"
+            size = f"{mf.rows}x{mf.cols}x{mf.levels}" if mf.version == 2 else f"{mf.rows}x{mf.cols}"
             lines.append(f"| {name} | {size} | " + " | ".join(cells) + " |")
         if len(lines) > 2:
             out.append("\n".join(lines))

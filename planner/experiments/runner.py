@@ -26,8 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import Grid
-from planner.maps.voxel import AnyGrid
-from planner.maps.mapfile import AnyMapFile, load_map, parse_map_json
+from planner.maps.grid import Grid
+from planner.maps.mapfile import MapFile, load_map, parse_map_json
 
 SMALL_MAP_CELLS = 20 * 20
 """Maps with at most this many cells default to 100 iterations, larger ones to 300 (paper section 5.2)."""
@@ -61,7 +61,7 @@ class MapSpec:
     cols: int
 
     @classmethod
-    def from_mapfile(cls, mf: AnyMapFile, rule: str | None = None) -> "MapSpec":
+    def from_mapfile(cls, mf: MapFile, rule: str | None = None) -> "MapSpec":
         return cls(name=mf.name, json=mf.to_json(), rule=rule or mf.rule, rows=mf.rows, cols=mf.cols)
 
     @classmethod
@@ -69,10 +69,10 @@ class MapSpec:
         """Load a map file or bundled map by name (raises MapError)."""
         return cls.from_mapfile(load_map(ref), rule)
 
-    def mapfile(self) -> AnyMapFile:
+    def mapfile(self) -> MapFile:
         return parse_map_json(self.json, self.name)
 
-    def grid(self) -> AnyGrid:
+    def grid(self) -> Grid:
         """The grid (cached per process, with its move tables)."""
         return _grid_from_json(self.json, self.rule)
 
@@ -90,7 +90,7 @@ class MapSpec:
 
 
 @functools.lru_cache(maxsize=32)
-def _grid_from_json(text: str, rule: str) -> AnyGrid:
+def _grid_from_json(text: str, rule: str) -> Grid:
     return parse_map_json(text).to_grid(rule)
 
 
@@ -173,12 +173,13 @@ def agents_of(parameters: dict[str, Any]) -> int:
 @functools.lru_cache(maxsize=None)
 def warm_up(algorithm: str) -> None:
     """Load (or compile) the compiled kernels of ``algorithm`` once per process, so no run's time includes it."""
-    from planner.algorithms.registry import make_config
+    from planner.algorithms.registry import get
     from planner.pipeline import plan
 
     grid = Grid(np.zeros((3, 3), dtype=bool), (0, 0), (2, 2))
-    short = {"generations": 2} if algorithm == "ga" else ({} if algorithm == "optimal" else {"iterations": 2})
-    plan(grid, algorithm, make_config(algorithm, **short), 0)
+    counter = get(algorithm).iterations
+    short = {counter: 2} if counter is not None else {}
+    plan(grid, algorithm, get(algorithm).make_config(**short), 0)
 
 
 def run_path_task(task: PathTask) -> PathRecord:

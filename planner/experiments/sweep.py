@@ -1,7 +1,8 @@
 """``uav-aco sweep``: parameter sensitivity over a grid of parameter values.
 
-Any flag of ``uav-aco plan``'s parameter group can be swept by giving it a
-comma-separated list (``--alpha 0.5,1,2 --beta 3,5,7,9``). Every combination
+Any option of ``uav-aco plan``'s parameter group
+(:func:`planner.algorithms.options.options`: every registered algorithm's
+parameters and the aliases) can be swept by giving it a comma-separated list (``--alpha 0.5,1,2 --beta 3,5,7,9``). Every combination
 runs ``runs`` times with the same per-run seeds (run ``i`` has the same seed
 in every combination), through the same executors as ``bench``. Outputs:
 
@@ -17,7 +18,6 @@ in every combination), through the same executors as ``bench``. Outputs:
 
 from __future__ import annotations
 
-import argparse
 import csv
 import itertools
 import math
@@ -28,35 +28,36 @@ from typing import Any
 
 import numpy as np
 
-from app.cli.plan import ALGORITHM_FLAGS, Flag
+from planner.algorithms.options import Option, OptionError, config_from_options, options
+from planner.algorithms.registry import ParamValue, get
 from planner.experiments.executors import execute
 from planner.experiments.runner import MapSpec, PathRecord, PathTask, default_iterations, run_seeds, run_task
 from planner.experiments.stats import describe, hit_rate
 
 
-def sweepable_actions() -> dict[str, Flag]:
-    """The parameter flags of ``uav-aco plan`` (dest -> flag), the ones a sweep may vary."""
-    return {f.dest: f for f in ALGORITHM_FLAGS}
+def sweepable_options() -> dict[str, Option]:
+    """The parameter options of ``uav-aco plan`` (dest -> option), the ones a sweep may vary."""
+    return {o.dest: o for o in options()}
 
 
-def parse_values(action: Flag, text: str) -> list[Any]:
-    """Comma-separated values of one flag, converted by the flag's own type.
+def parse_values(option: Option, text: str) -> list[ParamValue]:
+    """Comma-separated values of one option, each read as the option reads one.
 
     Raises:
-        ValueError: for an empty list, a value of the wrong type or one not among the flag's choices.
+        ValueError: for an empty list, a value of the wrong type or one not among the option's choices.
     """
-    flag = action.option_strings[-1]
+    flag = option.flag
     items = [t.strip() for t in text.split(",") if t.strip()]
     if not items:
         raise ValueError(f"{flag}: give one or more comma-separated values")
     out = []
     for item in items:
         try:
-            value = action.type(item) if callable(action.type) else item
-        except (TypeError, ValueError, argparse.ArgumentTypeError) as exc:
+            value = option.parse(item)
+        except OptionError as exc:
             raise ValueError(f"{flag}: {item!r} is not a valid value ({exc})") from None
-        if action.choices is not None and value not in action.choices:
-            raise ValueError(f"{flag}: {item!r} is not one of {', '.join(map(str, action.choices))}")
+        if option.choices and value not in option.choices:
+            raise ValueError(f"{flag}: {item!r} is not one of {', '.join(map(str, option.choices))}")
         out.append(value)
     if len(set(out)) != len(out):
         raise ValueError(f"{flag}: a value is repeated")
@@ -70,19 +71,18 @@ def combinations(swept: dict[str, list[Any]]) -> list[dict[str, Any]]:
 
 
 def combination_parameters(algorithm: str, spec: MapSpec, combo: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
-    """Every config field of ``algorithm`` for one combination, through ``uav-aco plan``'s flag rules.
+    """Every config field of ``algorithm`` for one combination, through ``uav-aco plan``'s option rules.
+
+    An algorithm that iterates runs the map's default iterations unless the combination sets them.
 
     Raises:
-        app.cli.plan.CLIError: for a flag that does not apply or a bad value.
+        planner.algorithms.options.OptionError: for an option that does not apply or a bad value.
     """
-    from app.cli.plan import config_from_args
-
-    ns = argparse.Namespace(**{dest: None for dest in sweepable_actions()})
-    for key, value in combo.items():
-        setattr(ns, key, value)
-    if ns.iterations is None and ns.generations is None and algorithm != "optimal":
-        ns.iterations = default_iterations(spec.rows, spec.cols)
-    return tuple(sorted(config_from_args(algorithm, ns).as_dict().items()))
+    values = dict(combo)
+    counter = get(algorithm).iterations
+    if counter is not None and "iterations" not in values and counter not in values:
+        values["iterations"] = default_iterations(spec.rows, spec.cols)
+    return tuple(sorted(config_from_options(algorithm, values).as_dict().items()))
 
 
 @dataclass(frozen=True)

@@ -50,8 +50,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import Grid, Rule
-from planner.maps.mapfile import MAX_FILE_BYTES, MapError, MapFile, MapFile3D, first_free_corners, parse_map_json
-from planner.maps.voxel import MAX_LEVELS, MAX_VOXELS, Rule3D
+from planner.maps.mapfile import MAX_FILE_BYTES, MapError, MapFile, first_free_corners, parse_map_json
+from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Rule
 
 GENERATORS_2D: tuple[str, ...] = ("maze", "rooms", "random")
 """The 2D generator kinds of :func:`generate` (the app's dropdown and ``uav-aco generate``)."""
@@ -462,16 +462,16 @@ class HeightField:
             d["source"] = source
         return d
 
-    def to_mapfile(self, rule: Rule3D | str = Rule3D.CORNER, cell_size: float = 1.0, level_height: float = 1.0,
-                   source: str | None = None) -> MapFile3D:
+    def to_mapfile(self, rule: Rule | str = Rule.CORNER, cell_size: float = 1.0, level_height: float = 1.0,
+                   source: str | None = None) -> MapFile:
         """The version-2 map file, with E reachable from S under ``rule``.
 
         Raises:
             ValueError: (one line) on a bad rule or size, or if ``rule`` cuts E off from S.
         """
-        rule = Rule3D.parse(rule)
+        rule = Rule.parse(rule)
         mf = parse_map_json(json.dumps(self.to_map_dict(cell_size, level_height, rule.value, source)), self.name)
-        if not isinstance(mf, MapFile3D):  # to_map_dict writes version 2, so parse_map_json reads a MapFile3D
+        if not mf.version == 2:  # to_map_dict writes version 2, so parse_map_json reads a MapFile
             raise ValueError(f"{self.name}: not read back as a 3-D map")
         mf.to_grid().require_reachable()
         return mf

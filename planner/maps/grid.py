@@ -1,56 +1,107 @@
-"""Occupancy grid, movement rules and per-map move tables (paper section 2).
+"""The map: a grid of columns with building heights over flight levels, its movement rules and move tables.
+
+One model for every map (paper section 2, lifted to 3-D beyond the paper). A map is ``rows x cols``
+columns, each with a building height in levels, and ``levels`` flight levels stacked above the ground.
+A 2-D occupancy grid, the paper's, is the map of one level: a column is an obstacle iff its height is
+at least 1.
 
 Coordinate convention, used everywhere in the project:
 
-* A cell is ``(row, col)``; row 0 is the top row, col 0 the left column.
-* Its index is ``row * cols + col`` (the paper numbers cells from 1, left to
-  right, top to bottom; we count from 0).
-* World coordinates of a cell centre correct eq. (1) of the paper. As
-  printed, ``x_i = r mod(i, R) - 0.5`` and ``y_i = r (R + 0.5 - ceil(i/R)) - 0.5``
-  (cell number ``i`` from 1) are not the centre: with ``r = 1`` every y is
-  half a cell low and the last column, where ``mod(i, R) = 0``, gets
-  ``x = -0.5``; for other ``r`` its 0.5 is not scaled by ``r`` either. The
-  code uses the centre, ``x = (col + 0.5) * r`` and ``y = (rows - row - 0.5) * r``
-  with ``r`` the cell size (0-based row and col), so x grows with col and y
-  grows upward.
+* A cell is ``(row, col)`` on a map of one level and ``(row, col, level)`` otherwise (``grid.ndim``
+  coordinates: the axes whose extent is greater than one, the two planar axes always); row 0 is the
+  top row, col 0 the left column, level 0 the lowest flight level.
+* Its index is ``(row * cols + col) * levels + level`` (``row * cols + col`` on one level; the paper
+  numbers cells from 1, left to right, top to bottom; we count from 0), so a per-cell array reshapes to
+  ``grid.shape``: ``(rows, cols)`` or ``(rows, cols, levels)``.
+* Voxel ``(row, col, level)`` is blocked iff ``level < heights[row, col]``; a height ``>= levels`` blocks
+  the whole column (a no-fly zone). Outside the map is blocked.
+* World coordinates of a cell centre correct eq. (1) of the paper. As printed, ``x_i = r mod(i, R) - 0.5``
+  and ``y_i = r (R + 0.5 - ceil(i/R)) - 0.5`` (cell number ``i`` from 1) are not the centre: with ``r = 1``
+  every y is half a cell low and the last column, where ``mod(i, R) = 0``, gets ``x = -0.5``; for other
+  ``r`` its 0.5 is not scaled by ``r`` either. The code uses the centre, ``x = (col + 0.5) r`` and
+  ``y = (rows - row - 0.5) r`` (and ``z = (level + 0.5) h`` with ``h`` the level height), so x grows with
+  col, y grows upward (north) and z upward.
 
-Moves go to the 8 neighbours with length 1 or sqrt(2) (times ``r``). Which
-moves are legal depends on the movement rule:
+Moves go to the neighbours ``d`` in ``{-1, 0, 1}^ndim \\ {0}``, ordered lexicographically (8 on one level,
+in the order of the paper's codes; 26 on more), so that the opposite of direction ``k`` is ``K - 1 - k``
+(the colony deposits pheromone both ways with it). A move's length is ``sqrt((dr r)^2 + (dc r)^2 +
+(dl h)^2)``, kept in cell units (divided by ``r``) and counted by length class, so that equal paths have
+equal floats (:func:`path_cost`). Which moves are legal depends on the movement rule:
 
-* ``corner`` (default, the paper's): a move needs only its target free, so a
-  diagonal may pass the touching corners of obstacles, even between two
-  obstacles that touch diagonally (as the classic MATLAB codes do);
-* ``no-squeeze``: like ``corner``, but a diagonal between two obstacles that
-  touch at that corner is forbidden;
-* ``no-corner-cut``: a diagonal needs both side cells free (Moving AI rule);
-* ``4``: orthogonal moves only.
+* ``corner`` (default, the paper's): a move needs only its target free, so a diagonal may pass the
+  touching corners (or edges) of obstacles, even between two obstacles that touch diagonally (as the
+  classic MATLAB codes do);
+* ``no-squeeze``: like ``corner``, but a move must be possible axis by axis: some order of its unit
+  steps passes only free cells (in 2-D: a diagonal between two obstacles that touch at that corner is
+  forbidden);
+* ``no-corner-cut``: every cell of the box the move spans must be free (Moving AI's rule in 2-D);
+* ``4`` (one level) or ``6`` (more): face neighbours only, one coordinate changing by one. The two names
+  are one rule, named by its number of neighbours; a grid names it after its own.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 from functools import cached_property
-from typing import Any, TypeVar
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import breadth_first_order
 
 SQRT2 = math.sqrt(2.0)
 
-# The 8 move directions as (d_row, d_col). Ordered so that the opposite of
-# direction k is 7 - k, which lets pheromone be deposited both ways cheaply.
-DIRECTIONS: NDArray[np.int64] = np.array(
-    [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)],
-    dtype=np.int64,
-)
+MAX_LEVELS = 64
+"""Most flight levels a map may have."""
+
+MAX_VOXELS = 2**18
+"""Most voxels (rows x cols x levels) a map of more than one level may have: its move tables take about
+300 bytes a voxel. (One-level maps are limited by their side only, see :mod:`planner.maps.mapfile`.)"""
+
+
+def directions(ndim: int) -> NDArray[np.int64]:
+    """``(3**ndim - 1, ndim) int64``: the move directions over ``ndim`` axes, in lexicographic order.
+
+    On 2 axes these are the 8 planar moves ``(-1, -1), (-1, 0), ..., (1, 1)``; on 3 the 26 of a voxel.
+    The opposite of direction ``k`` is ``K - 1 - k``.
+    """
+    out = np.array([d for d in itertools.product((-1, 0, 1), repeat=ndim) if any(d)], dtype=np.int64)
+    out.flags.writeable = False
+    return out
+
+
+DIRECTIONS: NDArray[np.int64] = directions(2)
+"""The 8 planar move directions ``(d_row, d_col)`` of a one-level map."""
 DIAGONAL: NDArray[np.bool_] = (DIRECTIONS[:, 0] != 0) & (DIRECTIONS[:, 1] != 0)
-STEP_UNIT: NDArray[np.float64] = np.where(DIAGONAL, SQRT2, 1.0)
-DIR_CLASS: NDArray[np.int64] = DIAGONAL.astype(np.int64)
-CLASS_LEN: NDArray[np.float64] = np.array([1.0, SQRT2])
-DIR_CLASS.flags.writeable = False
-CLASS_LEN.flags.writeable = False
+
+# Length classes of a move, by (|dr| + |dc|, |dl|), in this order; a one-level map has the first two.
+_CLASSES = ((1, 0), (2, 0), (0, 1), (1, 1), (2, 1))
+
+
+def euclidean(deltas: NDArray[np.floating]) -> NDArray[np.float64]:
+    """``(n,) float64`` Euclidean norms of ``(n, 2)`` or ``(n, 3)`` offsets.
+
+    Two axes use ``numpy.hypot`` and three the root of the sum of squares: the two differ in the last
+    bit for some offsets, and the distances to E that saved runs were planned with are these.
+    """
+    d = np.asarray(deltas, dtype=np.float64)
+    if d.shape[1] == 2:
+        return np.hypot(d[:, 0], d[:, 1])
+    return np.sqrt((d**2).sum(axis=1))
+
+
+def path_cost(n_straight: int, n_diagonal: int) -> float:
+    """Length in cells of a planar path of ``n_straight`` unit and ``n_diagonal`` sqrt(2) steps.
+
+    Every planner counts lengths by class this way, so paths of equal length have equal floats whatever
+    the order of their steps (a running sum would not).
+    """
+    return float(n_straight) + float(n_diagonal) * SQRT2
 
 
 class UnreachableGoal(ValueError):
@@ -58,17 +109,29 @@ class UnreachableGoal(ValueError):
 
 
 class Rule(str, Enum):
-    """Movement rule: which of the 8 neighbour moves are legal."""
+    """Movement rule: which neighbour moves are legal (see the module docstring)."""
 
     CORNER = "corner"
     NO_SQUEEZE = "no-squeeze"
     NO_CORNER_CUT = "no-corner-cut"
     FOUR = "4"
+    SIX = "6"
 
     @classmethod
     def parse(cls, value: "Rule | str") -> "Rule":
         """Return the rule named by ``value``, with a clear error otherwise."""
         return parse_rule(cls, value)
+
+    @property
+    def face_only(self) -> bool:
+        """Face neighbours only (``4`` on one level, ``6`` on more)."""
+        return self in (Rule.FOUR, Rule.SIX)
+
+    def on(self, levels: int) -> "Rule":
+        """This rule as a map of ``levels`` levels names it (the face rule is ``4`` on one level, else ``6``)."""
+        if self.face_only:
+            return Rule.FOUR if levels == 1 else Rule.SIX
+        return self
 
 
 _RuleT = TypeVar("_RuleT", bound=Enum)
@@ -86,7 +149,15 @@ def parse_rule(cls: type[_RuleT], value: object, where: str = "") -> _RuleT:
         raise ValueError(f"unknown movement rule {str(value)[:40]!r}{where}; choose one of: {names}") from None
 
 
-RULE_NAMES: tuple[str, ...] = tuple(r.value for r in Rule)
+def rule_names(levels: int) -> tuple[str, ...]:
+    """The rule names a map of ``levels`` levels offers (``4`` on one level, ``6`` on more)."""
+    return tuple(r.value for r in Rule if r.on(levels) is r)
+
+
+RULE_NAMES: tuple[str, ...] = rule_names(1)
+"""The rules of a one-level (2-D) map."""
+RULE_NAMES_3D: tuple[str, ...] = rule_names(2)
+"""The rules of a map of more than one level."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,15 +165,14 @@ class MoveTables:
     """Per-map move tables, built once per (grid, rule).
 
     Attributes:
-        neighbors: ``(n_cells, 8) int32``; index of the neighbour reached by
-            direction k, or -1 where the move is illegal (off the grid, into an
-            obstacle, from an obstacle, or forbidden by the rule).
-        step: ``(n_cells, 8) float64``; length of that move in cell units
-            (1 or sqrt(2)); 0 where the move is illegal.
-        dir_class: ``(8,) int64``; the length class of each direction (0 straight, 1 diagonal).
-        class_len: ``(2,) float64``; the length of each class in cell units (1, sqrt(2)). A path's
-            length is counted as its number of moves of each class times the class's length, summed
-            in class order, so that equal paths have equal floats (see :func:`path_cost`).
+        neighbors: ``(n_cells, K) int32``; index of the cell reached by direction k (K = 8 on one level,
+            26 on more), or -1 where the move is illegal (off the map, into or from a blocked cell, or
+            forbidden by the rule).
+        step: ``(n_cells, K) float64``; length of that move in cell units; 0 where the move is illegal.
+        dir_class: ``(K,) int64``; the length class of each direction.
+        class_len: ``(n_classes,) float64``; the length of each class in cell units (1 and sqrt(2) on one
+            level). A path's length is counted as its number of moves of each class times the class's
+            length, summed in class order, so that equal paths have equal floats.
     """
 
     neighbors: NDArray[np.int32]
@@ -111,69 +181,210 @@ class MoveTables:
     class_len: NDArray[np.float64]
 
 
+def direction_classes(ndim: int, level_ratio: float = 1.0) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """``(dir_class (K,), class_len)``: each direction's length class and each class's length in cells.
+
+    ``level_ratio`` is ``level_height / cell_size``, the length of a vertical move in cell units.
+    """
+    dirs = directions(ndim)
+    planar = np.abs(dirs[:, 0]) + np.abs(dirs[:, 1])
+    vertical = np.abs(dirs[:, 2]) if ndim == 3 else np.zeros(len(dirs), dtype=np.int64)
+    classes = _CLASSES if ndim == 3 else _CLASSES[:2]
+    dir_class = np.array([classes.index((int(p), int(v))) for p, v in zip(planar, vertical)], dtype=np.int64)
+    class_len = np.array([math.sqrt(p + (v * level_ratio) ** 2) for p, v in classes])
+    dir_class.flags.writeable = False
+    class_len.flags.writeable = False
+    return dir_class, class_len
+
+
+def blocked_voxels(heights: NDArray[np.integer], levels: int) -> NDArray[np.bool_]:
+    """``(rows, cols, levels) bool``: True where ``level < heights[row, col]``."""
+    h = np.asarray(heights, dtype=np.int64)
+    return np.arange(levels)[None, None, :] < h[:, :, None]
+
+
+def build_move_tables(blocked: NDArray[np.bool_], rule: Rule | str, level_ratio: float = 1.0) -> MoveTables:
+    """Build the neighbour and step tables of a map under a movement rule.
+
+    Args:
+        blocked: ``(rows, cols) bool`` (one level) or ``(rows, cols, levels) bool``, True where blocked.
+        rule: movement rule.
+        level_ratio: ``level_height / cell_size`` (unused on one level).
+
+    Returns:
+        The :class:`MoveTables`; every move from or into a blocked cell is -1.
+    """
+    rule = Rule.parse(rule)
+    occ = np.asarray(blocked, dtype=bool)
+    if occ.ndim == 3 and occ.shape[2] == 1:
+        occ = occ[:, :, 0]
+    ndim = occ.ndim
+    shape = occ.shape
+    pad = np.ones(tuple(s + 2 for s in shape), dtype=bool)  # off the map looks blocked
+    pad[tuple(slice(1, -1) for _ in shape)] = occ
+
+    def free(offset: tuple[int, ...]) -> NDArray[np.bool_]:
+        return ~pad[tuple(slice(1 + o, 1 + o + s) for o, s in zip(offset, shape))]
+
+    dir_class, class_len = direction_classes(ndim, level_ratio)
+    grids = np.meshgrid(*[np.arange(s) for s in shape], indexing="ij")
+    n = occ.size
+    neighbors = np.full((n, len(dir_class)), -1, dtype=np.int32)
+    step = np.zeros((n, len(dir_class)), dtype=np.float64)
+    for k, d in enumerate(directions(ndim).tolist()):
+        ok = _legal(tuple(d), rule, free) & ~occ
+        target = np.ravel_multi_index(tuple(g + o for g, o in zip(grids, d)), shape, mode="clip").astype(np.int32)
+        flat = ok.ravel()
+        neighbors[flat, k] = target.ravel()[flat]
+        step[flat, k] = class_len[dir_class[k]]
+    neighbors.flags.writeable = False
+    step.flags.writeable = False
+    return MoveTables(neighbors=neighbors, step=step, dir_class=dir_class, class_len=class_len)
+
+
+def _legal(d: tuple[int, ...], rule: Rule, free: Callable[[tuple[int, ...]], NDArray[np.bool_]]) -> NDArray[np.bool_]:
+    """Where the move ``d`` is legal under ``rule`` (its source's own freedom aside)."""
+    axes = [i for i, di in enumerate(d) if di]
+    if rule.face_only and len(axes) > 1:
+        return np.zeros_like(free(d))
+    ok = free(d)
+    if len(axes) == 1 or rule is Rule.CORNER:
+        return ok
+    if rule is Rule.NO_CORNER_CUT:  # every cell of the box the move spans
+        for e in itertools.product(*[(0, di) if di else (0,) for di in d]):
+            if any(e) and e != d:
+                ok = ok & free(e)
+        return ok
+    # no-squeeze: some order of the unit steps passes free cells only
+    some_order = np.zeros_like(ok)
+    for order in itertools.permutations(axes):
+        clear = np.ones_like(ok)
+        at = [0] * len(d)
+        for axis in order[:-1]:
+            at[axis] = d[axis]
+            clear = clear & free(tuple(at))
+        some_order |= clear
+    return ok & some_order
+
+
+Cell = tuple[int, ...]
+"""A cell: ``(row, col)`` on one level, ``(row, col, level)`` on more."""
+
+
 @dataclass(frozen=True, eq=False)
 class Grid:
-    """A 0/1 occupancy grid with start, goal, movement rule and cell size.
+    """A map: building heights per column, flight levels, start, goal, movement rule and sizes.
 
     Attributes:
-        occupancy: ``(rows, cols) bool``; True where a cell is an obstacle.
-        start: ``(row, col)`` of S.
-        goal: ``(row, col)`` of E.
-        rule: the movement rule.
-        cell_size: edge length r of a cell in world units.
+        heights: ``(rows, cols) int64`` building height of each column in levels (>= 0); on a one-level
+            map this is the 0/1 occupancy grid (a bool array is accepted and read as 0/1).
+        start, goal: S and E, ``(row, col)`` on one level (a level of 0 may be given), ``(row, col,
+            level)`` on more; free cells.
+        rule: the movement rule (the face rule named ``4`` or ``6`` after the map's levels).
+        cell_size: edge ``r`` of a column in world units.
+        levels: number of flight levels (1: a 2-D map).
+        level_height: height ``h`` of one level in world units.
     """
 
-    occupancy: NDArray[np.bool_]
-    start: tuple[int, int]
-    goal: tuple[int, int]
+    heights: NDArray[np.int64] | NDArray[np.bool_]
+    start: Cell
+    goal: Cell
     rule: Rule = Rule.CORNER
     cell_size: float = 1.0
+    levels: int = 1
+    level_height: float = 1.0
 
     def __post_init__(self) -> None:
-        occ = np.array(self.occupancy, dtype=bool, copy=True)
-        if occ.ndim != 2 or occ.shape[0] < 1 or occ.shape[1] < 1:
-            raise ValueError(f"occupancy must be a non-empty 2-D array, got shape {occ.shape}")
-        occ.flags.writeable = False
-        object.__setattr__(self, "occupancy", occ)
-        object.__setattr__(self, "rule", Rule.parse(self.rule))
-        object.__setattr__(self, "start", (int(self.start[0]), int(self.start[1])))
-        object.__setattr__(self, "goal", (int(self.goal[0]), int(self.goal[1])))
-        if not (self.cell_size > 0 and math.isfinite(self.cell_size)):
-            raise ValueError(f"cell_size must be a positive number, got {self.cell_size}")
-        for name, cell in (("start", self.start), ("goal", self.goal)):
-            if not self.in_bounds(cell):
-                raise ValueError(f"{name} {list(cell)} is outside the {self.rows}x{self.cols} grid")
-            if occ[cell]:
-                raise ValueError(f"{name} {list(cell)} is on an obstacle")
+        given = np.asarray(self.heights)
+        if given.ndim != 2 or given.shape[0] < 1 or given.shape[1] < 1:
+            raise ValueError(f"heights must be a non-empty 2-D array, got shape {given.shape}")
+        h: NDArray[np.int64] = given.astype(np.int64)
+        if (h < 0).any():
+            raise ValueError("heights must be 0 or more")
+        levels = int(self.levels)
+        if not 1 <= levels <= MAX_LEVELS:
+            raise ValueError(f"levels must be from 1 to {MAX_LEVELS}, got {levels}")
+        if levels > 1 and h.size * levels > MAX_VOXELS:
+            raise ValueError(f"{h.shape[0]}x{h.shape[1]}x{levels} is {h.size * levels} voxels, over the {MAX_VOXELS} limit")
+        h.flags.writeable = False
+        object.__setattr__(self, "heights", h)
+        object.__setattr__(self, "levels", levels)
+        object.__setattr__(self, "rule", Rule.parse(self.rule).on(levels))
+        for name in ("cell_size", "level_height"):
+            size = float(getattr(self, name))
+            if not (size > 0 and math.isfinite(size)):
+                raise ValueError(f"{name} must be a positive number, got {size}")
+            object.__setattr__(self, name, size)
+        for name in ("start", "goal"):
+            object.__setattr__(self, name, self._checked_cell(name, getattr(self, name)))
         if self.start == self.goal:
-            raise ValueError("start and goal are the same cell")
+            raise ValueError(f"start and goal are the same {self.cell_word}")
+
+    def _checked_cell(self, name: str, cell: Cell) -> Cell:
+        given = tuple(int(v) for v in cell)
+        if self.levels == 1 and len(given) == 3 and given[2] == 0:
+            given = given[:2]
+        if len(given) != self.ndim:
+            want = "[row, col]" if self.ndim == 2 else "[row, col, level]"
+            raise ValueError(f"{name} must be {want}, got {list(cell)}")
+        v = given
+        if not self.in_bounds(v):
+            raise ValueError(f"{name} {list(v)} is outside the {self.size_text} {'grid' if self.ndim == 2 else 'map'}")
+        if self.blocked_at(v):
+            where = "on an obstacle" if self.ndim == 2 else f"inside a building (height {int(self.heights[v[0], v[1]])})"
+            raise ValueError(f"{name} {list(v)} is {where}")
+        return v
 
     # ----------------------------------------------------------------- shape
     @property
     def rows(self) -> int:
-        return int(self.occupancy.shape[0])
+        return int(self.heights.shape[0])
 
     @property
     def cols(self) -> int:
-        return int(self.occupancy.shape[1])
+        return int(self.heights.shape[1])
+
+    @property
+    def ndim(self) -> int:
+        """Coordinates of a cell: 2 on one level, 3 on more."""
+        return 2 if self.levels == 1 else 3
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """``(rows, cols)`` or ``(rows, cols, levels)``: the shape of per-cell arrays such as the pheromone map."""
+        return (self.rows, self.cols) if self.ndim == 2 else (self.rows, self.cols, self.levels)
 
     @property
     def n_cells(self) -> int:
-        return self.rows * self.cols
-
-    is_3d = False
-    """A 2-D map (see :class:`planner.maps.voxel.VoxelGrid` for the 3-D one)."""
+        """Number of cells (voxels on more than one level)."""
+        return self.rows * self.cols * self.levels
 
     @property
-    def shape(self) -> tuple[int, int]:
-        """``(rows, cols)``: the shape of per-cell arrays such as the pheromone map."""
-        return (self.rows, self.cols)
+    def size_text(self) -> str:
+        """``"20x20"`` or ``"32x32x8"``."""
+        return "x".join(str(s) for s in self.shape)
+
+    @property
+    def cell_word(self) -> str:
+        """``"cell"`` on one level, ``"voxel"`` on more (for messages)."""
+        return "cell" if self.ndim == 2 else "voxel"
+
+    @property
+    def level_ratio(self) -> float:
+        """``level_height / cell_size``: the length of a vertical move in cell units."""
+        return self.level_height / self.cell_size
 
     @cached_property
-    def coords(self) -> NDArray[np.float64]:
-        """``(n_cells, 2) float64`` cell centres in cell units (row, col)."""
-        r, c = np.divmod(np.arange(self.n_cells), self.cols)
-        return np.stack([r, c], axis=-1).astype(np.float64)
+    def occupancy(self) -> NDArray[np.bool_]:
+        """``grid.shape bool``: True for blocked cells."""
+        occ = blocked_voxels(np.asarray(self.heights, dtype=np.int64), self.levels).reshape(self.shape)
+        occ.flags.writeable = False
+        return occ
+
+    def blocked_at(self, cell: Cell) -> bool:
+        """Whether an in-bounds cell is blocked."""
+        level = cell[2] if len(cell) == 3 else 0
+        return bool(level < self.heights[cell[0], cell[1]])
 
     @cached_property
     def n_free(self) -> int:
@@ -188,51 +399,85 @@ class Grid:
     def goal_index(self) -> int:
         return self.index(self.goal)
 
-    def in_bounds(self, cell: tuple[int, int]) -> bool:
-        return 0 <= cell[0] < self.rows and 0 <= cell[1] < self.cols
+    def in_bounds(self, cell: Cell) -> bool:
+        return all(0 <= int(v) < s for v, s in zip(cell, self.shape)) and len(cell) == self.ndim
 
-    def index(self, cell: tuple[int, int]) -> int:
-        """Cell index ``row * cols + col``."""
-        return int(cell[0]) * self.cols + int(cell[1])
+    def index(self, cell: Cell) -> int:
+        """Cell index ``(row * cols + col) * levels + level``."""
+        level = int(cell[2]) if len(cell) == 3 else 0
+        return (int(cell[0]) * self.cols + int(cell[1])) * self.levels + level
 
-    def cell(self, index: int) -> tuple[int, int]:
-        """``(row, col)`` of a cell index."""
-        return divmod(int(index), self.cols)
+    def cell(self, index: int) -> Cell:
+        """The cell of an index."""
+        rc, lev = divmod(int(index), self.levels)
+        r, c = divmod(rc, self.cols)
+        return (r, c) if self.ndim == 2 else (r, c, lev)
 
     def cells(self, indices: NDArray[np.integer]) -> NDArray[np.int32]:
-        """``(n, 2) int32`` (row, col) pairs of an array of cell indices."""
+        """``(n, ndim) int32`` cells of an array of cell indices."""
         idx = np.asarray(indices, dtype=np.int64)
-        return np.stack([idx // self.cols, idx % self.cols], axis=-1).astype(np.int32)
+        rc, lev = np.divmod(idx, self.levels)
+        r, c = np.divmod(rc, self.cols)
+        parts = [r, c] if self.ndim == 2 else [r, c, lev]
+        return np.stack(parts, axis=-1).astype(np.int32)
 
     def world(self, cells: NDArray[np.integer]) -> NDArray[np.float64]:
-        """World (x, y) of cell centres: eq. (1) corrected (as printed it is half a cell off; see the module docstring).
+        """World coordinates of cell centres: eq. (1) corrected (see the module docstring).
 
         Args:
-            cells: ``(n, 2)`` (row, col) pairs.
+            cells: ``(n, ndim)`` cells.
 
         Returns:
-            ``(n, 2) float64`` (x, y) with x = (col + 0.5) r, y = (rows - row - 0.5) r.
+            ``(n, ndim) float64`` (x, y[, z]) with x = (col + 0.5) r, y = (rows - row - 0.5) r, z = (level + 0.5) h.
         """
-        rc = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+        rc = np.asarray(cells, dtype=np.float64).reshape(-1, self.ndim)
         x = (rc[:, 1] + 0.5) * self.cell_size
         y = (self.rows - rc[:, 0] - 0.5) * self.cell_size
-        return np.stack([x, y], axis=-1)
+        if self.ndim == 2:
+            return np.stack([x, y], axis=-1)
+        return np.stack([x, y, (rc[:, 2] + 0.5) * self.level_height], axis=-1)
 
     # ----------------------------------------------------------- variations
+    def replace(self, **changes: object) -> "Grid":
+        """A copy with some fields changed (``heights``, ``start``, ``goal``, ``rule``, ...), checked again."""
+        fields: dict[str, object] = {
+            "heights": self.heights, "start": self.start, "goal": self.goal, "rule": self.rule,
+            "cell_size": self.cell_size, "levels": self.levels, "level_height": self.level_height,
+        }
+        fields.update(changes)
+        return Grid(**fields)  # type: ignore[arg-type]
+
     def with_rule(self, rule: Rule | str) -> "Grid":
-        return Grid(self.occupancy, self.start, self.goal, Rule.parse(rule), self.cell_size)
+        return self.replace(rule=Rule.parse(rule))
+
+    def at_level(self, level: int) -> "Grid":
+        """The same map flown at one level only: a one-level map whose columns are blocked where ``level`` is."""
+        heights = np.where(self.heights > level, 1, 0)
+        return Grid(heights, self.start[:2], self.goal[:2], self.rule.on(1), self.cell_size, 1, self.level_height)
 
     # ---------------------------------------------------------------- tables
     @cached_property
     def tables(self) -> MoveTables:
-        """Move tables for this grid and rule (built on first use, then cached)."""
-        return build_move_tables(self.occupancy, self.rule)
+        """Move tables for this map and rule (built on first use, then cached)."""
+        return build_move_tables(self.occupancy, self.rule, self.level_ratio)
+
+    @cached_property
+    def coords(self) -> NDArray[np.float64]:
+        """``(n_cells, ndim) float64`` cell centres in cell units (row, col[, level * level_ratio])."""
+        rc = self.cells(np.arange(self.n_cells)).astype(np.float64)
+        if self.ndim == 3:
+            rc[:, 2] *= self.level_ratio
+        return rc
 
     @cached_property
     def goal_distance(self) -> NDArray[np.float64]:
-        """``(n_cells,) float64`` Euclidean distance of every cell centre to E, in cells."""
-        r, c = np.divmod(np.arange(self.n_cells), self.cols)
-        return np.hypot(r - self.goal[0], c - self.goal[1])
+        """``(n_cells,) float64`` Euclidean distance of every cell centre to E, in cells (:func:`euclidean`)."""
+        return euclidean(self.coords - self.coords[self.goal_index])
+
+    @cached_property
+    def component_of_start(self) -> NDArray[np.bool_]:
+        """``(n_cells,) bool``: cells reachable from S (moves are symmetric under every rule)."""
+        return reachable_from(self.tables.neighbors, self.start_index)
 
     def reachable(self) -> bool:
         """True if E can be reached from S under the movement rule."""
@@ -240,35 +485,43 @@ class Grid:
 
     def require_reachable(self) -> None:
         """Raise :class:`UnreachableGoal` if E cannot be reached from S."""
-        require_reachable(self)
-
-    @cached_property
-    def component_of_start(self) -> NDArray[np.bool_]:
-        """``(n_cells,) bool``: cells reachable from S (moves are symmetric under every rule)."""
-        return reachable_from(self.tables.neighbors, self.start_index)
+        if not self.reachable():
+            raise UnreachableGoal(
+                f"the goal {list(self.goal)} cannot be reached from the start {list(self.start)} "
+                f"under movement rule {self.rule.value!r}"
+            )
 
     # ------------------------------------------------------------ path tools
     def path_length(self, path: NDArray[np.integer]) -> float:
-        """Length of a path of (row, col) cells in world units (sum of its steps, see :func:`path_cost`)."""
-        rc = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+        """Length of a path of cells in world units, counted by length class like every planner."""
+        rc = np.asarray(path, dtype=np.int64).reshape(-1, self.ndim)
         if len(rc) < 2:
             return 0.0
         d = np.abs(np.diff(rc, axis=0))
-        n_diag = int(((d[:, 0] == 1) & (d[:, 1] == 1)).sum())
-        return path_cost(len(d) - n_diag, n_diag) * self.cell_size
+        planar = d[:, 0] + d[:, 1]
+        vertical = d[:, 2] if self.ndim == 3 else np.zeros(len(d), dtype=np.int64)
+        _, class_len = direction_classes(self.ndim, self.level_ratio)
+        total = 0.0
+        for c, (p, v) in enumerate(_CLASSES[: len(class_len)]):
+            total += int(((planar == p) & (vertical == v)).sum()) * float(class_len[c])
+        return total * self.cell_size
 
     def check_path(self, path: NDArray[np.integer]) -> str | None:
-        """Why ``path`` is not a legal S->E path under this grid's rule, or None if it is."""
-        rc = np.asarray(path, dtype=np.int64).reshape(-1, 2)
-        if len(rc) == 0:
+        """Why ``path`` is not a legal S->E path under this map's rule, or None if it is."""
+        rc = np.asarray(path, dtype=np.int64)
+        if rc.size == 0:
             return "path is empty"
+        if rc.ndim != 2 or rc.shape[1] != self.ndim:
+            return f"path must be a list of {self.ndim}-element cells"
         if tuple(rc[0]) != self.start:
             return f"path starts at {rc[0].tolist()}, not at the start {list(self.start)}"
         if tuple(rc[-1]) != self.goal:
             return f"path ends at {rc[-1].tolist()}, not at the goal {list(self.goal)}"
-        idx = rc[:, 0] * self.cols + rc[:, 1]
+        if not all(self.in_bounds(tuple(v)) for v in rc.tolist()):
+            return "path leaves the map"
+        idx = np.array([self.index(tuple(v)) for v in rc.tolist()])
         if len(np.unique(idx)) != len(idx):
-            return "path visits a cell twice"
+            return f"path visits a {self.cell_word} twice"
         nbr = self.tables.neighbors
         for a, b in zip(idx[:-1], idx[1:]):
             if b not in nbr[a]:
@@ -276,20 +529,8 @@ class Grid:
         return None
 
 
-def require_reachable(grid: "Grid | Any") -> None:
-    """Raise :class:`UnreachableGoal` if ``grid``'s E cannot be reached from its S (2-D or 3-D)."""
-    if not grid.reachable():
-        raise UnreachableGoal(
-            f"the goal {list(grid.goal)} cannot be reached from the start {list(grid.start)} "
-            f"under movement rule {grid.rule.value!r}"
-        )
-
-
 def reachable_from(neighbors: NDArray[np.int32], source: int) -> NDArray[np.bool_]:
     """``(n_cells,) bool``: the cells a breadth-first search over a move table reaches from ``source``."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import breadth_first_order
-
     n, k = neighbors.shape
     flat = neighbors.ravel()
     src = np.repeat(np.arange(n), k)[flat >= 0]
@@ -299,53 +540,3 @@ def reachable_from(neighbors: NDArray[np.int32], source: int) -> NDArray[np.bool
     out = np.zeros(n, dtype=bool)
     out[order] = True
     return out
-
-
-def path_cost(n_straight: int, n_diagonal: int) -> float:
-    """Length in cells of a path of ``n_straight`` unit and ``n_diagonal`` sqrt(2) steps.
-
-    Every planner counts lengths this way, so paths of equal length have equal
-    floats whatever the order of their steps (a running sum would not).
-    """
-    return float(n_straight) + float(n_diagonal) * SQRT2
-
-
-def build_move_tables(occupancy: NDArray[np.bool_], rule: Rule | str) -> MoveTables:
-    """Build the neighbour and step tables of a grid under a movement rule.
-
-    Args:
-        occupancy: ``(rows, cols) bool``, True for obstacles.
-        rule: movement rule.
-
-    Returns:
-        The :class:`MoveTables`; every move from or into an obstacle is -1.
-    """
-    rule = Rule.parse(rule)
-    occ = np.asarray(occupancy, dtype=bool)
-    rows, cols = occ.shape
-    # Pad with obstacles so that off-grid neighbours look blocked.
-    pad = np.ones((rows + 2, cols + 2), dtype=bool)
-    pad[1:-1, 1:-1] = occ
-    rr, cc = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
-    free_here = ~occ
-    neighbors = np.full((rows * cols, 8), -1, dtype=np.int32)
-    step = np.zeros((rows * cols, 8), dtype=np.float64)
-    for k, (dr, dc) in enumerate(DIRECTIONS):
-        target_free = ~pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-        ok = free_here & target_free
-        if DIAGONAL[k]:
-            side_a_free = ~pad[1 + dr : 1 + dr + rows, 1 : 1 + cols]  # (r+dr, c)
-            side_b_free = ~pad[1 : 1 + rows, 1 + dc : 1 + dc + cols]  # (r, c+dc)
-            if rule is Rule.FOUR:
-                ok[:] = False
-            elif rule is Rule.NO_CORNER_CUT:
-                ok &= side_a_free & side_b_free
-            elif rule is Rule.NO_SQUEEZE:
-                ok &= side_a_free | side_b_free
-        target = ((rr + dr) * cols + (cc + dc)).astype(np.int32)
-        flat_ok = ok.ravel()
-        neighbors[flat_ok, k] = target.ravel()[flat_ok]
-        step[flat_ok, k] = STEP_UNIT[k]
-    neighbors.flags.writeable = False
-    step.flags.writeable = False
-    return MoveTables(neighbors=neighbors, step=step, dir_class=DIR_CLASS, class_len=CLASS_LEN)

@@ -11,7 +11,7 @@ The JSON format of a 2-D map (``format`` ``uav-aco-map``, ``version`` 1)::
 of lists of 0/1 integers is also accepted on input. Maps are limited to
 :data:`MAX_SIDE` cells a side and files to :data:`MAX_FILE_BYTES`.
 
-A 3-D map is ``version`` 2 (:class:`MapFile3D`, :mod:`planner.maps.voxel`)::
+A map of more than one level is ``version`` 2 (the same :class:`MapFile`; :mod:`planner.maps.grid`)::
 
     {"format": "uav-aco-map", "version": 2, "name": "...", "rows": R, "cols": C, "levels": L,
      "cell_size": 1.0, "level_height": 1.0, "rule": "corner", "start": [row, col, level],
@@ -38,10 +38,10 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError, field_validator, model_validator
 
-from planner.maps.grid import RULE_NAMES, Grid, Rule
-from planner.maps.voxel import MAX_LEVELS, MAX_VOXELS, RULE_NAMES_3D, Rule3D, VoxelGrid
+from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Grid, Rule, rule_names
 
 MAX_SIDE = 1024
 """Largest number of rows or columns a map may have."""
@@ -61,21 +61,38 @@ class MapError(ValueError):
     """A map file or map data is invalid; the message names the field and the problem."""
 
 
+MAX_SIDE_3D = 256
+"""Largest number of rows or columns a map of more than one level may have (and at most
+:data:`planner.maps.grid.MAX_VOXELS` voxels)."""
+
+MAX_HEIGHT = 10_000
+"""Largest building height in a map file (any height of ``levels`` or more is a no-fly column)."""
+
+Size = Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)]
+
+
 class MapFile(BaseModel):
-    """Validated contents of a uav-aco map file."""
+    """Validated contents of a uav-aco map file, version 1 (one level: ``grid``) or 2 (``levels``, ``heights``).
+
+    Field order is the files' key order: a version-1 file is written back byte for byte as it was
+    (the version-2 fields are absent there, and ``grid`` is absent from version 2).
+    """
 
     model_config = ConfigDict(extra="forbid")
 
     format: Literal["uav-aco-map"] = "uav-aco-map"
-    version: Literal[1] = 1
+    version: Literal[1, 2] = 1
     name: StrictStr = Field(min_length=1, max_length=200)
     rows: StrictInt = Field(ge=1, le=MAX_SIDE)
     cols: StrictInt = Field(ge=1, le=MAX_SIDE)
-    cell_size: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
+    levels: StrictInt | None = Field(default=None, ge=1, le=MAX_LEVELS)
+    cell_size: Size = 1.0
+    level_height: Size | None = None
     rule: StrictStr = Rule.CORNER.value
-    start: tuple[StrictInt, StrictInt]
-    goal: tuple[StrictInt, StrictInt]
-    grid: list[StrictStr]
+    start: tuple[StrictInt, StrictInt] | tuple[StrictInt, StrictInt, StrictInt]
+    goal: tuple[StrictInt, StrictInt] | tuple[StrictInt, StrictInt, StrictInt]
+    grid: list[StrictStr] | None = None
+    heights: list[list[Annotated[int, Field(strict=True, ge=0, le=MAX_HEIGHT)]]] | None = None
     description: StrictStr | None = None
     source: StrictStr | None = None
 
@@ -89,15 +106,8 @@ class MapFile(BaseModel):
     @field_validator("version", mode="before")
     @classmethod
     def _version_not_bool(cls, value: Any) -> Any:
-        if isinstance(value, bool) or not isinstance(value, int):  # Literal[1] alone lets true and 1.0 through
-            raise ValueError("must be the integer 1")
-        return value
-
-    @field_validator("rule")
-    @classmethod
-    def _rule_known(cls, value: str) -> str:
-        if value not in RULE_NAMES:
-            raise ValueError(f"unknown movement rule {_shown(value)}; choose one of: {', '.join(RULE_NAMES)}")
+        if isinstance(value, bool) or not isinstance(value, int):  # Literal alone lets true and 1.0 through
+            raise ValueError("must be the integer 1 or 2")
         return value
 
     @field_validator("grid", mode="before")
@@ -117,6 +127,26 @@ class MapFile(BaseModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> "MapFile":
+        if self.version == 1:
+            self._check_version_1()
+        else:
+            self._check_version_2()
+        names = rule_names(self.n_levels)
+        if self.rule not in names:
+            where = "" if self.version == 1 else " for a 3-D map"
+            raise ValueError(f"rule: unknown movement rule {_shown(self.rule)}{where}; choose one of: {', '.join(names)}")
+        for label, cell in (("start", self.start), ("goal", self.goal)):
+            self._check_endpoint(label, cell)
+        if tuple(self.start) == tuple(self.goal):
+            raise ValueError(f"start and goal are the same {'cell' if self.version == 1 else 'voxel'}")
+        return self
+
+    def _check_version_1(self) -> None:
+        for name in ("levels", "level_height", "heights"):
+            if getattr(self, name) is not None:
+                raise ValueError(f"{name}: a version-1 map has no {name} (version 2 has)")
+        if self.grid is None:
+            raise ValueError("grid: field required")
         if len(self.grid) != self.rows:
             raise ValueError(f"grid has {len(self.grid)} rows but rows is {self.rows}")
         for i, row in enumerate(self.grid):
@@ -125,77 +155,18 @@ class MapFile(BaseModel):
             bad = set(row) - {"0", "1"}
             if bad:
                 raise ValueError(f"grid row {i} has characters {sorted(bad)}; only '0' and '1' are allowed")
-        for label, (r, c) in (("start", self.start), ("goal", self.goal)):
-            if not (0 <= r < self.rows and 0 <= c < self.cols):
-                raise ValueError(f"{label} [{r}, {c}] is outside the {self.rows}x{self.cols} grid (0-based)")
-            if self.grid[r][c] == "1":
-                raise ValueError(f"{label} [{r}, {c}] is on an obstacle")
-        if tuple(self.start) == tuple(self.goal):
-            raise ValueError("start and goal are the same cell")
-        return self
 
-    # ------------------------------------------------------------ conversion
-    def to_grid(self, rule: Rule | str | None = None) -> Grid:
-        occ = np.array([[ch == "1" for ch in row] for row in self.grid], dtype=bool)
-        return Grid(occ, self.start, self.goal, Rule.parse(rule or self.rule), self.cell_size)
-
-    @classmethod
-    def from_grid(cls, grid: Grid, name: str, description: str | None = None, source: str | None = None) -> "MapFile":
-        rows = ["".join("1" if v else "0" for v in row) for row in grid.occupancy]
-        return cls(
-            name=name, rows=grid.rows, cols=grid.cols, cell_size=grid.cell_size, rule=grid.rule.value,
-            start=grid.start, goal=grid.goal, grid=rows, description=description, source=source,
-        )
-
-    def to_json(self) -> str:
-        return self.model_dump_json(indent=1, exclude_none=True) + "\n"
-
-
-MAX_SIDE_3D = 256
-"""Largest number of rows or columns a 3-D map may have (and at most :data:`planner.maps.voxel.MAX_VOXELS` voxels)."""
-
-MAX_HEIGHT = 10_000
-"""Largest building height in a map file (any height of ``levels`` or more is a no-fly column)."""
-
-
-class MapFile3D(BaseModel):
-    """Validated contents of a version-2 (3-D) uav-aco map file: building heights on a grid (see :mod:`planner.maps.voxel`)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    format: Literal["uav-aco-map"] = "uav-aco-map"
-    version: Literal[2] = 2
-    name: StrictStr = Field(min_length=1, max_length=200)
-    rows: StrictInt = Field(ge=1, le=MAX_SIDE_3D)
-    cols: StrictInt = Field(ge=1, le=MAX_SIDE_3D)
-    levels: StrictInt = Field(ge=1, le=MAX_LEVELS)
-    cell_size: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
-    level_height: Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)] = 1.0
-    rule: StrictStr = Rule3D.CORNER.value
-    start: tuple[StrictInt, StrictInt, StrictInt]
-    goal: tuple[StrictInt, StrictInt, StrictInt]
-    heights: list[list[Annotated[int, Field(strict=True, ge=0, le=MAX_HEIGHT)]]]
-    description: StrictStr | None = None
-    source: StrictStr | None = None
-
-    _name_printable = field_validator("name")(MapFile._name_printable.__func__)  # type: ignore[attr-defined]
-
-    @field_validator("version", mode="before")
-    @classmethod
-    def _version_not_bool(cls, value: Any) -> Any:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError("must be the integer 2")
-        return value
-
-    @field_validator("rule")
-    @classmethod
-    def _rule_known(cls, value: str) -> str:
-        if value not in RULE_NAMES_3D:
-            raise ValueError(f"unknown movement rule {_shown(value)} for a 3-D map; choose one of: {', '.join(RULE_NAMES_3D)}")
-        return value
-
-    @model_validator(mode="after")
-    def _consistent(self) -> "MapFile3D":
+    def _check_version_2(self) -> None:
+        if self.grid is not None:
+            raise ValueError("grid: a version-2 map has heights, not grid")
+        for name in ("levels", "heights"):
+            if getattr(self, name) is None:
+                raise ValueError(f"{name}: field required")
+        if self.level_height is None:
+            object.__setattr__(self, "level_height", 1.0)
+        assert self.levels is not None and self.heights is not None
+        if self.rows > MAX_SIDE_3D or self.cols > MAX_SIDE_3D:
+            raise ValueError(f"rows and cols of a version-2 map must be at most {MAX_SIDE_3D}")
         if self.rows * self.cols * self.levels > MAX_VOXELS:
             raise ValueError(f"{self.rows}x{self.cols}x{self.levels} is over the {MAX_VOXELS}-voxel limit")
         if len(self.heights) != self.rows:
@@ -203,30 +174,60 @@ class MapFile3D(BaseModel):
         for i, row in enumerate(self.heights):
             if len(row) != self.cols:
                 raise ValueError(f"heights row {i} has {len(row)} columns but cols is {self.cols} (ragged rows)")
-        for label, (r, c, lev) in (("start", self.start), ("goal", self.goal)):
-            if not (0 <= r < self.rows and 0 <= c < self.cols and 0 <= lev < self.levels):
-                raise ValueError(f"{label} [{r}, {c}, {lev}] is outside the {self.rows}x{self.cols}x{self.levels} map (0-based)")
-            if lev < self.heights[r][c]:
-                raise ValueError(f"{label} [{r}, {c}, {lev}] is inside a building (height {self.heights[r][c]})")
-        if tuple(self.start) == tuple(self.goal):
-            raise ValueError("start and goal are the same voxel")
-        return self
 
-    def to_grid(self, rule: Rule3D | str | None = None) -> VoxelGrid:
-        return VoxelGrid(np.array(self.heights, dtype=np.int64), self.levels, self.start, self.goal,
-                         Rule3D.parse(rule or self.rule), self.cell_size, self.level_height)
+    def _check_endpoint(self, label: str, cell: tuple[int, ...]) -> None:
+        if self.version == 1:
+            if len(cell) != 2:
+                raise ValueError(f"{label}: must be [row, col] in a version-1 map")
+            r, c = cell
+            if not (0 <= r < self.rows and 0 <= c < self.cols):
+                raise ValueError(f"{label} [{r}, {c}] is outside the {self.rows}x{self.cols} grid (0-based)")
+            assert self.grid is not None
+            if self.grid[r][c] == "1":
+                raise ValueError(f"{label} [{r}, {c}] is on an obstacle")
+            return
+        if len(cell) != 3:
+            raise ValueError(f"{label}: must be [row, col, level] in a version-2 map")
+        r, c, lev = cell
+        assert self.heights is not None
+        if not (0 <= r < self.rows and 0 <= c < self.cols and 0 <= lev < self.n_levels):
+            raise ValueError(f"{label} [{r}, {c}, {lev}] is outside the {self.rows}x{self.cols}x{self.n_levels} map (0-based)")
+        if lev < self.heights[r][c]:
+            raise ValueError(f"{label} [{r}, {c}, {lev}] is inside a building (height {self.heights[r][c]})")
+
+    @property
+    def n_levels(self) -> int:
+        """The map's flight levels (1 for a version-1 file)."""
+        return 1 if self.levels is None else self.levels
+
+    # ------------------------------------------------------------ conversion
+    def column_heights(self) -> NDArray[np.int64]:
+        """``(rows, cols) int64`` building heights (a version-1 grid's 0/1)."""
+        if self.heights is not None:
+            return np.array(self.heights, dtype=np.int64)
+        assert self.grid is not None
+        return np.array([[ch == "1" for ch in row] for row in self.grid], dtype=np.int64)
+
+    def to_grid(self, rule: Rule | str | None = None) -> Grid:
+        return Grid(self.column_heights(), self.start, self.goal, Rule.parse(rule or self.rule), self.cell_size,
+                    self.n_levels, 1.0 if self.level_height is None else self.level_height)
 
     @classmethod
-    def from_grid(cls, grid: VoxelGrid, name: str, description: str | None = None,
-                  source: str | None = None) -> "MapFile3D":
-        return cls(
-            name=name, rows=grid.rows, cols=grid.cols, levels=grid.levels, cell_size=grid.cell_size,
-            level_height=grid.level_height, rule=grid.rule.value, start=grid.start, goal=grid.goal,
-            heights=grid.heights.tolist(), description=description, source=source,
-        )
+    def from_grid(cls, grid: Grid, name: str, description: str | None = None, source: str | None = None) -> "MapFile":
+        """The map file of a grid: version 1 for a map of one level, version 2 otherwise."""
+        common: dict[str, Any] = dict(name=name, rows=grid.rows, cols=grid.cols, cell_size=grid.cell_size,
+                                      rule=grid.rule.value, start=grid.start, goal=grid.goal, description=description,
+                                      source=source)
+        if grid.levels == 1:
+            rows = ["".join("1" if v else "0" for v in row) for row in grid.occupancy]
+            return cls(version=1, grid=rows, **common)
+        return cls(version=2, levels=grid.levels, level_height=grid.level_height, heights=grid.heights.tolist(),
+                   **common)
 
     def to_json(self) -> str:
-        """The file's text: one line per field, one line per row of heights."""
+        """The file's text: version 1 as pydantic writes it; version 2 one line per field and per row of heights."""
+        if self.version == 1:
+            return self.model_dump_json(indent=1, exclude_none=True) + "\n"
         data = self.model_dump(exclude_none=True)
         heights = data.pop("heights")
         lines = [f" {json.dumps(k)}: {json.dumps(v)}" for k, v in data.items()]
@@ -235,8 +236,6 @@ class MapFile3D(BaseModel):
         return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-AnyMapFile = MapFile | MapFile3D
-"""A 2-D (version 1) or 3-D (version 2) map file."""
 
 
 def _shown(value: Any, limit: int = 40) -> str:
@@ -296,7 +295,7 @@ def read_json(data: bytes | str, label: str, max_bytes: int, error: type[Excepti
         raise error(f"{label}: not valid JSON ({str(exc).split(':')[0]})") from None
 
 
-def parse_map_json(data: bytes | str, label: str = "map") -> AnyMapFile:
+def parse_map_json(data: bytes | str, label: str = "map") -> MapFile:
     """Parse and validate map JSON.
 
     Raises:
@@ -308,9 +307,8 @@ def parse_map_json(data: bytes | str, label: str = "map") -> AnyMapFile:
         raise MapError(f"{label}: expected a JSON object with the map's fields")
     if raw.get("format", "uav-aco-map") != "uav-aco-map":
         raise MapError(f"{label}: format: expected 'uav-aco-map', got {_shown(raw.get('format'))}")
-    model: type[MapFile] | type[MapFile3D] = MapFile3D if raw.get("version") == 2 and raw.get("version") is not True else MapFile
     try:
-        return model.model_validate(raw)
+        return MapFile.model_validate(raw)
     except ValidationError as exc:
         raise MapError(f"{label}: {_format_validation_error(exc)}") from None
     except RecursionError:  # not reached by anything json.loads returns, but never a traceback
@@ -487,7 +485,7 @@ def bundled_map_names() -> list[str]:
     return names
 
 
-def load_map(ref: str | Path) -> AnyMapFile:
+def load_map(ref: str | Path) -> MapFile:
     """Load a map by file path (JSON or Moving AI ``.map``) or by bundled name.
 
     Raises:

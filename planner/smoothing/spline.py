@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import Grid
-from planner.maps.voxel import AnyGrid, VoxelGrid
+from planner.maps.grid import Grid
 
 # Collision tolerance in cell units (times r in world units).
 TOL = 1e-9
@@ -96,7 +96,7 @@ def bspline_basis(t: NDArray[np.floating]) -> NDArray[np.float64]:
     ) / 6.0
 
 
-def smooth_path(grid: AnyGrid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
+def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
     """Smooth a grid path with a clamped uniform cubic B-spline, avoiding obstacles.
 
     Collision test: the returned polyline (``samples_per_cell`` samples per
@@ -121,7 +121,7 @@ def smooth_path(grid: AnyGrid, path: NDArray[np.int32], samples_per_cell: int = 
         ValueError: for an empty or malformed path, a cell off the grid, or
             samples_per_cell < 1.
     """
-    if isinstance(grid, VoxelGrid):
+    if grid.ndim == 3:
         from planner.smoothing.spline3d import smooth_path_3d
 
         return smooth_path_3d(grid, path, samples_per_cell)
@@ -155,7 +155,7 @@ def smooth_path(grid: AnyGrid, path: NDArray[np.int32], samples_per_cell: int = 
     )
 
 
-def curve_collides(grid: AnyGrid, points: NDArray[np.floating]) -> bool:
+def curve_collides(grid: Grid, points: NDArray[np.floating]) -> bool:
     """True if the polyline through ``points`` enters an obstacle or leaves the map.
 
     Exact segment test: a segment collides if it meets the open square of an
@@ -171,7 +171,7 @@ def curve_collides(grid: AnyGrid, points: NDArray[np.floating]) -> bool:
     Returns:
         Whether any segment collides.
     """
-    if isinstance(grid, VoxelGrid):
+    if grid.ndim == 3:
         from planner.smoothing.spline3d import curve_collides_3d
 
         return curve_collides_3d(grid, points)

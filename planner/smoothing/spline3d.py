@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.smoothing.spline import DENSE_SAMPLES, TOL, SmoothResult, _crosses_open_box, _refine, _sample, _split, _window_index
-from planner.maps.voxel import VoxelGrid
+from planner.maps.grid import Grid
 
 _MAX_PIECE = 0.5
 """Longest piece tested against a 2x2x2 block of voxels (voxel units)."""
@@ -31,23 +31,23 @@ _MAX_PIECE = 0.5
 _BLOCK = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.int64)
 
 
-def _to_voxel_units(grid: VoxelGrid, xyz: NDArray[np.float64]) -> NDArray[np.float64]:
+def _to_voxel_units(grid: Grid, xyz: NDArray[np.float64]) -> NDArray[np.float64]:
     """World (x, y, z) to (u, v, w) = (x / r, rows - y / r, z / h)."""
     return np.stack([xyz[:, 0] / grid.cell_size, grid.rows - xyz[:, 1] / grid.cell_size, xyz[:, 2] / grid.level_height],
                     axis=-1)
 
 
-def _to_world(grid: VoxelGrid, uvw: NDArray[np.float64]) -> NDArray[np.float64]:
+def _to_world(grid: Grid, uvw: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.stack([uvw[:, 0] * grid.cell_size, (grid.rows - uvw[:, 1]) * grid.cell_size, uvw[:, 2] * grid.level_height],
                     axis=-1)
 
 
-def _occ_uvw(grid: VoxelGrid) -> NDArray[np.bool_]:
+def _occ_uvw(grid: Grid) -> NDArray[np.bool_]:
     """Blocked voxels indexed ``[u, v, w]`` = ``[col, row, level]``."""
     return np.ascontiguousarray(grid.occupancy.transpose(1, 0, 2))
 
 
-def smooth_path_3d(grid: VoxelGrid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
+def smooth_path_3d(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
     """Smooth a voxel path with a clamped uniform cubic B-spline that avoids every blocked voxel.
 
     Args:
@@ -86,7 +86,7 @@ def smooth_path_3d(grid: VoxelGrid, path: NDArray[np.int32], samples_per_cell: i
                         collision_free=clear, refined=len(tripled) > 0, tripled=tripled)
 
 
-def curve_collides_3d(grid: VoxelGrid, points: NDArray[np.floating]) -> bool:
+def curve_collides_3d(grid: Grid, points: NDArray[np.floating]) -> bool:
     """True if the polyline through world ``points`` ``(k, 3)`` enters a blocked voxel or leaves the map box."""
     uvw = _to_voxel_units(grid, np.asarray(points, dtype=np.float64).reshape(-1, 3))
     if len(uvw) == 0:

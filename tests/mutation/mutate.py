@@ -313,7 +313,7 @@ MUTANTS: list[Mutant] = [
       "                    ok &= free((e[0], e[1], e[2]))\n", "                    pass\n",
       "3-D no-corner-cut: the voxels of the box spanned by the move are not checked"),
     M("voxel-six-allows-edges", "planner/maps/voxel.py",
-      "if rule is Rule3D.SIX and sum(map(abs, d)) != 1:", "if rule is Rule3D.SIX and sum(map(abs, d)) > 2:",
+      "if rule is Rule.SIX and sum(map(abs, d)) != 1:", "if rule is Rule.SIX and sum(map(abs, d)) > 2:",
       "3-D rule 6: edge (two-axis) moves allowed"),
     M("voxel-level-height-ignored", "planner/maps/voxel.py",
       "class_len = np.array([math.sqrt(p + (v * level_ratio) ** 2) for p, v in _CLASSES])",

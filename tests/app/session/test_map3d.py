@@ -13,18 +13,18 @@ from app.session.flight import Flight, FlightPath
 from app.web.scene import path_segments, polyline_segments, ray_pick
 from app.web.scene3d import column_colors, column_transforms, frontier_colors, heat_values
 from planner.maps.grid import Grid
-from planner.maps.mapfile import MapFile, MapFile3D, parse_map_json
-from planner.maps.voxel import VoxelGrid
+from planner.maps.mapfile import MapFile, parse_map_json
+from planner.maps.grid import Grid
 
 
-def heights_map() -> MapFile3D:
+def heights_map() -> MapFile:
     """6 x 8 columns, 5 levels: a few buildings, a no-fly column, S at level 0 top-left, E at level 1 bottom-right."""
     h = np.zeros((6, 8), dtype=np.int64)
     h[1, 2] = 2
     h[2, 5] = 3
     h[4, 4] = 5  # no-fly (levels = 5)
     h[5, 7] = 1  # E stands on this roof
-    return MapFile3D.from_grid(VoxelGrid(h, 5, (0, 0, 0), (5, 7, 1), cell_size=1.0, level_height=0.5), name="heights")
+    return MapFile.from_grid(Grid(h, (0, 0, 0), (5, 7, 1), cell_size=1.0, levels=5, level_height=0.5), name="heights")
 
 
 @pytest.fixture
@@ -34,9 +34,9 @@ def ctrl() -> Iterator[Controller]:
     c.close()
 
 
-def voxel(c: Controller) -> VoxelGrid:
+def voxel(c: Controller) -> Grid:
     g = c.grid
-    assert isinstance(g, VoxelGrid)
+    assert g.ndim == 3
     return g
 
 
@@ -183,7 +183,7 @@ def test_download_writes_a_version_2_file_that_opens_back_identically(ctrl: Cont
     ctrl.set_rule("no-corner-cut")
     name, data = ctrl.download()
     mf = parse_map_json(data)
-    assert isinstance(mf, MapFile3D) and mf.version == 2 and name == "heights_edited.json"
+    assert mf.version == 2 and mf.version == 2 and name == "heights_edited.json"
     g, back = voxel(ctrl), mf.to_grid()
     assert np.array_equal(back.heights, g.heights) and back.heights[3, 3] == 1
     assert (back.levels, back.start, back.goal, back.rule.value, back.level_height) == (5, (0, 3, 2), (5, 7, 1), "no-corner-cut", 0.5)
@@ -288,7 +288,7 @@ def test_a_3d_flight_follows_the_path_height_with_its_climbs() -> None:
 def test_a_run_on_a_3d_map_climbs_over_a_wall() -> None:
     h = np.zeros((5, 7), dtype=np.int64)
     h[:, 3] = 2  # a wall across the map, two levels high: the path must climb to level 2
-    c = Controller(MapFile3D.from_grid(VoxelGrid(h, 4, (2, 0, 0), (2, 6, 0)), name="wall"))
+    c = Controller(MapFile.from_grid(Grid(h, (2, 0, 0), (2, 6, 0), levels=4), name="wall"))
     try:
         c.set_param("iaca", "iterations", 5)
         c.set_param("iaca", "ants", 10)
@@ -309,7 +309,7 @@ def test_the_scene_draws_a_single_run_a_compare_and_a_search_on_a_3d_map() -> No
 
     h = np.zeros((5, 7), dtype=np.int64)
     h[:, 3] = 2
-    c = Controller(MapFile3D.from_grid(VoxelGrid(h, 4, (2, 0, 0), (2, 6, 0)), name="wall"))
+    c = Controller(MapFile.from_grid(Grid(h, (2, 0, 0), (2, 6, 0), levels=4), name="wall"))
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         scene = MapScene(server.scene, lambda client, cell: None)

@@ -10,19 +10,19 @@ from typing import Any
 import numpy as np
 import pytest
 
-from planner.maps.mapfile import MapFile3D
-from planner.maps.voxel import VoxelGrid
-from test_browser import Page, _pages, app, browser, open_page, pytestmark, start, wait_for  # noqa: F401  (fixtures and marks)
+from planner.maps.mapfile import MapFile
+from planner.maps.grid import Grid
+from test_browser import Page, _pages, app, browser, open_page, pytestmark, start, wait_for  # noqa: F401  fixtures and marks
 
 HEIGHT_TOOL = "Height (3D: raise, lower or paint a building)"
 
 
-def wall_map() -> MapFile3D:
+def wall_map() -> MapFile:
     """8 x 10 columns, 4 levels: a wall two levels high across column 5 (a path from S to E must climb over it)."""
     h = np.zeros((8, 10), dtype=np.int64)
     h[:, 5] = 2
     h[1, 1] = 1
-    return MapFile3D.from_grid(VoxelGrid(h, 4, (7, 0, 0), (0, 9, 0)), name="wall3d")
+    return MapFile.from_grid(Grid(h, (7, 0, 0), (0, 9, 0), levels=4), name="wall3d")
 
 
 @pytest.fixture
@@ -37,7 +37,7 @@ def open_page3d(browser: Any, app3d: Any) -> Iterator[Callable[..., Page]]:
 
 def heights(p: Page) -> np.ndarray:
     g = p.ctrl.grid
-    assert isinstance(g, VoxelGrid)
+    assert g.ndim == 3
     return g.heights.copy()
 
 
@@ -47,7 +47,7 @@ def test_an_uploaded_3d_map_loads_and_a_height_click_raises_one_column_by_one_le
     p.tab("Map")
     data = wall_map().to_json().encode()
     p.file_input("Upload map").set_input_files(files=[{"name": "wall3d.json", "mimeType": "application/json", "buffer": data}])
-    wait_for(lambda: isinstance(p.ctrl.grid, VoxelGrid), what="the 3-D map in the server's session")
+    wait_for(lambda: p.ctrl.grid.ndim == 3, what="the 3-D map in the server's session")
     p.page.get_by_text("3D 8x10x4", exact=False).first.wait_for(timeout=30_000)
     p.page.wait_for_function("() => window.__viserMutable.nodeRefFromName['/map/cells']?.visible !== false", timeout=30_000)
     p.choose("Click tool", HEIGHT_TOOL)
@@ -62,7 +62,7 @@ def test_an_uploaded_3d_map_loads_and_a_height_click_raises_one_column_by_one_le
         assert [tuple(int(v) for v in rc) for rc in np.argwhere(after != before)] == [cell] and after[cell] == now + 1
         p.wait_frames(3)
     got = p.download_map()
-    assert isinstance(got, MapFile3D) and got.version == 2
+    assert got.version == 2 and got.version == 2
     assert np.array_equal(got.to_grid().heights, heights(p)) and got.to_grid().heights[3, 5] == 3
 
 

@@ -273,11 +273,11 @@ def test_bad_requests_are_refused() -> None:
 
 @pytest.mark.parametrize("rule", ["corner", "no-corner-cut", "6"])
 def test_the_explained_walk_is_the_kernels_in_3d(rule: str) -> None:
-    from planner.maps.voxel import VoxelGrid
+    from planner.maps.grid import Grid
 
     heights = np.random.default_rng(5).integers(0, 4, (7, 7))
     heights[0, 0] = heights[6, 6] = 0
-    grid = VoxelGrid(heights, 3, (0, 0, 0), (6, 6, 2), rule)
+    grid = Grid(heights, (0, 0, 0), (6, 6, 2), rule=rule, levels=3)
     assert grid.tables.neighbors.shape[1] == 26
     for algorithm, stuck in (("iaca", "backtrack"), ("baca", "die")):
         inputs = iteration_inputs(grid, algorithm, make_config(algorithm, ants=8, stuck=stuck), rough_tau(grid, 3),

@@ -60,7 +60,8 @@ def test_the_cli_flag_takes_the_specs_range_and_names_the_flag(s: Spec, capsys: 
 def test_every_algorithm_has_its_parameters_described() -> None:
     from dataclasses import fields
 
-    from planner.algorithms.registry import _config_class
+    from planner.algorithms.registry import get
 
     for algo in ("baca", "iaca", "ga"):
-        assert {f.name for f in fields(_config_class(algo))} == {s.name for s in specs_for(algo)}
+        assert {f.name for f in fields(get(algo).config_class)} == {s.name for s in specs_for(algo)}
+        assert get(algo).specs == specs_for(algo)

@@ -4,14 +4,14 @@ import pytest
 
 from planner.experiments.runner import run_seeds
 from planner.experiments.sweep import (
-    SweepPoint, combination_parameters, combinations, pair_grid, parse_values, run_sweep, sweepable_actions,
+    SweepPoint, combination_parameters, combinations, pair_grid, parse_values, run_sweep, sweepable_options,
 )
 
 from experiment_maps import tiny_spec
 
 
 def test_parse_values_uses_the_flags_types():
-    acts = sweepable_actions()
+    acts = sweepable_options()
     assert parse_values(acts["alpha"], "0.5, 1,2") == [0.5, 1.0, 2.0]
     assert parse_values(acts["ants"], "20,50") == [20, 50]
     assert parse_values(acts["stuck"], "die,backtrack") == ["die", "backtrack"]
@@ -29,9 +29,9 @@ def test_combination_parameters_follow_plan_flags():
     p = dict(combination_parameters("iaca", spec, {"rho": 0.4, "alpha": 2.0}))
     assert (p["rho_mode"], p["rho0"], p["alpha"], p["iterations"]) == ("fixed", 0.4, 2.0, 100)
     assert dict(combination_parameters("ga", spec, {"population": 10}))["generations"] == 100
-    from app.cli.plan import CLIError
+    from planner.algorithms.options import OptionError
 
-    with pytest.raises(CLIError):
+    with pytest.raises(OptionError, match="--alpha does not apply to ga"):
         combination_parameters("ga", spec, {"alpha": 1.0})
 
 

@@ -22,7 +22,7 @@ from planner.maps.generate import (
     random_obstacles, rooms, terrain,
 )
 from planner.maps.grid import RULE_NAMES, Grid
-from planner.maps.mapfile import MapFile, MapFile3D, load_map
+from planner.maps.mapfile import MapFile, load_map
 
 FOUR = ndimage.generate_binary_structure(2, 1)
 
@@ -386,7 +386,7 @@ def test_cli_writes_3d_maps(tmp_path, capsys, kind: str) -> None:
     assert main(["generate", kind, "--rows", "32", "--cols", "24", "--levels", "8", "--seed", "1", "--max-height", "8",
                  "-o", str(out)]) == 0
     mf = load_map(out)
-    assert isinstance(mf, MapFile3D) and mf.version == 2
+    assert mf.version == 2 and mf.version == 2
     hf = generate_3d(kind, rows=32, cols=24, levels=8, seed=1, max_height=8)
     assert mf.heights == hf.heights.tolist() and (mf.start, mf.goal, mf.levels) == (hf.start, hf.goal, 8)
     assert mf.to_grid().reachable()

@@ -15,17 +15,17 @@ from scipy.sparse.csgraph import dijkstra
 
 from planner.algorithms.registry import make_config
 from planner.maps.grid import Grid
-from planner.maps.mapfile import MapError, MapFile3D, parse_map_json
+from planner.maps.mapfile import MapError, MapFile, parse_map_json
 from planner.algorithms.optimal import shortest_path
 from planner.pipeline import plan
 from planner.smoothing.spline import curve_collides, smooth_path
-from planner.maps.voxel import DIRECTIONS_3D, RULE_NAMES_3D, VoxelGrid
+from planner.maps.grid import Grid, RULE_NAMES_3D, directions
 
 OFFSETS = [d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0)]
 
 
 @st.composite
-def voxel_maps(draw: st.DrawFn, max_side: int = 6, max_levels: int = 4, rules: tuple[str, ...] = RULE_NAMES_3D) -> VoxelGrid:
+def voxel_maps(draw: st.DrawFn, max_side: int = 6, max_levels: int = 4, rules: tuple[str, ...] = RULE_NAMES_3D) -> Grid:
     """A small random 3-D map with free, distinct start and goal (possibly unreachable)."""
     rows, cols = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
     levels = draw(st.integers(1, max_levels))
@@ -42,15 +42,15 @@ def voxel_maps(draw: st.DrawFn, max_side: int = 6, max_levels: int = 4, rules: t
         free = [(r, c, lev) for r in range(rows) for c in range(cols) for lev in range(levels)]
     a, b = draw(st.lists(st.sampled_from(free), min_size=2, max_size=2, unique=True))
     ratio = draw(st.sampled_from([1.0, 0.5, 2.5]))
-    return VoxelGrid(heights, levels, a, b, draw(st.sampled_from(rules)), 1.0, ratio)
+    return Grid(heights, a, b, rule=draw(st.sampled_from(rules)), cell_size=1.0, levels=levels, level_height=ratio)
 
 
-def is_free(grid: VoxelGrid, v: tuple[int, int, int]) -> bool:
+def is_free(grid: Grid, v: tuple[int, int, int]) -> bool:
     r, c, lev = v
     return 0 <= r < grid.rows and 0 <= c < grid.cols and 0 <= lev < grid.levels and lev >= grid.heights[r, c]
 
 
-def legal(grid: VoxelGrid, a: tuple[int, int, int], d: tuple[int, int, int]) -> bool:
+def legal(grid: Grid, a: tuple[int, int, int], d: tuple[int, int, int]) -> bool:
     """The rules of the issue, written out again: corner (target free), no-corner-cut (the whole box), 6 (faces)."""
     b = tuple(x + y for x, y in zip(a, d))
     if not (is_free(grid, a) and is_free(grid, b)):  # type: ignore[arg-type]
@@ -64,11 +64,11 @@ def legal(grid: VoxelGrid, a: tuple[int, int, int], d: tuple[int, int, int]) -> 
     return True
 
 
-def step_length(grid: VoxelGrid, d: tuple[int, ...]) -> float:
+def step_length(grid: Grid, d: tuple[int, ...]) -> float:
     return math.sqrt((d[0] * grid.cell_size) ** 2 + (d[1] * grid.cell_size) ** 2 + (d[2] * grid.level_height) ** 2)
 
 
-def independent_optimum(grid: VoxelGrid) -> float:
+def independent_optimum(grid: Grid) -> float:
     """Dijkstra (scipy) over a voxel graph built from the rules above, not from the planner's tables."""
     voxels = list(itertools.product(range(grid.rows), range(grid.cols), range(grid.levels)))
     number = {v: i for i, v in enumerate(voxels)}
@@ -84,7 +84,7 @@ def independent_optimum(grid: VoxelGrid) -> float:
     return float(dijkstra(graph, indices=number[grid.start])[number[grid.goal]])
 
 
-def assert_legal_3d(grid: VoxelGrid, path: np.ndarray, length: float) -> None:
+def assert_legal_3d(grid: Grid, path: np.ndarray, length: float) -> None:
     """Legal under the rule (checked independently), never revisits a voxel, and as long as its steps."""
     cells = [tuple(int(x) for x in v) for v in np.asarray(path)]
     assert cells[0] == grid.start and cells[-1] == grid.goal
@@ -100,17 +100,17 @@ def assert_legal_3d(grid: VoxelGrid, path: np.ndarray, length: float) -> None:
 
 # ------------------------------------------------------------------ tables
 def test_the_26_directions_are_ordered_so_that_k_and_25_minus_k_are_opposite() -> None:
-    assert len(DIRECTIONS_3D) == 26 and len({tuple(d) for d in DIRECTIONS_3D.tolist()}) == 26
-    np.testing.assert_array_equal(DIRECTIONS_3D[::-1], -DIRECTIONS_3D)
+    assert len(directions(3)) == 26 and len({tuple(d) for d in directions(3).tolist()}) == 26
+    np.testing.assert_array_equal(directions(3)[::-1], -directions(3))
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(voxel_maps(max_side=4, max_levels=3))
-def test_move_tables_hold_exactly_the_legal_moves_with_their_lengths(grid: VoxelGrid) -> None:
+def test_move_tables_hold_exactly_the_legal_moves_with_their_lengths(grid: Grid) -> None:
     nbr, step = grid.tables.neighbors, grid.tables.step
     for i in range(grid.n_cells):
         a = grid.cell(i)
-        for k, d in enumerate(DIRECTIONS_3D.tolist()):
+        for k, d in enumerate(directions(3).tolist()):
             ok = legal(grid, a, tuple(d))
             assert (nbr[i, k] >= 0) == ok, (a, d, grid.rule)
             if ok:
@@ -119,11 +119,11 @@ def test_move_tables_hold_exactly_the_legal_moves_with_their_lengths(grid: Voxel
 
 
 def test_a_height_at_or_over_levels_blocks_the_whole_column_and_the_ceiling_is_closed() -> None:
-    g = VoxelGrid(np.array([[0, 5, 0]]), 3, (0, 0, 2), (0, 2, 2))
+    g = Grid(np.array([[0, 5, 0]]), (0, 0, 2), (0, 2, 2), levels=3)
     assert g.occupancy[0, 1].all() and not g.occupancy[0, 0].any()
     # No way over a no-fly column: E is out of reach.
     assert not g.reachable()
-    g2 = VoxelGrid(np.array([[0, 2, 0]]), 3, (0, 0, 0), (0, 2, 0))
+    g2 = Grid(np.array([[0, 2, 0]]), (0, 0, 0), (0, 2, 0), levels=3)
     assert g2.reachable()
     assert shortest_path(g2).path[:, 2].max() == 2  # it climbs over the building
 
@@ -131,7 +131,7 @@ def test_a_height_at_or_over_levels_blocks_the_whole_column_and_the_ceiling_is_c
 # ----------------------------------------------------------------- optimum
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(voxel_maps())
-def test_3d_optimum_equals_an_independent_dijkstra_for_every_rule(grid: VoxelGrid) -> None:
+def test_3d_optimum_equals_an_independent_dijkstra_for_every_rule(grid: Grid) -> None:
     expected = independent_optimum(grid)
     res = shortest_path(grid)
     if math.isinf(expected):
@@ -148,21 +148,21 @@ def test_a_one_level_3d_map_has_the_2d_optimum(rows: int, cols: int, seed: int, 
     occ = np.random.default_rng(seed).random((rows, cols)) < 0.3
     occ[0, 0] = occ[-1, -1] = False
     flat = Grid(occ, (0, 0), (rows - 1, cols - 1), rule)
-    voxel = VoxelGrid(occ.astype(int), 1, (0, 0, 0), (rows - 1, cols - 1, 0), rule)
+    voxel = Grid(occ.astype(int), (0, 0, 0), (rows - 1, cols - 1, 0), rule=rule, levels=1)
     assert shortest_path(voxel).length == pytest.approx(shortest_path(flat).length, rel=1e-12) or (
         math.isinf(shortest_path(flat).length) and math.isinf(shortest_path(voxel).length))
     four = Grid(occ, (0, 0), (rows - 1, cols - 1), "4")
-    six = VoxelGrid(occ.astype(int), 1, (0, 0, 0), (rows - 1, cols - 1, 0), "6")
+    six = Grid(occ.astype(int), (0, 0, 0), (rows - 1, cols - 1, 0), rule="6", levels=1)
     assert shortest_path(six).length == shortest_path(four).length
 
 
 # ---------------------------------------------------------------- planners
-def city(seed: int = 4, side: int = 12, levels: int = 5) -> VoxelGrid:
+def city(seed: int = 4, side: int = 12, levels: int = 5) -> Grid:
     rng = np.random.default_rng(seed)
     heights = rng.integers(1, levels + 2, (side, side))
     heights[rng.random((side, side)) < 0.45] = 0
     heights[0, :] = heights[:, -1] = 0  # a street along two edges: E is reachable under every rule
-    return VoxelGrid(heights, levels, (0, 0, 0), (side - 1, side - 1, 0), level_height=0.5)
+    return Grid(heights, (0, 0, 0), (side - 1, side - 1, 0), levels=levels, level_height=0.5)
 
 
 @pytest.mark.parametrize("rule", RULE_NAMES_3D)
@@ -206,7 +206,7 @@ def test_the_colony_climbs_when_the_way_round_is_longer() -> None:
     # A wall of 2-level buildings across the map with no gap: the only way is over it.
     heights = np.zeros((5, 7), dtype=int)
     heights[:, 3] = 2
-    grid = VoxelGrid(heights, 4, (2, 0, 0), (2, 6, 0))
+    grid = Grid(heights, (2, 0, 0), (2, 6, 0), levels=4)
     report = plan(grid, "iaca", make_config("iaca", ants=20, iterations=20), seed=1)
     assert report.best_path[:, 2].max() >= 2
     assert report.smoothed_points[:, 2].max() > 2 * grid.level_height
@@ -215,7 +215,7 @@ def test_the_colony_climbs_when_the_way_round_is_longer() -> None:
 # --------------------------------------------------------------- smoothing
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(voxel_maps(max_side=7, max_levels=4))
-def test_3d_smoothing_of_the_optimum_never_enters_a_building(grid: VoxelGrid) -> None:
+def test_3d_smoothing_of_the_optimum_never_enters_a_building(grid: Grid) -> None:
     res = shortest_path(grid)
     if not res.reachable:
         return
@@ -227,7 +227,7 @@ def test_3d_smoothing_of_the_optimum_never_enters_a_building(grid: VoxelGrid) ->
 def test_3d_collision_check_sees_a_building_and_refinement_is_needed_somewhere() -> None:
     # The check is not vacuous: the straight segment through a building collides, and on a map where
     # the plain spline cuts a corner, smoothing has to triple points to stay clear.
-    g = VoxelGrid(np.array([[0, 3, 0]]), 3, (0, 0, 0), (0, 2, 0))
+    g = Grid(np.array([[0, 3, 0]]), (0, 0, 0), (0, 2, 0), levels=3)
     a, b = g.world(np.array([g.start, g.goal]))
     assert curve_collides(g, np.array([a, b]))
     assert not curve_collides(g, g.world(shortest_path(g).path))
@@ -243,9 +243,9 @@ def test_3d_collision_check_sees_a_building_and_refinement_is_needed_somewhere()
 # ---------------------------------------------------------------- map files
 def test_version_2_map_files_round_trip_and_plan() -> None:
     grid = city(3, side=8)
-    mf = MapFile3D.from_grid(grid, "city test", description="d")
+    mf = MapFile.from_grid(grid, "city test", description="d")
     again = parse_map_json(mf.to_json())
-    assert isinstance(again, MapFile3D) and again == mf
+    assert again.version == 2 and again == mf
     g2 = again.to_grid()
     np.testing.assert_array_equal(g2.heights, grid.heights)
     assert (g2.levels, g2.start, g2.goal, g2.level_height) == (grid.levels, grid.start, grid.goal, grid.level_height)
@@ -277,7 +277,7 @@ def test_version_1_files_still_load_as_2d_maps() -> None:
     from planner.maps.mapfile import MapFile, load_map
 
     mf = load_map("classic_matlab_aco_20x20_G")
-    assert isinstance(mf, MapFile) and isinstance(mf.to_grid(), Grid)
+    assert mf.version == 1 and isinstance(mf.to_grid(), Grid)
 
 
 # ---------------------------------------------------------------------- CLI
@@ -292,7 +292,7 @@ def test_plan_on_the_bundled_64x64x16_city_prints_json_with_voxel_paths(algorith
     assert main(["plan", "city_64x64x16", "--algorithm", algorithm, "--seed", "3", "--json", *short]) == 0
     d = json.loads(capsys.readouterr().out)
     grid = load_map("city_64x64x16").to_grid()
-    assert isinstance(grid, VoxelGrid)
+    assert grid.ndim == 3
     path = np.array(d["best_path"])
     assert path.shape[1] == 3
     assert_legal_3d(grid, path, d["best_length"])
@@ -308,7 +308,7 @@ def test_gain_3d_compares_with_the_2d_optimum_at_the_start_level() -> None:
     # A wall across the map, 2 levels high, with a gap at the far end: in 2-D the way round; in 3-D over it.
     heights = np.zeros((9, 9), dtype=int)
     heights[4, :8] = 2
-    mf = MapFile3D.from_grid(VoxelGrid(heights, 4, (0, 0, 0), (8, 0, 0)), "wall")
+    mf = MapFile.from_grid(Grid(heights, (0, 0, 0), (8, 0, 0), levels=4), "wall")
     gain = gain_3d(MapSpec.from_mapfile(mf))
     flat = Grid(heights > 0, (0, 0), (8, 0))
     assert gain.optimum_2d == pytest.approx(shortest_path(flat).length)
@@ -317,7 +317,7 @@ def test_gain_3d_compares_with_the_2d_optimum_at_the_start_level() -> None:
     # E's column blocked at the start's level: no 2-D path, said so.
     heights2 = heights.copy()
     heights2[8, 0] = 1
-    mf2 = MapFile3D.from_grid(VoxelGrid(heights2, 4, (0, 0, 0), (8, 0, 1)), "goal on a roof")
+    mf2 = MapFile.from_grid(Grid(heights2, (0, 0, 0), (8, 0, 1), levels=4), "goal on a roof")
     g2 = gain_3d(MapSpec.from_mapfile(mf2))
     assert math.isinf(g2.optimum_2d) and math.isnan(g2.shorter_by) and "no 2-D path" in g2.note
 
