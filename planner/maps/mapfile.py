@@ -68,6 +68,8 @@ MAX_SIDE_3D = 256
 MAX_HEIGHT = 10_000
 """Largest building height in a map file (any height of ``levels`` or more is a no-fly column)."""
 
+RULE_VALUES = frozenset(r.value for r in Rule)
+
 Size = Annotated[float, Field(strict=True, ge=MIN_CELL_SIZE, le=MAX_CELL_SIZE, allow_inf_nan=False)]
 
 
@@ -89,8 +91,8 @@ class MapFile(BaseModel):
     cell_size: Size = 1.0
     level_height: Size | None = None
     rule: StrictStr = Rule.CORNER.value
-    start: tuple[StrictInt, StrictInt] | tuple[StrictInt, StrictInt, StrictInt]
-    goal: tuple[StrictInt, StrictInt] | tuple[StrictInt, StrictInt, StrictInt]
+    start: tuple[StrictInt, ...] = Field(min_length=2, max_length=3)
+    goal: tuple[StrictInt, ...] = Field(min_length=2, max_length=3)
     grid: list[StrictStr] | None = None
     heights: list[list[Annotated[int, Field(strict=True, ge=0, le=MAX_HEIGHT)]]] | None = None
     description: StrictStr | None = None
@@ -132,9 +134,10 @@ class MapFile(BaseModel):
         else:
             self._check_version_2()
         names = rule_names(self.n_levels)
-        if self.rule not in names:
+        if self.rule not in RULE_VALUES:
             where = "" if self.version == 1 else " for a 3-D map"
             raise ValueError(f"rule: unknown movement rule {_shown(self.rule)}{where}; choose one of: {', '.join(names)}")
+        self.rule = Rule(self.rule).on(self.n_levels).value  # 4 and 6 name one rule: the map's name for it
         for label, cell in (("start", self.start), ("goal", self.goal)):
             self._check_endpoint(label, cell)
         if tuple(self.start) == tuple(self.goal):

@@ -28,18 +28,27 @@ plain spline of a legal path is always clear (checked exhaustively over all
 "Inside an obstacle" means strictly inside the open square of an obstacle
 cell, deeper than ``1e-9 r``; touching an edge or a corner is allowed.
 Leaving the map rectangle counts as a collision.
+
+A map of more than one level is smoothed the same way in three dimensions
+(beyond the paper): the work is done in cell units ``(u, v, w) = (col, row,
+level)``, where voxel ``(r, c, l)`` is the unit cube ``[c, c+1] x [r, r+1] x
+[l, l+1]`` (a B-spline is affine invariant), and the result is mapped to world
+``(x, y, z)``. The same guarantee holds: a legal move under any rule never
+enters a blocked voxel's open interior (the segment between two neighbouring
+centres lies in their two closed cubes and meets others only at a shared face,
+edge or vertex); below the ground and above the top level is outside the map.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.maps.grid import Grid
-from planner.maps.grid import Grid
+from planner.maps.grid import Grid, euclidean
 
 # Collision tolerance in cell units (times r in world units).
 TOL = 1e-9
@@ -47,7 +56,7 @@ TOL = 1e-9
 # at most sqrt(2) r (|P'(t)| <= the longest control-polygon edge), so the
 # dense samples are at most sqrt(2)/72 = 0.0196 r apart.
 DENSE_SAMPLES = 72
-# Longest piece tested against a 2x2 block of cells (cell units).
+# Longest piece tested against a 2x2 (2x2x2) block of cells (cell units).
 _MAX_PIECE = 0.5
 
 
@@ -97,50 +106,46 @@ def bspline_basis(t: NDArray[np.floating]) -> NDArray[np.float64]:
 
 
 def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
-    """Smooth a grid path with a clamped uniform cubic B-spline, avoiding obstacles.
+    """Smooth a path with a clamped uniform cubic B-spline, avoiding obstacles (any map: one level or more).
 
-    Collision test: the returned polyline (``samples_per_cell`` samples per
-    spline segment) is tested exactly, segment by segment, against the
-    obstacle squares; so is a dense polyline of :data:`DENSE_SAMPLES` samples
-    per segment (spacing <= 0.0196 r). The exact cubic lies within
-    ``h^2/8 max|P''| <= 7e-5 r`` of the dense polyline (h = 1/72,
-    ``|P''| <= 2 sqrt(2) r``), so it may graze an obstacle by at most that
-    much where ``collision_free`` is True; the returned samples never do.
+    Collision test: the returned polyline (``samples_per_cell`` samples per spline segment) is tested
+    exactly, segment by segment, against the blocked cells (squares on one level, cubes on more); so is a
+    dense polyline of :data:`DENSE_SAMPLES` samples per segment (spacing <= 0.0196 r on one level). The
+    exact cubic lies within ``h^2/8 max|P''| <= 7e-5 r`` of the dense polyline (h = 1/72,
+    ``|P''| <= 2 sqrt(2) r``), so it may graze an obstacle by at most that much where ``collision_free``
+    is True; the returned samples never do.
 
     Args:
         grid: the map.
-        path: ``(n, 2)`` (row, col) cells, normally S..E as a planner returns it.
-        samples_per_cell: output samples per spline segment (about one per
-            path step; a tripled point adds two segments), >= 1.
+        path: ``(n, grid.ndim)`` cells, normally S..E as a planner returns it.
+        samples_per_cell: output samples per spline segment (about one per path step; a tripled point
+            adds two segments), >= 1.
 
     Returns:
-        The :class:`SmoothResult`. ``collision_free`` is False only if even the
-        grid polyline enters an obstacle, i.e. the path itself is illegal.
+        The :class:`SmoothResult`, ``points`` in world coordinates ``(k, grid.ndim)``. ``collision_free``
+        is False only if even the cell polyline enters an obstacle, i.e. the path itself is illegal.
 
     Raises:
-        ValueError: for an empty or malformed path, a cell off the grid, or
-            samples_per_cell < 1.
+        ValueError: for an empty or malformed path, a cell off the map, or samples_per_cell < 1.
     """
-    if grid.ndim == 3:
-        from planner.smoothing.spline3d import smooth_path_3d
-
-        return smooth_path_3d(grid, path, samples_per_cell)
-    rc = np.asarray(path)
-    if rc.ndim != 2 or rc.shape[1] != 2:
-        raise ValueError(f"path must have shape (n, 2), got {rc.shape}")
-    if len(rc) == 0:
+    d = grid.ndim
+    cells = np.asarray(path)
+    if cells.ndim != 2 or cells.shape[1] != d:
+        raise ValueError(f"path must have shape (n, {d}), got {cells.shape}")
+    if len(cells) == 0:
         raise ValueError("cannot smooth an empty path")
-    if (rc < 0).any() or (rc[:, 0] >= grid.rows).any() or (rc[:, 1] >= grid.cols).any():
-        raise ValueError(f"path has cells outside the {grid.rows}x{grid.cols} grid")
+    if (cells < 0).any() or (cells >= np.array(grid.shape)).any():
+        raise ValueError(f"path has {grid.cell_word}s outside the {grid.size_text} {'grid' if d == 2 else 'map'}")
     if int(samples_per_cell) < 1:
         raise ValueError(f"samples_per_cell must be >= 1, got {samples_per_cell}")
-    ctrl = _to_cell_units(grid, grid.world(rc))
+    occ = _occ_units(grid)
+    ctrl = _to_cell_units(grid, grid.world(cells))
     if len(ctrl) == 1:
         pts, mult = ctrl, np.ones(1, dtype=np.int64)
-        clear = not _segment_hits(grid.occupancy, ctrl, ctrl).any()
+        clear = not _segment_hits(occ, ctrl, ctrl).any()
     else:
-        mult, clear = _refine(grid.occupancy, ctrl, int(samples_per_cell))
-        pts = _sample(ctrl[_window_index(mult)], int(samples_per_cell), closed=False).reshape(-1, 2)
+        mult, clear = _refine(occ, ctrl, int(samples_per_cell))
+        pts = _sample(ctrl[_window_index(mult)], int(samples_per_cell), closed=False).reshape(-1, d)
         # The clamped ends are exact; set them so rounding cannot move S or E.
         pts = np.concatenate([ctrl[:1], pts[1:], ctrl[-1:]])
     world = _to_world(grid, pts)
@@ -158,41 +163,48 @@ def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10)
 def curve_collides(grid: Grid, points: NDArray[np.floating]) -> bool:
     """True if the polyline through ``points`` enters an obstacle or leaves the map.
 
-    Exact segment test: a segment collides if it meets the open square of an
-    obstacle cell shrunk by ``1e-9 r`` on every side (so touching an edge or a
-    corner is fine), or if an end leaves the map rectangle by more than that
-    (or is not finite).
+    Exact segment test: a segment collides if it meets the open square (cube) of a blocked cell shrunk
+    by ``1e-9`` cell units on every side (so touching an edge or a corner is fine), or if an end leaves
+    the map box by more than that (or is not finite); below the ground and above the top level is
+    outside.
 
     Args:
         grid: the map.
-        points: ``(k, 2)`` world (x, y) points, k >= 1 (one point is tested
-            as a zero-length segment).
+        points: ``(k, grid.ndim)`` world points, k >= 1 (one point is tested as a zero-length segment).
 
     Returns:
         Whether any segment collides.
     """
-    if grid.ndim == 3:
-        from planner.smoothing.spline3d import curve_collides_3d
-
-        return curve_collides_3d(grid, points)
-    uv = _to_cell_units(grid, np.asarray(points, dtype=np.float64).reshape(-1, 2))
+    uv = _to_cell_units(grid, np.asarray(points, dtype=np.float64).reshape(-1, grid.ndim))
     if len(uv) == 0:
         return False
     if not np.isfinite(uv).all():
         return True
     if len(uv) == 1:
         uv = np.repeat(uv, 2, axis=0)
-    return bool(_segment_hits(grid.occupancy, uv[:-1], uv[1:]).any())
+    return bool(_segment_hits(_occ_units(grid), uv[:-1], uv[1:]).any())
 
 
 # ------------------------------------------------------------------ helpers
-def _to_cell_units(grid: Grid, xy: NDArray[np.float64]) -> NDArray[np.float64]:
-    """World (x, y) to (u, v) = (x / r, rows - y / r): cell (row, col) is [col, col+1] x [row, row+1]."""
-    return np.stack([xy[:, 0] / grid.cell_size, grid.rows - xy[:, 1] / grid.cell_size], axis=-1)
+def _to_cell_units(grid: Grid, xyz: NDArray[np.float64]) -> NDArray[np.float64]:
+    """World (x, y[, z]) to (u, v[, w]) = (x / r, rows - y / r[, z / h]): cell (row, col[, level]) is the unit box at
+    (col, row[, level])."""
+    parts = [xyz[:, 0] / grid.cell_size, grid.rows - xyz[:, 1] / grid.cell_size]
+    if grid.ndim == 3:
+        parts.append(xyz[:, 2] / grid.level_height)
+    return np.stack(parts, axis=-1)
 
 
 def _to_world(grid: Grid, uv: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.stack([uv[:, 0] * grid.cell_size, (grid.rows - uv[:, 1]) * grid.cell_size], axis=-1)
+    parts = [uv[:, 0] * grid.cell_size, (grid.rows - uv[:, 1]) * grid.cell_size]
+    if grid.ndim == 3:
+        parts.append(uv[:, 2] * grid.level_height)
+    return np.stack(parts, axis=-1)
+
+
+def _occ_units(grid: Grid) -> NDArray[np.bool_]:
+    """Blocked cells indexed ``[u, v(, w)]`` = ``[col, row(, level)]``."""
+    return np.ascontiguousarray(np.swapaxes(grid.occupancy, 0, 1))
 
 
 def _expand(mult: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -253,48 +265,60 @@ def _bad_segments(occ: NDArray[np.bool_], windows: NDArray[np.float64], per_segm
     A segment whose control points' bounding box holds no obstacle is clear (the
     curve and its chords stay in the convex hull), so only the others are sampled.
     """
+    d = occ.ndim
     bad = np.zeros(len(windows), dtype=bool)
     near = np.flatnonzero(_box_has_obstacle(occ, windows))
     for m in {per_segment, DENSE_SAMPLES}:
-        seg = _sample(windows[near], m, closed=True)  # (n_near, m + 1, 2)
-        hits = _segment_hits(occ, seg[:, :-1].reshape(-1, 2), seg[:, 1:].reshape(-1, 2))
+        seg = _sample(windows[near], m, closed=True)  # (n_near, m + 1, d)
+        hits = _segment_hits(occ, seg[:, :-1].reshape(-1, d), seg[:, 1:].reshape(-1, d))
         bad[near] |= hits.reshape(len(near), m).any(axis=1)
     return bad
 
 
+def _corners(d: int) -> NDArray[np.int64]:
+    """``(2**d, d) int64``: the corners of a unit box (0/1 offsets)."""
+    return np.array(list(itertools.product((0, 1), repeat=d)), dtype=np.int64)
+
+
 def _box_has_obstacle(occ: NDArray[np.bool_], windows: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """``(n_seg,) bool``: an obstacle cell meets the open bounding box of the segment's controls."""
-    rows, cols = occ.shape
-    table = np.zeros((rows + 1, cols + 1), dtype=np.int64)  # summed-area table
-    table[1:, 1:] = occ.cumsum(axis=0).cumsum(axis=1)
+    """``(n_seg,) bool``: a blocked cell meets the open bounding box of the segment's controls (summed-volume table)."""
+    shape = np.array(occ.shape)
+    table = np.zeros(tuple(shape + 1), dtype=np.int64)
+    summed = occ.astype(np.int64)
+    for axis in range(occ.ndim):
+        summed = summed.cumsum(axis=axis)
+    table[tuple(slice(1, None) for _ in shape)] = summed
     lo = np.floor(windows.min(axis=1) + TOL).astype(np.int64)
     hi = np.ceil(windows.max(axis=1) - TOL).astype(np.int64)
-    c0, c1 = np.clip(lo[:, 0], 0, cols), np.clip(np.maximum(hi[:, 0], lo[:, 0] + 1), 0, cols)
-    r0, r1 = np.clip(lo[:, 1], 0, rows), np.clip(np.maximum(hi[:, 1], lo[:, 1] + 1), 0, rows)
-    return (table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]) > 0
+    lo_c = np.clip(lo, 0, shape)
+    hi_c = np.clip(np.maximum(hi, lo + 1), 0, shape)
+    total = np.zeros(len(windows), dtype=np.int64)
+    for bits in _corners(occ.ndim):  # inclusion-exclusion over the box's corners
+        idx = tuple(np.where(bits[i], lo_c[:, i], hi_c[:, i]) for i in range(occ.ndim))
+        total += (-1) ** int(bits.sum()) * table[idx]
+    return total > 0
 
 
 def _segment_hits(
     occ: NDArray[np.bool_], a: NDArray[np.float64], b: NDArray[np.float64]
 ) -> NDArray[np.bool_]:
     """``(k,) bool``: segment a[i]-b[i] (cell units) collides (see :func:`curve_collides`)."""
-    rows, cols = occ.shape
+    shape = np.array(occ.shape)
     k = len(a)
     outside = np.zeros(k, dtype=bool)
     for p in (a, b):
-        outside |= (p[:, 0] < -TOL) | (p[:, 0] > cols + TOL) | (p[:, 1] < -TOL) | (p[:, 1] > rows + TOL)
-    # Split into pieces of at most _MAX_PIECE so each spans at most 2x2 cells.
-    n_pieces = np.ceil(np.hypot(*(b - a).T) / _MAX_PIECE).astype(np.int64)
+        outside |= ((p < -TOL) | (p > shape + TOL)).any(axis=1)
+    # Split into pieces of at most _MAX_PIECE so each spans at most a 2x2(x2) block of cells.
+    n_pieces = np.ceil(euclidean(b - a) / _MAX_PIECE).astype(np.int64)
     if (n_pieces <= 1).all():
         seg_of, p0, p1 = np.arange(k), a, b
     else:
         seg_of, p0, p1 = _split(a, b, np.maximum(n_pieces, 1))
-    # Candidate cells: the 2x2 block at the lower corner of each piece's box.
+    # Candidate cells: the 2x2(x2) block at the lower corner of each piece's box.
     lo = np.floor(np.minimum(p0, p1)).astype(np.int64)
-    cand_c = np.clip(lo[:, 0:1] + np.array([0, 1, 0, 1]), 0, cols - 1)
-    cand_r = np.clip(lo[:, 1:2] + np.array([0, 0, 1, 1]), 0, rows - 1)
-    piece, slot = np.nonzero(occ[cand_r, cand_c])
-    hit = _crosses_open_box(p0[piece], p1[piece], np.stack([cand_c[piece, slot], cand_r[piece, slot]], axis=-1))
+    cand = np.clip(lo[:, None, :] + _corners(occ.ndim)[None, :, :], 0, shape - 1)  # (pieces, 2**d, d)
+    piece, slot = np.nonzero(occ[tuple(cand[..., i] for i in range(occ.ndim))])
+    hit = _crosses_open_box(p0[piece], p1[piece], cand[piece, slot])
     hits = np.zeros(k, dtype=bool)
     hits[seg_of[piece[hit]]] = True
     return hits | outside
@@ -315,7 +339,7 @@ def _split(
 def _crosses_open_box(p0: NDArray[np.float64], p1: NDArray[np.float64], corner: NDArray[np.int64]) -> NDArray[np.bool_]:
     """Slab test: does segment p0-p1 meet the open unit box at ``corner`` (any dimension) shrunk by TOL?
 
-    In 2-D the corner is (col, row): the box (col, col+1) x (row, row+1).
+    The corner is (col, row[, level]): the box (col, col+1) x (row, row+1) [x (level, level+1)].
     """
     lo = corner + TOL
     hi = lo + (1.0 - 2.0 * TOL)

@@ -362,8 +362,7 @@ def test_cli_writes_the_generated_map(tmp_path, capsys) -> None:
     (["maze", "--density", "0.3"], "--density does not apply to maze"),
     (["maze", "--levels", "4"], "--levels does not apply to maze"),
     (["city", "--method", "dfs"], "--method does not apply to city"),
-    (["city", "--rule", "4"], "unknown movement rule '4' for a 3-D map"),
-    (["maze", "--rule", "6"], "unknown movement rule '6'"),
+    (["maze", "--rule", "8"], "invalid choice: '8'"),
     (["maze", "--rows", "300"], "argument --rows: must be from 2 to 256"),
     (["random", "--density", "nan"], "argument --density"),
     (["random", "--start", "1;2"], "argument --start: expected ROW,COL"),
@@ -405,5 +404,5 @@ def test_to_mapfile_checks_the_rule() -> None:
     assert hf.to_mapfile("corner").to_grid().reachable()
     with pytest.raises(ValueError, match="cannot be reached"):
         hf.to_mapfile("6")
-    with pytest.raises(ValueError, match="for a 3-D map"):
+    with pytest.raises(ValueError, match="cannot be reached"):  # 4 and 6 name one rule, the face rule
         hf.to_mapfile("4")

@@ -28,7 +28,7 @@ OFFSETS = [d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0)]
 def voxel_maps(draw: st.DrawFn, max_side: int = 6, max_levels: int = 4, rules: tuple[str, ...] = RULE_NAMES_3D) -> Grid:
     """A small random 3-D map with free, distinct start and goal (possibly unreachable)."""
     rows, cols = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
-    levels = draw(st.integers(1, max_levels))
+    levels = draw(st.integers(2, max(2, max_levels)))  # one level is a 2-D map (tests/planner/maps/test_grid.py)
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     heights = rng.integers(0, levels + 2, (rows, cols))
@@ -51,12 +51,23 @@ def is_free(grid: Grid, v: tuple[int, int, int]) -> bool:
 
 
 def legal(grid: Grid, a: tuple[int, int, int], d: tuple[int, int, int]) -> bool:
-    """The rules of the issue, written out again: corner (target free), no-corner-cut (the whole box), 6 (faces)."""
+    """The rules written out again: corner (target free), no-squeeze (some axis-by-axis order of the unit steps
+    passes free voxels only), no-corner-cut (the whole box), 6 (faces)."""
     b = tuple(x + y for x, y in zip(a, d))
     if not (is_free(grid, a) and is_free(grid, b)):  # type: ignore[arg-type]
         return False
     if grid.rule.value == "6":
         return sum(map(abs, d)) == 1
+    if grid.rule.value == "no-squeeze":
+        axes = [i for i in range(3) if d[i]]
+        for order in itertools.permutations(axes):
+            at, ok = list(a), True
+            for i in order[:-1]:
+                at[i] += d[i]
+                ok = ok and is_free(grid, (at[0], at[1], at[2]))
+            if ok:
+                return True
+        return False
     if grid.rule.value == "no-corner-cut":
         for e in itertools.product(*[(0, x) for x in d]):
             if not is_free(grid, tuple(p + q for p, q in zip(a, e))):  # type: ignore[arg-type]
@@ -255,7 +266,7 @@ BASE = '"format": "uav-aco-map", "version": 2, "name": "x", "rows": 1, "cols": 3
 
 
 @pytest.mark.parametrize(("body", "needle"), [
-    (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]], "rule": "4"', "rule"),
+    (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]], "rule": "8"', "rule"),
     (BASE + ', "start": [0, 1, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "inside a building"),
     (BASE + ', "start": [0, 0, 2], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "outside"),
     (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1]]', "ragged"),
