@@ -227,13 +227,13 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             assert (list(mf.start), list(mf.goal)) == ([int(f[5]), int(f[4])], [int(f[7]), int(f[6])])
             assert abs(shortest_path(mf.to_grid()).length - float(f[8])) < 1e-6
     elif args.command == "generate":
-        from planner.maps.generate import GENERATORS_3D, generate, generate_3d
+        from planner.maps.generate import GENERATORS_3D, generate
 
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
         written = load_map(str(cwd / args.output))
         if args.kind in GENERATORS_3D:
-            hf = generate_3d(args.kind, rows=args.rows, cols=args.cols, levels=args.levels, seed=args.seed)
-            assert written.heights == hf.heights.tolist() and list(written.start) == list(hf.start)  # type: ignore[union-attr]
+            made = generate(args.kind, rows=args.rows, cols=args.cols, levels=args.levels, seed=args.seed)
+            assert written.heights == made.heights and list(written.start) == list(made.start)
         else:
             assert written == generate(args.kind, rows=args.rows, cols=args.cols, seed=args.seed, method=args.method)
     elif args.command == "bench":

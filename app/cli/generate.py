@@ -18,7 +18,7 @@ from typing import Any
 
 from app.cli.common import CLIError, seed_type
 from planner.maps.generate import (
-    GENERATORS_2D, GENERATORS_3D, MAX_LEVELS, MAX_SIDE, MAZE_METHODS, MIN_SIDE, generate, generate_3d,
+    GENERATORS_2D, GENERATORS_3D, MAX_LEVELS, MAX_SIDE, MAZE_METHODS, MIN_SIDE, generate,
 )
 from planner.maps.grid import RULE_NAMES
 from planner.maps.mapfile import MapFile, parse_map_json
@@ -119,10 +119,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
     else:
         levels = options.pop("levels", DEFAULT_LEVELS)
         rule = options.pop("rule", "corner")
-        hf = generate_3d(kind, rows=args.rows, cols=args.cols, levels=levels, seed=args.seed, **options)
         flags = "".join(f" --{k.replace('_', '-')} {v}" for k, v in options.items())
-        mf = hf.to_mapfile(rule, source=f"uav-aco generate {kind} --rows {args.rows} --cols {args.cols} "
-                                        f"--levels {levels} --seed {args.seed}{flags} --rule {rule}")
+        mf = generate(kind, rows=args.rows, cols=args.cols, levels=levels, seed=args.seed, rule=rule, **options,
+                      source=f"uav-aco generate {kind} --rows {args.rows} --cols {args.cols} "
+                             f"--levels {levels} --seed {args.seed}{flags} --rule {rule}")
     if args.name is not None:
         mf = parse_map_json(json.dumps({**mf.model_dump(mode="json", exclude_none=True), "name": args.name}), "--name")
     text = mf.to_json()

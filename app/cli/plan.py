@@ -139,7 +139,7 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 def _convert_png(args: argparse.Namespace) -> int:
     """``convert heights.png --levels L``: a version-2 map, S and E on the first free columns from two corners."""
-    from planner.maps.generate import _height_field, heights_from_png
+    from planner.maps.generate import height_map, heights_from_png
 
     if args.levels is None:
         raise CLIError("--levels is required for a .png height map (1..64)")
@@ -147,8 +147,7 @@ def _convert_png(args: argparse.Namespace) -> int:
         raise CLIError("--scen applies to a Moving AI .map only")
     heights = heights_from_png(args.file.read_bytes(), args.levels)
     name = args.name or args.file.stem
-    field = _height_field(heights, args.levels, name, f"height map {args.file.name}, {args.levels} levels (uav-aco convert)")
-    mf = field.to_mapfile()
+    mf = height_map(heights, args.levels, name, f"height map {args.file.name}, {args.levels} levels (uav-aco convert)")
     text = mf.to_json()
     if args.output:
         args.output.write_text(text)

@@ -1,4 +1,26 @@
-"""The map tools: painting a dragged box of cells, and the generators of the Map tab.
+"""The map edits of a session, on every map: toggling, heights, S and E, painting a dragged box, generators, rules.
+
+A map (:class:`planner.maps.grid.Grid`) is a grid of columns with a building height each, in
+levels; a height of ``levels`` or more blocks the whole column (a no-fly zone, or on a one-level map,
+where the only heights are 0 and 1, an obstacle). The app's tools act on the column a click ray hits
+first (:func:`app.web.scene.ray_pick`), the same way on every map:
+
+* **Toggle obstacle**: a free column becomes full (a no-fly zone; an obstacle on one level), any
+  other column free (:func:`toggle_column`);
+* **Height**, by the *Height click* setting: ``raise`` adds one level to the column's building,
+  ``lower`` takes one away, ``paint`` sets it to the *Paint height* (0 to ``levels``; ``levels``
+  makes a full column) (:func:`edit_height`); on a one-level map raise and lower add and remove an
+  obstacle;
+* **Paint / Erase (drag a box)**: every column in the box gets the *Paint height* (at least 1) or 0
+  (:func:`paint_columns`);
+* **Set start / Set goal**: the cell at the *Start/goal level* of the clicked column
+  (:func:`move_endpoint`; a level above the map's top acts as its top, as the panel shows it);
+* **Inspect** reads the cell a click lands on (:func:`landing_cell`) and changes nothing.
+
+Every edit is refused (:class:`~app.session.runs.Refused`, the map unchanged) if it would put S or E
+inside an obstacle, or move them onto one another; a box paint skips the columns of S and E that it
+would bury, and says so. Pure functions of immutable grids: the controller applies them under its
+lock and keeps their undo history (:mod:`app.session.history`).
 
 Painting. viser's ``rect-select`` gesture (``scene.on_rect_select``) reports
 only the dragged rectangle's two corners, in the browser's normalized OpenCV
@@ -32,12 +54,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.session.runs import Refused
-from planner.maps.grid import Grid
-from planner.maps.mapfile import MapFile
 from planner.algorithms.params import Spec
+from planner.maps.generate import generate
+from planner.maps.grid import MAX_LEVELS, Cell, Grid, Rule, rule_names
+from planner.maps.mapfile import MapFile
 
-__all__ = ["GENERATOR", "GENERATOR_KINDS", "GENERATOR_SEED", "MAZE_METHOD", "CameraView", "RectPainter",
-           "cells_in_rect", "generated_map", "paint_grid", "project", "random_map", "screen_rect"]
+__all__ = ["GENERATOR", "GENERATOR_KINDS", "GENERATOR_SEED", "HEIGHT_MODE", "HEIGHT_MODES", "HEIGHT_MAP_KINDS",
+           "HEIGHT_MAP_KIND", "HEIGHT_MAP_SEED", "LEVEL", "LEVELS", "MAZE_METHOD", "PAINT_HEIGHT", "CameraView",
+           "RectPainter", "ToolSettings", "cells_in_rect", "cleared", "edit_height", "generated_height_map",
+           "generated_map", "landing_cell", "move_endpoint", "paint_columns", "project", "random_map", "screen_rect",
+           "summary", "toggle_column", "with_rule"]
 
 GENERATOR_KINDS = ("maze", "rooms", "random")
 """The 2D generators of :mod:`planner.maps.generate` (its ``GENERATORS_2D``) the Map tab offers."""
@@ -46,6 +72,225 @@ MAZE_METHODS = ("dfs", "division")
 GENERATOR = Spec("generator", "Generator", "choice", GENERATOR_KINDS[0], choices=GENERATOR_KINDS)
 GENERATOR_SEED = Spec("generator_seed", "Generator seed", "int", 1, 0, 2**31 - 1)
 MAZE_METHOD = Spec("method", "Maze method", "choice", MAZE_METHODS[0], choices=MAZE_METHODS)
+
+HEIGHT_MODES = ("raise", "lower", "paint")
+"""What a click with the Height tool does to a column: one level up, one level down, or the Paint height."""
+HEIGHT_MAP_KINDS = ("city", "terrain")
+"""The height-map generators the app offers (:func:`planner.maps.generate.generate`)."""
+HEIGHT_MODE = Spec("height_mode", "Height click", "choice", "raise", choices=HEIGHT_MODES)
+PAINT_HEIGHT = Spec("paint_height", "Paint height", "int", 2, 0, MAX_LEVELS)
+LEVEL = Spec("level", "Start/goal level", "int", 0, 0, MAX_LEVELS - 1)
+LEVELS = Spec("levels", "Levels", "int", 8, 2, 32)
+HEIGHT_MAP_SEED = Spec("seed_3d", "3D seed", "int", 1, 0, 2**31 - 1)
+HEIGHT_MAP_KIND = Spec("kind_3d", "3D map", "choice", HEIGHT_MAP_KINDS[0], choices=HEIGHT_MAP_KINDS)
+
+
+@dataclass(frozen=True)
+class ToolSettings:
+    """A session's settings for the Height tool, box painting and Set start / Set goal.
+
+    Attributes:
+        height_mode: one of :data:`HEIGHT_MODES`.
+        paint_height: the height a ``paint`` click or a painted box gives a column (clipped to the map's levels;
+            a painted box gives at least 1).
+        level: the level at which Set start and Set goal put S and E (a level above the map's top acts as its top).
+    """
+
+    height_mode: str = HEIGHT_MODE.default
+    paint_height: int = PAINT_HEIGHT.default
+    level: int = LEVEL.default
+
+
+def column_height(grid: Grid, rc: tuple[int, int]) -> int:
+    """The column's height, clipped to ``levels`` (every height from ``levels`` up blocks the whole column)."""
+    return min(int(grid.heights[rc]), grid.levels)
+
+
+def _heights(grid: Grid) -> NDArray[np.int64]:
+    """A writable copy of the column heights, clipped to ``levels``."""
+    return np.minimum(grid.heights, grid.levels)
+
+
+def _height_text(grid: Grid, height: int) -> str:
+    if height < grid.levels:
+        return f"a building {height} levels high"
+    return "a no-fly zone" if grid.levels > 1 else "an obstacle"  # a full column beside buildings, or on one level
+
+
+def cell_text(cell: Cell) -> str:
+    """``"[6, 2]"`` or ``"[6, 2, 1]"``."""
+    return "[" + ", ".join(str(int(v)) for v in cell) + "]"
+
+
+def _at_level(grid: Grid, rc: tuple[int, int], level: int) -> Cell:
+    """The cell of column ``rc`` at ``level`` (``(row, col)`` on a one-level map)."""
+    return (rc[0], rc[1], int(level))[: grid.ndim]
+
+
+def landing_cell(grid: Grid, rc: tuple[int, int]) -> Cell:
+    """The cell a click on column ``rc`` lands on: the one resting on its top (the column's lowest free cell; its
+    top cell if it is full). On a one-level map, the column's one cell."""
+    return _at_level(grid, rc, min(column_height(grid, rc), grid.levels - 1))
+
+
+def _check_endpoints(grid: Grid, rc: tuple[int, int], height: int) -> None:
+    """Refuse a column height that would put S or E inside the column's building."""
+    for name, v in (("start", grid.start), ("goal", grid.goal)):
+        if v[:2] == rc and (v[2] if len(v) > 2 else 0) < height:
+            raise Refused(f"the {name} cell cannot be an obstacle: {name} {cell_text(v)} would be inside "
+                          f"{_height_text(grid, height)}; move the {name} first")
+
+
+def edit_height(grid: Grid, rc: tuple[int, int], mode: str, paint_height: int) -> Grid | None:
+    """The map after a Height click on column ``rc``; None if nothing changes (a paint to the height it has).
+
+    Raises:
+        Refused: raising a full column, lowering an empty one, or burying S or E.
+    """
+    now = column_height(grid, rc)
+    if mode == "raise":
+        if now >= grid.levels:
+            raise Refused(f"column {list(rc)} is already {_height_text(grid, now)} (height {grid.levels} of "
+                          f"{grid.levels} levels)")
+        new = now + 1
+    elif mode == "lower":
+        if now == 0:
+            raise Refused(f"column {list(rc)} has no building to lower")
+        new = now - 1
+    elif mode == "paint":
+        new = min(int(paint_height), grid.levels)
+        if new == now:
+            return None
+    else:
+        raise Refused(f"unknown height click {mode!r}; choose one of {', '.join(HEIGHT_MODES)}")
+    _check_endpoints(grid, rc, new)
+    heights = _heights(grid)
+    heights[rc] = new
+    return grid.replace(heights=heights)
+
+
+def toggle_column(grid: Grid, rc: tuple[int, int]) -> Grid:
+    """Toggle obstacle: a free column becomes full (a no-fly zone; on one level an obstacle), any other column free.
+
+    Raises:
+        Refused: if S or E is in the column (a full column would bury it).
+    """
+    new = grid.levels if column_height(grid, rc) == 0 else 0
+    _check_endpoints(grid, rc, new)
+    heights = _heights(grid)
+    heights[rc] = new
+    return grid.replace(heights=heights)
+
+
+def move_endpoint(grid: Grid, rc: tuple[int, int], level: int, which: str) -> Grid | None:
+    """Move S (``which="start"``) or E to the cell of column ``rc`` at ``level`` (a level above the map's top
+    acts as its top); None if it is there already.
+
+    Raises:
+        Refused: a cell inside a building, or S on E.
+    """
+    v = _at_level(grid, rc, min(max(int(level), 0), grid.levels - 1))
+    height = column_height(grid, rc)
+    if grid.blocked_at(v):
+        where = _height_text(grid, height)
+        if height < grid.levels:
+            where += f": choose a level of {height} or more"
+        raise Refused(f"the {which} cannot be on an obstacle: column {list(rc)} is {where}")
+    current, other = (grid.start, grid.goal) if which == "start" else (grid.goal, grid.start)
+    if v == current:
+        return None
+    if v == other:
+        raise Refused(f"the start and the goal must be different {grid.cell_word}s")
+    return grid.replace(start=v) if which == "start" else grid.replace(goal=v)
+
+
+def paint_columns(grid: Grid, cells: Any, fill: bool, paint_height: int,
+                  shape: tuple[int, int] | None = None) -> tuple[Grid, str | None]:
+    """Give every column of the ``(rows, cols) bool`` mask ``cells`` the Paint height (``fill``: at least 1, so that
+    a painted box is an obstacle on one level) or 0, as one edit.
+
+    The columns of S and E are skipped where the new height would bury them; the note says so.
+
+    Returns:
+        ``(new map, note)``: the note (S or E skipped) is for the user, or None.
+
+    Raises:
+        Refused: if nothing would change (saying why), for a mask that is not a bool array of the map's
+            size, or a map whose size changed since the mask was made (``shape``).
+    """
+    if shape is not None and tuple(shape) != (grid.rows, grid.cols):
+        raise Refused("the map changed while you painted: paint again")
+    if not isinstance(cells, np.ndarray) or cells.dtype != np.bool_ or cells.shape != (grid.rows, grid.cols):
+        got = getattr(cells, "shape", type(cells).__name__)
+        raise Refused(f"a painted box is a {grid.rows}x{grid.cols} bool mask, got {str(got)[:40]}")
+    if not cells.any():
+        raise Refused("the box holds no cell's centre: drag across the tiles")
+    new = min(max(int(paint_height), 1), grid.levels) if fill else 0
+    heights = _heights(grid)
+    mask = cells.copy()
+    skipped = []
+    for name, v in (("S", grid.start), ("E", grid.goal)):
+        if mask[v[:2]] and (v[2] if len(v) > 2 else 0) < new:
+            mask[v[:2]] = False
+            skipped.append(f"{name} {cell_text(v)}")
+    heights[mask] = new
+    notes = []
+    if skipped:
+        verb = "stay" if len(skipped) > 1 else "stays"
+        notes.append(f"{' and '.join(skipped)} {verb} free (move {'them' if len(skipped) > 1 else 'it'} first "
+                     "to paint there)")
+    if np.array_equal(heights, _heights(grid)):
+        if mask.any():
+            notes.append("nothing to change: " + (f"every column in the box is already {_height_text(grid, new)}"
+                                                  if fill else "no obstacle in the box"))
+        raise Refused("; ".join(notes))
+    return grid.replace(heights=heights), ("; ".join(notes) or None)
+
+
+def cleared(grid: Grid) -> Grid | None:
+    """Every obstacle removed (None if there is none)."""
+    if not grid.heights.any():
+        return None
+    return grid.replace(heights=np.zeros(grid.heights.shape, dtype=np.int64))
+
+
+def with_rule(grid: Grid, rule: object) -> Grid | None:
+    """The map under another movement rule (None if it has that rule).
+
+    Raises:
+        Refused: for a rule this map does not offer (the face rule is named ``4`` on one level, ``6`` on more).
+    """
+    names = rule_names(grid.levels)
+    if not isinstance(rule, str) or rule not in names:
+        raise Refused(f"unknown movement rule {str(rule)[:40]!r}; choose one of {', '.join(names)}")
+    return None if grid.rule is Rule(rule) else grid.replace(rule=Rule(rule))
+
+
+def generated_height_map(kind: str, rows: int, cols: int, levels: int, seed: int) -> MapFile:
+    """A seeded city or terrain (``uav-aco generate KIND --rows --cols --levels --seed`` writes the same map).
+
+    Raises:
+        Refused: for a kind or size the generator refuses.
+    """
+    if kind not in HEIGHT_MAP_KINDS:
+        raise Refused(f"unknown height map kind {str(kind)[:40]!r}; choose one of {', '.join(HEIGHT_MAP_KINDS)}")
+    try:
+        return generate(kind, rows=rows, cols=cols, levels=levels, seed=seed, rule=Rule.CORNER,
+                        source=f"uav-aco generate {kind} --rows {rows} --cols {cols} "
+                               f"--levels {levels} --seed {seed} --rule corner")
+    except ValueError as exc:
+        raise Refused(str(exc)) from None
+
+
+def summary(grid: Grid) -> str:
+    """``"12 buildings up to 5 levels, 3 no-fly columns"`` (``"17 obstacles"`` on one level): a map's columns."""
+    h = _heights(grid)
+    full = int((h >= grid.levels).sum())
+    if grid.levels == 1:  # no buildings on one level: its full columns are its obstacles
+        return f"{full} obstacles"
+    buildings = int(((h > 0) & (h < grid.levels)).sum())
+    top = int(h[h < grid.levels].max(initial=0))
+    return f"{buildings} buildings up to {top} levels, {full} no-fly columns"
 
 
 def generated_map(kind: str, rows: int, cols: int, seed: int, method: str, density: float, rule: str) -> MapFile:
@@ -66,16 +311,19 @@ def generated_map(kind: str, rows: int, cols: int, seed: int, method: str, densi
 
 
 def random_map(grid: Grid, density: float, seed: int) -> Grid:
-    """``grid``'s size, S, E and rule with random obstacles of ``density`` that keep a path from S to E
-    (:func:`planner.maps.generate.random_obstacles`, as ``uav-aco generate random --start --goal`` makes it)."""
+    """``grid``'s size, levels, S, E and rule with random full columns (obstacles; no-fly zones on more levels)
+    over ``density`` of the columns that keep a path from S to E: the one-level map that
+    :func:`planner.maps.generate.random_obstacles` makes (as ``uav-aco generate random --start --goal`` does),
+    its obstacles raised to full columns. Every level of a column free on that map is free, so the planar
+    path it keeps is a path at any level, with free columns to climb in at S and E."""
     from planner.maps.generate import random_obstacles
 
     try:
         mf = random_obstacles(grid.rows, grid.cols, density, seed, start=(grid.start[0], grid.start[1]),
-                             goal=(grid.goal[0], grid.goal[1]), rule=grid.rule)
+                              goal=(grid.goal[0], grid.goal[1]), rule=grid.rule.on(1))
     except ValueError as exc:
         raise Refused(str(exc)) from None
-    return Grid(mf.to_grid().occupancy, grid.start, grid.goal, grid.rule, grid.cell_size)
+    return grid.replace(heights=mf.to_grid().heights * grid.levels)
 
 
 @dataclass(frozen=True)
@@ -166,48 +414,6 @@ def cells_in_rect(tops: NDArray[np.floating], camera: CameraView, lo: tuple[floa
     with np.errstate(invalid="ignore"):
         inside = (uv[:, 0] >= lo[0]) & (uv[:, 0] <= hi[0]) & (uv[:, 1] >= lo[1]) & (uv[:, 1] <= hi[1])
     return np.asarray(inside, dtype=bool)
-
-
-def paint_grid(grid: Grid, cells: Any, fill: bool, shape: tuple[int, int] | None = None) -> tuple[Grid, str | None]:
-    """``grid`` with every cell of the ``(rows, cols) bool`` mask ``cells`` an obstacle (``fill``) or free.
-
-    S and E are never painted (they stay free); the note says so.
-
-    Args:
-        grid: the map.
-        cells: the cells to paint.
-        fill: obstacles (True) or free cells (False).
-        shape: the size of the map the mask was drawn on, if known.
-
-    Returns:
-        ``(new grid, note)``: the note (S or E skipped) is for the user, or None.
-
-    Raises:
-        Refused: if nothing would change (saying why), for a mask that is not a bool array of the
-            map's size, or a map that changed size.
-    """
-    if shape is not None and tuple(shape) != (grid.rows, grid.cols):
-        raise Refused("the map changed while you painted: paint again")
-    if not isinstance(cells, np.ndarray) or cells.dtype != np.bool_ or cells.shape != grid.occupancy.shape:
-        got = getattr(cells, "shape", type(cells).__name__)
-        raise Refused(f"a painted box is a {grid.rows}x{grid.cols} bool mask, got {str(got)[:40]}")
-    if not cells.any():
-        raise Refused("the box holds no cell's centre: drag across the tiles")
-    mask = cells.copy()
-    skipped = [f"{name} {list(cell)}" for name, cell in (("S", grid.start), ("E", grid.goal)) if mask[cell]]
-    mask[grid.start] = mask[grid.goal] = False
-    occ = (grid.occupancy | mask) if fill else (grid.occupancy & ~mask)
-    notes = []
-    if skipped:
-        verb = "stay" if len(skipped) > 1 else "stays"
-        notes.append(f"{' and '.join(skipped)} {verb} free (move {'them' if len(skipped) > 1 else 'it'} first "
-                     "to paint there)")
-    if np.array_equal(occ, grid.occupancy):
-        if mask.any():
-            notes.append("nothing to change: " + ("every cell in the box is already an obstacle" if fill
-                                                  else "no obstacle in the box"))
-        raise Refused("; ".join(notes))
-    return Grid(occ, grid.start, grid.goal, grid.rule, grid.cell_size), ("; ".join(notes) or None)
 
 
 class RectPainter:

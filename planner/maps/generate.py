@@ -1,4 +1,4 @@
-"""Seeded map generators: mazes, rooms with doors, random obstacles (2D); cities and terrain (3D).
+"""Seeded map generators: mazes, rooms with doors, random obstacles (one level); cities and terrain (many levels).
 
 Every generator takes a ``seed`` and draws from ``numpy.random.default_rng(seed)`` only
 (``integers`` and ``random``), so the same arguments and seed give the same map on any
@@ -29,10 +29,12 @@ map's rule, or a ``ValueError`` says why not.
   (a 0-1 breadth-first search, cost 1 per obstacle cell entered). A 4-move is legal under
   every rule, so this always terminates with E reachable, for any density in [0, 1].
 
-3D height fields (:class:`HeightField`): voxel ``(r, c, l)`` is blocked iff
-``l < heights[r, c]``; a height of ``levels`` blocks the whole column (a no-fly zone;
-generators store every such column as exactly ``levels``). Start and goal are free voxels,
-joined under 26-neighbour moves where only the target voxel must be free.
+:func:`city` and :func:`terrain` make maps of many levels (building heights, version-2 map
+files): voxel ``(r, c, l)`` is blocked iff ``l < heights[r, c]``; a height of ``levels`` blocks
+the whole column (a no-fly zone; generators store every such column as exactly ``levels``). S
+and E are the lowest free voxels of the first free columns from the top-left and the
+bottom-right, and E is reachable from S under the map's rule, or a ``ValueError`` says why not.
+:func:`generate` makes any kind.
 """
 
 from __future__ import annotations
@@ -49,15 +51,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.maps.grid import Grid, Rule
+from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Grid, Rule
 from planner.maps.mapfile import MAX_FILE_BYTES, MapError, MapFile, first_free_corners, parse_map_json
-from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Rule
 
 GENERATORS_2D: tuple[str, ...] = ("maze", "rooms", "random")
-"""The 2D generator kinds of :func:`generate` (the app's dropdown and ``uav-aco generate``)."""
+"""The generator kinds that make maps of one level (the app's dropdown and ``uav-aco generate``)."""
 
 GENERATORS_3D: tuple[str, ...] = ("city", "terrain")
-"""The 3D generator kinds of :func:`generate_3d`."""
+"""The generator kinds that make maps of many levels (building heights)."""
+
+GENERATORS: tuple[str, ...] = GENERATORS_2D + GENERATORS_3D
+"""Every kind of :func:`generate`."""
 
 MAZE_METHODS: tuple[str, ...] = ("dfs", "division")
 """``dfs``: randomised depth-first search; ``division``: recursive division."""
@@ -339,144 +343,42 @@ def random_obstacles(rows: int, cols: int, density: float, seed: int, start: tup
                      f"{cleared} cells cleared to keep a path from S to E (uav-aco generate)", command, s, g)
 
 
-def generate(kind: str, *, rows: int, cols: int, seed: int, method: str | None = None, **options: Any) -> MapFile:
-    """One 2D map from the generator ``kind`` of :data:`GENERATORS_2D`.
+def generate(kind: str, *, rows: int, cols: int, seed: int, method: str | None = None, levels: int | None = None,
+             **options: Any) -> MapFile:
+    """One map from the generator ``kind`` of :data:`GENERATORS` (the same file ``uav-aco generate KIND`` writes).
 
     Args:
-        kind: ``maze``, ``rooms`` or ``random``.
+        kind: ``maze``, ``rooms`` or ``random`` (one level), ``city`` or ``terrain`` (``levels`` levels).
         rows, cols, seed: as for each generator.
         method: the maze's method (``dfs`` by default); None for the other kinds.
-        **options: the generator's other keyword arguments (``rule``; ``density``, ``start``,
-            ``goal`` for ``random``; ``min_room``, ``door`` for ``rooms``).
+        levels: the flight levels of a city or terrain; None for the one-level kinds.
+        **options: the generator's other keyword arguments (``rule``; ``density``, ``start``, ``goal`` for
+            ``random``; ``min_room``, ``door`` for ``rooms``; ``block``, ``street``, ``density``,
+            ``min_height``, ``max_height``, ``source`` for ``city``; ``smoothness``, ``max_height``, ``source``
+            for ``terrain``).
 
     Raises:
-        ValueError: on an unknown kind, a method for a kind without one, or a bad argument.
+        ValueError: on an unknown kind, an option for another kind, or a bad argument.
     """
-    if kind not in GENERATORS_2D:
-        raise ValueError(f"unknown map generator {kind!r:.40}; choose one of: {', '.join(GENERATORS_2D)}")
+    if kind not in GENERATORS:
+        raise ValueError(f"unknown map generator {kind!r:.40}; choose one of: {', '.join(GENERATORS)}")
+    if method is not None and kind != "maze":
+        raise ValueError(f"method applies only to maze, not to {kind}")
+    if (levels is None) != (kind in GENERATORS_2D):
+        raise ValueError(f"levels applies to {' and '.join(GENERATORS_3D)} only" if levels is not None
+                         else f"{kind} needs levels")
     if kind == "maze":
         return maze(rows, cols, seed, method or "dfs", **options)
-    if method is not None:
-        raise ValueError(f"method applies only to maze, not to {kind}")
     if kind == "rooms":
         return rooms(rows, cols, seed, **options)
-    return random_obstacles(rows, cols, options.pop("density", 0.25), seed, **options)
+    if kind == "random":
+        return random_obstacles(rows, cols, options.pop("density", 0.25), seed, **options)
+    assert levels is not None
+    maker = city if kind == "city" else terrain
+    return maker(rows, cols, levels, seed, **options)
 
 
 # ------------------------------------------------------------- 3D heights
-def free_voxels(heights: NDArray[np.integer], levels: int) -> NDArray[np.bool_]:
-    """``(rows, cols, levels) bool``: voxel (r, c, l) is free iff ``l >= heights[r, c]``."""
-    return np.arange(levels)[None, None, :] >= np.asarray(heights)[:, :, None]
-
-
-def voxels_connected(heights: NDArray[np.integer], levels: int, start: tuple[int, int, int],
-                     goal: tuple[int, int, int]) -> bool:
-    """True if ``goal`` is reachable from ``start`` by 26-neighbour moves where only the target must be free."""
-    from scipy import ndimage
-
-    labels, _ = ndimage.label(free_voxels(heights, levels), structure=np.ones((3, 3, 3), dtype=bool))
-    return bool(labels[start] != 0 and labels[start] == labels[goal])
-
-
-@dataclass(frozen=True, eq=False)
-class HeightField:
-    """A 3D map as building heights.
-
-    Attributes:
-        heights: ``(rows, cols) int32``, read-only, each in ``0..levels``; voxel (r, c, l) is
-            blocked iff ``l < heights[r, c]``, so ``levels`` is a no-fly column.
-        levels: flight levels, 1..:data:`MAX_LEVELS` (level 0 is the lowest).
-        start, goal: free voxels (row, col, level), joined under 26-neighbour moves.
-        name, description: what made it.
-
-    Raises:
-        ValueError: (on construction) if any of that does not hold.
-    """
-
-    heights: NDArray[np.int32]
-    levels: int
-    start: tuple[int, int, int]
-    goal: tuple[int, int, int]
-    name: str
-    description: str
-
-    def __post_init__(self) -> None:
-        levels = _int("levels", self.levels, 1, MAX_LEVELS)
-        for label, text in (("name", self.name), ("description", self.description)):
-            if not isinstance(text, str) or not text or len(text) > 200 or not text.isprintable():
-                raise ValueError(f"{label} must be 1..200 printable characters")
-        h = np.array(self.heights)
-        if h.ndim != 2 or not (MIN_SIDE <= h.shape[0] <= MAX_SIDE and MIN_SIDE <= h.shape[1] <= MAX_SIDE):
-            raise ValueError(f"heights must be a 2D array of {MIN_SIDE}..{MAX_SIDE} a side, got shape {h.shape}")
-        if not np.issubdtype(h.dtype, np.integer):
-            raise ValueError(f"heights must be integers, got {h.dtype}")
-        if h.min() < 0 or h.max() > levels:
-            raise ValueError(f"heights must be from 0 to levels ({levels}), got {int(h.min())}..{int(h.max())}")
-        if h.size * levels > MAX_VOXELS:
-            raise ValueError(f"{h.shape[0]}x{h.shape[1]}x{levels} is {h.size * levels} voxels, over the {MAX_VOXELS} limit")
-        h = h.astype(np.int32)
-        h.setflags(write=False)
-        voxels = []
-        for label, v in (("start", self.start), ("goal", self.goal)):
-            if not isinstance(v, (tuple, list)) or len(v) != 3:
-                raise ValueError(f"{label} must be a (row, col, level) triple, got {v!r:.40}")
-            r, c = _cell(label, v[:2], *h.shape)
-            lev = _int(f"{label} level", v[2], 0, levels - 1)
-            if lev < h[r, c]:
-                raise ValueError(f"{label} [{r}, {c}, {lev}] is inside a building of height {int(h[r, c])}")
-            voxels.append((r, c, lev))
-        if voxels[0] == voxels[1]:
-            raise ValueError("start and goal are the same voxel")
-        if not voxels_connected(h, levels, voxels[0], voxels[1]):
-            raise ValueError(f"the goal {list(voxels[1])} cannot be reached from the start {list(voxels[0])} "
-                             "(26-neighbour moves)")
-        for field, value in (("heights", h), ("levels", levels), ("start", voxels[0]), ("goal", voxels[1])):
-            object.__setattr__(self, field, value)
-
-    @property
-    def rows(self) -> int:
-        return int(self.heights.shape[0])
-
-    @property
-    def cols(self) -> int:
-        return int(self.heights.shape[1])
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, HeightField):
-            return NotImplemented
-        return (np.array_equal(self.heights, other.heights) and (self.levels, self.start, self.goal, self.name,
-                self.description) == (other.levels, other.start, other.goal, other.name, other.description))
-
-    __hash__ = None  # type: ignore[assignment]
-
-    def to_map_dict(self, cell_size: float = 1.0, level_height: float = 1.0, rule: str = "corner",
-                    source: str | None = None) -> dict[str, Any]:
-        """The fields of a version-2 map file (issue 10's layout), for :class:`planner.maps.mapfile.MapFile`."""
-        d: dict[str, Any] = {
-            "format": "uav-aco-map", "version": 2, "name": self.name, "rows": self.rows, "cols": self.cols,
-            "levels": self.levels, "cell_size": cell_size, "level_height": level_height, "rule": rule,
-            "start": list(self.start), "goal": list(self.goal), "heights": self.heights.tolist(),
-            "description": self.description,
-        }
-        if source is not None:
-            d["source"] = source
-        return d
-
-    def to_mapfile(self, rule: Rule | str = Rule.CORNER, cell_size: float = 1.0, level_height: float = 1.0,
-                   source: str | None = None) -> MapFile:
-        """The version-2 map file, with E reachable from S under ``rule``.
-
-        Raises:
-            ValueError: (one line) on a bad rule or size, or if ``rule`` cuts E off from S.
-        """
-        rule = Rule.parse(rule)
-        mf = parse_map_json(json.dumps(self.to_map_dict(cell_size, level_height, rule.value, source)), self.name)
-        if not mf.version == 2:  # to_map_dict writes version 2, so parse_map_json reads a MapFile
-            raise ValueError(f"{self.name}: not read back as a 3-D map")
-        mf.to_grid().require_reachable()
-        return mf
-
-
 def _size_3d(rows: Any, cols: Any, levels: Any, seed: Any) -> tuple[int, int, int, int]:
     rows, cols = _size(rows, cols)
     levels = _int("levels", levels, 1, MAX_LEVELS)
@@ -490,22 +392,23 @@ def _max_height(max_height: int | None, levels: int) -> int:
     return levels - 1 if max_height is None else _int("max_height", max_height, 0, levels)
 
 
-def _height_field(heights: NDArray[np.integer], levels: int, name: str, description: str) -> HeightField:
-    """Start and goal on the lowest free voxel of the first free columns from the top-left and bottom-right."""
-    h: NDArray[np.int32] = np.minimum(heights, levels).astype(np.int32)
+def height_map(heights: NDArray[np.integer], levels: int, name: str, description: str, rule: Rule | str,
+                source: str | None) -> MapFile:
+    """The map file of a height field: S and E on the lowest free voxel of the first free columns from the
+    top-left and the bottom-right, E reachable from S under ``rule``, or ValueError (one line, named)."""
+    h = np.minimum(heights, levels).astype(np.int64)
     try:
         (sr, sc), (gr, gc) = first_free_corners(h >= levels)
-    except MapError as exc:
+        grid = Grid(h, (sr, sc, int(h[sr, sc])), (gr, gc, int(h[gr, gc])), _rule(rule), levels=levels)
+        grid.require_reachable()
+    except (MapError, ValueError) as exc:
         raise ValueError(f"{name}: {exc}") from None
-    start, goal = (sr, sc, int(h[sr, sc])), (gr, gc, int(h[gr, gc]))
-    try:
-        return HeightField(h, levels, start, goal, name, description)
-    except ValueError as exc:
-        raise ValueError(f"{name}: {exc}") from None
+    return MapFile.from_grid(grid, name, description=description, source=source)
 
 
 def city(rows: int, cols: int, levels: int, seed: int, block: int = 6, street: int = 2, density: float = 0.85,
-         min_height: int | None = None, max_height: int | None = None) -> HeightField:
+         min_height: int | None = None, max_height: int | None = None, rule: Rule | str = Rule.CORNER,
+         source: str | None = None) -> MapFile:
     """Blocks of buildings with random heights, separated by streets (height 0).
 
     Streets ``street`` cells wide run along rows and columns every ``block + street`` cells
@@ -543,13 +446,13 @@ def city(rows: int, cols: int, levels: int, seed: int, block: int = 6, street: i
                 for c, d in zip(cs[:-1], cs[1:]):
                     h = int(rng.integers(low, top + 1))
                     heights[a:b, c:d] = h if rng.random() < density else 0
-    return _height_field(heights, levels, f"city_{rows}x{cols}x{levels}_seed{seed}",
-                         f"city blocks of {block} with streets of {street}, buildings {low}..{top} levels high, "
-                         f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)")
+    return height_map(heights, levels, f"city_{rows}x{cols}x{levels}_seed{seed}",
+                       f"city blocks of {block} with streets of {street}, buildings {low}..{top} levels high, "
+                       f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)", rule, source)
 
 
 def terrain(rows: int, cols: int, levels: int, seed: int, smoothness: float | None = None,
-            max_height: int | None = None) -> HeightField:
+            max_height: int | None = None, rule: Rule | str = Rule.CORNER, source: str | None = None) -> MapFile:
     """A smooth random height field: white noise through a Gaussian filter, scaled to ``0..max_height``.
 
     Args:
@@ -573,21 +476,9 @@ def terrain(rows: int, cols: int, levels: int, seed: int, smoothness: float | No
     lo, hi = float(noise.min()), float(noise.max())
     unit = (noise - lo) / (hi - lo) if hi > lo else np.zeros_like(noise)
     heights = np.minimum(np.floor(unit * (top + 1)), top).astype(np.int32)
-    return _height_field(heights, levels, f"terrain_{rows}x{cols}x{levels}_seed{seed}",
-                         f"smooth random terrain (sigma {float(sigma):g} cells), ground 0..{top} levels, "
-                         f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)")
-
-
-def generate_3d(kind: str, *, rows: int, cols: int, levels: int, seed: int, **options: Any) -> HeightField:
-    """One 3D height field from the generator ``kind`` of :data:`GENERATORS_3D` (``city`` or ``terrain``).
-
-    Raises:
-        ValueError: on an unknown kind or a bad argument.
-    """
-    makers: dict[str, Callable[..., HeightField]] = {"city": city, "terrain": terrain}
-    if kind not in makers:
-        raise ValueError(f"unknown 3D map generator {kind!r:.40}; choose one of: {', '.join(GENERATORS_3D)}")
-    return makers[kind](rows, cols, levels, seed, **options)
+    return height_map(heights, levels, f"terrain_{rows}x{cols}x{levels}_seed{seed}",
+                       f"smooth random terrain (sigma {float(sigma):g} cells), ground 0..{top} levels, "
+                       f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)", rule, source)
 
 
 # -------------------------------------------------------------- PNG import
@@ -667,7 +558,6 @@ def heights_to_png(heights: NDArray[np.integer], levels: int) -> bytes:
     return out.getvalue()
 
 
-__all__ = ["GENERATORS_2D", "GENERATORS_3D", "MAZE_METHODS", "HeightField", "carve_corridor", "city", "free_voxels",
-           "generate", "generate_3d", "heights_from_png", "heights_to_png", "maze", "random_obstacles", "rooms",
-           "terrain", "voxels_connected"]
+__all__ = ["GENERATORS", "GENERATORS_2D", "GENERATORS_3D", "MAZE_METHODS", "carve_corridor", "city", "generate",
+           "heights_from_png", "heights_to_png", "maze", "random_obstacles", "rooms", "terrain"]
 

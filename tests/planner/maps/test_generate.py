@@ -18,7 +18,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from app.cli.main import main
 from planner.maps.generate import (
-    GENERATORS_2D, GENERATORS_3D, HeightField, city, generate, generate_3d, heights_from_png, heights_to_png, maze,
+    GENERATORS, GENERATORS_2D, GENERATORS_3D, city, generate, height_map, heights_from_png, heights_to_png, maze,
     random_obstacles, rooms, terrain,
 )
 from planner.maps.grid import RULE_NAMES, Grid
@@ -72,11 +72,11 @@ def test_same_seed_same_map_other_seed_other_map(kind: str, method: str | None) 
 
 
 @pytest.mark.parametrize("kind", GENERATORS_3D)
-def test_height_fields_are_reproducible(kind: str) -> None:
-    a = generate_3d(kind, rows=24, cols=30, levels=8, seed=2)
-    assert generate_3d(kind, rows=24, cols=30, levels=8, seed=2) == a
-    assert not np.array_equal(generate_3d(kind, rows=24, cols=30, levels=8, seed=3).heights, a.heights)
-    assert not a.heights.flags.writeable
+def test_height_maps_are_reproducible(kind: str) -> None:
+    a = generate(kind, rows=24, cols=30, levels=8, seed=2)
+    assert generate(kind, rows=24, cols=30, levels=8, seed=2) == a
+    assert generate(kind, rows=24, cols=30, levels=8, seed=3).heights != a.heights
+    assert a.version == 2 and a.levels == 8
 
 
 def test_the_source_command_makes_the_map_again(tmp_path, capsys) -> None:
@@ -213,6 +213,12 @@ def test_random_obstacles_at_full_density_and_its_errors() -> None:
 
 def test_generate_entry_point() -> None:
     assert GENERATORS_2D == ("maze", "rooms", "random") and GENERATORS_3D == ("city", "terrain")
+    assert GENERATORS == GENERATORS_2D + GENERATORS_3D
+    assert generate("city", rows=20, cols=20, levels=4, seed=1) == city(20, 20, 4, 1)
+    with pytest.raises(ValueError, match="city needs levels"):
+        generate("city", rows=9, cols=9, seed=1)
+    with pytest.raises(ValueError, match="levels applies to city and terrain only"):
+        generate("maze", rows=9, cols=9, seed=1, levels=3)
     assert generate("maze", rows=21, cols=21, seed=1, method=None) == maze(21, 21, 1, "dfs")
     assert generate("random", rows=9, cols=9, seed=1, density=0.3, rule="4") == random_obstacles(9, 9, 0.3, 1, rule="4")
     with pytest.raises(ValueError, match="unknown map generator 'cave'"):
@@ -227,24 +233,26 @@ def test_generate_entry_point() -> None:
 @settings(max_examples=25, deadline=None)
 @given(kind=st.sampled_from(GENERATORS_3D), rows=st.integers(2, 24), cols=st.integers(2, 24), levels=st.integers(1, 10),
        seed=st.integers(0, 2**40), no_fly=st.booleans())
-def test_height_fields_in_range_with_free_connected_ends(kind, rows, cols, levels, seed, no_fly) -> None:
+def test_height_maps_in_range_with_free_connected_ends(kind, rows, cols, levels, seed, no_fly) -> None:
     try:
-        hf = generate_3d(kind, rows=rows, cols=cols, levels=levels, seed=seed, max_height=levels if no_fly else None)
+        mf = generate(kind, rows=rows, cols=cols, levels=levels, seed=seed, max_height=levels if no_fly else None)
     except ValueError as exc:  # no-fly columns may cut E off; then it must say so, and be true
         assert no_fly and ("cannot be reached" in str(exc) or "two free cells" in str(exc))
         return
-    h = hf.heights
-    assert h.shape == (rows, cols) and h.dtype == np.int32 and h.min() >= 0 and h.max() <= levels
+    h = mf.column_heights()
+    assert h.shape == (rows, cols) and h.min() >= 0 and h.max() <= levels
+    assert mf.version == (1 if levels == 1 else 2), "a map of one level is a version-1 (2-D) map"
     if not no_fly:
         assert h.max() <= levels - 1, "the top level stays open"
-    for r, c, lev in (hf.start, hf.goal):
+    ends = [tuple(v) + (0,) * (3 - len(v)) for v in (mf.start, mf.goal)]
+    for r, c, lev in ends:
         assert h[r, c] <= lev < levels and lev == h[r, c], "on the ground (or street) of its column"
-    assert hf.goal in reachable_26(h, levels, hf.start)
+    assert ends[1] in reachable_26(h, levels, ends[0])
 
 
 def test_city_has_streets_and_buildings() -> None:
     hf = city(64, 64, 16, 3)
-    h = hf.heights
+    h = hf.column_heights()
     assert (h[:2] == 0).all() and (h[-2:] == 0).all() and (h[:, :2] == 0).all() and (h[:, -2:] == 0).all()
     assert (h[8:10] == 0).all() and (h[:, 8:10] == 0).all(), "streets every block + street cells"
     assert hf.start == (0, 0, 0) and hf.goal == (63, 63, 0)
@@ -253,33 +261,30 @@ def test_city_has_streets_and_buildings() -> None:
 
 def test_terrain_is_smooth_and_spans_its_range() -> None:
     hf = terrain(64, 64, 16, 3)
-    h = hf.heights.astype(int)
+    h = hf.column_heights()
     assert h.min() == 0 and h.max() == 15
     rough = np.random.default_rng(0).integers(0, 16, (64, 64))
     step = lambda a: np.abs(np.diff(a, axis=0)).mean() + np.abs(np.diff(a, axis=1)).mean()  # noqa: E731
     assert step(h) < step(rough) / 5
 
 
-def test_height_field_validation() -> None:
-    h = np.zeros((5, 5), dtype=np.int32)
+def test_height_map_checks_reachability_under_the_rule() -> None:
+    h = np.zeros((5, 5), dtype=np.int64)
     h[2, :] = 4  # a no-fly wall across a 4-level map
-    with pytest.raises(ValueError, match="cannot be reached"):
-        HeightField(h, 4, (0, 0, 0), (4, 4, 0), "wall", "a wall")
+    with pytest.raises(ValueError, match="wall: .*cannot be reached"):
+        height_map(h, 4, "wall", "a wall", "corner", None)
     h[2, 2] = 3  # one gap at the top level
-    assert HeightField(h, 4, (0, 0, 0), (4, 4, 0), "gap", "a gap").levels == 4
-    for kwargs, message in [(dict(start=(2, 1, 1)), "inside a building"), (dict(goal=(0, 0, 0)), "same voxel"),
-                            (dict(start=(0, 5, 0)), "start col"), (dict(goal=(4, 4, 4)), "goal level"),
-                            (dict(levels=2), "heights must be from 0 to levels"), (dict(name="a\nb"), "name")]:
-        args = dict(heights=h, levels=4, start=(0, 0, 0), goal=(4, 4, 0), name="m", description="d") | kwargs
-        with pytest.raises(ValueError, match=message):
-            HeightField(**args)
+    mf = height_map(h, 4, "gap", "a gap", "corner", "here")
+    assert (mf.version, mf.levels, mf.start, mf.goal, mf.source) == (2, 4, (0, 0, 0), (4, 4, 0), "here")
+    with pytest.raises(ValueError, match="name"):
+        height_map(h, 4, "a\nb", "d", "corner", None)
 
 
-def test_to_map_dict_has_the_version_2_fields() -> None:
-    hf = city(16, 20, 6, 1)
-    d = hf.to_map_dict(source="here")
+def test_city_map_file_has_the_version_2_fields() -> None:
+    mf = city(16, 20, 6, 1, source="here")
+    d = json.loads(mf.to_json())
     assert (d["version"], d["rows"], d["cols"], d["levels"], d["start"], d["goal"]) == (2, 16, 20, 6, [0, 0, 0], [15, 19, 0])
-    assert d["heights"] == hf.heights.tolist() and d["source"] == "here" and json.loads(json.dumps(d)) == d
+    assert d["heights"] == mf.heights and d["source"] == "here"
 
 
 # -------------------------------------------------------------- PNG import
@@ -293,8 +298,8 @@ def png_bytes(array: np.ndarray, mode: str | None = None) -> bytes:
 
 @pytest.mark.parametrize("levels", [1, 8, 16, 64])
 def test_png_round_trip(levels: int) -> None:
-    hf = terrain(40, 33, levels, 9, max_height=levels)
-    assert np.array_equal(heights_from_png(heights_to_png(hf.heights, levels), levels), hf.heights)
+    h = terrain(40, 33, levels, 9, max_height=levels).column_heights()
+    assert np.array_equal(heights_from_png(heights_to_png(h, levels), levels), h)
 
 
 def test_png_modes() -> None:
@@ -386,8 +391,8 @@ def test_cli_writes_3d_maps(tmp_path, capsys, kind: str) -> None:
                  "-o", str(out)]) == 0
     mf = load_map(out)
     assert mf.version == 2 and mf.version == 2
-    hf = generate_3d(kind, rows=32, cols=24, levels=8, seed=1, max_height=8)
-    assert mf.heights == hf.heights.tolist() and (mf.start, mf.goal, mf.levels) == (hf.start, hf.goal, 8)
+    made = generate(kind, rows=32, cols=24, levels=8, seed=1, max_height=8)
+    assert mf.heights == made.heights and (mf.start, mf.goal, mf.levels) == (made.start, made.goal, 8)
     assert mf.to_grid().reachable()
     assert mf.source is not None
     again = tmp_path / "again.json"
@@ -397,12 +402,10 @@ def test_cli_writes_3d_maps(tmp_path, capsys, kind: str) -> None:
     assert "over the 262144 limit" in capsys.readouterr().err
 
 
-def test_to_mapfile_checks_the_rule() -> None:
-    h = np.ones((3, 3), dtype=np.int32)
+def test_height_map_checks_the_rule() -> None:
+    h = np.ones((3, 3), dtype=np.int64)
     h[0, 0] = h[1, 1] = h[2, 2] = 0  # free only along the diagonal, one level
-    hf = HeightField(h, 1, (0, 0, 0), (2, 2, 0), "diagonal", "a diagonal corridor")
-    assert hf.to_mapfile("corner").to_grid().reachable()
-    with pytest.raises(ValueError, match="cannot be reached"):
-        hf.to_mapfile("6")
-    with pytest.raises(ValueError, match="cannot be reached"):  # 4 and 6 name one rule, the face rule
-        hf.to_mapfile("4")
+    assert height_map(h, 1, "diagonal", "a diagonal corridor", "corner", None).to_grid().reachable()
+    for face in ("6", "4"):  # 4 and 6 name one rule, the face rule
+        with pytest.raises(ValueError, match="cannot be reached"):
+            height_map(h, 1, "diagonal", "a diagonal corridor", face, None)
