@@ -1,9 +1,11 @@
 """Every algorithm parameter, described once: name, label, type, range, step, default, who uses it.
 
 The configs' validation (:mod:`planner.algorithms.baca`, :mod:`planner.algorithms.iaca`,
-:mod:`planner.algorithms.ga`), the command line's flags (:mod:`app.cli.plan`) and the web
-app's controls are all generated from :data:`PARAMS`, so they cannot disagree
-on a range or a default. :class:`Spec` is also what the app uses for its own
+:mod:`planner.algorithms.ga`), the run options (:mod:`planner.algorithms.options`, from
+which the command line builds its flags and the sweeps their axes) and the web
+app's controls are all generated from :data:`PARAMS` (and a plugin's own specs,
+:mod:`planner.algorithms.registry`), so they cannot disagree on a range or a
+default. :class:`Spec` is also what the app uses for its own
 controls (map size, seeds, speeds), so that every value that comes from a user
 is checked by one function, :meth:`Spec.check`.
 
@@ -184,17 +186,23 @@ def default(name: str) -> Any:
     return BY_NAME[name].default
 
 
-def validate_config(config: Any, names: Iterable[str] | None = None) -> None:
+def validate_config(config: Any, names: Iterable[str] | None = None, specs: Iterable[Spec] | None = None) -> None:
     """Check every field of a config dataclass against its spec.
+
+    Args:
+        config: a dataclass instance.
+        names: check only these fields (default: every field).
+        specs: the specs to check against (default: :data:`PARAMS`; a plugin passes its own).
 
     Raises:
         ParamError: naming the first bad field.
     """
     wanted = set(names) if names is not None else None
+    table = BY_NAME if specs is None else {s.name: s for s in specs}
     for f in fields(config):
         if wanted is not None and f.name not in wanted:
             continue
-        s = BY_NAME.get(f.name)
+        s = table.get(f.name)
         if s is not None:
             value = getattr(config, f.name)
             s.check(value)

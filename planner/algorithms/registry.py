@@ -238,6 +238,8 @@ def plugin_problem(obj: object, taken: Mapping[str, Algorithm[AlgorithmConfig]])
         return f"its name {str(obj.name)[:40]!r} is not 1-32 lowercase letters, digits or _ (starting with a letter)"
     if obj.name in taken:
         return f"the name {obj.name!r} is taken"
+    if not isinstance(obj.gui, GuiInfo) or obj.gui.label in {a.gui.label for a in taken.values()}:
+        return f"its gui must be a GuiInfo whose label is not taken (labels taken: {', '.join(a.gui.label for a in taken.values())})"
     if not all(isinstance(s, Spec) for s in obj.specs) or not callable(obj.stream):
         return "its specs must be planner.algorithms.params.Spec objects and its stream a function"
     names = [s.name for s in obj.specs]
