@@ -46,18 +46,10 @@ def bench_map(side: int) -> MapFile:
 
 
 def quiet_viser() -> None:
-    """Keep viser's own console lines out of the benchmark's output, in this process.
+    """Keep viser's own console lines out of the benchmark's output (:func:`app.web.hardening.quiet_viser`)."""
+    from app.web.hardening import quiet_viser as quiet
 
-    viser 1.1 prints a boxed banner (its HTTP and websocket URLs) when a
-    ``ViserServer`` starts and "(viser) Server stopped" when it stops, with
-    ``rich.print`` on rich's global console, whatever ``verbose`` says
-    (``verbose=False`` only silences its per-connection lines; the server has
-    no other switch). Nothing of ours prints through rich, so making that
-    console quiet hides viser's lines and none of the benchmark's.
-    """
-    import rich
-
-    rich.get_console().quiet = True
+    quiet()
 
 
 def measure(side: int, iterations: int, profile: bool = False) -> dict[str, float]:

@@ -33,18 +33,35 @@ Uploads are guarded too: viser buffers an upload's parts in memory until the
 last one, so an upload that declares more than the map files' 4 MiB limit, a
 third one in flight from the same browser, or parts that add up to more than
 declared are refused or dropped at once.
+
+And the HTTP side of the port (viser serves its client's files from the
+websocket server, through websockets' ``process_request`` hook):
+
+* a URL path longer than :data:`MAX_URL_PATH` gets 414, and any file-system
+  error of viser's file lookup (``File name too long`` for a long path
+  segment) a 404, where viser's handler raised and websockets answered 500;
+* a connection that closes, or sends no valid HTTP request, before its
+  handshake (a port scan, a load balancer's TCP health check) is one INFO
+  line on the ``websockets.server`` logger, not a 25-line ERROR traceback;
+* :func:`quiet_viser` keeps viser's banner boxes and "Server stopped" off the
+  console, so ``uav-aco serve`` prints only its own lines.
 """
 
 from __future__ import annotations
 
 import asyncio
+import http
 import logging
 import math
 import numbers
+from collections.abc import Awaitable, Callable
 from typing import Any
 
 import viser
 from viser import _gui_api, _messages
+from websockets.asyncio.server import ServerConnection
+from websockets.exceptions import InvalidMessage
+from websockets.http11 import Request, Response
 
 from planner.maps.mapfile import MAX_FILE_BYTES
 from planner.algorithms.params import SAFE_INT
@@ -243,11 +260,74 @@ def _guarded_upload_part(self: Any, client_id: Any, message: Any) -> None:
         log.warning("dropped a malformed upload part from client %s", client_id)
 
 
+MAX_URL_PATH = 2048
+"""Longest URL path (query included) the HTTP side answers; longer ones get 414. viser's client files have short paths."""
+
+ProcessRequest = Callable[[ServerConnection, Request], "Awaitable[Response | None] | Response | None"]
+_ORIGINAL_HANDSHAKE = ServerConnection.handshake
+
+
+def guarded_process_request(inner: ProcessRequest) -> ProcessRequest:
+    """``inner`` (viser's HTTP file handler) behind a path-length limit, with a file-system error answered 404."""
+
+    def process_request(connection: ServerConnection, request: Request) -> Awaitable[Response | None] | Response | None:
+        if len(request.path) > MAX_URL_PATH:
+            return connection.respond(http.HTTPStatus.REQUEST_URI_TOO_LONG, "URI TOO LONG\n")
+        try:
+            return inner(connection, request)
+        except OSError:  # e.g. ENAMETOOLONG from viser's Path.is_file() on a long path segment
+            return connection.respond(http.HTTPStatus.NOT_FOUND, "NOT FOUND\n")
+
+    return process_request
+
+
+async def _guarded_handshake(self: ServerConnection, process_request: ProcessRequest | None = None,
+                             *args: Any, **kwargs: Any) -> None:
+    wrapped = guarded_process_request(process_request) if process_request is not None else None
+    await _ORIGINAL_HANDSHAKE(self, wrapped, *args, **kwargs)
+
+
+class QuietHandshakeFailures(logging.Filter):
+    """Makes "opening handshake failed" one INFO line, with no traceback, when the peer closed or sent no valid HTTP
+    request first (a port scan, a TCP health check); any other handshake failure is left as it is."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        if record.msg != "opening handshake failed" or not isinstance(exc, (InvalidMessage, EOFError, ConnectionError)):
+            return True
+        cause = exc.__cause__ if isinstance(exc, InvalidMessage) and exc.__cause__ is not None else exc
+        reason = " ".join(str(cause).split())[:80] or type(cause).__name__
+        record.msg, record.args = "connection closed without a valid HTTP request (%s)", (reason,)
+        record.exc_info, record.exc_text = None, None
+        record.levelno, record.levelname = logging.INFO, "INFO"
+        return True
+
+
+def quiet_viser() -> None:
+    """Keep viser's own console lines out of this process's output.
+
+    viser 1.1 prints a boxed banner (its HTTP and websocket URLs) when a
+    ``ViserServer`` starts and "(viser) Server stopped" when it stops, with
+    ``rich.print`` on rich's global console, whatever ``verbose`` says
+    (``verbose=False`` only silences its per-connection lines). Nothing of ours
+    prints through rich, so making that console quiet hides viser's lines and
+    none of ours.
+    """
+    import rich
+
+    rich.get_console().quiet = True
+
+
 def install_message_guard() -> None:
-    """Put the guards in front of viser's handling of GUI updates and uploads (idempotent; before any server starts)."""
+    """Put the guards in front of viser's handling of GUI updates, uploads and HTTP requests, and quiet the
+    handshake log (idempotent; before any server starts)."""
     _gui_api.GuiApi._handle_gui_updates = _guarded_handle_gui_updates  # type: ignore[method-assign]
     _gui_api.GuiApi._handle_file_transfer_start = _guarded_upload_start  # type: ignore[method-assign]
     _gui_api.GuiApi._handle_file_transfer_part = _guarded_upload_part  # type: ignore[method-assign]
+    ServerConnection.handshake = _guarded_handshake  # type: ignore[method-assign]
+    handshake_log = logging.getLogger("websockets.server")
+    if not any(isinstance(f, QuietHandshakeFailures) for f in handshake_log.filters):
+        handshake_log.addFilter(QuietHandshakeFailures())
     skip_missing_cv2()
 
 

@@ -27,7 +27,7 @@ from typing import Any
 import viser
 
 from app.session.controller import Controller, Refused
-from app.web.hardening import install_message_guard
+from app.web.hardening import install_message_guard, quiet_viser
 from app.session.runs import StreamFactory
 from app.web.scene import camera_pose
 from app.web.view import ClientView, FrameBudget
@@ -237,6 +237,7 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessio
     except Refused as exc:
         raise MapError(str(exc)) from None
     wanted_presenter = port + 1 if presenter_port is None and port != 0 else (presenter_port or 0)
+    quiet_viser()  # viser's banner boxes repeat the URLs below; only our lines are printed
     server, app = start_app(mapfile, host, port, sessions=sessions, presenter_port=wanted_presenter,
                             presenter_host=presenter_host)
     real_port = server.get_port()
