@@ -54,12 +54,8 @@ def cmd_record(args: argparse.Namespace) -> int:
     suffix = args.output.suffix.lower()
     if suffix not in (".viser", ".html"):
         raise CLIError(f"-o {args.output}: the name must end in .viser or .html")
-    from planner.maps.grid import Grid
-
     mapfile = load_map(args.map)
     grid = mapfile.to_grid(args.rule)
-    if not isinstance(grid, Grid):
-        raise CLIError(f"{args.map}: a 3D map; record draws 2D maps only (so far)")
     config = config_from_args(args.algorithm, args)
     from app.session.recording import ReplayLog
     from app.web.replay import embedded_html, record_replay, replay_input_from_report

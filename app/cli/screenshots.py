@@ -55,16 +55,10 @@ def cell_xy(grid: Any, client: Any, cell: tuple[int, int], viewport: dict[str, i
     """Page pixel of the top centre of a cell's tile or obstacle box (``grid``: the map that browser shows)."""
     import numpy as np
 
-    from app.web.scene import OBSTACLE_HEIGHT, TILE_HEIGHT
+    from app.web.scene import column_top
 
-    if getattr(grid, "is_3d", False):  # a 3-D map: the top of the column's building (app/web/scene3d.py)
-        from app.web.scene3d import column_top
-
-        x, y, _ = grid.world(np.array([[cell[0], cell[1], 0]]))[0]
-        return screen_xy(client.camera, (x, y, column_top(grid, cell)), viewport)
-    z = (OBSTACLE_HEIGHT if grid.occupancy[cell] else TILE_HEIGHT) * grid.cell_size
-    x, y = grid.world(np.array([cell]))[0]
-    return screen_xy(client.camera, (x, y, z), viewport)
+    x, y = grid.world(np.array([(*cell[:2], 0)[: grid.ndim]]))[0][:2]
+    return screen_xy(client.camera, (x, y, column_top(grid, cell)), viewport)
 
 
 def _wait(predicate: Callable[[], bool], timeout: float = 60.0) -> None:
@@ -293,7 +287,7 @@ def city3d(app: Any, page: Any, out: Path) -> None:
     h[: grid.rows * 2 // 3, :] = -1  # a roof in the far (bottom-right) third, so the path climbs on its way there
     h[:, : grid.cols * 2 // 3] = -1
     r, c = (int(v) for v in np.unravel_index(int(np.argmax(h)), h.shape))
-    ctrl.set_settings3d(level=int(h[r, c]))
+    ctrl.set_tool_settings(level=int(h[r, c]))
     ctrl.set_goal((r, c))
     ctrl.set_algorithm("iaca")
     ctrl.set_speed(math.inf)

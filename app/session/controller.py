@@ -36,19 +36,18 @@ from typing import Any
 
 import numpy as np
 
-from app.session import map3d
+from app.session import maptools
 from app.session.flight import Flight
 from app.session.history import MapHistory, MapStep
-from app.session.maptools import GENERATOR, GENERATOR_SEED, MAZE_METHOD, generated_map, paint_grid, random_map
+from app.session.maptools import GENERATOR, GENERATOR_SEED, MAZE_METHOD, ToolSettings, generated_map, random_map
 from app.session.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, RunView, Status, StreamFactory
 from planner.algorithms.registry import ALGORITHM_NAMES, make_config, make_stream
-from planner.maps.grid import RULE_NAMES, Grid, Rule, UnreachableGoal
+from planner.maps.grid import Grid, UnreachableGoal
 from planner.maps.mapfile import (
-    MAX_FILE_BYTES, MapFile, MapError, MapFile, MapFile, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json,
+    MAX_FILE_BYTES, MapError, MapFile, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json,
 )
 from planner.algorithms.params import SAFE_INT, ParamError, Spec, spec
 from planner.algorithms.pool import UNBOUNDED, ComputePool
-from planner.maps.grid import Grid
 
 __all__ = ["APP_MAX_SIDE", "COMPARE_ALGORITHMS", "CompareEntry", "Controller", "MapState", "Refused", "RunView",
            "Status", "TOOLS", "View", "default_params"]
@@ -60,11 +59,8 @@ APP_MAX_SIDE = 256
 
 MIN_SIDE = 2
 TOOLS = ("obstacle", "start", "goal", "fill", "clear", "inspect", "height")
-"""``inspect`` changes nothing: the browser shows the clicked cell's numbers (app/web/explain_view.py)."""
-TOOLS_2D = TOOLS[:-1]
-TOOLS_3D = tuple(t for t in TOOLS if t != "inspect")
-"""The tools a 3-D map offers: Inspect (like explain mode) works on 2-D maps only for now."""
-"""The tools of a 2-D map; ``height`` (:mod:`app.session.map3d`) is for 3-D maps only."""
+"""The click tools, the same on every map (:mod:`app.session.maptools`); ``inspect`` changes nothing: the
+browser shows the numbers of the cell the click lands on (app/web/explain_view.py)."""
 PAINT_TOOLS = ("fill", "clear")
 """The tools that paint: a click fills (or clears) one cell, a dragged box every cell inside it (app/session/maptools.py)."""
 
@@ -89,7 +85,7 @@ class MapState:
     """The current map. ``version`` grows by one on every change.
 
     Attributes:
-        grid: the map (2-D, or 3-D: :mod:`app.session.map3d`).
+        grid: the map (its edits: :mod:`app.session.maptools`).
         name: its name (user text: escape it wherever it is shown).
         version: grows by one on every change.
         mapfile: the file it was opened from (None once edited, or for a new blank map).
@@ -116,7 +112,7 @@ class View:
     speed: float
     undo_steps: int = 0
     redo_steps: int = 0
-    settings3d: map3d.Settings3D = map3d.Settings3D()
+    tool_settings: ToolSettings = ToolSettings()
 
 
 def default_params() -> dict[str, dict[str, Any]]:
@@ -147,7 +143,7 @@ class Controller:
         self._map = MapState(grid=self._checked_grid(mapfile), name=mapfile.name, version=1, mapfile=mapfile)
         self._history = MapHistory()
         self._tool = "obstacle"
-        self._settings3d = map3d.Settings3D()
+        self._tool_settings = ToolSettings()
         self._params = default_params()
         self._algorithm = "iaca"
         self._seed = 0
@@ -201,7 +197,7 @@ class Controller:
                 map=self._map, run=self.runner.view(), tool=self._tool, algorithm=self._algorithm,
                 params=dict(self._params.get(self._algorithm, {})), seed=self._seed, speed=self.runner.speed,
                 undo_steps=self._history.undo_steps, redo_steps=self._history.redo_steps,
-                settings3d=self._settings3d,
+                tool_settings=self._tool_settings,
             )
 
     @property
@@ -237,17 +233,11 @@ class Controller:
             self._history.record(_step(self._map))
             self._map = MapState(grid=grid, name=name or self._map.name, version=self._map.version + 1,
                                  mapfile=mapfile, edited=mapfile is None and name is None)
-            self._tool_for(grid)
             stopped = self.runner.clear()
             self.flight.set_path(None, grid.cell_size)
         if stopped:
             self._announce("Run stopped", "run stopped: the map was edited")
         self._notify()
-
-    def _tool_for(self, grid: Grid) -> None:
-        """Caller holds the lock: the Height tool is for 3-D maps, so a 2-D map takes Toggle obstacle instead."""
-        if self._tool not in (TOOLS_3D if grid.ndim == 3 else TOOLS_2D):
-            self._tool = "obstacle"
 
     def _cell(self, grid: Grid, cell: tuple[int, int]) -> tuple[int, int]:
         ok = isinstance(cell, (tuple, list)) and len(cell) == 2 and all(
@@ -260,25 +250,13 @@ class Controller:
         return rc
 
     def toggle_obstacle(self, cell: tuple[int, int]) -> None:
-        """Make a free cell an obstacle or an obstacle free.
+        """Make a free column full (an obstacle; a no-fly zone on more levels) or any other column free
+        (:func:`app.session.maptools.toggle_column`).
 
         Raises:
-            Refused: for the start or goal cell, or a cell off the map.
+            Refused: for the column of S or E, or a cell off the map.
         """
-
-        def make(grid: Grid) -> Grid:
-            rc = self._cell(grid, cell)
-            if grid.ndim == 3:
-                return map3d.toggle_column(grid, rc)
-            if rc == grid.start:
-                raise Refused("the start cell cannot be an obstacle: move the start first")
-            if rc == grid.goal:
-                raise Refused("the goal cell cannot be an obstacle: move the goal first")
-            occ = grid.occupancy.copy()
-            occ[rc] = not occ[rc]
-            return Grid(occ, grid.start, grid.goal, grid.rule, grid.cell_size)
-
-        self._edit(make)
+        self._edit(lambda grid: maptools.toggle_column(grid, self._cell(grid, cell)))
 
     def set_start(self, cell: tuple[int, int]) -> None:
         """Move the start. Raises :class:`Refused` on an obstacle, the goal, or off the map."""
@@ -289,21 +267,8 @@ class Controller:
         self._move_endpoint(cell, "goal")
 
     def _move_endpoint(self, cell: tuple[int, int], which: str) -> None:
-        def make(grid: Grid) -> Grid | None:
-            rc = self._cell(grid, cell)
-            if grid.ndim == 3:
-                return map3d.move_endpoint(grid, rc, self._settings3d.level, which)
-            if grid.occupancy[rc]:
-                raise Refused(f"the {which} cannot be on an obstacle (cell {list(rc)})")
-            current, other = (grid.start, grid.goal) if which == "start" else (grid.goal, grid.start)
-            if rc == current:
-                return None
-            if rc == other:
-                raise Refused("the start and the goal must be different cells")
-            start, goal = (rc, grid.goal) if which == "start" else (grid.start, rc)
-            return Grid(grid.occupancy, start, goal, grid.rule, grid.cell_size)
-
-        self._edit(make)
+        """S or E to the clicked column, at the Start/goal level (:func:`app.session.maptools.move_endpoint`)."""
+        self._edit(lambda grid: maptools.move_endpoint(grid, self._cell(grid, cell), self._tool_settings.level, which))
 
     def apply_tool(self, cell: tuple[int, int]) -> str | None:
         """Apply the current edit tool to a clicked cell.
@@ -344,10 +309,7 @@ class Controller:
         note: list[str | None] = [None]
 
         def make(grid: Grid) -> Grid:
-            if grid.ndim == 3:
-                new3, note[0] = map3d.paint_columns(grid, cells, bool(fill), self._settings3d.paint_height, shape)
-                return new3
-            new, note[0] = paint_grid(grid, cells, bool(fill), shape)
+            new, note[0] = maptools.paint_columns(grid, cells, bool(fill), self._tool_settings.paint_height, shape)
             return new
 
         self._edit(make)
@@ -373,7 +335,6 @@ class Controller:
             grid = step.grid()
             self._map = MapState(grid=grid, name=step.name, version=self._map.version + 1, mapfile=step.mapfile,
                                  edited=step.edited)
-            self._tool_for(grid)
             stopped = self.runner.clear()
             self.flight.set_path(None, grid.cell_size)
         if stopped:
@@ -384,52 +345,42 @@ class Controller:
         if not isinstance(tool, str) or tool not in TOOLS:
             raise Refused(f"unknown edit tool {tool!r}; choose one of {', '.join(TOOLS)}")
         with self._lock:
-            if tool not in TOOLS_2D and self._map.grid.ndim == 2:
-                raise Refused("the Height tool is for 3-D maps: open a 3-D map (a city or a terrain) first")
-            if tool not in TOOLS_3D and self._map.grid.ndim == 3:
-                raise Refused("Inspect works on 2-D maps only for now (like explain mode)")
             self._tool = tool
         self._notify()
 
-    # ------------------------------------------------------------ 3-D maps
     def edit_height(self, cell: tuple[int, int]) -> None:
-        """A Height click on a 3-D map's column: one level up, one down, or the Paint height (:mod:`app.session.map3d`).
+        """A Height click on a column: one level up, one down, or the Paint height (:func:`app.session.maptools.edit_height`).
 
         Raises:
-            Refused: on a 2-D map, off the map, or for an edit that would bury S or E (the map stays).
+            Refused: off the map, or for an edit that would bury S or E (the map stays).
         """
-
         def make(grid: Grid) -> Grid | None:
-            rc = self._cell(grid, cell)
-            if grid.ndim == 2:
-                raise Refused("the Height tool is for 3-D maps")
-            s = self._settings3d
-            return map3d.edit_height(grid, rc, s.height_mode, s.paint_height)
+            s = self._tool_settings  # read under the lock, with the map
+            return maptools.edit_height(grid, self._cell(grid, cell), s.height_mode, s.paint_height)
 
         self._edit(make)
 
-    def set_settings3d(self, height_mode: str | None = None, paint_height: int | None = None,
-                       level: int | None = None) -> None:
-        """Change the 3-D tools' settings (each checked against its spec in :mod:`app.session.map3d`)."""
+    def set_tool_settings(self, height_mode: str | None = None, paint_height: int | None = None,
+                          level: int | None = None) -> None:
+        """Change the Height click, Paint height or Start/goal level (each checked against its spec in
+        :mod:`app.session.maptools`, with the map's own ranges: heights 0..levels, levels 0..levels-1)."""
         with self._lock:
-            s = self._settings3d
+            s = self._tool_settings
             grid = self._map.grid
-            # On a 3-D map the ranges are the map's own: heights 0..levels (levels: no-fly), levels 0..levels-1.
-            paint_spec, level_spec = map3d.PAINT_HEIGHT, map3d.LEVEL
-            if grid.ndim == 3:
-                paint_spec = dataclasses.replace(paint_spec, hi=grid.levels)  # type: ignore[union-attr]
-                level_spec = dataclasses.replace(level_spec, hi=grid.levels - 1)  # type: ignore[union-attr]
-            self._settings3d = map3d.Settings3D(
-                height_mode=s.height_mode if height_mode is None else checked(map3d.HEIGHT_MODE, height_mode),
+            paint_spec = dataclasses.replace(maptools.PAINT_HEIGHT, hi=grid.levels)
+            level_spec = dataclasses.replace(maptools.LEVEL, hi=grid.levels - 1)
+            self._tool_settings = ToolSettings(
+                height_mode=s.height_mode if height_mode is None else checked(maptools.HEIGHT_MODE, height_mode),
                 paint_height=s.paint_height if paint_height is None else int(checked(paint_spec, paint_height)),
                 level=s.level if level is None else int(checked(level_spec, level)),
             )
         self._notify()
 
-    def generate_3d(self, kind: str, rows: int, cols: int, levels: int, seed: int) -> None:
-        """Open a seeded 3-D city or terrain (``uav-aco generate KIND --rows --cols --levels --seed`` writes the same)."""
-        mapfile = map3d.generated(checked(map3d.KIND_3D_SPEC, kind), checked(ROWS, rows), checked(COLS, cols),
-                                  checked(map3d.LEVELS, levels), checked(map3d.SEED_3D, seed))
+    def generate_height_map(self, kind: str, rows: int, cols: int, levels: int, seed: int) -> None:
+        """Open a seeded city or terrain (``uav-aco generate KIND --rows --cols --levels --seed`` writes the same)."""
+        mapfile = maptools.generated_height_map(
+            checked(maptools.HEIGHT_MAP_KIND, kind), checked(ROWS, rows), checked(COLS, cols),
+            checked(maptools.LEVELS, levels), checked(maptools.HEIGHT_MAP_SEED, seed))
         self.load_mapfile(mapfile)
 
     def new_blank(self, rows: int, cols: int) -> None:
@@ -437,26 +388,20 @@ class Controller:
         rows, cols = checked(ROWS, rows), checked(COLS, cols)
 
         def make(grid: Grid) -> Grid:
-            rule = Rule(grid.rule.value) if grid.rule.value in RULE_NAMES else Rule.CORNER  # a 3-D rule "6" is not 2-D
-            return Grid(np.zeros((rows, cols), bool), (0, 0), (rows - 1, cols - 1), rule, grid.cell_size)
+            return Grid(np.zeros((rows, cols), bool), (0, 0), (rows - 1, cols - 1), grid.rule.on(1), grid.cell_size)
 
         self._edit(make, name=f"blank_{rows}x{cols}")
 
     def random_obstacles(self, density: float, seed: int) -> bool:
-        """Replace the obstacles by random ones covering about ``density`` of the cells, S and E free,
-        always with a path from S to E (:func:`app.session.maptools.random_map`).
+        """Replace the obstacles by random full columns covering about ``density`` of the columns, S and E
+        free, always with a path from S to E (:func:`app.session.maptools.random_map`).
 
         Returns:
             Whether the goal can be reached on the new map (always, since the generator keeps a path).
         """
         density, seed = checked(DENSITY, density), checked(OBSTACLE_SEED, seed)
 
-        def make(grid: Grid) -> Grid:
-            if not isinstance(grid, Grid):
-                raise Refused("random obstacles are for 2-D maps: on a 3-D map, generate a city or a terrain")
-            return random_map(grid, density, int(seed))
-
-        self._edit(make, name=f"random_{density:.2f}_seed{int(seed)}")
+        self._edit(lambda grid: random_map(grid, density, int(seed)), name=f"random_{density:.2f}_seed{int(seed)}")
         return self.grid.reachable()
 
     def generate(self, kind: str, rows: int, cols: int, seed: int, method: str = "dfs",
@@ -469,30 +414,17 @@ class Controller:
             Refused: for a value out of its range, or a map the generator cannot make.
         """
         args = (checked(GENERATOR, kind), checked(ROWS, rows), checked(COLS, cols), checked(GENERATOR_SEED, seed),
-                checked(MAZE_METHOD, method), checked(DENSITY, density),
-                "corner" if self.grid.ndim == 3 else self.grid.rule.value)
+                checked(MAZE_METHOD, method), checked(DENSITY, density), self.grid.rule.on(1).value)
         self.load_mapfile(generated_map(*args))
 
     def clear_all(self) -> None:
-        """Remove every obstacle."""
-
-        def make(grid: Grid) -> Grid | None:
-            if grid.ndim == 3:
-                return map3d.cleared(grid)
-            if not grid.occupancy.any():
-                return None
-            return Grid(np.zeros_like(grid.occupancy), grid.start, grid.goal, grid.rule, grid.cell_size)
-
-        self._edit(make)
+        """Remove every obstacle (every building)."""
+        self._edit(maptools.cleared)
 
     def set_rule(self, rule: str) -> None:
-        """Change the movement rule (the map's cells stay)."""
-        if self.grid.ndim == 3:
-            self._edit(lambda g: map3d.with_rule(g, rule) if g.ndim == 3 else None)
-            return
-        if not isinstance(rule, str) or rule not in RULE_NAMES:
-            raise Refused(f"unknown movement rule {rule!r}; choose one of {', '.join(RULE_NAMES)}")
-        self._edit(lambda g: None if g.rule is Rule(rule) else g.with_rule(rule))
+        """Change the movement rule (the map's cells stay); the rules offered are the map's own
+        (:func:`planner.maps.grid.rule_names`)."""
+        self._edit(lambda g: maptools.with_rule(g, rule))
 
     def load_mapfile(self, mapfile: MapFile) -> None:
         grid = self._checked_grid(mapfile)
@@ -540,11 +472,7 @@ class Controller:
         name = state.name if not state.edited or state.name.endswith("_edited") else f"{state.name}_edited"
         description, source = (state.mapfile.description, state.mapfile.source) if (
             state.mapfile is not None and not state.edited) else (None, None)
-        mf: MapFile
-        if state.grid.ndim == 3:
-            mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
-        else:
-            mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
+        mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
         return f"{safe_filename(name)}.json", mf.to_json().encode("utf-8")
 
     # ------------------------------------------------------------ run files
@@ -599,7 +527,7 @@ class Controller:
         with self._lock:
             return {"map": self._map, "algorithm": self._algorithm,
                     "params": {k: dict(v) for k, v in self._params.items()}, "seed": self._seed,
-                    "settings3d": self._settings3d}
+                    "tool_settings": self._tool_settings}
 
     def fork_from(self, other: Controller) -> None:
         """Become a copy of ``other``'s map, parameters and speed (its run is not copied: press Run)."""
@@ -609,11 +537,10 @@ class Controller:
             self._params = state["params"]
             self._algorithm = state["algorithm"]
             self._seed = state["seed"]
-            self._settings3d = state.get("settings3d", self._settings3d)
+            self._tool_settings = state.get("tool_settings", self._tool_settings)
             self._history.record(_step(self._map))  # a fork replaces the map: Undo gives this browser's back
             self._map = MapState(grid=m.grid, name=m.name, version=self._map.version + 1,
                                  mapfile=m.mapfile, edited=m.edited)
-            self._tool_for(m.grid)
             self.runner.clear()
             self.flight.set_path(None, m.grid.cell_size)
         self.runner.set_speed(other.runner.speed)  # the pace the class just watched

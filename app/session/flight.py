@@ -66,6 +66,21 @@ class FlightPath:
         return cls(points=np.ascontiguousarray(p[:, :2]), cumulative=cum, rest_z=float(rest_z),
                    ramp=min(1.5 * cell_size, cum[-1] / 3), heights=heights)
 
+    @classmethod
+    def on_map(cls, points: NDArray[np.floating], cell_size: float, level_height: float | None = None) -> "FlightPath":
+        """The flight of a map's smoothed path: ``(k, 2)`` points on a one-level map (the UAV climbs from its pad to
+        the cruise altitude), ``(k, 3)`` on more (it flies the path's own heights, which run through voxel centres
+        half a level above the pads of S and E).
+
+        Raises:
+            ValueError: if fewer than two distinct points remain.
+        """
+        a = np.asarray(points, dtype=np.float64)
+        rest = UAV_REST_Z * cell_size
+        if a.ndim == 2 and a.shape[1] == 3:
+            rest = 0.5 * (1.0 if level_height is None else level_height) - UAV_REST_Z * cell_size
+        return cls.from_points(a, rest, cell_size)
+
     @property
     def length(self) -> float:
         return float(self.cumulative[-1])
@@ -184,10 +199,7 @@ class Flight:
             self._path = None
             if points is not None and len(points) >= 2:
                 try:
-                    rest = UAV_REST_Z * cell_size
-                    if level_height is not None:  # 3-D: the path runs through voxel centres, half a level up
-                        rest = 0.5 * level_height - UAV_REST_Z * cell_size
-                    self._path = FlightPath.from_points(points, rest, cell_size)
+                    self._path = FlightPath.on_map(points, cell_size, level_height)
                 except ValueError:
                     self._path = None
             self._source = source if self._path is not None else ""

@@ -6,12 +6,12 @@ cleared map, a rule change, an opened or uploaded file, a fork) on an undo
 stack, and the maps undone on a redo stack; a new edit clears the redo
 stack. At most ``limit`` steps are kept (the oldest go first).
 
-Each step is stored compactly: the occupancy packed to one bit a cell
-(8 KiB for a 256x256 map) with S, E, the rule and the cell size, the map's
-name, whether it was edited, and the file it was opened from (shared, not
-copied). A restored :class:`~planner.maps.grid.Grid` is rebuilt from them, so the
-per-map move tables of old maps are not kept alive. A 3-D map keeps its
-building heights instead (one byte a column) with its levels and level height.
+Each step is stored compactly: the column heights (clipped to ``levels``) as
+bit planes, as many as a height up to ``levels`` needs (one bit a column on a
+one-level map: 8 KiB for 256x256; four on a map of 8 levels), with S, E, the
+rule, the sizes and levels, the map's name, whether it was edited, and the file
+it was opened from (shared, not copied). A restored :class:`~planner.maps.grid.Grid`
+is rebuilt from them, so the per-map move tables of old maps are not kept alive.
 
 The class is not thread-safe: the controller calls it under its own lock.
 """
@@ -25,7 +25,6 @@ from numpy.typing import NDArray
 
 from planner.maps.grid import Grid, Rule
 from planner.maps.mapfile import MapFile
-from planner.maps.grid import Grid, Rule
 
 __all__ = ["HISTORY_LIMIT", "MapHistory", "MapStep"]
 
@@ -38,53 +37,51 @@ class MapStep:
     """One map as the history keeps it.
 
     Attributes:
-        bits: the occupancy, ``np.packbits`` of the ``(rows, cols) bool`` array, row-major.
+        bits: the column heights, ``np.packbits`` of the ``(rows, cols, planes) bool`` bit planes (least
+            significant first), row-major.
         shape: ``(rows, cols)``.
-        start: ``(row, col)`` of S.
-        goal: ``(row, col)`` of E.
+        start, goal: S and E (``(row, col)`` or ``(row, col, level)``).
         rule: the movement rule.
         cell_size: the cell size.
         name: the map's name (user text).
         mapfile: the file the map was opened from, or None.
         edited: whether it was edited since it was opened.
-        heights: a 3-D map's ``(rows, cols) uint8`` column heights (clipped to ``levels``), else None
-            (then ``bits`` is empty and ``start``, ``goal`` are ``(row, col, level)``).
-        levels, level_height: a 3-D map's.
+        levels, level_height: the map's.
     """
 
     bits: NDArray[np.uint8]
     shape: tuple[int, int]
     start: tuple[int, ...]
     goal: tuple[int, ...]
-    rule: Rule | Rule
+    rule: Rule
     cell_size: float
     name: str
     mapfile: MapFile | None
     edited: bool
-    heights: NDArray[np.uint8] | None = None
-    levels: int = 0
+    levels: int = 1
     level_height: float = 1.0
+
+    @staticmethod
+    def planes(levels: int) -> int:
+        """Bits a column height from 0 to ``levels`` needs."""
+        return max(1, int(levels).bit_length())
 
     @classmethod
     def of(cls, grid: Grid, name: str, mapfile: MapFile | None, edited: bool) -> MapStep:
-        if grid.ndim == 3:
-            heights = np.minimum(grid.heights, grid.levels).astype(np.uint8)
-            heights.flags.writeable = False
-            return cls(np.zeros(0, np.uint8), (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size,
-                       name, mapfile, edited, heights, grid.levels, grid.level_height)
-        bits = np.packbits(grid.occupancy.ravel())
+        heights = np.minimum(grid.heights, grid.levels)
+        planes = (heights[..., None] >> np.arange(cls.planes(grid.levels))) & 1
+        bits = np.packbits(planes.astype(bool).ravel())
         bits.flags.writeable = False
-        return cls(bits, (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size, name, mapfile, edited)
+        return cls(bits, (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size, name, mapfile,
+                   edited, grid.levels, grid.level_height)
 
     def grid(self) -> Grid:
         """The map's grid, rebuilt."""
-        if self.heights is not None:
-            s, g = self.start, self.goal
-            return Grid(self.heights.astype(np.int64), (s[0], s[1], s[2]), (g[0], g[1], g[2]), rule=Rule(self.rule.value), cell_size=self.cell_size, levels=self.levels, level_height=self.level_height)
         rows, cols = self.shape
-        occ = np.unpackbits(self.bits, count=rows * cols).astype(bool).reshape(rows, cols)
-        return Grid(occ, (self.start[0], self.start[1]), (self.goal[0], self.goal[1]), Rule(self.rule.value),
-                    self.cell_size)
+        n = self.planes(self.levels)
+        planes = np.unpackbits(self.bits, count=rows * cols * n).reshape(rows, cols, n).astype(np.int64)
+        heights = (planes << np.arange(n)).sum(axis=2)
+        return Grid(heights, self.start, self.goal, self.rule, self.cell_size, self.levels, self.level_height)
 
 
 class MapHistory:

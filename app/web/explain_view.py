@@ -12,7 +12,9 @@ chosen move, and the walk so far; the panel shows the same numbers as a
 table with eq. (6)'s draw.
 
 The Inspect tool shows a clicked cell's pheromone, heuristic and distance to
-E. Both belong to this browser alone (one :class:`ExplainView` per
+E: the cell the click lands on, which on a map of more levels is the voxel
+resting on the clicked column's top (:func:`app.session.maptools.landing_cell`).
+Both work on every map (cells ``(row, col)`` or ``(row, col, level)``). Both belong to this browser alone (one :class:`ExplainView` per
 :class:`~app.web.view.ClientView`) and only read the session they show.
 """
 
@@ -29,13 +31,14 @@ from numpy.typing import NDArray
 
 from app.session.controller import Controller, Refused, View
 from app.web.panels import ALGORITHM_LABELS, bind, choice, guarded
-from app.web.scene import path_segments
+from app.session.maptools import landing_cell
+from app.web.scene import cell_points, path_segments
 from planner.algorithms.registry import make_config
 from planner.algorithms.explain import (
     COLONY_ALGORITHMS, Explanation, IterationInputs, explain_iteration, inspect_cell, iteration_inputs,
     run_key_for_seed,
 )
-from planner.maps.grid import Grid, UnreachableGoal
+from planner.maps.grid import UnreachableGoal
 from planner.algorithms.params import Spec
 
 BEST = "the iteration's best ant"
@@ -164,11 +167,10 @@ class ExplainView:
                 raise Refused("press Explain the next iteration first")
             walk = ex.walk
             cell = walk.step(self.cursor).cell if self.cursor < walk.n_steps else walk.walk_at(self.cursor)[-1]
-            x, y = walk.grid.world(np.array([cell]))[0][:2]
+            look_at = cell_points(walk.grid, np.array([cell]), 0.0)[0].astype(np.float64)
         if client is None:
             return
         r = walk.grid.cell_size
-        look_at = np.array([x, y, 0.0])
         with client.atomic():
             client.camera.look_at = look_at
             client.camera.position = look_at + np.array([0.0, -3.0 * r, 5.0 * r])
@@ -182,7 +184,6 @@ class ExplainView:
                 if paused.algorithm not in COLONY_ALGORITHMS:
                     raise Refused(f"explain mode explains the ant colonies (BACA, IACA), not "
                                   f"{ALGORITHM_LABELS.get(paused.algorithm, paused.algorithm)}")
-                _refuse_3d(paused.grid)
                 key = run_key_for_seed(paused.seed) if paused.run_key is None else paused.run_key
                 if paused.next_iteration > int(getattr(paused.config, "iterations", 0)):
                     raise Refused("the run has done its last iteration: there is no next one to explain")
@@ -194,7 +195,7 @@ class ExplainView:
                               "of a paused run")
             if view.algorithm not in COLONY_ALGORITHMS:
                 raise Refused("explain mode explains the ant colonies: choose BACA or IACA")
-            grid = _refuse_3d(view.map.grid)
+            grid = view.map.grid
             grid.require_reachable()
             config = make_config(view.algorithm, **view.params)
             return iteration_inputs(grid, view.algorithm, config, None, run_key_for_seed(view.seed), 1)
@@ -237,19 +238,24 @@ class ExplainView:
                 self._draw()
 
     # ---------------------------------------------------------------- inspect
-    def inspect(self, cell: tuple[int, int]) -> str:
-        """Show the clicked cell's pheromone, heuristic and distance to E in the panel; returns the text."""
-        text = self._inspect_text(self.ctx.shown(), cell)
+    def inspect(self, column: tuple[int, int]) -> str:
+        """Show the pheromone, heuristic and distance to E of the cell a click on ``column`` lands on in the panel;
+        returns the text."""
+        ctrl = self.ctx.shown()
+        grid = ctrl.view().map.grid
+        if not (0 <= column[0] < grid.rows and 0 <= column[1] < grid.cols):
+            raise Refused(f"cell {list(column)} is outside the {grid.rows}x{grid.cols} map")
+        text = self._inspect_text(ctrl, landing_cell(grid, column))
         if self.gui_inspect is not None:
             self.gui_inspect.content = text
             self.gui_inspect.visible = True
         return text
 
-    def _inspect_text(self, ctrl: Controller, cell: tuple[int, int]) -> str:
+    def _inspect_text(self, ctrl: Controller, cell: tuple[int, ...]) -> str:
         view = ctrl.view()
-        grid = _refuse_3d(view.map.grid)
+        grid = view.map.grid
         if not grid.in_bounds(cell):
-            raise Refused(f"cell {list(cell)} is outside the {grid.rows}x{grid.cols} map")
+            raise Refused(f"{grid.cell_word} {list(cell)} is outside the {grid.size_text} map")
         run, paused = view.run, ctrl.runner.between_iterations()
         algo = run.algorithm if run.mode == "single" and run.algorithm in COLONY_ALGORITHMS else view.algorithm
         if algo not in COLONY_ALGORITHMS:
@@ -262,7 +268,7 @@ class ExplainView:
             params = view.params if view.algorithm == algo else ctrl.params(algo)
             config = make_config(algo, **params)
             snap = run.snapshot if run.mode == "single" and run.algorithm == algo else None
-            raw = None if snap is None else snap.extra.get("tau")
+            raw = None if snap is None else snap.tau
             if raw is not None:
                 tau = np.array(raw, dtype=np.float64)
                 it = min(snap.iteration + 1, int(params["iterations"])) if snap is not None else 1
@@ -272,10 +278,10 @@ class ExplainView:
         inputs = iteration_inputs(grid, algo, config, tau, 0, min(max(it, 1), config.iterations))
         xi = inputs.xi if math.isfinite(inputs.xi) else 1.0
         info = inspect_cell(grid, inputs.tau, inputs.eta * xi, cell)
-        what = "an obstacle" if grid.occupancy[cell] else ("S" if cell == grid.start else "E" if cell == grid.goal else "free")
+        what = "an obstacle" if grid.blocked_at(cell) else ("S" if cell == grid.start else "E" if cell == grid.goal else "free")
         heur = "-" if math.isnan(info.heuristic) else f"{info.heuristic:.4g}"
         label = ALGORITHM_LABELS[algo]
-        return (f"**Inspect [{cell[0]}, {cell[1]}]** ({what}) · pheromone {info.pheromone:.4g} · heuristic {heur} · "
+        return (f"**Inspect {cell_text(cell)}** ({what}) · pheromone {info.pheromone:.4g} · heuristic {heur} · "
                 f"distance to E {info.goal_distance:.4f}\n\n<small>{label}; pheromone: the mean tau over the cell's "
                 f"moves, {source}; heuristic: the mean eta over its moves (eq. 5 with xi for IACA, 1/d_jE for "
                 "BACA); distance: straight line to E.</small>")
@@ -302,8 +308,7 @@ class ExplainView:
             cands = step.candidates if step is not None else ()
             for i, c in enumerate(cands):
                 label = self._label(i)
-                xy = grid.world(np.array([c.cell]))[0]
-                label.position = np.array([xy[0], xy[1], LABEL_Z * r])
+                label.position = cell_points(grid, np.array([c.cell]), LABEL_Z * r)[0]
                 mark = "» " if c.direction == step.choice else ""  # type: ignore[union-attr]
                 label.text = f"{mark}p {c.p:.3f}\nτ^α {c.tau_alpha:.2g}\nη^β {c.eta_beta:.2g}"
                 label.visible = True
@@ -332,7 +337,7 @@ class ExplainView:
         return client.atomic() if client is not None else _Null()
 
     def shown_walk(self) -> NDArray[np.int32]:
-        """``(n, 2) int32`` the walk drawn now (for tests)."""
+        """``(n, ndim) int32`` the walk drawn now (for tests)."""
         with self._lock:
             ex = self.explanation
             return np.zeros((0, 2), np.int32) if ex is None else ex.walk.walk_at(self.cursor)
@@ -346,19 +351,17 @@ class _Null:
         return None
 
 
-def _refuse_3d(grid: Any) -> Grid:
-    """``grid`` if it is a 2-D map; :class:`Refused` for a 3-D one."""
-    if not isinstance(grid, Grid):
-        raise Refused("explain mode and Inspect work on 2D maps only for now")
-    return grid
-
-
 IDLE_TEXT = ("_Pause a run (or before Run) and press **Explain the next iteration**: the chosen ant's every decision, "
              "with eq. (2)'s probabilities and eq. (6)'s draw._")
 
 
+def cell_text(cell: Any) -> str:
+    """``"[6, 2]"`` or ``"[6, 2, 1]"``: a cell as the panel writes it."""
+    return "[" + ", ".join(str(int(v)) for v in cell) + "]"
+
+
 def _cells(path: NDArray[np.int32]) -> str:
-    cells = [f"[{int(r)}, {int(c)}]" for r, c in path]
+    cells = [cell_text(c) for c in path]
     if len(cells) > WALK_CELLS_SHOWN:
         half = WALK_CELLS_SHOWN // 2
         cells = [*cells[:half], "…", *cells[-half:]]
@@ -390,17 +393,17 @@ def explain_markdown(ex: Explanation, cursor: int, stale: bool = False, of_pause
             end = f"**Finished**: stuck after {walk.n_steps} steps, the ant dies (it reaches no E)."
         return f"{head}\n\n{end}\n\nWalk: {_cells(walk.path if walk.reached else so_far)}"
     step = walk.step(cursor)
-    lines = [head, "", f"**Step {cursor + 1} of {walk.n_steps}** at [{step.cell[0]}, {step.cell[1]}]", ""]
+    lines = [head, "", f"**Step {cursor + 1} of {walk.n_steps}** at {cell_text(step.cell)}", ""]
     if step.candidates:
         lines += ["| move to | tau^alpha | eta^beta | p (eq. 2) | P (eq. 6) |", "|---|---|---|---|---|"]
         for c in step.candidates:
-            cell = f"[{c.cell[0]}, {c.cell[1]}]"
+            cell = cell_text(c.cell)
             if c.direction == step.choice:
                 cell = f"**{cell} chosen**"
             elif c.best:
                 cell = f"{cell} best"
             lines.append(f"| {cell} | {c.tau_alpha:.4g} | {c.eta_beta:.3g} | {c.p:.4f} | {c.p_rule:.4f} |")
         lines.append("")
-    to = "" if step.to is None else f" → [{step.to[0]}, {step.to[1]}]"
+    to = "" if step.to is None else f" → {cell_text(step.to)}"
     lines += [f"{step.describe()}{to}", "", f"Walk so far: {_cells(so_far)}"]
     return "\n".join(lines)

@@ -13,7 +13,7 @@ from typing import Any
 
 import viser
 
-from app.web.panels import Context, guarded, notify_client
+from app.web.widgets import Context, guarded, notify_client
 from planner.runfile import MAX_RUN_BYTES
 
 

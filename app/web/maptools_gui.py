@@ -20,7 +20,7 @@ import viser
 
 from app.session.controller import View
 from app.session.maptools import GENERATOR_SEED
-from app.web.panels import Context, bind, choice, guarded
+from app.web.widgets import Context, bind, choice, guarded
 
 __all__ = ["GENERATOR_LABELS", "GeneratorPanel", "HistoryPanel", "build_generator_panel", "build_history_panel",
            "history_markdown", "update_history_panel"]

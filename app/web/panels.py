@@ -19,28 +19,25 @@ from __future__ import annotations
 
 import logging
 import math
-import re
-import threading
-from collections import deque
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import viser
 from numpy.typing import NDArray
 
 from app.web.colormap import SCALES, legend_image
+from app.session import maptools
 from app.session.controller import (
     APP_MAX_SIDE, COLS, COMPARE_ALGORITHMS, DENSITY, OBSTACLE_SEED, ROWS, SEED, TOOLS, Controller, Refused, RunView, Status, View,
 )
 from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
-from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions
-from planner.maps.grid import RULE_NAMES
-from planner.maps.grid import RULE_NAMES_3D
+from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions, MapScene
+from app.web.widgets import Context, bind, choice, guarded, md, notify_client, plain  # noqa: F401 - plain: for callers
+from planner.maps.grid import RULE_NAMES, RULE_NAMES_3D, rule_names
 from planner.maps.mapfile import MAX_FILE_BYTES, bundled_map_names
-from planner.algorithms.params import SAFE_INT, ParamError, Spec
+from planner.algorithms.params import SAFE_INT, Spec
 from planner.algorithms.registry import algorithms, get
 
 log = logging.getLogger("uav-aco.app")
@@ -60,10 +57,10 @@ def algorithm_choices(ctrl: Controller) -> dict[str, str]:
 TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set goal",
                "fill": "Paint obstacles (drag a box)", "clear": "Erase obstacles (drag a box)",
                "inspect": "Inspect a cell (pheromone, heuristic)",
-               "height": "Height (3D: raise, lower or paint a building)"}
+               "height": "Height (raise, lower or paint a building)"}
 HEAT_LABELS = {"linear": "normalized per frame (linear)", "log": "log-scaled, normalized per frame"}
 ALL_RULE_NAMES = RULE_NAMES + tuple(r for r in RULE_NAMES_3D if r not in RULE_NAMES)
-"""The Movement rule dropdown's options on 2-D maps and on 3-D ones (:mod:`app.web.panel3d` shows each map's)."""
+"""Every Movement rule name (:func:`update_height_panel` offers each map its own: ``4`` on one level, ``6`` on more)."""
 OTHER_MAP = "(another map)"
 """The Bundled map dropdown's entry while the map shown is not one of the bundled maps as bundled."""
 
@@ -75,175 +72,6 @@ SPEED = Spec("speed", "Iterations / s", "int", 25, 1, SPEED_MAX)
 FLY_SPEED = Spec("flight_speed", "Speed (cells / s)", "float", FLIGHT_SPEED[2], FLIGHT_SPEED[0], FLIGHT_SPEED[1], 0.5)
 FLY_ALTITUDE = Spec("altitude", "Altitude (cells)", "float", FLIGHT_ALTITUDE[2], FLIGHT_ALTITUDE[0], FLIGHT_ALTITUDE[1], 0.1)
 FLAG = Spec("flag", "checkbox", "bool", False)
-
-
-def choice(name: str, options: tuple[str, ...]) -> Spec:
-    """The spec of a dropdown: its value must be one of its options."""
-    return Spec(name, name, "choice", options[0], choices=options)
-
-
-_MD_SPECIAL = frozenset("\\`*_{}[]()#+-.!|~<>&\"'=:/")
-
-
-def md(text: object, limit: int = 120) -> str:
-    """User text as plain text inside markdown: one line, at most ``limit`` characters, and every character
-    that HTML or markdown could read as syntax written as a numeric character reference (``&#46;``), which
-    the renderer shows as the character itself and never parses as a tag, link, image or emphasis."""
-    t = " ".join(str(text).replace("\u2060", "").split())
-    if len(t) > limit:
-        t = t[: limit - 1] + "…"
-    # GFM turns "www.", "http(s)://" and e-mail addresses in plain text into links: an invisible word joiner
-    # (U+2060) inside each of those keeps them text, and leaves every other character (numbers too) alone.
-    t = _AUTOLINK.sub(lambda m: m.group(0)[:-1] + "\u2060" + m.group(0)[-1], t)
-    return "".join(f"&#{ord(c)};" if c in _MD_SPECIAL else c for c in t)
-
-
-_AUTOLINK = re.compile(r"(?i)(?:www\.|https?:|ftp:|mailto:|\w@)")
-
-
-def plain(text: object, limit: int = 200) -> str:
-    """User text for a notification (shown as text): one line, at most ``limit`` characters."""
-    t = " ".join(str(text).split())
-    return t if len(t) <= limit else t[: limit - 1] + "…"
-
-
-class Context(Protocol):
-    """What a panel acts on: one browser's view of a session."""
-
-    def act(self) -> Controller:
-        """The session a user action changes. Raises :class:`Refused` while the browser only follows."""
-        ...
-
-    def shown(self) -> Controller:
-        """The session the browser shows (its own, or the presenter's while following)."""
-        ...
-
-
-def notify_client(client: viser.ClientHandle | None, title: str, body: str, error: bool = True) -> None:
-    """A notification for one browser (red for errors, closing itself after a few seconds)."""
-    if client is None:
-        return
-    client.add_notification(plain(title, 80), plain(body), color="red" if error else "green",
-                            auto_close_seconds=8.0 if error else 4.0, with_close_button=True)
-
-
-class InOrder:
-    """Run each browser's GUI actions one at a time, in the order the browser sent them.
-
-    viser runs plain callbacks on a pool of threads, so a value typed into a
-    field and the button pressed right after it could run in either order (the
-    button then acting on the old value). A guarded callback is ``async``:
-    viser awaits it on its event loop in message order, and all it does there
-    is append the action to its browser's queue; one pool thread at a time
-    drains a browser's queue. A browser's queue exists only while it holds
-    actions.
-    """
-
-    def __init__(self, workers: int = 32) -> None:
-        self._lock = threading.Lock()
-        self._queues: dict[object, deque[Callable[[], None]]] = {}
-        self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="gui-action")
-
-    def submit(self, key: object, action: Callable[[], None]) -> None:
-        with self._lock:
-            queue = self._queues.get(key)
-            if queue is not None:
-                queue.append(action)
-                return
-            self._queues[key] = deque([action])
-        self._pool.submit(self._drain, key)
-
-    def _drain(self, key: object) -> None:
-        while True:
-            with self._lock:
-                queue = self._queues[key]
-                if not queue:
-                    del self._queues[key]
-                    return
-                action = queue.popleft()
-            try:
-                action()
-            except Exception:  # noqa: BLE001 - guarded actions report their own errors; keep draining
-                log.exception("a GUI action failed")
-
-
-IN_ORDER = InOrder()
-SETTLE_S = 1.0
-"""A refused value typed into a slider's box is reported (and set back) only after this long without a newer one."""
-
-
-def guarded(title: str, action: Callable[[Any], None],
-            on_refused: Callable[[], None] | None = None) -> Callable[[Any], Any]:
-    """Wrap a GUI callback: skip programmatic events, report refusals to the browser that acted.
-
-    The action runs after every earlier action of the same browser (:class:`InOrder`).
-    """
-
-    def run(event: Any, client: Any) -> None:
-        try:
-            action(event)
-        except (Refused, ParamError) as exc:
-            notify_client(client, title, str(exc))
-            _revert(on_refused)
-        except Exception as exc:  # noqa: BLE001 - nothing a browser sends may kill the server
-            log.exception("unexpected error in %s", title)
-            notify_client(client, title, f"internal error: {type(exc).__name__}")
-            _revert(on_refused)
-
-    async def callback(event: Any) -> None:
-        client = getattr(event, "client", None)
-        if client is None:
-            return
-        IN_ORDER.submit((id(client), getattr(client, "client_id", None)), lambda: run(event, client))
-
-    return callback
-
-
-def _revert(on_refused: Callable[[], None] | None) -> None:
-    if on_refused is None:
-        return
-    try:
-        on_refused()
-    except Exception:  # noqa: BLE001 - the notification is already shown
-        log.exception("could not set a control back")
-
-
-def bind(handle: Any, spec: Spec, apply: Callable[[Any], None], current: Callable[[], Any],
-         title: str | None = None) -> None:
-    """Wire a value control: check the incoming value against ``spec``, then ``apply`` it.
-
-    A bad value (or one ``apply`` refuses) is reported naming the control, and
-    the control is set back to ``current()``, the session's value.
-    """
-
-    name = title or spec.label
-    if not isinstance(handle, viser.GuiSliderHandle):
-        def act(event: Any) -> None:
-            apply(spec.check(event.target.value))
-
-        handle.on_update(guarded(name, act, on_refused=lambda: setattr(handle, "value", current())))
-        return
-    # A slider's box sends every keystroke (typing 0.5 sends 0 first): a refused value is reported and set
-    # back only once the person has stopped typing, and a newer value cancels it. (Number and text fields
-    # send only the value the person settled on: app.web.hardening holds their keystrokes.)
-    pending: list[threading.Timer] = []
-
-    def refuse(client: Any, reason: str) -> None:
-        notify_client(client, name, reason)
-        _revert(lambda: setattr(handle, "value", current()))
-
-    def act_later(event: Any) -> None:
-        while pending:
-            pending.pop().cancel()
-        try:
-            apply(spec.check(event.target.value))
-        except (Refused, ParamError) as exc:
-            timer = threading.Timer(SETTLE_S, refuse, (event.client, str(exc)))
-            timer.daemon = True
-            pending.append(timer)
-            timer.start()
-
-    handle.on_update(guarded(name, act_later, on_refused=lambda: setattr(handle, "value", current())))
 
 
 # ------------------------------------------------------------------ tool
@@ -265,15 +93,12 @@ def build_tool_panel(gui: viser.GuiApi, ctx: Context) -> ToolPanel:
 
 
 def map_status_markdown(view: View) -> str:
+    """The one-line status of the map: name, size, rule, S, E and its obstacles (buildings on more levels)."""
     grid = view.map.grid
-    if grid.ndim == 3:
-        from app.web.panel3d import status_markdown  # the 3-D map panel's module (it imports this one)
-
-        return status_markdown(view)
     edited = " (edited)" if view.map.edited else ""
     return (
-        f"**{md(view.map.name, 60)}**{edited} · {grid.rows}x{grid.cols} · rule `{grid.rule.value}` · "
-        f"S {list(grid.start)} · E {list(grid.goal)} · {int(grid.occupancy.sum())} obstacles"
+        f"**{md(view.map.name, 60)}**{edited} · {grid.size_text} · rule `{grid.rule.value}` · "
+        f"S {list(grid.start)} · E {list(grid.goal)} · {maptools.summary(grid)}"
     )
 
 
@@ -399,6 +224,150 @@ def update_map_panel(panel: MapPanel, view: View) -> None:
         panel.shape = (grid.rows, grid.cols)
         panel.good["rows"], panel.good["cols"] = grid.rows, grid.cols
         panel.gui_rows.value, panel.gui_cols.value = grid.rows, grid.cols  # type: ignore[misc]  # viser's setter; mypy sees the props field
+
+
+# -------------------------------------------------------------- heights
+HEIGHT_LABELS = {"raise": "Raise by one level", "lower": "Lower by one level", "paint": "Set to the Paint height"}
+KIND_LABELS = {"city": "City (blocks and streets)", "terrain": "Terrain (smooth hills)"}
+HEAT_MODES = ("Each column's maximum", "One level")
+HEIGHT_HINT = ("The Click tool **Height** raises or lowers a column by one level, or sets it to the Paint height (the top "
+               "value makes a no-fly column); on a one-level map it adds and removes obstacles. Set start and Set goal "
+               "put S and E at the Start/goal level of the clicked column.")
+
+
+@dataclass
+class HeightPanel:
+    """The Map tab's height and level controls: the height-map generator, the Height click, Paint height and
+    Start/goal level (the last two, and the hint, shown on maps of more than one level)."""
+
+    gui_hint: viser.GuiMarkdownHandle
+    gui_height_mode: viser.GuiDropdownHandle[str]
+    gui_paint_height: viser.GuiSliderHandle[int]
+    gui_level: viser.GuiSliderHandle[int]
+    gui_kind: viser.GuiDropdownHandle[str]
+    gui_levels: viser.GuiNumberHandle[int]
+    gui_seed: viser.GuiNumberHandle[int]
+    gui_generate: viser.GuiButtonHandle
+    levels: int = 0
+    """The levels of the map the sliders were last set for (0: none yet)."""
+
+
+@dataclass
+class LevelViewPanel:
+    """The Plan tab's choice of the pheromone shown on a map of more levels (this browser's only)."""
+
+    folder: viser.GuiFolderHandle
+    gui_mode: viser.GuiDropdownHandle[str]
+    gui_level: viser.GuiSliderHandle[int]
+
+
+def build_height_panel(gui: viser.GuiApi, ctx: Context, map_panel: MapPanel) -> HeightPanel:
+    """The 3D map folder of the Map tab (call it inside the tab): *Generate 3D map* (a seeded city or terrain of
+    the New map folder's Rows x Columns, with *Levels* and a *3D seed*; the same map as ``uav-aco generate
+    city|terrain``), *Height click*, and on a map of more levels *Paint height* (0 to the map's levels; also what a
+    dragged paint box gives its columns) and *Start/goal level* (where Set start and Set goal put S and E)."""
+    s = ctx.shown().view().tool_settings
+    levels, seed = maptools.LEVELS, maptools.HEIGHT_MAP_SEED
+    with gui.add_folder("3D map"):
+        labels = tuple(KIND_LABELS.values())
+        gui_kind = gui.add_dropdown("3D map kind", labels, initial_value=labels[0])
+        gui_levels = gui.add_number("Levels", levels.default, min=int(levels.lo), max=int(levels.hi), step=1)
+        gui_seed = gui.add_number("3D seed", seed.default, min=int(seed.lo), max=int(seed.hi), step=1)
+        gui_generate = gui.add_button("Generate 3D map", hint="a seeded city or terrain of the Rows x Columns above "
+                                      "(uav-aco generate city|terrain makes the same)")
+        gui_hint = gui.add_markdown(HEIGHT_HINT)
+        modes = tuple(HEIGHT_LABELS.values())
+        gui_height_mode = gui.add_dropdown("Height click", modes, initial_value=HEIGHT_LABELS[s.height_mode])
+        gui_paint_height = gui.add_slider("Paint height", min=0, max=8, step=1, initial_value=s.paint_height)
+        gui_level = gui.add_slider("Start/goal level", min=0, max=7, step=1, initial_value=s.level)
+    panel = HeightPanel(gui_hint, gui_height_mode, gui_paint_height, gui_level, gui_kind, gui_levels, gui_seed,
+                        gui_generate)
+    good: dict[str, Any] = {"kind": labels[0], "levels": levels.default, "seed": seed.default}
+
+    def keep(key: str, handle: Any, spec: Spec) -> None:
+        bind(handle, spec, lambda v: good.__setitem__(key, v), lambda: good[key])
+
+    keep("kind", gui_kind, choice("3D map kind", labels))
+    keep("levels", gui_levels, levels)
+    keep("seed", gui_seed, seed)
+    by_kind = {v: k for k, v in KIND_LABELS.items()}
+
+    def generate(event: Any) -> None:
+        rows, cols = ROWS.check(map_panel.good["rows"]), COLS.check(map_panel.good["cols"])
+        ctx.act().generate_height_map(by_kind[good["kind"]], rows, cols, good["levels"], good["seed"])
+
+    gui_generate.on_click(guarded("Generate 3D map", generate))
+    by_mode = {v: k for k, v in HEIGHT_LABELS.items()}
+    settings = lambda: ctx.shown().view().tool_settings  # noqa: E731
+    bind(gui_height_mode, choice("Height click", modes), lambda v: ctx.act().set_tool_settings(height_mode=by_mode[v]),
+         lambda: HEIGHT_LABELS[settings().height_mode])
+    bind(gui_paint_height, maptools.PAINT_HEIGHT, lambda v: ctx.act().set_tool_settings(paint_height=v),
+         lambda: settings().paint_height)
+    bind(gui_level, maptools.LEVEL, lambda v: ctx.act().set_tool_settings(level=v), lambda: settings().level)
+    return panel
+
+
+def build_level_view_panel(gui: viser.GuiApi, scene: MapScene, redraw: Callable[[], None]) -> LevelViewPanel:
+    """The 3D view folder of the Plan tab (shown on maps of more levels): *Pheromone shown*, each column's maximum
+    over its levels (on the ground) or one level (*Level shown*, on that level's floor); this browser only."""
+    with gui.add_folder("3D view", visible=False) as folder:
+        gui_mode = gui.add_dropdown("Pheromone shown", HEAT_MODES, initial_value=HEAT_MODES[0],
+                                    hint="each column's maximum over its levels, on the ground; or one level, on its floor")
+        gui_level = gui.add_slider("Level shown", min=0, max=7, step=1, initial_value=0, visible=False)
+    panel = LevelViewPanel(folder, gui_mode, gui_level)
+
+    def show() -> None:
+        one = panel.gui_mode.value == HEAT_MODES[1]
+        panel.gui_level.visible = one
+        scene.heat_level = int(panel.gui_level.value) if one else None
+        redraw()
+
+    def level_now() -> int:
+        return 0 if scene.heat_level is None else scene.heat_level
+
+    bind(gui_mode, choice("Pheromone shown", HEAT_MODES), lambda v: show(),
+         lambda: HEAT_MODES[0 if scene.heat_level is None else 1])
+    bind(gui_level, Spec("level_shown", "Level shown", "int", 0, 0, 63), lambda v: _level_shown(scene, v, show),
+         level_now)
+    return panel
+
+
+def _level_shown(scene: MapScene, level: int, show: Callable[[], None]) -> None:
+    grid = scene.grid
+    if grid is not None and not 0 <= level < grid.levels:
+        raise Refused(f"level {level} is not on this map: its levels are 0 to {grid.levels - 1}")
+    show()
+
+
+def update_height_panel(panel: HeightPanel, view_panel: LevelViewPanel, map_panel: MapPanel, view: View,
+                        scene: MapScene) -> None:
+    """A new map: its rules offered, and the controls of the level axis shown (with the map's ranges) or hidden."""
+    grid = view.map.grid
+    names = rule_names(grid.levels)
+    if tuple(map_panel.gui_rule.options) != names:
+        map_panel.gui_rule.options = names
+    map_panel.gui_rule.value = grid.rule.value  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    if grid.levels == panel.levels:
+        return
+    panel.levels = levels = grid.levels
+    for handle in (panel.gui_paint_height, panel.gui_level):
+        handle.visible = levels > 1  # one level: a painted box is an obstacle, S and E sit on the one level
+    view_panel.folder.visible = levels > 1
+    panel.gui_paint_height.max = levels
+    panel.gui_level.max = max(levels - 1, 1)
+    view_panel.gui_level.max = max(levels - 1, 1)
+    if scene.heat_level is not None and scene.heat_level >= levels:
+        scene.heat_level = levels - 1
+        view_panel.gui_level.value = levels - 1  # type: ignore[misc]
+
+
+def update_tool_settings(panel: HeightPanel, view: View) -> None:
+    """The Height click, Paint height and Start/goal level of the session."""
+    s = view.tool_settings
+    top = max(panel.levels, 1)  # what the map allows: a higher setting acts as its top
+    panel.gui_height_mode.value = HEIGHT_LABELS[s.height_mode]  # type: ignore[misc]  # viser's setter
+    panel.gui_paint_height.value = min(s.paint_height, top)  # type: ignore[misc]
+    panel.gui_level.value = min(s.level, top - 1)  # type: ignore[misc]
 
 
 # ------------------------------------------------------------------ plan

@@ -33,7 +33,7 @@ import viser
 from numpy.typing import NDArray
 
 from app.session.controller import Controller, MapState
-from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, UAV_REST_Z, FlightPath
+from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightPath
 from app.session.recording import ReplayInput
 from app.session.runs import EMPTY_RUN, Refused, RunView, Status, frozen
 from app.web.scene import BEST_RGB, DrawOptions, MapScene, OPTIMAL_RGB, dashed, set_png_image
@@ -65,7 +65,7 @@ def replay_input_from_report(grid: Grid, name: str, report: PlanReport, frames: 
         frames=frames, best_so_far=np.array(h["best_so_far"], dtype=np.float64),
         iteration_best=np.array(h["iteration_best"], dtype=np.float64), optimum=float(report.optimal_length),
         optimal_path=np.asarray(report.optimal_path, dtype=np.int32),
-        smoothed=np.asarray(report.smoothed_points, dtype=np.float64).reshape(-1, 2),
+        smoothed=np.asarray(report.smoothed_points, dtype=np.float64).reshape(-1, grid.ndim),
     )
 
 
@@ -83,8 +83,6 @@ def replay_input_from_session(ctrl: Controller) -> ReplayInput:
         raise Refused("no run to record yet: press Run first, and Record replay once it has finished")
     if run.active:
         raise Refused("the run is still going: wait until it finishes (or press Stop), then Record replay")
-    if not isinstance(log.grid, Grid):
-        raise Refused("Record replay draws 2D maps only (so far)")
     frames = log.frames()
     if not frames:
         raise Refused("the run was stopped before its first iteration: there is nothing to record")
@@ -291,8 +289,8 @@ def _record(server: viser.ViserServer, inp: ReplayInput, options: DrawOptions, h
         recorder.insert_sleep(sleep)
 
     final = inp.frames[-1]
-    if inp.algorithm == "optimal" and "expanded" in final.extra:
-        expanded = np.asarray(final.extra["expanded"], dtype=np.int32)
+    if inp.algorithm == "optimal" and final.expanded is not None:
+        expanded = np.asarray(final.expanded, dtype=np.int32)
         for j in range(1, FRONTIER_FRAMES + 1):
             part = frozen(expanded[: max(1, len(expanded) * j // FRONTIER_FRAMES)])
             frame(_frame_view(inp, None, Status.RUNNING, 0, frontier=part, searching=True), _status_text(inp, None, False), 0.04)
@@ -313,7 +311,7 @@ def _fly(ms: MapScene, recorder: Any, inp: ReplayInput, grid: Grid) -> None:
         return
     r = grid.cell_size
     try:
-        path = FlightPath.from_points(inp.smoothed, UAV_REST_Z * r, r)
+        path = FlightPath.on_map(inp.smoothed, r, grid.level_height)
     except ValueError:
         return
     altitude = FLIGHT_ALTITUDE[2] * r

@@ -1,6 +1,24 @@
-"""The 3D scene: the grid as one batched mesh, markers, path lines, the heatmap, the UAV.
+"""The 3D scene: the map as one batched mesh of columns, markers, path lines, the heatmap, the UAV.
 
-Node names: ``/map/cells`` (one instance per cell, index ``row * cols + col``),
+Every map is drawn the same way (:class:`planner.maps.grid.Grid`: columns with building heights over
+flight levels):
+
+* ``/map/cells`` holds one box per column (index ``row * cols + col``): a flat tile for a free column,
+  a box ``height x level_height`` tall for a building (coloured by its height, lighter low, darker
+  high), and a box the whole ``levels x level_height`` high for a full column (a no-fly zone, rose).
+  A one-level map has only free and full columns; its full columns are its obstacles, drawn as the
+  dark blocks a little under a cell high (:data:`OBSTACLE_HEIGHT`) that 2-D maps have always had, so
+  that it reads as a floor plan. One batched mesh, so a 64x64 city is one node; a click ray meets the
+  boxes as drawn (:func:`ray_pick`).
+* Paths go through the cell centres at their flight height (:func:`cell_points`: ``z = (level + 0.5)
+  * level_height`` on a map of more levels; on one level the ground, its paths lying on the tiles),
+  each kind of line a little above the next; the smoothed curve has its own z.
+* The pheromone (``grid.shape``) is shown per column as its maximum over the column's free cells, on
+  the ground, or on one chosen level, on that level's floor (:attr:`MapScene.heat_level`), where only
+  that level's free voxels are coloured. A* shows the order in which it first closed a cell of each
+  column.
+
+Node names: ``/map/cells`` (one instance per column, index ``row * cols + col``),
 ``/map/start``, ``/map/goal``, ``/plan/iteration``, ``/plan/best``,
 ``/plan/optimal``, ``/plan/smoothed``, ``/compare/<algorithm>``, ``/uav``.
 
@@ -28,16 +46,16 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from app.web import scene3d
+from app.web.framing import DEFAULT_VIEW, frame_pose
 from app.web.colormap import Scale, cell_image, encode_png, normalize, pixels_per_cell, viridis
 from app.session.controller import MapState, RunView
 from app.web.models import goal_marker_mesh, quadrotor_mesh, start_marker_mesh, unit_box
-from planner.maps.grid import Grid
 from planner.algorithms.stream import Snapshot
 from planner.maps.grid import Grid
 
 TILE_HEIGHT = 0.05
 OBSTACLE_HEIGHT = 0.8
+"""How high (in cells) a one-level map's obstacles are drawn."""
 TILE_FILL = 0.94
 """Tiles cover this fraction of a cell, so thin gaps show the grid lines."""
 UAV_REST_Z = 0.2
@@ -45,6 +63,12 @@ HEAT_Z = 0.06
 
 FREE_RGB = np.array((214, 218, 224), dtype=np.uint8)
 OBSTACLE_RGB = np.array((62, 66, 78), dtype=np.uint8)
+"""A one-level map's obstacles, and the heat pixels of columns (or voxels of the level shown) with no free cell."""
+LOW_RGB = np.array((170, 178, 194), dtype=np.float64)
+HIGH_RGB = np.array((62, 70, 92), dtype=np.float64)
+"""Buildings from one level high (LOW) to one level under the top (HIGH)."""
+NOFLY_RGB = np.array((176, 72, 92), dtype=np.uint8)
+"""No-fly columns of a map of more levels: rose, unlike any building grey and any line colour."""
 
 # Line colours chosen to stand out on every viridis colour, on the plain tiles, and from each other
 # (tests/app/web/test_scene.py checks their CIE76 distances): red, white, orange; the optimum is a dashed
@@ -82,14 +106,26 @@ class DrawOptions:
     show_optimal: bool = False
 
 
+def level_of(cell: tuple[int, ...]) -> int:
+    """The level of a cell (0 on a one-level map, whose cells are ``(row, col)``)."""
+    return int(cell[2]) if len(cell) > 2 else 0
+
+
+def cell_points(grid: Grid, cells: NDArray[np.integer], lift: float) -> NDArray[np.float32]:
+    """``(n, 3) float32`` world points of the centres of ``(n, grid.ndim)`` cells at their flight height, raised
+    by ``lift``: ``z = (level + 0.5) * level_height`` on a map of more levels, the ground on one level."""
+    c = np.asarray(cells).reshape(-1, grid.ndim)
+    w = grid.world(c)
+    if grid.ndim == 2:  # one level: no flight height to show, the paths lie on the tiles
+        w = np.column_stack([w, np.zeros(len(w))])
+    w[:, 2] += lift
+    return w.astype(np.float32)
+
+
 def path_segments(grid: Grid, path: NDArray[np.integer], z: float) -> NDArray[np.float32]:
-    """``(n - 1, 2, 3) float32`` line segments joining the centres of a cell path at height ``z``
-    (on a 3-D map: through the voxel centres, raised by ``z``)."""
-    if grid.ndim == 3:
-        pts = scene3d.path_points(grid, path, z)
-        return np.ascontiguousarray(np.stack([pts[:-1], pts[1:]], axis=1))
-    xy = grid.world(np.asarray(path).reshape(-1, 2))
-    return polyline_segments(xy, z)
+    """``(n - 1, 2, 3) float32`` line segments joining the centres of a cell path (:func:`cell_points`, raised by ``z``)."""
+    pts = cell_points(grid, path, z)
+    return np.ascontiguousarray(np.stack([pts[:-1], pts[1:]], axis=1))
 
 
 def dashed(segments: NDArray[np.float32], pieces: int = 3) -> NDArray[np.float32]:
@@ -115,50 +151,98 @@ def polyline_segments(xy: NDArray[np.floating], z: float) -> NDArray[np.float32]
     return np.ascontiguousarray(np.stack([pts[:-1], pts[1:]], axis=1))
 
 
+def column_heights(grid: Grid) -> NDArray[np.int64]:
+    """``(rows, cols) int64``: each column's height clipped to ``levels`` (``levels``: a full column)."""
+    return np.minimum(grid.heights, grid.levels)
+
+
+def column_tops(grid: Grid) -> NDArray[np.float64]:
+    """``(rows * cols,) float64``: the world z of the top of each column's drawn box (the boxes stand on z = 0)."""
+    r = grid.cell_size
+    h = column_heights(grid).ravel()
+    # A one-level map's full columns are its obstacles, drawn as blocks a little under a cell high.
+    full = OBSTACLE_HEIGHT * r if grid.levels == 1 else grid.levels * grid.level_height
+    return np.where(h >= grid.levels, full, np.where(h > 0, h * grid.level_height, TILE_HEIGHT * r))
+
+
+def column_top(grid: Grid, cell: tuple[int, ...]) -> float:
+    """World z of the top of a column's drawn box (what a click on it meets first from above)."""
+    return float(column_tops(grid)[int(cell[0]) * grid.cols + int(cell[1])])
+
+
 def base_colors(grid: Grid) -> NDArray[np.uint8]:
-    """``(n_cells, 3) uint8`` tile colours without a run: light free tiles, dark obstacles
-    (a 3-D map: one per column, :func:`app.web.scene3d.column_colors`)."""
-    if grid.ndim == 3:
-        return scene3d.column_colors(grid)
-    occ = grid.occupancy.ravel()
-    return np.where(occ[:, None], OBSTACLE_RGB, FREE_RGB).astype(np.uint8)
+    """``(rows * cols, 3) uint8`` column colours without a run: free tiles light, buildings by height (lighter low,
+    darker high), full columns rose (no-fly zones) or, on a one-level map, dark grey (its obstacles)."""
+    h = column_heights(grid).ravel()
+    t = (h / max(grid.levels - 1, 1))[:, None]
+    ramp = np.round(LOW_RGB + (HIGH_RGB - LOW_RGB) * np.clip(t, 0.0, 1.0)).astype(np.uint8)
+    out = np.where((h == 0)[:, None], FREE_RGB, ramp)
+    full = NOFLY_RGB if grid.levels > 1 else OBSTACLE_RGB  # a no-fly zone differs from a building only beside buildings
+    return np.where((h >= grid.levels)[:, None], full, out).astype(np.uint8)
 
 
-def heat_colors(grid: Grid, values: NDArray[np.floating], scale: Scale) -> NDArray[np.uint8]:
-    """``(rows, cols, 3) uint8``: free cells by viridis of ``values`` normalized over the free cells."""
-    free = ~grid.occupancy
-    colours = viridis(normalize(values, free, scale))
-    return np.where(grid.occupancy[..., None], OBSTACLE_RGB, colours).astype(np.uint8)
+def heat_values(grid: Grid, pheromone: NDArray[np.floating], level: int | None = None
+                ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The ``(rows, cols)`` values a heat image shows and the mask of those that count.
+
+    Args:
+        pheromone: ``grid.shape`` (or flat ``(n_cells,)``) values.
+        level: None for each column's maximum over its free cells; else that level's values.
+    """
+    shape = (grid.rows, grid.cols, grid.levels)
+    tau = np.asarray(pheromone, dtype=np.float64).reshape(shape)
+    free = ~grid.occupancy.reshape(shape)
+    if level is None:
+        values = np.max(tau, axis=2, where=free, initial=-np.inf)
+        counts: NDArray[np.bool_] = np.any(free, axis=2)
+        return values, counts
+    lev = min(max(int(level), 0), grid.levels - 1)
+    return tau[:, :, lev], free[:, :, lev]
+
+
+def heat_colors(grid: Grid, pheromone: NDArray[np.floating], scale: Scale, level: int | None = None) -> NDArray[np.uint8]:
+    """``(rows, cols, 3) uint8``: viridis of :func:`heat_values`, normalized over the cells that count."""
+    values, mask = heat_values(grid, pheromone, level)
+    colours = viridis(normalize(values, mask, scale))
+    return np.where(mask[..., None], colours, OBSTACLE_RGB).astype(np.uint8)
 
 
 def frontier_colors(grid: Grid, frontier: NDArray[np.integer], total: int) -> NDArray[np.uint8]:
-    """``(rows, cols, 3) uint8``: cells closed by A* so far by closing order (viridis over the whole search)."""
-    if grid.ndim == 3:
-        return scene3d.frontier_colors(grid, frontier, total)
+    """``(rows, cols, 3) uint8``: each column by the order in which A* first closed one of its cells
+    (viridis over the whole search)."""
     out = base_colors(grid)
-    idx = np.asarray(frontier, dtype=np.intp)
+    idx = np.asarray(frontier, dtype=np.int64)
     if len(idx):
-        out[idx] = viridis(np.arange(1, len(idx) + 1) / max(total, 1))
+        columns, first = np.unique(idx // grid.levels, return_index=True)
+        out[columns] = viridis((first + 1) / max(total, 1))
     return out.reshape(grid.rows, grid.cols, 3)
 
 
+def heat_z(grid: Grid, level: int | None) -> float:
+    """Height of the heat image: just above the tiles, or on the floor of the level shown."""
+    lev = 0 if level is None else min(max(int(level), 0), grid.levels - 1)
+    return lev * grid.level_height + HEAT_Z * grid.cell_size
+
+
+def marker_z(grid: Grid, cell: tuple[int, ...]) -> float:
+    """Where the S or E marker stands: on the floor of its cell's level, as high over it as a tile is over the ground."""
+    return level_of(cell) * grid.level_height + TILE_HEIGHT * grid.cell_size
+
+
 def instance_transforms(grid: Grid) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-    """``(n_cells, 3)`` positions and per-axis scales of the cell boxes (flat tiles, raised obstacles;
-    on a 3-D map one box per column, as high as its building: :func:`app.web.scene3d.column_transforms`)."""
-    if grid.ndim == 3:
-        return scene3d.column_transforms(grid)
+    """``(rows * cols, 3)`` positions and per-axis scales of the column boxes (they stand on z = 0)."""
     r = grid.cell_size
-    rc = np.stack(np.divmod(np.arange(grid.n_cells), grid.cols), axis=1)
-    xy = grid.world(rc)
-    positions = np.concatenate([xy, np.zeros((grid.n_cells, 1))], axis=1).astype(np.float32)
-    heights = np.where(grid.occupancy.ravel(), OBSTACLE_HEIGHT, TILE_HEIGHT) * r
-    scales = np.stack([np.full(grid.n_cells, TILE_FILL * r), np.full(grid.n_cells, TILE_FILL * r), heights], axis=1)
+    n = grid.rows * grid.cols
+    rc = np.stack(np.divmod(np.arange(n), grid.cols), axis=1)
+    xy = grid.world(np.column_stack([rc, np.zeros((n, grid.ndim - 2), dtype=np.int64)]))[:, :2]
+    positions = np.concatenate([xy, np.zeros((n, 1))], axis=1).astype(np.float32)
+    scales = np.stack([np.full(n, TILE_FILL * r), np.full(n, TILE_FILL * r), column_tops(grid)], axis=1)
     return positions, scales.astype(np.float32)
 
 
 def _expanded_count(snap: Snapshot) -> int:
     """How many cells A* closed (0 for the other planners)."""
-    expanded = snap.extra.get("expanded")
+    expanded = snap.expanded
     return 0 if expanded is None else len(np.asarray(expanded))
 
 
@@ -223,18 +307,13 @@ def world_to_cell(grid: Grid, x: float, y: float) -> tuple[int, int] | None:
     return (row, col) if grid.in_bounds((row, col)) else None
 
 
-def camera_pose(grid: Grid) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """A camera position and look-at point that frame the whole map from the south, 55 degrees up.
-
-    The look-at point sits right of the map's centre, so the map shows left of
-    the control panel (which floats on the right of the page).
-    """
-    width, height = grid.cols * grid.cell_size, grid.rows * grid.cell_size
-    centre = np.array([0.68 * width, 0.47 * height, 0.0])
-    distance = 0.95 * max(width, height) + 2 * grid.cell_size
-    elevation = math.radians(55)
-    offset = np.array([0.0, -math.cos(elevation), math.sin(elevation)]) * distance
-    return centre + offset, centre
+def camera_pose(grid: Grid, width: float = DEFAULT_VIEW[0], height: float = DEFAULT_VIEW[1],
+                fov: float = DEFAULT_VIEW[2]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A camera position and look-at point that show the whole map, from the south 55 degrees up, left of the
+    control panel on a ``width`` x ``height`` canvas (:mod:`app.web.framing`)."""
+    r = grid.cell_size
+    top = max(float(column_tops(grid).max()), 2.0 * r * marker_scale(grid))  # the buildings, the S and E markers
+    return frame_pose(np.zeros(3), np.array([grid.cols * r, grid.rows * r, top]), width, height, fov)
 
 
 class MapScene:
@@ -255,7 +334,7 @@ class MapScene:
         self.grid: Grid | None = None
         self._map_version = 0
         self.heat_level: int | None = None
-        """On a 3-D map, the level whose pheromone the heat image shows (None: each column's maximum)."""
+        """The level whose pheromone the heat image shows (None: each column's maximum; a one-level map has one)."""
         self.start = scene.add_mesh_trimesh("/map/start", start_marker_mesh())
         self.goal = scene.add_mesh_trimesh("/map/goal", goal_marker_mesh())
         for name, text in (("/map/start/label", "S"), ("/map/goal/label", "E")):
@@ -314,12 +393,12 @@ class MapScene:
         self.grid = grid
         self._map_version = state.version
         self.heat.render_width, self.heat.render_height = grid.cols * grid.cell_size, grid.rows * grid.cell_size
-        self.heat.position = np.array([grid.cols * grid.cell_size / 2, grid.rows * grid.cell_size / 2, HEAT_Z * grid.cell_size])
+        self.heat.position = np.array([grid.cols * grid.cell_size / 2, grid.rows * grid.cell_size / 2, heat_z(grid, None)])
         r = grid.cell_size
         k = marker_scale(grid)
         for handle, cell in ((self.start, grid.start), (self.goal, grid.goal)):
             xy = grid.world(np.array([cell]))[0]
-            handle.position = np.array([xy[0], xy[1], scene3d.marker_z(grid, cell) if grid.ndim == 3 else TILE_HEIGHT * r])
+            handle.position = np.array([xy[0], xy[1], marker_z(grid, cell)])
             handle.scale = r * k
         self.uav.scale = r * k
         self.rest_uav()
@@ -341,7 +420,7 @@ class MapScene:
             return
         grid = self.grid
         xy = grid.world(np.array([grid.start]))[0]
-        floor = scene3d.marker_z(grid, grid.start) - TILE_HEIGHT * grid.cell_size if grid.ndim == 3 else 0.0
+        floor = level_of(grid.start) * grid.level_height
         self.uav.position = np.array([xy[0], xy[1], floor + UAV_REST_Z * grid.cell_size])
         self.uav.wxyz = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -407,25 +486,15 @@ class MapScene:
             total = 0 if run.snapshot is None else _expanded_count(run.snapshot)
             total = max(total, len(run.frontier))
             frontier = run.frontier
-            if grid.ndim == 3:
-                self._heat_at(scene3d.heat_z(grid, None))
+            self._heat_at(heat_z(grid, None))
             self._set_heat(("frontier", self._map_version, len(frontier)), lambda g: frontier_colors(g, frontier, total))
         elif run.mode == "single" and run.snapshot is not None and options.show_heat:
-            snap = run.snapshot
-            if grid.ndim == 3:
-                self._heat_3d(snap, options.heat_scale)
-                return
-            self._set_heat(("heat", self._map_version, snap, options.heat_scale), lambda g: heat_colors(g, snap.pheromone, options.heat_scale))
+            snap, scale, level = run.snapshot, options.heat_scale, self.heat_level
+            self._heat_at(heat_z(grid, level))
+            self._set_heat(("heat", self._map_version, snap, scale, level),
+                           lambda g: heat_colors(g, snap.pheromone, scale, level))
         else:
             self._set_heat(None, base_colors)
-
-    def _heat_3d(self, snap: Snapshot, scale: Scale) -> None:
-        """The pheromone of a 3-D map: each column's maximum on the ground, or one level on its floor."""
-        grid, level = self.grid, self.heat_level
-        assert grid is not None and grid.ndim == 3
-        self._heat_at(scene3d.heat_z(grid, level))
-        self._set_heat(("heat3d", self._map_version, snap, scale, level),
-                       lambda _: scene3d.heat_colors(grid, snap.pheromone, scale, level))
 
     def _heat_at(self, z: float) -> None:
         """Move the heat image to height ``z`` (sent only when it changes)."""
@@ -482,7 +551,9 @@ class MapScene:
         """Point ``client``'s camera at the whole map."""
         if self.grid is None:
             return
-        position, look_at = camera_pose(self.grid)
+        cam = client.camera
+        view = (cam.image_width, cam.image_height, cam.fov) if cam.image_width > 0 and cam.fov > 0 else DEFAULT_VIEW
+        position, look_at = camera_pose(self.grid, *view)
         with client.atomic():
             client.camera.position = position
             client.camera.look_at = look_at

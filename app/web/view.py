@@ -37,14 +37,14 @@ from app.web.explain_view import ExplainView
 from app.web.hardening import forget_client
 from app.session.flight import FlightView
 from app.web.panels import (
-    AlgorithmPanel, ComparePanel, DisplayPanel, FlightPanel, MapPanel, ParameterPanel, RunPanel, ToolPanel,
-    build_algorithm_panel, build_compare_panel, build_display_panel, build_flight_panel, build_key_parameters,
-    build_map_panel, build_parameter_panel, build_run_panel, build_tool_panel, draw_options, guarded, notify_client,
-    update_compare_panel, update_flight_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel,
+    AlgorithmPanel, ComparePanel, DisplayPanel, FlightPanel, HeightPanel, LevelViewPanel, MapPanel, ParameterPanel,
+    RunPanel, ToolPanel, build_algorithm_panel, build_compare_panel, build_display_panel, build_flight_panel,
+    build_height_panel, build_key_parameters, build_level_view_panel, build_map_panel, build_parameter_panel,
+    build_run_panel, build_tool_panel, draw_options, guarded, notify_client, update_compare_panel, update_flight_panel,
+    update_height_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel, update_tool_settings,
 )
 from app.session.maptools import CameraView, RectPainter, cells_in_rect, screen_rect
 from app.web.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
-from app.web.panel3d import Map3DPanel, View3DPanel, build_map3d_panel, build_view3d_panel, update_map3d, update_settings3d
 from app.web.replay import build_replay_button
 from app.web.scene import MapScene, instance_transforms, marker_scale
 
@@ -249,13 +249,13 @@ class ClientView:
             build_key_parameters(gui, self, self.parameter_panel, slider=True)
             build_key_parameters(gui, self, self.parameter_panel, slider=False)
             self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)
-            self.view3d_panel: View3DPanel = build_view3d_panel(gui, self.scene, self.redraw)
+            self.level_view_panel: LevelViewPanel = build_level_view_panel(gui, self.scene, self.redraw)
             self.run_files_panel: RunFilesPanel = build_run_files_panel(gui, self)
             self.gui_record_replay = build_replay_button(gui, self, guarded, lambda: draw_options(self.display_panel))
         with tabs.add_tab("Map", viser.Icon.MAP):
             self.history_panel: HistoryPanel = build_history_panel(gui, self)
             self.map_panel: MapPanel = build_map_panel(gui, self)
-            self.map3d_panel: Map3DPanel = build_map3d_panel(gui, self, self.map_panel)
+            self.height_panel: HeightPanel = build_height_panel(gui, self, self.map_panel)
         with tabs.add_tab("Compare", viser.Icon.CHART_LINE):
             self.compare_panel: ComparePanel = build_compare_panel(gui, self)
             self.compare_exports: ExportButtons = build_export_buttons(gui, self)
@@ -413,7 +413,7 @@ class ClientView:
         old = self.scene.grid
         self.scene.set_map(view.map)
         update_map_panel(self.map_panel, view)
-        update_map3d(self.map3d_panel, self.view3d_panel, self.tool_panel, self.map_panel, view, self.scene)
+        update_height_panel(self.height_panel, self.level_view_panel, self.map_panel, view, self.scene)
         update_history_panel(self.history_panel, view)
         self._drawn["map"] = (who, view.map.version)
         self._drawn.pop("run", None)
@@ -423,11 +423,11 @@ class ClientView:
 
     def _draw_settings(self, view: View, ctrl: Controller, who: int) -> None:
         key = (who, view.tool, view.algorithm, view.seed, view.speed, tuple(sorted(view.params.items())), view.map.version,
-               view.settings3d)
+               view.tool_settings)
         if self._drawn.get("settings") == key:
             return
         update_tool_panel(self.tool_panel, view)
-        update_settings3d(self.map3d_panel, view)
+        update_tool_settings(self.height_panel, view)
         self.painter.enable(view.tool in PAINT_TOOLS)  # a left-drag paints a box only with a paint tool
         update_plan_panels(self.algorithm_panel, self.parameter_panel, view, ctrl)
         update_run_panel(self.run_panel, view)

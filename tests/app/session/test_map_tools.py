@@ -12,7 +12,7 @@ import pytest
 
 from app.session.controller import Controller, Refused
 from app.session.history import MapHistory, MapStep
-from app.session.maptools import CameraView, cells_in_rect, paint_grid, project, screen_rect
+from app.session.maptools import CameraView, cells_in_rect, paint_columns, project, screen_rect
 from planner.maps.generate import generate
 from planner.maps.grid import Grid
 from planner.maps.mapfile import DEFAULT_MAP, MapFile, load_map
@@ -227,9 +227,9 @@ def test_bad_paint_masks_are_refused(ctrl: Controller, mask: object, shape: tupl
     assert state(ctrl) == before
 
 
-def test_paint_grid_is_pure() -> None:
+def test_paint_columns_is_pure() -> None:
     g = small_map().to_grid()
-    new, note = paint_grid(g, box(6, 8, 4, 6, 6, 8), True)
+    new, note = paint_columns(g, box(6, 8, 4, 6, 6, 8), True, paint_height=1)
     assert note == "E [5, 7] stays free (move it first to paint there)"
     assert new.occupancy[4, 6] and new.occupancy[4, 7] and new.occupancy[5, 6] and not new.occupancy[5, 7]
     assert not g.occupancy[4, 6]

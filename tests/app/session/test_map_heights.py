@@ -1,4 +1,5 @@
-"""The app on 3-D maps without a browser: height edits, start and goal levels, files, the scene's geometry, the flight."""
+"""The map edits of app/session/maptools.py on a map of many levels, without a browser: height edits, start and goal
+levels, files, rules, the scene's geometry and the flight of such a map (the same tools on one level: test_map_tools.py)."""
 
 from __future__ import annotations
 
@@ -10,11 +11,9 @@ import pytest
 
 from app.session.controller import Controller, Refused
 from app.session.flight import Flight, FlightPath
-from app.web.scene import path_segments, polyline_segments, ray_pick
-from app.web.scene3d import column_colors, column_transforms, frontier_colors, heat_values
+from app.web.scene import base_colors, frontier_colors, heat_values, instance_transforms, path_segments, polyline_segments, ray_pick
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile, parse_map_json
-from planner.maps.grid import Grid
 
 
 def heights_map() -> MapFile:
@@ -57,11 +56,11 @@ def test_a_raise_click_adds_exactly_one_level_to_exactly_that_column(ctrl: Contr
 
 def test_a_lower_click_takes_one_level_off_and_a_paint_click_sets_the_paint_height(ctrl: Controller) -> None:
     ctrl.set_tool("height")
-    ctrl.set_settings3d(height_mode="lower")
+    ctrl.set_tool_settings(height_mode="lower")
     before = voxel(ctrl).heights.copy()
     ctrl.apply_tool((2, 5))
     assert changed_columns(before, voxel(ctrl).heights) == [(2, 5)] and voxel(ctrl).heights[2, 5] == 2
-    ctrl.set_settings3d(height_mode="paint", paint_height=4)
+    ctrl.set_tool_settings(height_mode="paint", paint_height=4)
     before = voxel(ctrl).heights.copy()
     ctrl.apply_tool((3, 1))
     assert changed_columns(before, voxel(ctrl).heights) == [(3, 1)] and voxel(ctrl).heights[3, 1] == 4
@@ -78,7 +77,7 @@ def test_a_lower_click_takes_one_level_off_and_a_paint_click_sets_the_paint_heig
 ])
 def test_a_height_click_that_is_refused_leaves_the_map(ctrl: Controller, mode: str, cell: tuple[int, int], words: str) -> None:
     ctrl.set_tool("height")
-    ctrl.set_settings3d(height_mode=mode)
+    ctrl.set_tool_settings(height_mode=mode)
     before = ctrl.view().map
     with pytest.raises(Refused, match=words.replace("[", r"\[").replace("]", r"\]")):
         ctrl.apply_tool(cell)
@@ -87,7 +86,7 @@ def test_a_height_click_that_is_refused_leaves_the_map(ctrl: Controller, mode: s
 
 def test_a_paint_height_of_the_maps_levels_paints_a_no_fly_column(ctrl: Controller) -> None:
     ctrl.set_tool("height")
-    ctrl.set_settings3d(height_mode="paint", paint_height=5)  # the map's 5 levels: a no-fly column
+    ctrl.set_tool_settings(height_mode="paint", paint_height=5)  # the map's 5 levels: a no-fly column
     ctrl.apply_tool((3, 3))
     g = voxel(ctrl)
     assert g.heights[3, 3] == 5 and g.occupancy[3, 3].all()
@@ -103,7 +102,7 @@ def test_toggle_obstacle_on_a_3d_map_makes_a_no_fly_column_and_back(ctrl: Contro
 
 
 def test_a_painted_box_gives_its_columns_the_paint_height_and_skips_the_start(ctrl: Controller) -> None:
-    ctrl.set_settings3d(paint_height=2)
+    ctrl.set_tool_settings(paint_height=2)
     mask = np.zeros((6, 8), dtype=bool)
     mask[0:2, 0:2] = True
     before = voxel(ctrl).heights.copy()
@@ -131,23 +130,23 @@ def test_undo_and_redo_give_back_the_heights_exactly(ctrl: Controller) -> None:
 
 # --------------------------------------------------------- start and goal
 def test_start_and_goal_are_set_at_the_chosen_level(ctrl: Controller) -> None:
-    ctrl.set_settings3d(level=3)
+    ctrl.set_tool_settings(level=3)
     ctrl.set_start((1, 2))  # a building 2 levels high: level 3 is above its roof
     assert voxel(ctrl).start == (1, 2, 3)
-    ctrl.set_settings3d(level=0)
+    ctrl.set_tool_settings(level=0)
     ctrl.set_tool("goal")
     ctrl.apply_tool((0, 6))
     assert voxel(ctrl).goal == (0, 6, 0)
 
 
 @pytest.mark.parametrize("level, cell, words", [
-    (1, (2, 5), "inside a building: column [2, 5] is a building 3 levels high"),
+    (1, (2, 5), "cannot be on an obstacle: column [2, 5] is a building 3 levels high: choose a level of 3 or more"),
     (4, (4, 4), "no-fly zone"),
-    (0, (5, 7), "inside a building"),
+    (0, (5, 7), "cannot be on an obstacle"),
 ])
 def test_start_inside_a_building_is_refused_and_nothing_changes(ctrl: Controller, level: int, cell: tuple[int, int],
                                                                  words: str) -> None:
-    ctrl.set_settings3d(level=level)
+    ctrl.set_tool_settings(level=level)
     before = ctrl.view().map
     with pytest.raises(Refused, match=words.replace("[", r"\[").replace("]", r"\]")):
         ctrl.set_start(cell)
@@ -156,29 +155,31 @@ def test_start_inside_a_building_is_refused_and_nothing_changes(ctrl: Controller
 
 def test_a_level_above_the_map_is_refused(ctrl: Controller) -> None:
     with pytest.raises(Refused, match=r"level must be in 0\.\.4"):  # this map's levels, not every map's
-        ctrl.set_settings3d(level=7)
+        ctrl.set_tool_settings(level=7)
     with pytest.raises(Refused, match=r"paint_height must be in 0\.\.5"):
-        ctrl.set_settings3d(paint_height=6)
-    # A level set on a taller map stays set when a lower one opens; it is refused where it is used.
+        ctrl.set_tool_settings(paint_height=6)
+    # A level set on a taller map stays set when a lower one opens, and acts there as the map's top level (what
+    # the panel's slider shows); on a one-level map S and E go on its one level.
     mf = ctrl.view().map.mapfile
-    ctrl.generate_3d("city", 12, 12, 8, 1)
-    ctrl.set_settings3d(level=7)
+    ctrl.generate_height_map("city", 12, 12, 8, 1)
+    ctrl.set_tool_settings(level=7)
     ctrl.load_mapfile(mf)
-    before = ctrl.view().map
-    with pytest.raises(Refused, match="levels are 0 to 4"):
-        ctrl.set_goal((0, 7))
-    assert ctrl.view().map is before
-    with pytest.raises(Refused, match=r"level must be in 0\.\.4"):
-        ctrl.set_settings3d(level=-1)
+    ctrl.set_goal((0, 7))
+    assert voxel(ctrl).goal == (0, 7, 4) and ctrl.view().tool_settings.level == 7
+    ctrl.new_blank(5, 5)
+    ctrl.set_goal((2, 3))
+    assert ctrl.grid.goal == (2, 3)
+    with pytest.raises(Refused, match=r"level must be in 0\.\.0"):  # a one-level map has level 0 only
+        ctrl.set_tool_settings(level=-1)
     with pytest.raises(Refused, match="height_mode"):
-        ctrl.set_settings3d(height_mode="sideways")
+        ctrl.set_tool_settings(height_mode="sideways")
 
 
 # ------------------------------------------------------------ files, rules
 def test_download_writes_a_version_2_file_that_opens_back_identically(ctrl: Controller) -> None:
     ctrl.set_tool("height")
     ctrl.apply_tool((3, 3))
-    ctrl.set_settings3d(level=2)
+    ctrl.set_tool_settings(level=2)
     ctrl.set_start((0, 3))
     ctrl.set_rule("no-corner-cut")
     name, data = ctrl.download()
@@ -195,18 +196,28 @@ def test_download_writes_a_version_2_file_that_opens_back_identically(ctrl: Cont
         other.close()
 
 
-def test_rules_of_3d_maps_and_tools_of_2d_maps(ctrl: Controller) -> None:
+def test_every_map_offers_its_rules_and_every_tool(ctrl: Controller) -> None:
+    ctrl.set_rule("no-squeeze")
+    assert voxel(ctrl).rule.value == "no-squeeze"
     ctrl.set_rule("6")
     assert voxel(ctrl).rule.value == "6"
-    with pytest.raises(Refused, match="for 2-D maps"):
-        ctrl.set_rule("no-squeeze")
+    with pytest.raises(Refused, match="unknown movement rule '4'; choose one of corner, no-squeeze, no-corner-cut, 6"):
+        ctrl.set_rule("4")
     ctrl.set_tool("height")
-    ctrl.new_blank(5, 5)  # a 2-D map: the Height tool goes
-    assert ctrl.view().tool == "obstacle"
-    with pytest.raises(Refused, match="3-D maps"):
-        ctrl.set_tool("height")
+    ctrl.new_blank(5, 5)  # a one-level map: the Height tool stays, and adds or removes an obstacle
+    assert ctrl.view().tool == "height" and ctrl.grid.rule.value == "4"  # the face rule, as one level names it
+    ctrl.apply_tool((2, 2))
+    assert ctrl.grid.occupancy[2, 2]
+    with pytest.raises(Refused, match="already an obstacle"):
+        ctrl.apply_tool((2, 2))
+    ctrl.set_tool_settings(height_mode="lower")
+    ctrl.apply_tool((2, 2))
+    assert not ctrl.grid.occupancy.any()
     with pytest.raises(Refused, match="unknown movement rule"):
         ctrl.set_rule("6")
+    ctrl.set_tool("inspect")  # every tool on every map
+    ctrl.generate_height_map("city", 12, 12, 4, 1)
+    assert ctrl.view().tool == "inspect"
 
 
 def test_the_app_generates_the_same_city_as_the_cli(ctrl: Controller, tmp_path: object) -> None:
@@ -216,21 +227,25 @@ def test_the_app_generates_the_same_city_as_the_cli(ctrl: Controller, tmp_path: 
 
     out = Path(str(tmp_path)) / "city.json"
     assert cli_main(["generate", "city", "--rows", "20", "--cols", "24", "--levels", "6", "--seed", "7", "-o", str(out)]) == 0
-    ctrl.generate_3d("city", 20, 24, 6, 7)
+    ctrl.generate_height_map("city", 20, 24, 6, 7)
     assert ctrl.download()[1].decode() == out.read_text()
-    with pytest.raises(Refused, match="random obstacles are for 2-D maps"):
-        ctrl.random_obstacles(0.2, 1)
+    # Random obstacles on a map of many levels: no-fly columns, with S and E kept and a path between them.
+    before = voxel(ctrl)
+    assert ctrl.random_obstacles(0.3, 1)
+    after = voxel(ctrl)
+    h = np.minimum(after.heights, after.levels)
+    assert set(np.unique(h).tolist()) == {0, 6} and (after.start, after.goal, after.levels) == (before.start, before.goal, 6)
 
 
 # ------------------------------------------------------------------ scene
 def test_columns_are_drawn_as_high_as_their_buildings_and_no_fly_columns_apart() -> None:
     g = heights_map().to_grid()
-    positions, scales = column_transforms(g)
+    positions, scales = instance_transforms(g)
     assert len(positions) == g.rows * g.cols
     k = 2 * g.cols + 5
     assert scales[k, 2] == pytest.approx(3 * 0.5) and positions[k, 2] == 0
     assert scales[4 * g.cols + 4, 2] == pytest.approx(5 * 0.5) and scales[0, 2] < 0.1
-    colours = column_colors(g)
+    colours = base_colors(g)
     nofly, tall, low, free = colours[4 * g.cols + 4], colours[k], colours[1 * g.cols + 2], colours[0]
     assert len({tuple(c) for c in (nofly, tall, low, free)}) == 4
     assert int(nofly[0]) - int(nofly[2]) > 50  # rose, unlike the grey-blue buildings
