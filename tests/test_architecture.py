@@ -23,8 +23,7 @@ CORE_MAY_NOT_IMPORT = ("argparse", "viser", "trimesh", "app")
 # Cycles the layout change (issue 15) still has while its author rewrites these modules: the whole-graph test is an
 # expected failure until they are gone; every other cycle fails test_no_new_import_cycles now. Empty both when done.
 IN_PROGRESS: set[frozenset[str]] = {
-    frozenset({"app.session.controller", "app.session.runfiles"}),
-    frozenset({"app.web.maptools_gui", "app.web.panel3d", "app.web.panels"}),
+    frozenset({"app.session.controller", "app.session.runfiles"}),  # runfiles imports controller.safe_filename
 }
 
 
@@ -148,8 +147,8 @@ def test_the_graph_counts_function_local_imports_and_not_type_checking_ones() ->
 
 
 @pytest.mark.xfail(bool(IN_PROGRESS), strict=False,
-                   reason="issue 15 in progress: app.session.controller <-> app.session.runfiles and "
-                          "app.web.maptools_gui <-> app.web.panel3d <-> app.web.panels are being rewritten")
+                   reason="issue 15 in progress: app.session.controller <-> app.session.runfiles "
+                          "(the controller is being split by job)")
 def test_no_import_cycles() -> None:
     edges, _ = import_graph()
     found = cycles(edges)
