@@ -57,7 +57,7 @@ def run_once(grid: Any, threads: int, iterations: int = 100, ants: int = 50) -> 
     t0 = time.perf_counter()
     snap = None
     for snap in iaca(grid, make_config("iaca", ants=ants, iterations=iterations), np.random.default_rng(1), threads=threads):
-        steps += int(snap.extra["ant_steps"])
+        steps += snap.ant_steps
     wall = time.perf_counter() - t0
     assert snap is not None
     return wall, snap.elapsed_s, steps

@@ -61,7 +61,7 @@ def bench_planners(seeds: int) -> None:
                 counter = [0]
 
                 def count(snap, counter=counter) -> None:
-                    counter[0] += int(snap.extra.get("ant_steps", 0))
+                    counter[0] += snap.ant_steps
 
                 rep = plan(grid, algo, config, seed, map_name=map_name, on_snapshot=count)
                 lengths.append(rep.best_length)

@@ -283,8 +283,8 @@ class Runner:
             if not isinstance(run.grid, Grid):  # explain mode reads 2-D runs only
                 return None
             snap = run.snapshot
-            tau = None if snap is None else snap.extra.get("tau")
-            key = None if snap is None else snap.extra.get("run_key")
+            tau = None if snap is None else snap.tau
+            key = None if snap is None else snap.run_key
             return PausedRun(grid=run.grid, algorithm=run.algorithm, config=run.config, seed=run.seed,
                              next_iteration=1 if snap is None else snap.iteration + 1,
                              tau=None if tau is None else frozen(np.asarray(tau)),
@@ -502,7 +502,7 @@ class Runner:
         self._notify()
 
     def _record(self, run: _Run, snap: Snapshot) -> None:
-        if run.algorithm == "optimal" and "expanded" in snap.extra:
+        if run.algorithm == "optimal" and snap.expanded is not None:
             self._animate_frontier(run, snap)
         with self._lock:
             if run is not self._run:
@@ -531,7 +531,7 @@ class Runner:
 
     def _animate_frontier(self, run: _Run, snap: Snapshot) -> None:
         """Show A*'s closed set growing over :data:`FRONTIER_FRAMES` frames (Pause and Step work here too)."""
-        expanded = np.asarray(snap.extra["expanded"], dtype=np.int32)
+        expanded = np.asarray(snap.expanded, dtype=np.int32)
         for j in range(1, FRONTIER_FRAMES + 1):
             if j > 1 and not self._wait_turn(run, interval=1.0 / FRONTIER_FPS):
                 return

@@ -640,5 +640,5 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
             best_path=best_path, best_length=best_len, mean_length=mean,
             successes=int(ok), dead=setup.n_ants - int(ok),
             pheromone=pheromone, rho=sch.rho, q0=sch.q0, xi=sch.xi, elapsed_s=busy,
-            extra={"ant_steps": steps, "tau": tau_view, "run_key": int(key)},
+            ant_steps=steps, tau=tau_view, run_key=int(key),
         )

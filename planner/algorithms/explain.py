@@ -14,8 +14,8 @@ with the same float operations; so its walk is the walk that ant really takes
 (``tests/planner/algorithms/test_explain.py`` checks it against
 :func:`planner.algorithms.colony.walk_colony`). :func:`explain_iteration` does so for an
 ant of the next iteration of a run paused between iterations, given the
-pheromone the run holds (``Snapshot.extra["tau"]``) and its key
-(``Snapshot.extra["run_key"]``), or "the ant that will be the iteration's
+pheromone the run holds (``Snapshot.tau``) and its key
+(``Snapshot.run_key``), or "the ant that will be the iteration's
 best" (found by walking every ant with the kernel, which only reads ``tau``).
 Nothing here writes to the run: explaining never changes its results.
 """
@@ -421,7 +421,7 @@ def iteration_inputs(grid: Grid, algorithm: str, config: Any, tau: NDArray[np.fl
     """What iteration ``iteration`` of a run (``key``: its ``run_key``) will walk with.
 
     Args:
-        tau: the pheromone the run holds now (``Snapshot.extra["tau"]`` of iteration ``iteration - 1``), or
+        tau: the pheromone the run holds now (``Snapshot.tau`` of iteration ``iteration - 1``), or
             None before the first iteration (``tau0`` on every legal move). It is copied, never written.
 
     Raises:

@@ -358,7 +358,7 @@ def optimal_stream(grid: Grid) -> Iterator[Snapshot]:
     """The optimum as a stream of one :class:`Snapshot`, like the other planners.
 
     The snapshot's ``pheromone`` is the expansion order (:func:`expansion_map`),
-    and ``extra["expanded"]`` the ``(k,) int32`` closed cells in order.
+    and ``expanded`` the ``(k,) int32`` closed cells in order.
 
     Raises:
         UnreachableGoal: at once (not on the first ``next``) if E cannot be reached from S.
@@ -378,5 +378,5 @@ def _optimal_snapshots(grid: Grid) -> Iterator[Snapshot]:
         iteration=1, iteration_best_path=res.path, iteration_best_length=res.length,
         best_path=res.path, best_length=res.length, mean_length=res.length,
         successes=1, dead=0, pheromone=pheromone, elapsed_s=elapsed,
-        extra={"expanded": res.expanded},
+        expanded=res.expanded,
     )

@@ -13,7 +13,7 @@ import math
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import AbstractContextManager, nullcontext
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TypeVar
 
 import numpy as np
@@ -53,7 +53,11 @@ class Snapshot:
         q0: pseudo-random threshold used (0 for plain roulette, nan where not used).
         xi: dynamic heuristic factor used (nan where not used).
         elapsed_s: seconds since the run started (planner time only).
-        extra: algorithm-specific read-only data (e.g. A* expansion order).
+        ant_steps: moves walked by all ants in this iteration (colonies; 0 elsewhere), for speed figures.
+        tau: ``(n_cells, K) float64`` the colony's pheromone on every move after this iteration, read-only
+            (K = 8 on one level, 26 on more; None for the GA and A*); explain mode replays from it.
+        run_key: the colony's run key, which seeds every ant's stream (None elsewhere).
+        expanded: ``(k,) int32`` the cells A* closed, in order (None elsewhere).
     """
 
     iteration: int
@@ -69,7 +73,10 @@ class Snapshot:
     q0: float = math.nan
     xi: float = math.nan
     elapsed_s: float = 0.0
-    extra: dict[str, object] = field(default_factory=dict)
+    ant_steps: int = 0
+    tau: NDArray[np.float64] | None = None
+    run_key: int | None = None
+    expanded: NDArray[np.int32] | None = None
 
 
 @dataclass(frozen=True, eq=False)

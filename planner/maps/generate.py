@@ -392,8 +392,8 @@ def _max_height(max_height: int | None, levels: int) -> int:
     return levels - 1 if max_height is None else _int("max_height", max_height, 0, levels)
 
 
-def height_map(heights: NDArray[np.integer], levels: int, name: str, description: str, rule: Rule | str,
-                source: str | None) -> MapFile:
+def height_map(heights: NDArray[np.integer], levels: int, name: str, description: str,
+               rule: Rule | str = Rule.CORNER, source: str | None = None) -> MapFile:
     """The map file of a height field: S and E on the lowest free voxel of the first free columns from the
     top-left and the bottom-right, E reachable from S under ``rule``, or ValueError (one line, named)."""
     h = np.minimum(heights, levels).astype(np.int64)

@@ -426,7 +426,7 @@ def test_real_optimal_run_shows_its_search_growing_then_the_optimum() -> None:
     c.start()
     assert c.wait_idle(30)
     run = c.view().run
-    expanded = run.snapshot.extra["expanded"]  # type: ignore[union-attr]
+    expanded = run.snapshot.expanded  # type: ignore[union-attr]
     assert len(run.frontier) == len(expanded)  # type: ignore[arg-type]
     growth = [s for s in sizes if s]
     assert len(set(growth)) > 3 and growth == sorted(growth)

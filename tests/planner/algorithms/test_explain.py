@@ -200,8 +200,8 @@ def test_explaining_between_iterations_changes_nothing_and_the_best_ant_is_the_i
         it = 1 if snap is None else snap.iteration + 1
         if it > cfg.iterations:
             return True
-        key = run_key_for_seed(4) if snap is None else int(snap.extra["run_key"])  # type: ignore[call-overload]
-        tau = None if snap is None else snap.extra["tau"]
+        key = run_key_for_seed(4) if snap is None else snap.run_key
+        tau = None if snap is None else snap.tau
         inputs = iteration_inputs(grid, algorithm, cfg, tau, key, it)  # type: ignore[arg-type]
         ex = explain_iteration(inputs, "best")
         if ex.best >= 0:
@@ -217,7 +217,7 @@ def test_explaining_between_iterations_changes_nothing_and_the_best_ant_is_the_i
     by_it = {s.iteration: s for s in latest}
     for it, path in predicted.items():
         assert np.array_equal(path, by_it[it].iteration_best_path), f"iteration {it}"
-    assert latest[0].extra["run_key"] == run_key_for_seed(4)
+    assert latest[0].run_key == run_key_for_seed(4)
 
 
 def test_kernel_walks_find_the_best_ant_without_touching_tau() -> None:
@@ -242,7 +242,7 @@ def test_inspect_cell_matches_the_heatmap_and_distance() -> None:
     plan(grid, "iaca", make_config("iaca", ants=10, iterations=3), seed=1, on_snapshot=snaps.append)
     # The tau view is live: after the run it holds the last iteration's pheromone, which is what the
     # last snapshot's heatmap shows.
-    tau = np.asarray(snaps[-1].extra["tau"])
+    tau = np.asarray(snaps[-1].tau)
     eta = iaca_eta(grid)
     for cell in ((0, 0), (5, 7), (19, 19), (3, 12)):
         info = inspect_cell(grid, tau, eta, cell)

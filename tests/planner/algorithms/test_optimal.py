@@ -234,7 +234,7 @@ def test_optimal_stream_yields_one_snapshot() -> None:
     assert s.best_length == s.iteration_best_length == s.mean_length == res.length
     assert math.isnan(s.rho) and math.isnan(s.q0) and math.isnan(s.xi)
     assert s.elapsed_s >= 0.0
-    expanded = s.extra["expanded"]
+    expanded = s.expanded
     assert isinstance(expanded, np.ndarray) and expanded.dtype == np.int32
     np.testing.assert_array_equal(expanded, res.expanded)
     ph = s.pheromone
