@@ -236,6 +236,7 @@ def _guarded_upload_start(self: Any, client_id: Any, message: Any) -> None:
             log.warning("refused an upload from client %s: %s", client_id, reason)
             client = self._resolve_client(client_id)
             if client is not None:
+                _hide_upload_toast(self, message.transfer_uuid)  # its spinner would spin for ever
                 client.add_notification("Upload refused", reason, color="red", auto_close_seconds=8.0,
                                         with_close_button=True)
             return
@@ -256,8 +257,25 @@ def _guarded_upload_part(self: Any, client_id: Any, message: Any) -> None:
             log.warning("dropped an upload from client %s: its parts do not match what it declared", client_id)
             return
         _ORIGINAL_UPLOAD_PART(self, client_id, message)
+        if message.transfer_uuid not in self._current_file_upload_states:  # the last part: the file is complete
+            _hide_upload_toast(self, message.transfer_uuid)
     except Exception:  # noqa: BLE001 - see _guarded_handle_gui_updates
         log.warning("dropped a malformed upload part from client %s", client_id)
+
+
+def _hide_upload_toast(gui: Any, transfer_uuid: Any) -> None:
+    """Close the browser's own upload notification ("File uploaded successfully").
+
+    viser's client shows it by itself once the server has acknowledged the last
+    part, before the app has read the file: for a file the app then refuses it
+    stood beside the app's red "Upload refused". The app says what became of
+    every upload itself (opened, or refused and why), so the client's toast is
+    closed: the message is queued right after the last part's acknowledgement,
+    and the client updates its toast only while it is shown, so it never
+    reappears. The client names that toast ``"upload-" + transfer_uuid``.
+    """
+    if isinstance(transfer_uuid, str):
+        gui._websock_interface.queue_message(_messages.RemoveNotificationMessage("upload-" + transfer_uuid))
 
 
 MAX_URL_PATH = 2048

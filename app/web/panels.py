@@ -35,7 +35,7 @@ from app.session.controller import (
 from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
 from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions, MapScene
 from app.web.widgets import Context, bind, choice, guarded, md, notify_client, plain  # noqa: F401 - plain: for callers
-from planner.maps.grid import RULE_NAMES, RULE_NAMES_3D, rule_names
+from planner.maps.grid import RULE_NAMES, Rule, rule_names
 from planner.maps.mapfile import MAX_FILE_BYTES, bundled_map_names
 from planner.algorithms.params import SAFE_INT, Spec
 from planner.algorithms.registry import algorithms, get
@@ -59,7 +59,7 @@ TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set
                "inspect": "Inspect a cell (pheromone, heuristic)",
                "height": "Height (raise, lower or paint a building)"}
 HEAT_LABELS = {"linear": "normalized per frame (linear)", "log": "log-scaled, normalized per frame"}
-ALL_RULE_NAMES = RULE_NAMES + tuple(r for r in RULE_NAMES_3D if r not in RULE_NAMES)
+ALL_RULE_NAMES = tuple(r.value for r in Rule)
 """Every Movement rule name (:func:`update_height_panel` offers each map its own: ``4`` on one level, ``6`` on more)."""
 OTHER_MAP = "(another map)"
 """The Bundled map dropdown's entry while the map shown is not one of the bundled maps as bundled."""
@@ -391,6 +391,8 @@ class ParameterPanel:
     gui_defaults: viser.GuiButtonHandle
     folders: dict[str, viser.GuiFolderHandle] = field(default_factory=dict)
     controls: dict[tuple[str, str], Any] = field(default_factory=dict)
+    gui_in_force: viser.GuiMarkdownHandle | None = None
+    """One line: the values the next run uses (what every field holds once taken)."""
 
 
 def build_key_parameters(gui: viser.GuiApi, ctx: Context, panel: ParameterPanel, slider: bool) -> None:
@@ -421,9 +423,25 @@ def build_parameter_panel(gui: viser.GuiApi, ctx: Context) -> ParameterPanel:
     gui_seed = gui.add_number("Seed", view.seed, min=int(SEED.lo), max=int(SEED.hi), step=1, hint="seed of the run's random generator")
     gui_defaults = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE,
                                   hint="back to the values of the paper's Tables 1 and 2")
+    gui_in_force = gui.add_markdown(in_force_markdown(view))
     bind(gui_seed, SEED, lambda v: ctx.act().set_seed(v), lambda: ctx.shown().view().seed)
     gui_defaults.on_click(guarded("Paper defaults", lambda e: ctx.act().reset_params(ctx.act().view().algorithm)))
-    return ParameterPanel(gui_seed, gui_defaults)
+    return ParameterPanel(gui_seed, gui_defaults, gui_in_force=gui_in_force)
+
+
+def in_force_markdown(view: View) -> str:
+    """The values the next run uses, in one small line (a field shows what was typed; this, what was taken)."""
+    shown = [f"seed {view.seed}"]
+    for s in get(view.algorithm).specs:
+        value = view.params.get(s.name)
+        if value is None or (s.name == "q0" and view.params.get("q0_mode", "dynamic") == "dynamic"):
+            continue
+        shown.append(f"{md(s.label, 30)} {md(_short(value), 20)}")
+    return f"<small>Next run: {algorithm_label(view.algorithm)} · {' · '.join(shown)}</small>"
+
+
+def _short(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def _params_of(ctrl: Controller) -> dict[str, dict[str, Any]]:
@@ -455,6 +473,8 @@ def update_plan_panels(algorithm: AlgorithmPanel, parameters: ParameterPanel, vi
     """Show the chosen algorithm's folders and every control at the session's value."""
     algorithm.gui_algorithm.value = ALGORITHM_LABELS[view.algorithm]  # type: ignore[misc]  # viser's setter; mypy sees the props field
     parameters.gui_seed.value = view.seed  # type: ignore[misc]  # viser's setter; mypy sees the props field
+    if parameters.gui_in_force is not None:
+        parameters.gui_in_force.content = in_force_markdown(view)
     for key, folder in parameters.folders.items():
         folder.visible = key.split(":")[0] == view.algorithm
     params = _params_of(ctrl)

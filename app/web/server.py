@@ -153,12 +153,17 @@ class App:
             other.follow(view.own if on else None)
         self._update_audience()
 
+    def audience_changed(self) -> None:
+        """A browser started or stopped following: update the presenter's count and the "follow again" buttons."""
+        self._update_audience()
+
     def _update_audience(self) -> None:
         with self._lock:
             views = list(self.views.values())
             broadcaster = self.broadcaster
         followers = sum(v.following for v in views)
         for v in views:
+            v.show_audience(broadcaster is not None and v is not broadcaster)
             if v.presenter and v.gui_broadcast is not None:
                 v.gui_broadcast.value = broadcaster is v  # type: ignore[misc]
                 state = f"broadcasting to {followers} browser(s)" if broadcaster is v else "not broadcasting"

@@ -34,6 +34,7 @@ import viser
 from app.session.controller import PAINT_TOOLS, Controller, Refused, View
 from app.web.files_panel import ExportButtons, RunFilesPanel, build_export_buttons, build_run_files_panel
 from app.web.explain_view import ExplainView
+from app.web.fieldhelp import add_field_help
 from app.web.hardening import forget_client
 from app.session.flight import FlightView
 from app.web.panels import (
@@ -103,6 +104,22 @@ FOLLOWING_BANNER = ("### Following the presenter\n"
                     "**Stop following** takes you back to yours, as you left it.")
 
 
+def disable_button_group(handle: viser.GuiButtonGroupHandle, disabled: bool) -> None:
+    """Draw a button group disabled (or enabled again).
+
+    viser 1.1's client draws a disabled button group, but its Python handle
+    refuses ``disabled`` ("Button groups cannot be disabled"), so the property
+    is stored and sent as the handle's own setter would (viser is pinned to
+    1.1.x; :mod:`app.web.hardening` reads the same state). A press on it is
+    still refused by the session (:meth:`ClientView.act`) if one gets through.
+    """
+    props: Any = handle._impl.props  # noqa: SLF001 - see above
+    if props.disabled == disabled:
+        return
+    props.disabled = disabled
+    handle._queue_update("disabled", disabled)  # noqa: SLF001
+
+
 class ClientView:
     """The panels, scene and drawer of one browser.
 
@@ -132,6 +149,10 @@ class ClientView:
         self._framed = False
         self._own_camera: tuple[Any, Any, Any] | None = None
         self._restore_camera: tuple[Any, Any, Any] | None = None
+        self._sized = False
+        """Whether this browser has reported its canvas size (its first frame assumed one)."""
+        self._reframe = False
+        """Frame the map again on the next frame (for the canvas size the browser reported)."""
         self.frame_times: deque[float] = deque(maxlen=500)
         client.scene.set_up_direction("+z")
         # No environment map: it washes the tile colours out (and costs ~100 KB per client).
@@ -140,6 +161,7 @@ class ClientView:
         self.painter = RectPainter(client.scene, self._on_rect)
         self.explain = ExplainView(self, client.scene)
         self._build_gui()
+        client.camera.on_update(self._on_camera)
         self._unsubscribe = self._watch(own)
         self.draw_frame()
         self._drawer = threading.Thread(target=self._draw_loop, name=f"drawer-{client.client_id}", daemon=True)
@@ -200,7 +222,27 @@ class ClientView:
         self.gui_banner.visible = ctrl is not None
         self.gui_fork.visible = ctrl is not None
         self.gui_unfollow.visible = ctrl is not None
+        self.gui_rejoin.visible = False
+        # A follower cannot run the presenter's session: its planner buttons say so by being disabled.
+        disable_button_group(self.run_panel.gui_buttons, ctrl is not None)
         self._dirty.set()
+
+    def stop_following(self) -> None:
+        """Go back to this browser's own session, and tell the presenter's count."""
+        self.follow(None)
+        self.app.audience_changed()
+
+    def rejoin(self) -> None:
+        """Follow the presenter's broadcast again (after a Fork or Stop following)."""
+        broadcaster = self.app.broadcaster
+        if broadcaster is None or broadcaster is self:
+            raise Refused("the presenter is not broadcasting now")
+        self.follow(broadcaster.own)
+        self.app.audience_changed()
+
+    def show_audience(self, broadcasting: bool) -> None:
+        """Offer "Follow the presenter again" while a broadcast runs that this browser does not follow."""
+        self.gui_rejoin.visible = broadcasting and not self.presenter and not self.following
 
     def fork(self) -> None:
         """Copy the followed session's map and parameters into this browser's own, and stop following."""
@@ -209,7 +251,7 @@ class ClientView:
         if followed is None:
             raise Refused("you are not following anyone")
         self.own.fork_from(followed)
-        self.follow(None)
+        self.stop_following()
         notify_client(self.client, "Forked", "the presenter's map and parameters are now in your own sandbox", error=False)
 
     # ---------------------------------------------------------------- gui
@@ -217,11 +259,15 @@ class ClientView:
         gui = self.client.gui
         gui.configure_theme(show_share_button=False, control_width="medium", brand_color=(30, 90, 230))
         gui.set_panel_label("uav-aco: UAV path planning")
+        add_field_help(gui)
         self.gui_banner = gui.add_markdown(FOLLOWING_BANNER, visible=False)
         self.gui_fork = gui.add_button("Fork: copy to my sandbox", icon=viser.Icon.COPY, visible=False)
         self.gui_unfollow = gui.add_button("Stop following", icon=viser.Icon.X, visible=False)
+        self.gui_rejoin = gui.add_button("Follow the presenter again", icon=viser.Icon.PRESENTATION, visible=False,
+                                         hint="show the presenter's broadcast again (your own map stays as it is)")
         self.gui_fork.on_click(guarded("Fork", lambda e: self.fork()))
-        self.gui_unfollow.on_click(guarded("Stop following", lambda e: self.follow(None)))
+        self.gui_unfollow.on_click(guarded("Stop following", lambda e: self.stop_following()))
+        self.gui_rejoin.on_click(guarded("Follow the presenter", lambda e: self.rejoin()))
         self.gui_broadcast: viser.GuiCheckboxHandle | None = None
         if self.presenter:
             with gui.add_folder("Presenter"):
@@ -239,6 +285,9 @@ class ClientView:
 
             broadcast.on_update(guarded("Broadcast", toggle, on_refused=lambda: setattr(broadcast, "value", self.app.broadcaster is self)))
         self.tool_panel: ToolPanel = build_tool_panel(gui, self)
+        self.gui_reset_view = gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED,
+                                             hint="frame the whole map, left of this panel")
+        self.gui_reset_view.on_click(guarded("Reset view", lambda e: self.reset_view()))
         self.explain.build_inspect(gui)
         tabs = gui.add_tab_group()
         with tabs.add_tab("Plan", viser.Icon.ROUTE):
@@ -262,6 +311,21 @@ class ClientView:
         with tabs.add_tab("Fly", viser.Icon.DRONE):
             self.flight_panel: FlightPanel = build_flight_panel(gui, self, self._on_follow_camera)
         self.tabs = tabs
+
+    def reset_view(self) -> None:
+        """Frame the whole map in the part of this browser's canvas the panel leaves free."""
+        self.scene.frame_camera(self.client)
+
+    def _on_camera(self, camera: Any) -> None:
+        """Frame the map again once, when the browser first reports its canvas size (the first frame assumed one)."""
+        if self._sized or self.client.camera.image_width <= 0:
+            return
+        self._sized = True
+        with self._lock:
+            following_flight = self.flight_panel.follow[0]
+        if not following_flight:
+            self._reframe = True
+            self._dirty.set()
 
     def _on_follow_camera(self, follow: bool) -> None:
         if not follow:
@@ -399,7 +463,8 @@ class ClientView:
                     self.client.camera.up_direction = up
                     self.client.camera.position = position
                     self.client.camera.look_at = look_at
-            elif resized or not self._framed:
+            elif resized or not self._framed or self._reframe:
+                self._reframe = False
                 self.scene.frame_camera(self.client)
                 self._framed = True
             elapsed = time.perf_counter() - t0

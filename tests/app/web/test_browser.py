@@ -85,9 +85,10 @@ def shared_app() -> Iterator[Any]:
 class Page:
     """One browser tab on the app, with the viser client it became and the view the server made for it."""
 
-    def __init__(self, browser: Any, app: Any, presenter: bool = False) -> None:
+    def __init__(self, browser: Any, app: Any, presenter: bool = False, viewport: dict[str, int] | None = None) -> None:
         self.app = app
-        self.context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+        self.viewport = viewport or VIEWPORT
+        self.context = browser.new_context(viewport=self.viewport, accept_downloads=True)
         self.page = self.context.new_page()
         self.requests: list[str] = []
         self.page.on("request", lambda r: self.requests.append(r.url))
@@ -106,10 +107,12 @@ class Page:
         self.view = app.views[(presenter, self.client.client_id)]
         from app.web.scene import camera_pose
 
-        framed, _ = camera_pose(self.view.shown().grid)
-        wait_for(lambda: self.client.camera.update_timestamp > 0 and self.client.camera.image_width > 0
-                 and np.allclose(self.client.camera.position, framed, atol=1e-3),
-                 what="the client's camera, framing the map")
+        def framed() -> bool:  # framed for the canvas size it reported (app/web/framing.py)
+            cam = self.client.camera
+            return bool(cam.update_timestamp > 0 and cam.image_width > 0 and np.allclose(
+                cam.position, camera_pose(self.view.shown().grid, cam.image_width, cam.image_height, cam.fov)[0], atol=1e-3))
+
+        wait_for(framed, what="the client's camera, framing the map")
         notice = self.page.locator("#webgl-software-rendering button")
         if notice.count():
             notice.first.click()
@@ -135,7 +138,7 @@ class Page:
         """Page pixel of a cell's top centre, by the camera the browser reports."""
         from app.cli.screenshots import cell_xy
 
-        return cell_xy(self.view.shown().grid, self.client, cell, VIEWPORT)
+        return cell_xy(self.view.shown().grid, self.client, cell, self.viewport)
 
     def click_cell(self, cell: tuple[int, int]) -> None:
         """Hover, let the renderer draw (viser picks what is under the pointer per frame), then click."""
@@ -174,8 +177,8 @@ class Page:
 def _pages(browser: Any, app: Any) -> Iterator[Callable[..., Page]]:
     pages: list[Page] = []
 
-    def make(presenter: bool = False) -> Page:
-        pages.append(Page(browser, app, presenter))
+    def make(presenter: bool = False, viewport: dict[str, int] | None = None) -> Page:
+        pages.append(Page(browser, app, presenter, viewport))
         return pages[-1]
 
     yield make

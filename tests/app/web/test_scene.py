@@ -124,7 +124,7 @@ def test_world_to_cell_inverts_cell_centres() -> None:
 def test_camera_frames_the_whole_map() -> None:
     g = Grid(np.zeros((20, 30), bool), (0, 0), (19, 29))
     position, look_at = camera_pose(g)
-    assert 0 <= look_at[0] <= 30 and 0 <= look_at[1] <= 20 and look_at[2] == 0
+    assert 0 <= look_at[0] <= 30 and 0 <= look_at[1] <= 20 and 0 <= look_at[2] <= 2
     assert position[2] > 20 and position[1] < look_at[1]  # above, from the south
 
 

@@ -1,0 +1,191 @@
+"""In front of a class (issue 20), in headless Chromium: fields typed like a person, the view a projector
+shows, explain on 3D maps, the presenter's count, uploads, followers' buttons (fixtures of test_browser.py)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from planner.maps.mapfile import DEFAULT_MAP, load_map
+from tests.app.web.test_browser import Page, app, browser, open_page, pytestmark, start, wait_for  # noqa: F401 - fixtures
+
+KEY_DELAY_MS = 150
+"""A person's pause between keys: longer than a message's round trip, shorter than the field's settle time."""
+
+
+def type_into(p: Page, field: Any, text: str) -> None:
+    """Select what the field holds and type ``text`` one key at a time, as a person would."""
+    field.click()
+    field.press("Control+A")
+    p.page.keyboard.type(text, delay=KEY_DELAY_MS)
+
+
+def box_of(p: Page, label: str) -> Any:
+    """The text box of a number field, or of a slider (its label points at a container holding the box)."""
+    target = p.page.locator(f"label:text-is({label!r})").first.get_attribute("for")
+    found = p.page.locator(f"[id='{target}']")
+    return found if found.evaluate("e => e.tagName") == "INPUT" else found.locator("xpath=..").locator("input[inputmode]")
+
+
+def refusals(p: Page) -> list[str]:
+    """The text of every notification on the page that refuses something."""
+    texts = p.page.locator(".mantine-Notification-root").all_inner_texts()
+    return [t for t in texts if "refused" in t or "must be" in t]
+
+
+def test_rows_and_columns_typed_key_by_key_make_that_map(app: Any, open_page: Callable[..., Page]) -> None:
+    p = open_page()
+    p.tab("Map")
+    rows, cols = box_of(p, "Rows"), box_of(p, "Columns")
+    type_into(p, rows, "12")
+    type_into(p, cols, "16")
+    assert rows.input_value() == "12" and cols.input_value() == "16"  # nothing written back while typing
+    p.page.get_by_role("button", name="New blank map").click()
+    wait_for(lambda: p.ctrl.grid.shape == (12, 16), what="a 12x16 map")
+    p.page.get_by_text("12x16").first.wait_for(timeout=30_000)
+    assert rows.input_value() == "12" and cols.input_value() == "16"
+    assert refusals(p) == []
+
+
+def test_rho0_and_the_seed_typed_key_by_key_are_the_values_used(app: Any, open_page: Callable[..., Page]) -> None:
+    p = open_page()
+    p.tab("Plan")
+    p.choose("Algorithm", "IACA")
+    wait_for(lambda: p.ctrl.view().algorithm == "iaca", what="IACA chosen")
+    rho0, seed = box_of(p, "rho(0)"), box_of(p, "Seed")
+    type_into(p, rho0, "0.5")
+    type_into(p, seed, "12345")
+    wait_for(lambda: p.ctrl.params("iaca")["rho0"] == 0.5 and p.ctrl.view().seed == 12345, what="rho(0) and the seed taken")
+    assert rho0.input_value() == "0.5" and seed.input_value() == "12345"
+    p.page.get_by_text("seed 12345", exact=False).first.wait_for(timeout=30_000)  # the line of values in force
+    p.ctrl.set_param("iaca", "iterations", 3)
+    p.page.get_by_role("button", name="Run", exact=True).click()
+    wait_for(lambda: p.ctrl.view().run.status.value == "done", what="the run")
+    run = p.ctrl.view().run
+    assert run.algorithm == "iaca" and p.ctrl.view().seed == 12345 and p.ctrl.params("iaca")["rho0"] == 0.5
+    assert refusals(p) == []
+
+
+def test_a_refused_value_is_explained_once_and_the_field_shows_the_value_in_force(
+        app: Any, open_page: Callable[..., Page]) -> None:
+    p = open_page()
+    p.tab("Map")
+    rows = box_of(p, "Rows")
+    type_into(p, rows, "1")  # below 2: refused once the person stops typing
+    p.page.get_by_text("rows must be in", exact=False).first.wait_for(timeout=30_000)
+    wait_for(lambda: rows.input_value() == "8", what="the field set back to the value in force")
+    assert len([t for t in refusals(p) if "rows" in t]) == 1
+
+
+def test_letters_in_a_number_field_get_a_message(app: Any, open_page: Callable[..., Page]) -> None:
+    p = open_page()
+    p.tab("Plan")
+    seed = box_of(p, "Seed")
+    before = p.ctrl.view().seed
+    type_into(p, seed, "abc")
+    p.page.get_by_text("numbers only", exact=False).first.wait_for(timeout=30_000)
+    assert p.ctrl.view().seed == before
+
+
+# ------------------------------------------------------------------ the view a projector shows
+PROJECTOR = {"width": 1024, "height": 768}
+
+
+@pytest.fixture(params=[DEFAULT_MAP, "city_32x32x8"])
+def map_app(request: Any) -> Iterator[Any]:
+    yield from start("private", load_map(request.param))
+
+
+def panel_left(p: Page) -> float:
+    """The left edge of viser's floating control panel on the page (the widest ancestor of Reset view under 420 px)."""
+    return float(p.page.get_by_role("button", name="Reset view").evaluate("""(b) => {
+        let left = b.getBoundingClientRect().left;
+        for (let e = b.parentElement; e; e = e.parentElement) {
+            const r = e.getBoundingClientRect();
+            if (r.width < 420 && r.width > 200) left = r.left;
+        }
+        return left;
+    }"""))
+
+
+def marker_xy(p: Page, which: str) -> tuple[float, float]:
+    """Page pixel of the S or E marker's foot and of its label's foot above it, the higher of the two in y."""
+    from app.cli.screenshots import screen_xy
+    from app.web.scene import marker_z
+
+    grid = p.view.shown().grid
+    cell = grid.start if which == "S" else grid.goal
+    x, y = grid.world(np.array([cell]))[0][:2]
+    z = marker_z(grid, cell)
+    return screen_xy(p.client.camera, (x, y, z), p.viewport)
+
+
+def test_at_1024x768_the_fresh_view_and_reset_view_show_s_and_e_left_of_the_panel(
+        browser: Any, map_app: Any) -> None:
+    p = Page(browser, map_app, viewport=PROJECTOR)
+    try:
+        edge = panel_left(p)
+        assert 600 < edge < PROJECTOR["width"]
+        for which in ("S", "E"):
+            u, v = marker_xy(p, which)
+            assert 0 < u < edge and 0 < v < PROJECTOR["height"], (which, u, v, edge)
+        # Orbit away, then Reset view frames the map again
+        framed = np.array(p.client.camera.position)
+        p.client.camera.position = framed + np.array([5.0, 3.0, 2.0])
+        wait_for(lambda: not np.allclose(p.client.camera.position, framed, atol=1e-2), what="the camera moved")
+        p.page.get_by_role("button", name="Reset view").click()
+        wait_for(lambda: np.allclose(p.client.camera.position, framed, atol=1e-3), what="the view reset")
+        u, v = marker_xy(p, "E")
+        assert 0 < u < edge
+    finally:
+        p.close()
+
+
+# ------------------------------------------------------------------ the classroom broadcast
+def planner_buttons_disabled(p: Page) -> bool:
+    p.tab("Plan")
+    return all(p.page.get_by_role("button", name=n, exact=True).is_disabled() for n in ("Run", "Pause", "Step"))
+
+
+def test_the_presenters_count_follows_forks_and_stops_and_a_student_can_follow_again(
+        app: Any, open_page: Callable[..., Page]) -> None:
+    teacher = open_page(presenter=True)
+    a, b, c = open_page(), open_page(), open_page()
+    teacher.page.get_by_text("Broadcast to every browser").click()
+    wait_for(lambda: app.broadcaster is teacher.view, what="the broadcast")
+    teacher.page.get_by_text("broadcasting to 3 browser(s)").wait_for(timeout=30_000)
+    for p in (a, b, c):
+        p.page.get_by_text("Following the presenter").wait_for(timeout=30_000)
+        wait_for(lambda: planner_buttons_disabled(p), what="Run, Pause and Step disabled while following")
+    a.page.get_by_role("button", name="Fork: copy to my sandbox").click()
+    b.page.get_by_role("button", name="Stop following").click()
+    teacher.page.get_by_text("broadcasting to 1 browser(s)").wait_for(timeout=30_000)
+    for p in (a, b):
+        wait_for(lambda: not planner_buttons_disabled(p), what="the planner buttons enabled again")
+        p.page.get_by_role("button", name="Follow the presenter again").wait_for(timeout=30_000)
+    assert c.page.get_by_role("button", name="Follow the presenter again").count() == 0 or not c.page.get_by_role(
+        "button", name="Follow the presenter again").is_visible()
+    b.page.get_by_role("button", name="Follow the presenter again").click()
+    wait_for(lambda: b.view.following, what="B following again")
+    teacher.page.get_by_text("broadcasting to 2 browser(s)").wait_for(timeout=30_000)
+    wait_for(lambda: planner_buttons_disabled(b), what="B's planner buttons disabled again")
+    b.page.get_by_role("button", name="Follow the presenter again").wait_for(state="hidden", timeout=30_000)
+    a.close()  # a browser that leaves is counted out too (it was not following)
+    c.close()
+    teacher.page.get_by_text("broadcasting to 1 browser(s)").wait_for(timeout=30_000)
+
+
+# ------------------------------------------------------------------ uploads
+def test_a_refused_upload_shows_only_the_apps_red_toast(app: Any, open_page: Callable[..., Page]) -> None:
+    p = open_page()
+    p.tab("Map")
+    p.file_input("Upload map").set_input_files(
+        files=[{"name": "broken.json", "mimeType": "application/json", "buffer": b'{"format": "uav-aco-map", "rows": 8,'}]
+    )
+    p.page.get_by_text("Upload refused").wait_for(timeout=30_000)
+    p.wait_frames()
+    assert p.page.get_by_text("File uploaded successfully").count() == 0
+    assert p.page.get_by_text("Uploading broken.json").count() == 0
