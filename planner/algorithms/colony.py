@@ -38,7 +38,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.algorithms.stream import EMPTY_PATH, Snapshot
+from planner.algorithms.stream import Snapshot, empty_path
 from planner.maps.grid import Grid
 
 STUCK_POLICIES = ("die", "backtrack")
@@ -460,20 +460,16 @@ def _iteration_summary(lengths: NDArray[np.float64], ant_steps: NDArray[np.int64
 
 
 @numba.njit(cache=True, nogil=True)
-def _path_cells(path: NDArray[np.int32], n: int, cols: int, levels: int) -> NDArray[np.int32]:
-    """``(n, 2)`` (row, col) cells of the first ``n`` cell indices of ``path``; ``(n, 3)`` (row, col, level) if ``levels``."""
-    if levels == 0:
-        out = np.empty((n, 2), dtype=np.int32)
-        for i in range(n):
-            out[i, 0] = path[i] // cols
-            out[i, 1] = path[i] % cols
-        return out
-    out = np.empty((n, 3), dtype=np.int32)
+def _path_cells(path: NDArray[np.int32], n: int, cols: int, levels: int, ndim: int) -> NDArray[np.int32]:
+    """``(n, ndim) int32`` cells of the first ``n`` cell indices of ``path`` (``grid.cells`` compiled: the
+    level column is there only on a map of more than one level)."""
+    out = np.empty((n, ndim), dtype=np.int32)
     for i in range(n):
         rc = path[i] // levels
         out[i, 0] = rc // cols
         out[i, 1] = rc % cols
-        out[i, 2] = path[i] % levels
+        if ndim == 3:
+            out[i, 2] = path[i] % levels
     return out
 
 
@@ -610,9 +606,9 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
     tau_view.flags.writeable = False
     key = run_key(rng)
-    levels = grid.levels if grid.ndim == 3 else 0
     r = grid.cell_size
-    best_path, best_len = EMPTY_PATH, math.inf
+    no_path = empty_path(grid.ndim)
+    best_path, best_len = no_path, math.inf
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
     for it in range(1, setup.iterations + 1):
         t_it = time.perf_counter()
@@ -623,11 +619,11 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
         ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, (tables.dir_class, tables.class_len))
         cell_map = np.empty(grid.n_cells, dtype=np.float32)
         walker.update(tau, float(sch.rho), float(setup.q), paths, dirs, path_lens, lengths, inv_moves, cell_map)
-        it_path, it_len, mean = EMPTY_PATH, math.inf, math.nan
+        it_path, it_len, mean = no_path, math.inf, math.nan
         a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
         if ok:
             it_len = float(lengths[a]) * r
-            it_path = _path_cells(paths[a], int(path_lens[a]), grid.cols, levels)
+            it_path = _path_cells(paths[a], int(path_lens[a]), grid.cols, grid.levels, grid.ndim)
             it_path.flags.writeable = False
             mean = mean_cells * r
             if it_len < best_len - 1e-12:

@@ -63,7 +63,7 @@ from numpy.typing import NDArray
 
 from planner.maps.grid import SQRT2, Grid
 from planner.algorithms.params import default, validate_config
-from planner.algorithms.stream import EMPTY_PATH, Snapshot, frozen
+from planner.algorithms.stream import Snapshot, empty_path, frozen
 from planner.maps.grid import Grid
 
 
@@ -539,7 +539,7 @@ def _generations(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iter
     t_start = time.perf_counter()
     state = _State(grid, config)
     r = grid.cell_size
-    best_path, best_len = EMPTY_PATH, math.inf
+    best_path, best_len = empty_path(grid.ndim), math.inf
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
     for gen in range(1, config.generations + 1):
         t_gen = time.perf_counter()

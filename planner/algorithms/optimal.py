@@ -36,7 +36,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.algorithms.stream import EMPTY_PATH, Snapshot, frozen
+from planner.algorithms.stream import Snapshot, empty_path, frozen
 from planner.maps.grid import Grid, UnreachableGoal
 
 
@@ -295,7 +295,7 @@ def shortest_path(grid: Grid) -> OptimalResult:
     idx, length, order = _astar_path(*_search_inputs(grid), grid.start_index, grid.goal_index)
     expanded = frozen(order)
     if len(idx) == 0:
-        return OptimalResult(path=EMPTY_PATH, length=math.inf, expanded=expanded, reachable=False)
+        return OptimalResult(path=empty_path(grid.ndim), length=math.inf, expanded=expanded, reachable=False)
     return OptimalResult(
         path=frozen(grid.cells(idx)), length=float(length) * grid.cell_size, expanded=expanded, reachable=True,
     )

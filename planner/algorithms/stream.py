@@ -19,8 +19,15 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-EMPTY_PATH: NDArray[np.int32] = np.zeros((0, 2), dtype=np.int32)
-EMPTY_PATH.flags.writeable = False
+def empty_path(ndim: int = 2) -> NDArray[np.int32]:
+    """A read-only ``(0, ndim) int32`` path: no path, on a map whose cells have ``ndim`` coordinates."""
+    out = np.zeros((0, ndim), dtype=np.int32)
+    out.flags.writeable = False
+    return out
+
+
+EMPTY_PATH: NDArray[np.int32] = empty_path(2)
+"""No path (before a run has a map to say how many coordinates a cell has)."""
 
 
 _Scalar = TypeVar("_Scalar", bound=np.generic)
