@@ -189,3 +189,30 @@ def test_a_refused_upload_shows_only_the_apps_red_toast(app: Any, open_page: Cal
     p.wait_frames()
     assert p.page.get_by_text("File uploaded successfully").count() == 0
     assert p.page.get_by_text("Uploading broken.json").count() == 0
+
+
+# ------------------------------------------------------------------ explain on a 3D map
+@pytest.fixture
+def city_app() -> Iterator[Any]:
+    yield from start("private", load_map("city_32x32x8"))
+
+
+def test_on_a_3d_map_explain_after_step_explains_the_paused_run(browser: Any, city_app: Any) -> None:
+    p = Page(browser, city_app)
+    try:
+        p.ctrl.set_algorithm("iaca")
+        p.ctrl.set_param("iaca", "ants", 10)
+        p.ctrl.set_param("iaca", "iterations", 20)
+        p.tab("Plan")
+        p.page.get_by_role("button", name="Step", exact=True).click()
+        wait_for(lambda: (s := p.ctrl.runner.between_iterations()) is not None and s.next_iteration == 2,
+                 what="the run paused before iteration 2")
+        p.page.get_by_text("paused", exact=False).first.wait_for(timeout=30_000)  # what the readout says
+        p.page.get_by_text("Explain the next iteration", exact=True).first.click()  # open the folder
+        p.page.get_by_role("button", name="Explain the next iteration").click()
+        wait_for(lambda: p.view.explain.explanation is not None, what="the explanation")
+        assert p.view.explain.explanation.inputs.iteration == 2
+        assert p.page.get_by_text("pause the run first", exact=False).count() == 0
+        p.page.locator("table").filter(has_text="p (eq. 2)").wait_for(timeout=30_000)
+    finally:
+        p.close()
