@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.maps.grid import DIRECTIONS, SQRT2, Grid, Rule, UnreachableGoal, build_move_tables
+from planner.maps.grid import DIRECTIONS, SQRT2, Grid, Rule, UnreachableGoal, build_move_tables, rule_names
 
 
 def test_opposite_direction_is_seven_minus_k() -> None:
@@ -103,3 +103,26 @@ def test_path_length_and_check_path() -> None:
     assert "twice" in g.check_path(np.array([[0, 0], [1, 1], [0, 0], [1, 1], [2, 2]]))
     assert "illegal move" in g.check_path(np.array([[0, 0], [2, 2]]))
     assert "starts" in g.check_path(np.array([[1, 1], [2, 2]]))
+
+
+# ------------------------------------------------------------ one map model
+def test_a_one_level_map_is_the_2d_grid() -> None:
+    occ = np.zeros((4, 5), dtype=bool)
+    occ[1, 2] = True
+    g = Grid(occ, (0, 0), (3, 4))
+    h = Grid(occ.astype(np.int64) * 7, (0, 0, 0), (3, 4, 0), levels=1)  # any height blocks the one level
+    assert (g.ndim, g.shape, g.levels, g.start, h.start) == (2, (4, 5), 1, (0, 0), (0, 0))
+    np.testing.assert_array_equal(g.tables.neighbors, h.tables.neighbors)
+    np.testing.assert_array_equal(g.occupancy, h.occupancy)
+    assert g.tables.neighbors.shape == (20, 8) and list(g.tables.class_len) == [1.0, math.sqrt(2.0)]
+
+
+def test_4_and_6_name_one_face_rule_after_the_maps_levels() -> None:
+    flat = Grid(np.zeros((3, 3), dtype=bool), (0, 0), (2, 2), "6")
+    tall = Grid(np.zeros((3, 3), dtype=np.int64), (0, 0, 0), (2, 2, 1), "4", levels=2)
+    assert flat.rule is Rule.FOUR and tall.rule is Rule.SIX
+    assert rule_names(1) == ("corner", "no-squeeze", "no-corner-cut", "4")
+    assert rule_names(3) == ("corner", "no-squeeze", "no-corner-cut", "6")
+    assert flat.tables.neighbors.max() >= 0 and (flat.tables.neighbors[:, [0, 2, 5, 7]] == -1).all()
+    with pytest.raises(ValueError, match="start must be \\[row, col, level\\]"):
+        Grid(np.zeros((3, 3), dtype=np.int64), (0, 0), (2, 2), levels=2)

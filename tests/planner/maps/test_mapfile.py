@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,3 +120,12 @@ def test_load_map_errors(tmp_path) -> None:
     p = tmp_path / "m.map"
     p.write_text(MOVINGAI)
     assert load_map(p).rows == 3
+
+
+@pytest.mark.parametrize("name", bundled_map_names())
+def test_every_bundled_map_is_written_back_byte_for_byte(name: str) -> None:
+    """One model for versions 1 and 2: reading a file and writing it again gives the same bytes."""
+    mf = load_map(name)
+    path = Path(__file__).resolve().parents[3] / "static_maps" / f"{name}.json"
+    assert mf.to_json() == path.read_text()
+    assert MapFile.from_grid(mf.to_grid(), mf.name, mf.description, mf.source).to_json() == path.read_text()
