@@ -17,6 +17,7 @@ as markup: :func:`md` escapes it.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Callable
@@ -695,6 +696,8 @@ def readout_markdown(view: View) -> str:
         rows.append(("Smoothed length", _fmt(run.smoothed_length)))
     table = "\n".join(f"| {k} | {v} |" for k, v in rows)
     note = f"\n\n{md(run.message)}" if run.message else ""
+    if run.algorithm == "iaca" and iaca_note(None if view.map.edited else view.map.name):
+        note += "\n\n" + IACA_NOTE
     return f"{head}\n\n| | |\n|---|---|\n{table}{note}"
 
 
@@ -786,6 +789,20 @@ def paper_compare_row(algorithm: str, map_name: str | None) -> str | None:
             f"{v['iterations']:.0f} | not printed |")
 
 
+IACA_NOTE = (
+    "<small>**Why IACA ends longer here:** as printed, its eq. (5) heuristic (distances to the power "
+    "2 beta = 14), greedy q0 (eqs. 6-7) and high early rho (eq. 8) send most ants down one path within a few "
+    "iterations: over 20 seeds IACA 38.29, BACA 36.63 (the ablation in docs/RESULTS.md, "
+    "\"Ablation of IACA\", takes each change out).</small>"
+)
+"""One line on the classic 20x20 map, where the paper's IACA is the longest of the three (docs/RESULTS.md)."""
+
+
+def iaca_note(map_name: str | None) -> str:
+    """:data:`IACA_NOTE` on the classic map as bundled (``map_name``: None for an edited map), else nothing."""
+    return IACA_NOTE if map_name == DEFAULT_MAP else ""
+
+
 def compare_table_markdown(run: RunView | None, map_name: str | None = None) -> str:
     """The columns of the paper's Table 4 plus the smoothed length.
 
@@ -796,7 +813,7 @@ def compare_table_markdown(run: RunView | None, map_name: str | None = None) -> 
 
     head = "| | Length | ms | Cells | Conv. at | Smoothed |\n|---|---|---|---|---|---|\n"
     if run is None or run.mode != "compare":
-        return head + "| _press Compare_ | | | | | |"
+        return head + "| _press Compare_ | | | | | |" + ("\n\n" + iaca_note(map_name) if iaca_note(map_name) else "")
     rows = []
     for e in run.compare:
         name = algorithm_label(e.algorithm)
@@ -816,7 +833,7 @@ def compare_table_markdown(run: RunView | None, map_name: str | None = None) -> 
                 "is not a path length on this map.")
     return (head + "\n".join(rows) + f"\n\nOptimum (A\\*): {_fmt(run.optimum)}. Columns of the paper's Table 4: "
             "path length, planner time, path cells, the iteration the best was first found; plus the smoothed length."
-            + note)
+            + note + ("\n\n" + iaca_note(map_name) if iaca_note(map_name) else ""))
 
 
 def update_compare_panel(panel: ComparePanel, run: RunView, map_name: str | None = None) -> None:
@@ -843,10 +860,39 @@ class FlightPanel:
     gui_status: viser.GuiMarkdownHandle
     follow: list[bool] = field(default_factory=lambda: [False])
     """Whether this browser's camera chases the UAV (this browser's own choice)."""
+    gui_path: Any = None
+    """After a Compare: which algorithm's smoothed path to fly (this browser's own choice)."""
+    good: dict[str, str] = field(default_factory=lambda: {"path": BEST_OF_COMPARE})
 
 
-def build_flight_panel(gui: viser.GuiApi, ctx: Context, on_camera: Callable[[bool], None]) -> FlightPanel:
-    """Fly / Pause / Reset along the smoothed path; speed, altitude, loop; this browser's follow camera."""
+BEST_OF_COMPARE = "best of Compare"
+FLY_CHOICES = (BEST_OF_COMPARE, *(ALGORITHM_LABELS[a] for a in COMPARE_ALGORITHMS))
+"""The Fly tab's Path to fly dropdown (shown after a Compare)."""
+
+
+def flown_run(run: RunView, choice: str) -> RunView:
+    """``run`` with the smoothed path this browser flies after a Compare: the shortest of the three by default.
+
+    A single run flies its own smoothed path; the Compare's choice changes only what this browser flies and
+    draws as the smoothed path, never the session.
+    """
+    if run.mode != "compare":
+        return run
+    done = [e for e in run.compare if e.done and len(e.smoothed_points) >= 2 and math.isfinite(e.length)]
+    if not done:
+        return run
+    by_label = {ALGORITHM_LABELS.get(e.algorithm, e.algorithm): e for e in done}
+    pick = by_label.get(choice) or min(done, key=lambda e: (e.length, e.smoothed_length))
+    return dataclasses.replace(run, smoothed=pick.smoothed_points, smoothed_length=pick.smoothed_length,
+                               smoothed_from=pick.algorithm)
+
+
+def build_flight_panel(gui: viser.GuiApi, ctx: Context, on_camera: Callable[[bool], None],
+                       on_path: Callable[[], None] = lambda: None) -> FlightPanel:
+    """Fly / Pause / Reset along the smoothed path; after a Compare which path; speed, altitude, loop; this
+    browser's follow camera."""
+    gui_path = gui.add_dropdown("Path to fly", FLY_CHOICES, initial_value=BEST_OF_COMPARE, visible=False,
+                                hint="after a Compare: the shortest path of the three, or one algorithm's")
     gui_buttons = gui.add_button_group("Flight", ("Fly", "Pause", "Reset"))
     gui_speed = gui.add_slider(FLY_SPEED.label, min=FLY_SPEED.lo, max=FLY_SPEED.hi, step=FLY_SPEED.step, initial_value=FLY_SPEED.default)
     gui_altitude = gui.add_slider(FLY_ALTITUDE.label, min=FLY_ALTITUDE.lo, max=FLY_ALTITUDE.hi, step=FLY_ALTITUDE.step,
@@ -854,7 +900,13 @@ def build_flight_panel(gui: viser.GuiApi, ctx: Context, on_camera: Callable[[boo
     gui_loop = gui.add_checkbox("Loop", False)
     gui_follow = gui.add_checkbox("Follow camera", False, hint="this browser's camera chases the UAV; untick to get the map view back")
     gui_status = gui.add_markdown("_No smoothed path yet: run a planner (Plan tab)._")
-    panel = FlightPanel(gui_buttons, gui_speed, gui_altitude, gui_loop, gui_follow, gui_status)
+    panel = FlightPanel(gui_buttons, gui_speed, gui_altitude, gui_loop, gui_follow, gui_status, gui_path=gui_path)
+
+    def choose(value: str) -> None:
+        panel.good["path"] = value
+        on_path()
+
+    bind(gui_path, choice("Path to fly", FLY_CHOICES), choose, lambda: panel.good["path"])
 
     def press(event: Any) -> None:
         option = event.target.value

@@ -20,6 +20,7 @@ A frame that fails to draw stops that browser's own run with one notification
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import threading
@@ -41,7 +42,7 @@ from app.web.panels import (
     AlgorithmPanel, ComparePanel, DisplayPanel, FlightPanel, HeightPanel, LevelViewPanel, MapPanel, ParameterPanel,
     RunPanel, ToolPanel, build_algorithm_panel, build_compare_panel, build_display_panel, build_flight_panel,
     build_height_panel, build_key_parameters, build_level_view_panel, build_map_panel, build_parameter_panel,
-    build_run_panel, build_tool_panel, draw_options, guarded, notify_client, update_compare_panel, update_flight_panel,
+    build_run_panel, build_tool_panel, draw_options, flown_run, guarded, notify_client, update_compare_panel, update_flight_panel,
     update_height_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel, update_tool_settings,
 )
 from app.session.maptools import CameraView, RectPainter, cells_in_rect, screen_rect
@@ -309,7 +310,7 @@ class ClientView:
             self.compare_panel: ComparePanel = build_compare_panel(gui, self)
             self.compare_exports: ExportButtons = build_export_buttons(gui, self)
         with tabs.add_tab("Fly", viser.Icon.DRONE):
-            self.flight_panel: FlightPanel = build_flight_panel(gui, self, self._on_follow_camera)
+            self.flight_panel: FlightPanel = build_flight_panel(gui, self, self._on_follow_camera, self._on_flight_path)
         self.tabs = tabs
 
     def reset_view(self) -> None:
@@ -326,6 +327,10 @@ class ClientView:
         if not following_flight:
             self._reframe = True
             self._dirty.set()
+
+    def _on_flight_path(self) -> None:
+        self._drawn.pop("run", None)  # draw the chosen smoothed path
+        self._dirty.set()
 
     def _on_follow_camera(self, follow: bool) -> None:
         if not follow:
@@ -430,6 +435,9 @@ class ClientView:
             t0 = time.perf_counter()
             ctrl = self.shown()
             view = ctrl.view()
+            # After a Compare this browser flies (and draws as the smoothed path) the path its Fly tab chose.
+            choice = self.flight_panel.good["path"]
+            view = dataclasses.replace(view, run=flown_run(view.run, choice))
             who = id(ctrl)
             if light and self._drawn.get("map") == (who, view.map.version):
                 with self.client.atomic():
@@ -452,6 +460,7 @@ class ClientView:
                     self.scene.draw_run(view.run, options)
                     update_run_panel(self.run_panel, view)
                     update_compare_panel(self.compare_panel, view.run, None if view.map.edited else view.map.name)
+                    self.flight_panel.gui_path.visible = view.run.mode == "compare"
                     self._drawn["run"], self._drawn["options"] = (who, view.run.version), options
                 if self._drawn.get("flight") != (who, flight.version) or resized:
                     self._draw_flight(flight)

@@ -216,3 +216,32 @@ def test_on_a_3d_map_explain_after_step_explains_the_paused_run(browser: Any, ci
         p.page.locator("table").filter(has_text="p (eq. 2)").wait_for(timeout=30_000)
     finally:
         p.close()
+
+
+# ------------------------------------------------------------------ Compare on the default map, and Fly
+@pytest.fixture
+def default_app() -> Iterator[Any]:
+    yield from start("private", load_map(DEFAULT_MAP))
+
+
+def test_compare_on_the_default_map_says_why_iaca_ends_longer_and_fly_takes_the_best(
+        browser: Any, default_app: Any) -> None:
+    p = Page(browser, default_app)
+    try:
+        for algo in ("baca", "iaca", "ga"):
+            p.ctrl.set_param(algo, "generations" if algo == "ga" else "iterations", 15)
+        p.tab("Compare")
+        p.page.get_by_text("Why IACA ends longer here", exact=False).first.wait_for(timeout=30_000)
+        p.page.get_by_role("button", name="Compare BACA / IACA / GA").click()
+        wait_for(lambda: p.ctrl.view().run.status.value == "done", timeout=120, what="the Compare")
+        done = [e for e in p.ctrl.view().run.compare if e.done]
+        best = min(done, key=lambda e: (e.length, e.smoothed_length))
+        p.tab("Fly")
+        label = {"baca": "BACA", "iaca": "IACA", "ga": "GA"}[best.algorithm]
+        p.page.get_by_text(f"the smoothed path of {label}", exact=False).first.wait_for(timeout=30_000)
+        wait_for(lambda: p.ctrl.flight.view().source == best.algorithm, what="the flight on the best path")
+        other = next(e for e in done if e.algorithm != best.algorithm)
+        p.choose("Path to fly", {"baca": "BACA", "iaca": "IACA", "ga": "GA"}[other.algorithm])
+        wait_for(lambda: p.ctrl.flight.view().source == other.algorithm, what="the flight on the chosen path")
+    finally:
+        p.close()
