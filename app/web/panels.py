@@ -37,7 +37,7 @@ from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
 from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions, MapScene
 from app.web.widgets import Context, bind, choice, guarded, md, notify_client, plain  # noqa: F401 - plain: for callers
 from planner.maps.grid import RULE_NAMES, Rule, rule_names
-from planner.maps.mapfile import MAX_FILE_BYTES, bundled_map_names
+from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, bundled_map_names
 from planner.algorithms.params import SAFE_INT, Spec
 from planner.algorithms.registry import algorithms, get
 
