@@ -13,7 +13,7 @@ from typing import Any
 from app.cli.common import CLIError, host_type, port_type, seed_type
 from app.cli.plan import add_algorithm_arguments, algorithm_help, config_from_args
 from planner.algorithms.registry import names
-from planner.maps.grid import RULE_NAMES
+from planner.maps.grid import Rule
 from planner.maps.mapfile import DEFAULT_MAP
 
 MAX_REPLAY_FILE_BYTES = 256 * 2**20
@@ -28,7 +28,8 @@ def add_replay_parsers(sub: Any) -> None:
     p.add_argument("map", nargs="?", default=DEFAULT_MAP, help=f"map file or bundled map name (default: {DEFAULT_MAP})")
     p.add_argument("--algorithm", "-a", choices=names(), default="iaca", help=algorithm_help())
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the run's random generator (default 0)")
-    p.add_argument("--rule", choices=RULE_NAMES, help="movement rule (default: the map's)")
+    p.add_argument("--rule", choices=[r.value for r in Rule], help="movement rule (default: the map's; 4 and 6 both "
+                   "name the face rule)")
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="the recording: FILE.viser (play it with `uav-aco replay`), or FILE.html (one page that plays "
                         "in a browser with no server)")

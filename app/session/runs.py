@@ -310,7 +310,7 @@ class Runner:
                 run.thread = threading.Thread(target=self._work_single, args=(run, config, seed),
                                               name="planner-run", daemon=True)
                 self._install(run)
-            run.thread.start()
+                run.thread.start()  # under the lock: wait_idle never sees an installed worker not yet started
         self._notify()
 
     def compare(self, grid: Grid, configs: dict[str, Any], seed: int) -> None:
@@ -325,7 +325,7 @@ class Runner:
                 run.thread = threading.Thread(target=self._work_compare, args=(run, configs, seed),
                                               name="planner-compare", daemon=True)
                 self._install(run)
-            run.thread.start()
+                run.thread.start()  # under the lock: wait_idle never sees an installed worker not yet started
         self._notify()
 
     def _install(self, run: _Run) -> None:

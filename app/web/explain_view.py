@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from app.session.controller import Controller, Refused, View
 from app.web.panels import ALGORITHM_LABELS, bind, choice, guarded
-from app.session.maptools import landing_cell
+from app.session.maptools import cell_text, landing_cell
 from app.web.scene import cell_points, path_segments
 from planner.algorithms.registry import make_config
 from planner.algorithms.explain import (
@@ -353,11 +353,6 @@ class _Null:
 
 IDLE_TEXT = ("_Pause a run (or before Run) and press **Explain the next iteration**: the chosen ant's every decision, "
              "with eq. (2)'s probabilities and eq. (6)'s draw._")
-
-
-def cell_text(cell: Any) -> str:
-    """``"[6, 2]"`` or ``"[6, 2, 1]"``: a cell as the panel writes it."""
-    return "[" + ", ".join(str(int(v)) for v in cell) + "]"
 
 
 def _cells(path: NDArray[np.int32]) -> str:

@@ -36,7 +36,7 @@ from app.session.controller import (
 from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
 from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions, MapScene
 from app.web.widgets import Context, bind, choice, guarded, md, notify_client, plain  # noqa: F401 - plain: for callers
-from planner.maps.grid import RULE_NAMES, Rule, rule_names
+from planner.maps.grid import Rule, rule_names
 from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, bundled_map_names
 from planner.algorithms.params import SAFE_INT, Spec
 from planner.algorithms.registry import algorithms, get
@@ -155,7 +155,7 @@ def build_map_panel(gui: viser.GuiApi, ctx: Context) -> MapPanel:
         )
         gui_download = gui.add_button("Download map (JSON)", icon=viser.Icon.DOWNLOAD,
                                       hint="the map in the CLI's format: uav-aco plan accepts it")
-    gui_rule = gui.add_dropdown("Movement rule", RULE_NAMES, initial_value=grid.rule.value,
+    gui_rule = gui.add_dropdown("Movement rule", rule_names(grid.levels), initial_value=grid.rule.value,
                                 hint="corner: the paper's; no-corner-cut: Moving AI's; 4: no diagonals")
     panel = MapPanel(gui_rows, gui_cols, gui_new, gui_density, gui_random_seed, gui_random, gui_clear,
                      gui_bundled, gui_load, gui_upload, gui_download, gui_rule)
