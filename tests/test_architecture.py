@@ -20,13 +20,6 @@ PACKAGES = ("planner", "app")
 CORE_MAY_NOT_IMPORT = ("argparse", "viser", "trimesh", "app")
 """What no module under planner/ imports: the command line, the front end and its 3D library."""
 
-# Cycles the layout change (issue 15) still has while its author rewrites these modules: the whole-graph test is an
-# expected failure until they are gone; every other cycle fails test_no_new_import_cycles now. Empty both when done.
-IN_PROGRESS: set[frozenset[str]] = {
-    frozenset({"app.session.controller", "app.session.runfiles"}),  # runfiles imports controller.safe_filename
-}
-
-
 def modules() -> dict[str, Path]:
     out = {}
     for package in PACKAGES:
@@ -146,19 +139,9 @@ def test_the_graph_counts_function_local_imports_and_not_type_checking_ones() ->
     assert "app.web.server" not in names
 
 
-@pytest.mark.xfail(bool(IN_PROGRESS), strict=False,
-                   reason="issue 15 in progress: app.session.controller <-> app.session.runfiles "
-                          "(the controller is being split by job)")
 def test_no_import_cycles() -> None:
     edges, _ = import_graph()
     found = cycles(edges)
-    assert not found, "import cycles: " + "; ".join(" <-> ".join(c) for c in found)
-
-
-def test_no_new_import_cycles() -> None:
-    """No cycle but the known ones of :data:`IN_PROGRESS` (and none of those may grow)."""
-    edges, _ = import_graph()
-    found = [c for c in cycles(edges) if frozenset(c) not in IN_PROGRESS]
     assert not found, "import cycles: " + "; ".join(" <-> ".join(c) for c in found)
 
 

@@ -10,6 +10,7 @@ run or Compare.
 
 from __future__ import annotations
 
+import re
 from pathlib import PurePath
 from typing import TYPE_CHECKING
 
@@ -37,7 +38,6 @@ def save_run(ctrl: Controller) -> tuple[str, bytes]:
     Raises:
         Refused: with no finished run, or for a Compare (it is three runs: save one of them by Run).
     """
-    from app.session.controller import safe_filename
 
     view = ctrl.view()
     reports = finished_reports(view.run)
@@ -89,7 +89,6 @@ def convergence_file(ctrl: Controller, kind: str) -> tuple[str, bytes]:
     Raises:
         Refused: with no finished run, or (PNG) without matplotlib.
     """
-    from app.session.controller import safe_filename
     from app.session.figures import convergence_csv, convergence_png
 
     view = ctrl.view()
@@ -109,3 +108,12 @@ def convergence_file(ctrl: Controller, kind: str) -> tuple[str, bytes]:
         return f"{stem}.png", convergence_png(reports, title)
     except ImportError:
         raise Refused("the PNG chart needs matplotlib: .venv/bin/pip install matplotlib (the CSV needs nothing)") from None
+
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
+
+
+def safe_filename(name: str) -> str:
+    """A download file name made from user text: letters, digits, ``._+-`` only, at most 80 characters."""
+    cleaned = _UNSAFE.sub("_", name).strip("._") [:80]
+    return cleaned or "map"

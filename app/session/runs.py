@@ -30,17 +30,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.session.recording import ReplayLog
-from planner.algorithms.registry import make_stream
+from planner.algorithms.registry import compared, make_stream
 from planner.maps.grid import Grid
 from planner.algorithms.optimal import OptimalResult
 from planner.pipeline import PlanReport, plan
 from planner.algorithms.pool import UNBOUNDED, ComputePool
 from planner.algorithms.stream import Snapshot, best_found_at
-from planner.maps.grid import Grid
 
 log = logging.getLogger("uav-aco.app")
 
-COMPARE_ALGORITHMS = ("baca", "iaca", "ga")
+COMPARE_ALGORITHMS = compared()
+"""The algorithms of the Compare tab: the registry's (BACA, IACA, GA, and any plugin that asks for it)."""
 FRONTIER_FRAMES = 30
 """Frames over which Optimal (A*) shows its closed set growing before its path."""
 FRONTIER_FPS = 25.0

@@ -50,6 +50,7 @@ from app.web.framing import DEFAULT_VIEW, frame_pose
 from app.web.colormap import Scale, cell_image, encode_png, normalize, pixels_per_cell, viridis
 from app.session.controller import MapState, RunView
 from app.web.models import goal_marker_mesh, quadrotor_mesh, start_marker_mesh, unit_box
+from planner.algorithms.registry import algorithms
 from planner.algorithms.stream import Snapshot
 from planner.maps.grid import Grid
 
@@ -78,7 +79,7 @@ ITERATION_PLAIN_RGB = (40, 40, 48)
 BEST_RGB = (230, 30, 40)
 OPTIMAL_RGB = (20, 20, 20)
 SMOOTHED_RGB = (255, 140, 0)
-COMPARE_RGB = {"baca": (255, 140, 0), "iaca": (230, 30, 40), "ga": (30, 90, 230)}
+COMPARE_RGB = {a.name: a.gui.color for a in algorithms() if a.gui.compare}
 """Compare draws on the plain tiles (no heatmap)."""
 COMPARE_OFFSET = {"baca": (-0.14, 0.14), "iaca": (0.0, 0.0), "ga": (0.14, -0.14)}
 """Compare paths are shifted a little (cells), so paths that share cells stay visible side by side."""
