@@ -1,14 +1,20 @@
 """One session of the app: a map, its edit tool, the algorithm parameters, the runs and the flight.
 
 A :class:`Controller` is what one sandbox holds (one per browser in
-``private`` mode, one for all in ``shared`` mode). It is a bundle of three
-parts, each with one responsibility:
+``private`` mode, one for all in ``shared`` mode). It composes parts, each
+with one job, and keeps the run's choices and the listeners itself:
 
-* the map (this module): an immutable :class:`~planner.maps.grid.Grid`, replaced
-  on every edit, and the click tool;
+* the map editor (:class:`app.session.editor.MapEditor`): the map, an immutable
+  :class:`~planner.maps.grid.Grid` replaced on every edit, the click tool and its
+  settings, and the undo history;
 * the runs (:class:`app.session.runs.Runner`): at most one at a time, through
   :func:`planner.pipeline.plan`;
-* the flight (:class:`app.session.flight.Flight`): the UAV along the smoothed path.
+* the flight (:class:`app.session.flight.Flight`): the UAV along the smoothed path;
+* run files and downloads (:mod:`app.session.runfiles`);
+* the run's choices (this class): the algorithm, every algorithm's parameters and the seed, and Fork,
+  which copies them with the map.
+
+The map methods here are the session's names for the editor's.
 
 It knows nothing about viser: the front end calls its methods from viser's
 callback threads and draws what :meth:`Controller.view` returns whenever a
