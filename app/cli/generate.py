@@ -18,9 +18,9 @@ from typing import Any
 
 from app.cli.common import CLIError, seed_type
 from planner.maps.generate import (
-    GENERATORS_2D, GENERATORS_3D, MAX_LEVELS, MAX_SIDE, MAZE_METHODS, MIN_SIDE, generate,
+    GENERATORS_2D, GENERATORS_3D, MAX_SIDE, MAZE_METHODS, MIN_SIDE, generate,
 )
-from planner.maps.grid import RULE_NAMES
+from planner.maps.grid import MAX_LEVELS, RULE_NAMES
 from planner.maps.mapfile import MapFile, parse_map_json
 from planner.maps.grid import RULE_NAMES_3D
 

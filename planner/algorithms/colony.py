@@ -547,9 +547,9 @@ class _Walker:
             raise errors[0]
         return sum(results)
 
-    def walk(self, args: tuple, seeds: NDArray[np.uint64], paths: NDArray[np.int32], dirs: NDArray[np.int8],
+    def walk(self, args: tuple[object, ...], seeds: NDArray[np.uint64], paths: NDArray[np.int32], dirs: NDArray[np.int8],
              path_lens: NDArray[np.int32], lengths: NDArray[np.float64], ant_steps: NDArray[np.int64],
-             tail: tuple) -> int:
+             tail: tuple[NDArray[np.int64], NDArray[np.float64]]) -> int:
         kernel: Any = walk_colony
         if self.pool is None or not self.parallel:
             t = time.perf_counter()

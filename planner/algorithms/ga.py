@@ -115,6 +115,9 @@ def _push(out: NDArray[np.int64], m: int, pos: NDArray[np.int64], cell: int) -> 
     return m + 1
 
 
+_Work = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]]
+"""The GA's scratch arrays (crossover and mutation reuse them between generations)."""
+
 @numba.njit(cache=True, nogil=True)
 def _copy(dst: NDArray[np.int64], src: NDArray[np.int64], n: int) -> None:
     # An explicit loop: numba compiles slice assignment slowly.
@@ -212,7 +215,7 @@ def _initial_population(
     rng: np.random.Generator,
     pop: NDArray[np.int64],
     lens: NDArray[np.int64],
-    work: tuple,
+    work: _Work,
 ) -> None:
     """Fill ``pop``/``lens`` with random S -> waypoints -> E paths, loops removed."""
     pos, sub, _scratch, visited, marked = work
@@ -284,7 +287,7 @@ def _crossover_pair(
 @numba.njit(cache=True, nogil=True)
 def _mutate(
     row: NDArray[np.int64], n: int, neighbors: NDArray[np.int32], coords: NDArray[np.float64], bias: float,
-    rng: np.random.Generator, work: tuple,
+    rng: np.random.Generator, work: _Work,
 ) -> int:
     """Re-route the stretch between two random positions of ``row[:n]`` in place. Returns the new length."""
     pos, sub, scratch, visited, marked = work
@@ -325,7 +328,7 @@ def _tournament(lengths: NDArray[np.float64], size: int, rng: np.random.Generato
 def _breed(
     pop: NDArray[np.int64], lens: NDArray[np.int64], lengths: NDArray[np.float64], elite: NDArray[np.int64],
     pc: float, pm: float, tsize: int, bias: float, neighbors: NDArray[np.int32], coords: NDArray[np.float64],
-    rng: np.random.Generator, new_pop: NDArray[np.int64], new_lens: NDArray[np.int64], work: tuple,
+    rng: np.random.Generator, new_pop: NDArray[np.int64], new_lens: NDArray[np.int64], work: _Work,
 ) -> None:
     """One generation: elites, then tournament pairs crossed with ``pc``, children mutated with ``pm``."""
     pos, sub, scratch = work[0], work[1], work[2]

@@ -105,20 +105,20 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     maps = [MapSpec.load(CLASSIC_20), MapSpec.load(MAP_30)]
     times: dict[str, float] = {}
     t = time.perf_counter()
-    bench = run_bench(maps, ["baca", "iaca", "ga"], setup.runs, setup.seed, out / "bench", iterations=setup.iterations, **opts)  # type: ignore[arg-type]
+    bench = run_bench(maps, ["baca", "iaca", "ga"], setup.runs, setup.seed, out / "bench", iterations=setup.iterations, **opts)
     times["bench"] = time.perf_counter() - t
     t = time.perf_counter()
-    ablation = run_ablation(maps, setup.runs, setup.seed, out / "ablation", iterations=setup.iterations, **opts)  # type: ignore[arg-type]
+    ablation = run_ablation(maps, setup.runs, setup.seed, out / "ablation", iterations=setup.iterations, **opts)
     times["ablation"] = time.perf_counter() - t
     t = time.perf_counter()
     funcs = run_functions(["sphere", "alpine"], FUNCTION_VARIANTS, setup.runs, setup.seed, out / "functions",
-                          iterations=setup.function_iterations, **opts)  # type: ignore[arg-type]
+                          iterations=setup.function_iterations, **opts)
     times["functions"] = time.perf_counter() - t
     fixed = {"iterations": setup.iterations} if setup.iterations else None
     sweeps = {}
     for name, grid in SWEEPS.items():
         t = time.perf_counter()
-        sweeps[name] = run_sweep(maps[0], "iaca", grid, setup.sweep_runs, setup.seed, out / name, fixed=fixed, **opts)  # type: ignore[arg-type]
+        sweeps[name] = run_sweep(maps[0], "iaca", grid, setup.sweep_runs, setup.seed, out / name, fixed=fixed, **opts)
         times[name] = time.perf_counter() - t
     t = time.perf_counter()
     refs = reference_lengths(maps)
