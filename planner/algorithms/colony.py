@@ -172,7 +172,7 @@ def _choose_move(
 def _counted_length(dirs: NDArray[np.int8], n: int, dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
                     counts: NDArray[np.int64]) -> float:
     """Length in cells of a path of ``n`` cells whose moves are ``dirs[1:n]``: the number of moves of each
-    length class times that length, summed in class order (see grid.path_cost), so equal paths give equal floats."""
+    length class times that length, summed in class order (see planner.maps.grid.Grid.path_length), so equal paths give equal floats."""
     counts[:] = 0
     for i in range(1, n):
         counts[dir_class[dirs[i]]] += 1

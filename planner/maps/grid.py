@@ -26,7 +26,7 @@ Moves go to the neighbours ``d`` in ``{-1, 0, 1}^ndim \\ {0}``, ordered lexicogr
 in the order of the paper's codes; 26 on more), so that the opposite of direction ``k`` is ``K - 1 - k``
 (the colony deposits pheromone both ways with it). A move's length is ``sqrt((dr r)^2 + (dc r)^2 +
 (dl h)^2)``, kept in cell units (divided by ``r``) and counted by length class, so that equal paths have
-equal floats (:func:`path_cost`). Which moves are legal depends on the movement rule:
+equal floats (:meth:`Grid.path_length`). Which moves are legal depends on the movement rule:
 
 * ``corner`` (default, the paper's): a move needs only its target free, so a diagonal may pass the
   touching corners (or edges) of obstacles, even between two obstacles that touch diagonally (as the
@@ -93,15 +93,6 @@ def euclidean(deltas: NDArray[np.floating]) -> NDArray[np.float64]:
     if d.shape[1] == 2:
         return np.hypot(d[:, 0], d[:, 1])
     return np.sqrt((d**2).sum(axis=1))
-
-
-def path_cost(n_straight: int, n_diagonal: int) -> float:
-    """Length in cells of a planar path of ``n_straight`` unit and ``n_diagonal`` sqrt(2) steps.
-
-    Every planner counts lengths by class this way, so paths of equal length have equal floats whatever
-    the order of their steps (a running sum would not).
-    """
-    return float(n_straight) + float(n_diagonal) * SQRT2
 
 
 class UnreachableGoal(ValueError):
