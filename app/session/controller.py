@@ -42,13 +42,13 @@ import numpy as np
 from app.session.editor import (  # noqa: F401 - the editor's values, under the names the front end imports
     APP_MAX_SIDE, COLS, DENSITY, MIN_SIDE, OBSTACLE_SEED, PAINT_TOOLS, ROWS, TOOLS, MapEditor, MapState, checked,
 )
+from app.session.choices import SEED, RunChoices, default_params  # noqa: F401 - names the front end imports
 from app.session.flight import Flight
 from app.session.maptools import ToolSettings
 from app.session.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, RunView, Status, StreamFactory
-from planner.algorithms.registry import ALGORITHM_NAMES, get, make_config, make_stream
+from planner.algorithms.registry import make_config, make_stream
 from planner.maps.grid import Grid, UnreachableGoal
 from planner.maps.mapfile import MapFile
-from planner.algorithms.params import SAFE_INT, Spec
 from planner.algorithms.pool import UNBOUNDED, ComputePool
 
 __all__ = ["APP_MAX_SIDE", "COMPARE_ALGORITHMS", "CompareEntry", "Controller", "MapState", "Refused", "RunView",
@@ -56,7 +56,6 @@ __all__ = ["APP_MAX_SIDE", "COMPARE_ALGORITHMS", "CompareEntry", "Controller", "
 
 log = logging.getLogger("uav-aco.app")
 
-SEED = Spec("seed", "Seed", "int", 0, 0, SAFE_INT)
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,17 +74,6 @@ class View:
     tool_settings: ToolSettings = ToolSettings()
 
 
-def default_params() -> dict[str, dict[str, Any]]:
-    """Every algorithm's parameters at the paper's defaults (Tables 1 and 2)."""
-    out: dict[str, dict[str, Any]] = {}
-    for name in ALGORITHM_NAMES:
-        try:
-            out[name] = dict(make_config(name).as_dict())
-        except ImportError:  # an algorithm module missing from this install
-            continue
-    return out
-
-
 class Controller:
     """One session: map, tool, parameters, runs and flight, safe to call from many threads.
 
@@ -101,9 +89,7 @@ class Controller:
         self._listeners: list[Callable[[], None]] = []
         self._event_listeners: list[Callable[[str, str], None]] = []
         self.editor = MapEditor(mapfile, self._lock, self._map_replaced, self._notify, self._announce)
-        self._params = default_params()
-        self._algorithm = "iaca"
-        self._seed = 0
+        self.choices = RunChoices(self._lock, self._notify)
         self.runner = Runner(self._notify, pool=pool, stream_factory=stream_factory)
         self.flight = Flight(self._notify)
 
@@ -150,10 +136,10 @@ class Controller:
     def view(self) -> View:
         """A consistent, immutable picture of the whole state."""
         with self._lock:
-            e = self.editor
+            e, c = self.editor, self.choices
             return View(
-                map=e.state, run=self.runner.view(), tool=e.tool, algorithm=self._algorithm,
-                params=dict(self._params.get(self._algorithm, {})), seed=self._seed, speed=self.runner.speed,
+                map=e.state, run=self.runner.view(), tool=e.tool, algorithm=c.algorithm,
+                params=c.shown_params(), seed=c.seed, speed=self.runner.speed,
                 undo_steps=e.undo_steps, redo_steps=e.redo_steps, tool_settings=e.tool_settings,
             )
 
@@ -256,9 +242,8 @@ class Controller:
         from app.session.runfiles import opened_message, read_run_upload
 
         runfile = read_run_upload(filename, content)
-        with self._lock:
-            if runfile.algorithm not in self._params:
-                raise Refused(f"algorithm {runfile.algorithm!r} is not available in this install")
+        if not self.choices.available(runfile.algorithm):
+            raise Refused(f"algorithm {runfile.algorithm!r} is not available in this install")
         try:
             seed = checked(SEED, runfile.seed)
         except Refused as exc:  # the app's seeds stop at 2**53 - 1 (what a browser's number keeps exactly)
@@ -266,9 +251,7 @@ class Controller:
         grid = MapEditor.checked_grid(runfile.mapfile)
         self.editor.edit(lambda _: grid, name=runfile.mapfile.name, mapfile=runfile.mapfile)  # stops and clears a run
         with self._lock:
-            self._params[runfile.algorithm] = dict(runfile.params)
-            self._algorithm = runfile.algorithm
-            self._seed = int(seed)
+            self.choices.adopt_run(runfile.algorithm, runfile.params, seed)
         self._notify()
         return opened_message(runfile)
 
@@ -281,8 +264,8 @@ class Controller:
     def snapshot_state(self) -> dict[str, Any]:
         """What Fork copies: the map (with its file), the algorithm, its parameters and the seed."""
         with self._lock:
-            return {"map": self.editor.state, "algorithm": self._algorithm,
-                    "params": {k: dict(v) for k, v in self._params.items()}, "seed": self._seed,
+            algorithm, params, seed = self.choices.snapshot()
+            return {"map": self.editor.state, "algorithm": algorithm, "params": params, "seed": seed,
                     "tool_settings": self.editor.tool_settings}
 
     def fork_from(self, other: Controller) -> None:
@@ -290,55 +273,27 @@ class Controller:
         state = other.snapshot_state()
         m: MapState = state["map"]
         with self._lock:
-            self._params = state["params"]
-            self._algorithm = state["algorithm"]
-            self._seed = state["seed"]
+            self.choices.adopt(state["algorithm"], state["params"], state["seed"])
             self.editor.adopt(m, state.get("tool_settings", self.editor.tool_settings))  # stops and clears a run
         self.runner.set_speed(other.runner.speed)  # the pace the class just watched
         self._notify()
 
     # ----------------------------------------------------------- parameters
+    # The run's choices are RunChoices' (app/session/choices.py); these are the session's names for them.
     def set_algorithm(self, name: str) -> None:
-        with self._lock:
-            if not isinstance(name, str) or name not in self._params:
-                raise Refused(f"algorithm {name!r} is not available")
-            self._algorithm = name
-        self._notify()
+        self.choices.set_algorithm(name)
 
     def set_param(self, algorithm: str, name: str, value: Any) -> None:
-        """Change one parameter; refused (and kept) if its spec or the config rejects it."""
-        with self._lock:
-            if not isinstance(algorithm, str) or algorithm not in self._params:
-                raise Refused(f"algorithm {algorithm!r} is not available")
-            current = self._params[algorithm]
-            if not isinstance(name, str) or name not in current:
-                raise Refused(f"{algorithm} has no parameter {name!r}")
-            try:
-                checked = get(algorithm).spec(name).check(value)
-                params = dict(current, **{name: checked})
-                make_config(algorithm, **params)
-            except (ValueError, TypeError) as exc:
-                raise Refused(f"{algorithm}: {exc}") from None
-            self._params[algorithm] = params
-        self._notify()
+        self.choices.set_param(algorithm, name, value)
 
     def reset_params(self, algorithm: str | None = None) -> None:
-        """Back to the paper's defaults (for one algorithm, or all)."""
-        defaults = default_params()
-        with self._lock:
-            for name in [algorithm] if algorithm else list(defaults):
-                self._params[name] = defaults[name]
-        self._notify()
+        self.choices.reset_params(algorithm)
 
     def params(self, algorithm: str) -> dict[str, Any]:
-        with self._lock:
-            return dict(self._params[algorithm])
+        return self.choices.params(algorithm)
 
     def set_seed(self, seed: int) -> None:
-        seed = checked(SEED, seed)
-        with self._lock:
-            self._seed = int(seed)
-        self._notify()
+        self.choices.set_seed(seed)
 
     def set_speed(self, iterations_per_s: float) -> None:
         """Iterations shown per second (``inf``: as fast as the planner goes)."""
@@ -352,8 +307,8 @@ class Controller:
             Refused: if the goal cannot be reached, or a parameter is bad.
         """
         with self._lock:
-            grid, algo, seed = self.editor.grid, self._algorithm, self._seed
-            params = dict(self._params[algo])
+            grid, algo, seed = self.editor.grid, self.choices.algorithm, self.choices.seed
+            params = self.choices.params(algo)
             try:
                 config = make_config(algo, **params)
                 grid.require_reachable()
@@ -366,12 +321,12 @@ class Controller:
     def compare(self) -> None:
         """Run BACA, IACA and GA one after the other on the same map with the same seed."""
         with self._lock:
-            grid, seed = self.editor.grid, self._seed
+            grid, seed = self.editor.grid, self.choices.seed
             if not grid.reachable():
                 raise Refused(f"the goal {list(grid.goal)} cannot be reached from the start {list(grid.start)}")
-            algos = [a for a in COMPARE_ALGORITHMS if a in self._params]
+            algos = [a for a in COMPARE_ALGORITHMS if self.choices.available(a)]
             try:
-                configs = {a: make_config(a, **self._params[a]) for a in algos}
+                configs = {a: make_config(a, **self.choices.params(a)) for a in algos}
             except ValueError as exc:
                 raise Refused(str(exc)) from None
         self.flight.set_path(None, grid.cell_size)
