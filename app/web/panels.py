@@ -392,6 +392,8 @@ class ParameterPanel:
     gui_defaults: viser.GuiButtonHandle
     folders: dict[str, viser.GuiFolderHandle] = field(default_factory=dict)
     controls: dict[tuple[str, str], Any] = field(default_factory=dict)
+    boxes: dict[tuple[str, str], Any] = field(default_factory=dict)
+    """The number box beside a slider whose range stops short of the parameter's (:data:`SLIDER_TOP`)."""
     gui_in_force: viser.GuiMarkdownHandle | None = None
     """One line: the values the next run uses (what every field holds once taken)."""
 
@@ -413,7 +415,8 @@ def build_key_parameters(gui: viser.GuiApi, ctx: Context, panel: ParameterPanel,
         with gui.add_folder(title, visible=algo == view.algorithm, expand_by_default=slider) as folder:
             panel.folders[f"{algo}:{slider}"] = folder
             for s in specs:
-                panel.controls[(algo, s.name)] = _param_control(gui, ctx, algo, s, ctx.shown().params(algo)[s.name])
+                panel.controls[(algo, s.name)] = _param_control(gui, ctx, algo, s, ctx.shown().params(algo)[s.name],
+                                                                panel.boxes)
             if bare:
                 gui.add_markdown(alg.gui.note or f"{md(alg.gui.label)} has no parameters.")
 
@@ -455,10 +458,24 @@ def _params_of(ctrl: Controller) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _param_control(gui: viser.GuiApi, ctx: Context, algo: str, s: Spec, value: Any) -> Any:
+SLIDER_TOP = {"ants": 500, "iterations": 1000, "population": 500, "generations": 1000}
+"""The top of these parameters' sliders (their range in the parameter table goes on, in a number box)."""
+
+
+def _param_control(gui: viser.GuiApi, ctx: Context, algo: str, s: Spec, value: Any,
+                   boxes: dict[tuple[str, str], Any]) -> Any:
     hint = s.help or None
     if s.kind == "choice":
         handle: Any = gui.add_dropdown(s.label, s.choices, initial_value=value, hint=hint)
+    elif s.slider and s.name in SLIDER_TOP and s.hi > SLIDER_TOP[s.name]:
+        # A slider over 1..5000 puts the paper's 50 at its far left: a useful range, and a box for the rest.
+        top = SLIDER_TOP[s.name]
+        handle = gui.add_slider(s.label, min=s.lo, max=top, step=s.step, initial_value=min(value, top), hint=hint)
+        box = gui.add_number(f"{s.label} (any, to {int(s.hi)})", int(value), min=int(s.lo), max=int(s.hi), step=1,
+                             hint=f"the slider stops at {top}; type larger values here")
+        bind(box, s, lambda v: ctx.act().set_param(algo, s.name, v), lambda: ctx.shown().params(algo)[s.name],
+             title=f"{ALGORITHM_LABELS[algo]}: {s.label}")
+        boxes[(algo, s.name)] = box
     elif s.slider:
         handle = gui.add_slider(s.label, min=s.lo, max=s.hi, step=s.step, initial_value=value, hint=hint)
     elif s.kind == "int":
@@ -481,8 +498,15 @@ def update_plan_panels(algorithm: AlgorithmPanel, parameters: ParameterPanel, vi
     params = _params_of(ctrl)
     for (algo, name), handle in parameters.controls.items():
         value = params.get(algo, {}).get(name)
-        if value is not None:
-            handle.value = value
+        if value is None:
+            continue
+        box = parameters.boxes.get((algo, name))
+        if box is not None:  # a slider with a sensible range, and a box for any value
+            box.value = value
+            value = min(value, handle.max)
+        handle.value = value
+        if name == "q0":  # "q0 (fixed)" only while q0 is fixed: the dynamic q0 of eq. (7) is in the readout
+            handle.visible = params.get(algo, {}).get("q0_mode") == "fixed"
 
 
 # ------------------------------------------------------------------- run
@@ -493,9 +517,14 @@ class RunPanel:
     gui_progress: Any  # viser.GuiProgressBarHandle (not exported by viser's package namespace)
     gui_readout: viser.GuiMarkdownHandle
     gui_chart: viser.GuiUplotHandle
+    large: bool = False
+    """The projector preset: the readout in a larger font."""
 
 
 RUN_BUTTONS = ("Run", "Pause", "Step", "Stop")
+LARGE_TEXT = ("font-size:1.45em;line-height:1.3;--mantine-font-size-xs:1.1rem;--mantine-font-size-sm:1.25rem;"
+              "--mantine-font-size-md:1.4rem")
+"""The projector preset's readout style."""
 
 
 def build_run_panel(gui: viser.GuiApi, ctx: Context) -> RunPanel:
@@ -536,8 +565,8 @@ def _speed_value(speed: float) -> int:
 
 
 CHART_AXES: tuple[Any, ...] = ({"label": "iteration"}, {"label": "path length", "size": 56})
-CHART_PADDING = (14, 10, 0, 0)
-"""Room above the plot, so the top y label is not cut in half."""
+CHART_PADDING = (14, 28, 0, 0)
+"""Room above the plot, so the top y label is not cut in half, and right of it, so the last x label is not."""
 
 
 @dataclass
@@ -548,26 +577,32 @@ class DisplayPanel:
     gui_optimal: viser.GuiCheckboxHandle
     good: dict[str, Any] = field(default_factory=dict)
     """The accepted display options (never the raw control values)."""
+    gui_lines: viser.GuiMarkdownHandle | None = None
+    gui_projector: viser.GuiCheckboxHandle | None = None
 
 
 def build_display_panel(gui: viser.GuiApi, on_change: Callable[[], None]) -> DisplayPanel:
-    """Heatmap on/off and scale with its legend, and the optimal path as a ghost line (this browser's own view)."""
+    """The legend (always shown), then heatmap on/off and scale, the optimal path as a ghost line, and the
+    projector preset (this browser's own view)."""
+    gui_legend = gui.add_markdown(legend_markdown(DEFAULT_SCALE))
+    gui.add_image(legend_image(256, 12), format="png")
+    gui.add_markdown(f"<small>least pheromone (left) to most (right); {OBSTACLE_WORDS}</small>")
+    gui_lines = gui.add_markdown(lines_legend(False))
     with gui.add_folder("Display", expand_by_default=False):
         gui_heat = gui.add_checkbox("Pheromone heatmap", True)
         gui_scale = gui.add_dropdown("Heatmap scale", SCALES, initial_value=DEFAULT_SCALE)
-        gui_legend = gui.add_markdown(legend_markdown(DEFAULT_SCALE))
-        gui.add_image(legend_image(256, 12), format="png")
-        gui.add_markdown("<small>least pheromone (left) to most (right); dark grey boxes are obstacles</small>")
         gui_optimal = gui.add_checkbox("Show optimal path (ghost)", False, hint="an exact optimum by A*, as a dashed line")
-        gui.add_markdown(LINES_LEGEND)
-    panel = DisplayPanel(gui_heat, gui_scale, gui_legend, gui_optimal)
-    good = {"heat": True, "scale": DEFAULT_SCALE, "optimal": False}
+        gui_projector = gui.add_checkbox("Projector preset", False,
+                                         hint="this browser only: larger readout, thicker lines, a bolder legend")
+    panel = DisplayPanel(gui_heat, gui_scale, gui_legend, gui_optimal, gui_lines=gui_lines, gui_projector=gui_projector)
+    good = {"heat": True, "scale": DEFAULT_SCALE, "optimal": False, "projector": False}
     panel.good = good
 
     def setter(key: str) -> Callable[[Any], None]:
         def apply(value: Any) -> None:
             good[key] = value
             gui_legend.content = legend_markdown(str(good["scale"]))
+            gui_lines.content = lines_legend(bool(good["projector"]))
             on_change()
 
         return apply
@@ -575,7 +610,12 @@ def build_display_panel(gui: viser.GuiApi, on_change: Callable[[], None]) -> Dis
     bind(gui_heat, FLAG, setter("heat"), lambda: good["heat"], title="Pheromone heatmap")
     bind(gui_scale, choice("Heatmap scale", tuple(SCALES)), setter("scale"), lambda: good["scale"])
     bind(gui_optimal, FLAG, setter("optimal"), lambda: good["optimal"], title="Show optimal path")
+    bind(gui_projector, FLAG, setter("projector"), lambda: good["projector"], title="Projector preset")
     return panel
+
+
+OBSTACLE_WORDS = "the light grey raised boxes are obstacles"
+"""What the legend calls an obstacle: the boxes render light grey under the scene's lighting."""
 
 
 DEFAULT_SCALE = "log"
@@ -585,14 +625,22 @@ def _hex(rgb: tuple[int, int, int]) -> str:
     return "#%02x%02x%02x" % rgb
 
 
-def _swatch(rgb: tuple[int, int, int]) -> str:
-    return f"<span style='color:{_hex(rgb)}'>&#9632;</span>"
+def _swatch(rgb: tuple[int, int, int], large: bool = False) -> str:
+    """A square of the line's colour with a dark border, so a white line's swatch shows on the white panel."""
+    size = "1.1em" if large else "0.8em"
+    return (f"<span style='display:inline-block;width:{size};height:{size};background:{_hex(rgb)};"
+            f"border:1px solid #333;vertical-align:-0.1em'></span>")
 
 
-LINES_LEGEND = (
-    f"<small>Lines: {_swatch(BEST_RGB)} best so far (thick), {_swatch(ITERATION_RGB)} this iteration's best, "
-    f"{_swatch(SMOOTHED_RGB)} smoothed path, dashed {_swatch(OPTIMAL_RGB)} the optimum.</small>"
-)
+def lines_legend(large: bool) -> str:
+    """What each line on the map is (``large``: the projector preset's bolder version)."""
+    text = (f"Lines: {_swatch(BEST_RGB, large)} best so far (thick), {_swatch(ITERATION_RGB, large)} this "
+            f"iteration's best, {_swatch(SMOOTHED_RGB, large)} smoothed path, dashed {_swatch(OPTIMAL_RGB, large)} "
+            "the optimum.")
+    return f"<b>{text}</b>" if large else f"<small>{text}</small>"
+
+
+LINES_LEGEND = lines_legend(False)
 CONVERGENCE_SERIES: tuple[Any, ...] = (
     {"label": "iteration"},
     {"label": "best so far", "stroke": _hex(BEST_RGB), "width": 2},
@@ -716,7 +764,11 @@ def progress_value(run: RunView) -> float:
 
 def update_run_panel(panel: RunPanel, view: View, chart: bool = True) -> None:
     run = view.run
-    panel.gui_readout.content = readout_markdown(view)
+    readout = readout_markdown(view)
+    if panel.large:  # raw HTML around markdown (the blank lines keep the markdown inside parsed); the text sizes
+        # are Mantine's variables, which the panel's paragraphs and tables read, so they are set here too
+        readout = f"<div style='{LARGE_TEXT}'>\n\n{readout}\n\n</div>"
+    panel.gui_readout.content = readout
     panel.gui_progress.value = progress_value(run)
     panel.gui_progress.animated = run.status is Status.RUNNING
     panel.gui_buttons.options = ("Run", "Resume" if run.status is Status.PAUSED else "Pause", "Step", "Stop")

@@ -48,7 +48,7 @@ from app.web.panels import (
 from app.session.maptools import CameraView, RectPainter, cells_in_rect, screen_rect
 from app.web.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
 from app.web.replay import build_replay_button
-from app.web.scene import MapScene, instance_transforms, marker_scale
+from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene, instance_transforms, marker_scale
 
 if TYPE_CHECKING:
     from app.web.server import App
@@ -119,6 +119,10 @@ def disable_button_group(handle: viser.GuiButtonGroupHandle, disabled: bool) -> 
         return
     props.disabled = disabled
     handle._queue_update("disabled", disabled)  # noqa: SLF001
+
+
+PROJECTOR_LINES = 2.0
+"""How much thicker the projector preset draws the path lines."""
 
 
 class ClientView:
@@ -294,11 +298,11 @@ class ClientView:
         with tabs.add_tab("Plan", viser.Icon.ROUTE):
             self.algorithm_panel: AlgorithmPanel = build_algorithm_panel(gui, self)
             self.run_panel: RunPanel = build_run_panel(gui, self)
+            self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)  # the legend, under the chart
             self.explain.build_panel(gui)
             self.parameter_panel: ParameterPanel = build_parameter_panel(gui, self)
             build_key_parameters(gui, self, self.parameter_panel, slider=True)
             build_key_parameters(gui, self, self.parameter_panel, slider=False)
-            self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)
             self.level_view_panel: LevelViewPanel = build_level_view_panel(gui, self.scene, self.redraw)
             self.run_files_panel: RunFilesPanel = build_run_files_panel(gui, self)
             self.gui_record_replay = build_replay_button(gui, self, guarded, lambda: draw_options(self.display_panel))
@@ -383,7 +387,23 @@ class ClientView:
     def redraw(self) -> None:
         """Ask the drawer for a frame (display options changed)."""
         self._drawn.pop("options", None)
+        self._apply_projector(bool(self.display_panel.good.get("projector", False)))
         self._dirty.set()
+
+    def _apply_projector(self, on: bool) -> None:
+        """The projector preset, this browser's own: a larger readout and lines twice as thick."""
+        if self.run_panel.large == on:
+            return
+        self.run_panel.large = on
+        k = PROJECTOR_LINES if on else 1.0
+        with self.client.atomic():
+            for name, handle in self.scene.lines.items():
+                handle.thickness = LINE_WIDTH[name] * k
+            for name, handle in self.scene.casings.items():
+                handle.thickness = (LINE_WIDTH[name] + CASING_EXTRA) * k
+            for handle in self.scene.compare_lines.values():
+                handle.thickness = LINE_WIDTH["compare"] * k
+        self._drawn.pop("run", None)  # the readout again, in its new size
 
     def _draw_loop(self) -> None:
         """Draw the latest state when it is due: every 1/MAX_FPS s, or at the shared budget's pace.

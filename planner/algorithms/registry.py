@@ -165,7 +165,7 @@ def _optimal(grid: Grid, config: OptimalConfig, rng: np.random.Generator) -> Ite
 
 
 BACA = Algorithm("baca", "the basic ant colony algorithm (BACA, eqs. 2-4)", BACAConfig, baca, specs_for("baca"),
-                 GuiInfo("BACA", colony=True, color=(255, 140, 0)), iterations="iterations")
+                 GuiInfo("BACA", colony=True, color=(140, 60, 200)), iterations="iterations")
 IACA = Algorithm("iaca", "the improved ant colony algorithm (IACA, eqs. 5-8) of Qi, Zhang and Zhang 2022", IACAConfig,
                  iaca, specs_for("iaca"), GuiInfo("IACA", colony=True, color=(230, 30, 40)), iterations="iterations")
 GA = Algorithm("ga", "a genetic algorithm (GA), the paper's baseline", GAConfig, ga, specs_for("ga"),

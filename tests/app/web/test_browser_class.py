@@ -245,3 +245,38 @@ def test_compare_on_the_default_map_says_why_iaca_ends_longer_and_fly_takes_the_
         wait_for(lambda: p.ctrl.flight.view().source == other.algorithm, what="the flight on the chosen path")
     finally:
         p.close()
+
+
+# ------------------------------------------------------------------ legend, controls, projector preset
+def test_legend_and_controls_say_what_they_do(app: Any, open_page: Callable[..., Page]) -> None:
+    p = open_page()
+    p.ctrl.set_algorithm("iaca")
+    p.tab("Plan")
+    # the legend is not in the collapsed Display folder, and names obstacles as they render
+    p.page.get_by_text("light grey raised boxes are obstacles", exact=False).first.wait_for(timeout=30_000)
+    assert p.page.get_by_text("Pheromone heatmap", exact=True).count() == 0 or not p.page.get_by_text(
+        "Pheromone heatmap", exact=True).first.is_visible()  # the folder is still collapsed
+    swatch = p.page.locator("span[style*='border: 1px solid']").first
+    assert swatch.evaluate("e => getComputedStyle(e).borderTopStyle") == "solid"  # the white swatch has an edge
+    # q0 (fixed) only while q0 is fixed
+    assert p.page.locator("label:text-is('q0 (fixed)')").count() == 0
+    p.ctrl.set_param("iaca", "q0_mode", "fixed")
+    p.page.locator("label:text-is('q0 (fixed)')").first.wait_for(timeout=30_000)
+    # Ants: a slider to 500, and a box for any value the parameter table allows
+    target = p.page.locator("label:text-is('Ants m')").first.get_attribute("for")
+    slider = p.page.locator(f"[id='{target}']")
+    assert slider.locator("xpath=..").get_by_text("500", exact=True).count() >= 1  # the slider's top mark
+    type_into(p, box_of(p, "Ants m (any, to 5000)"), "800")
+    wait_for(lambda: p.ctrl.params("iaca")["ants"] == 800, what="800 ants from the box")
+    p.page.get_by_text("Ants m 800", exact=False).first.wait_for(timeout=30_000)  # the values in force
+
+
+def test_the_projector_preset_is_this_browsers_own(app: Any, open_page: Callable[..., Page]) -> None:
+    a, b = open_page(), open_page()
+    a.tab("Plan")
+    a.page.get_by_text("Display", exact=True).first.click()  # open the folder
+    a.page.get_by_text("Projector preset", exact=True).click()
+    wait_for(lambda: a.view.run_panel.large, what="the preset on")
+    wait_for(lambda: a.view.scene.lines["best"].thickness > b.view.scene.lines["best"].thickness, what="thicker lines")
+    a.page.locator("div[style*='1.45em']").first.wait_for(timeout=30_000)  # the larger readout
+    assert not b.view.run_panel.large and b.page.locator("div[style*='1.45em']").count() == 0
