@@ -15,14 +15,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.algorithms.registry import make_stream
-from planner.maps.grid import Grid
+from planner.algorithms.registry import AlgorithmConfig, make_stream
 from planner.algorithms.optimal import OptimalResult
 from planner.algorithms.pool import UNBOUNDED, Cancelled, ComputePool
 from planner.algorithms.stream import EMPTY_PATH, RunResult, Snapshot, run
 from planner.maps.grid import Grid
 
-StreamFactory = Callable[[str, Grid, Any, np.random.Generator], Iterator[Snapshot]]
+StreamFactory = Callable[[str, Grid, AlgorithmConfig, np.random.Generator], Iterator[Snapshot]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,7 +103,7 @@ def _num(v: float) -> float | None:
 def plan(
     grid: Grid,
     algorithm: str,
-    config: Any,
+    config: AlgorithmConfig,
     seed: int,
     map_name: str = "map",
     stop: threading.Event | None = None,

@@ -29,7 +29,10 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.algorithms.baca import BACAConfig, baca_setup
 from planner.algorithms.colony import ColonySetup, ant_seeds, run_key, walk_colony
+from planner.algorithms.iaca import IACAConfig, iaca_setup
+from planner.algorithms.registry import AlgorithmConfig
 from planner.maps.grid import Grid
 
 COLONY_ALGORITHMS = ("baca", "iaca")
@@ -354,20 +357,16 @@ def _ro(a: NDArray[Any]) -> NDArray[Any]:
 
 
 # ------------------------------------------------------------ a run's next iteration
-def colony_setup(grid: Grid, algorithm: str, config: Any) -> ColonySetup:
+def colony_setup(grid: Grid, algorithm: str, config: AlgorithmConfig) -> ColonySetup:
     """The :class:`~planner.algorithms.colony.ColonySetup` a BACA or IACA run of ``config`` uses on ``grid``.
 
     Raises:
         ValueError: for another algorithm, or a bad parameter.
     """
     config.validate()
-    if algorithm == "baca":
-        from planner.algorithms.baca import baca_setup
-
+    if algorithm == "baca" and isinstance(config, BACAConfig):
         return baca_setup(grid, config)
-    if algorithm == "iaca":
-        from planner.algorithms.iaca import iaca_setup
-
+    if algorithm == "iaca" and isinstance(config, IACAConfig):
         return iaca_setup(grid, config)
     raise ValueError(f"explain mode explains the ant colonies (BACA, IACA), not {algorithm!r}")
 
@@ -416,7 +415,7 @@ class IterationInputs:
     seeds: NDArray[np.uint64]
 
 
-def iteration_inputs(grid: Grid, algorithm: str, config: Any, tau: NDArray[np.float64] | None, key: int,
+def iteration_inputs(grid: Grid, algorithm: str, config: AlgorithmConfig, tau: NDArray[np.float64] | None, key: int,
                      iteration: int) -> IterationInputs:
     """What iteration ``iteration`` of a run (``key``: its ``run_key``) will walk with.
 
