@@ -45,10 +45,10 @@ from app.web.panels import (
     build_run_panel, build_tool_panel, draw_options, flown_run, guarded, notify_client, update_compare_panel, update_flight_panel,
     update_height_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel, update_tool_settings,
 )
-from app.session.maptools import CameraView, RectPainter, cells_in_rect, screen_rect
+from app.web.map_input import MapInput
 from app.web.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
 from app.web.replay import build_replay_button
-from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene, instance_transforms, marker_scale
+from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene, marker_scale
 
 if TYPE_CHECKING:
     from app.web.server import App
@@ -121,10 +121,6 @@ def disable_button_group(handle: viser.GuiButtonGroupHandle, disabled: bool) -> 
     handle._queue_update("disabled", disabled)  # noqa: SLF001
 
 
-PROJECTOR_LINES = 2.0
-"""How much thicker the projector preset draws the path lines."""
-
-
 class ClientView:
     """The panels, scene and drawer of one browser.
 
@@ -162,8 +158,9 @@ class ClientView:
         client.scene.set_up_direction("+z")
         # No environment map: it washes the tile colours out (and costs ~100 KB per client).
         client.scene.configure_environment_map(None)
-        self.scene = MapScene(client.scene, self._on_cell_click)
-        self.painter = RectPainter(client.scene, self._on_rect)
+        self.input = MapInput(self)  # clicks and dragged boxes (app/web/map_input.py)
+        self.scene = MapScene(client.scene, self.input.on_cell_click)
+        self.painter = self.input.painter
         self.explain = ExplainView(self, client.scene)
         self._build_gui()
         client.camera.on_update(self._on_camera)
@@ -298,11 +295,11 @@ class ClientView:
         with tabs.add_tab("Plan", viser.Icon.ROUTE):
             self.algorithm_panel: AlgorithmPanel = build_algorithm_panel(gui, self)
             self.run_panel: RunPanel = build_run_panel(gui, self)
-            self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)  # the legend, under the chart
             self.explain.build_panel(gui)
             self.parameter_panel: ParameterPanel = build_parameter_panel(gui, self)
             build_key_parameters(gui, self, self.parameter_panel, slider=True)
             build_key_parameters(gui, self, self.parameter_panel, slider=False)
+            self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)
             self.level_view_panel: LevelViewPanel = build_level_view_panel(gui, self.scene, self.redraw)
             self.run_files_panel: RunFilesPanel = build_run_files_panel(gui, self)
             self.gui_record_replay = build_replay_button(gui, self, guarded, lambda: draw_options(self.display_panel))
@@ -341,69 +338,11 @@ class ClientView:
             self.scene.frame_camera(self.client)  # give the map view back
         self._dirty.set()
 
-    def _on_cell_click(self, client: viser.ClientHandle | None, cell: tuple[int, int]) -> None:
-        if client is not None and client.client_id != self.client.client_id:
-            return
-        try:
-            if self.shown().view().tool == "inspect":  # read-only: allowed while following, too
-                self.explain.inspect(cell)
-                return
-            note = self.act().apply_tool(cell)
-        except Refused as exc:
-            notify_client(self.client, "Edit refused", str(exc))
-        except Exception as exc:  # noqa: BLE001 - a click must never kill the server
-            log.exception("click on %s failed", cell)
-            notify_client(self.client, "Edit failed", f"internal error: {type(exc).__name__}")
-        else:
-            if note:
-                notify_client(self.client, "Painted", note, error=False)
-
-    def _on_rect(self, client: viser.ClientHandle | None, corner_a: Any, corner_b: Any) -> None:
-        """A box dragged with a paint tool: fill or clear every cell whose drawn top centre it covers
-        (app/session/maptools.py), through this browser's camera, on the map this browser shows."""
-        if client is not None and client.client_id != self.client.client_id:
-            return
-        try:
-            lo, hi = screen_rect(corner_a, corner_b)
-            ctrl = self.act()
-            tool, grid = ctrl.view().tool, self.scene.grid
-            if tool not in PAINT_TOOLS or grid is None:
-                raise Refused("choose a paint tool (Click tool) to paint a box")
-            positions, scales = instance_transforms(grid)
-            tops = positions.astype(np.float64)
-            tops[:, 2] = scales[:, 2]
-            mask = cells_in_rect(tops, CameraView.of(self.client.camera), lo, hi).reshape(grid.rows, grid.cols)
-            note = ctrl.paint(mask, fill=tool == "fill", shape=(grid.rows, grid.cols))
-        except Refused as exc:
-            notify_client(self.client, "Paint refused", str(exc))
-        except Exception as exc:  # noqa: BLE001 - a gesture must never kill the server
-            log.exception("painting a box failed")
-            notify_client(self.client, "Paint failed", f"internal error: {type(exc).__name__}")
-        else:
-            if note:
-                notify_client(self.client, "Painted", note, error=False)
-
     # ------------------------------------------------------------ drawing
     def redraw(self) -> None:
         """Ask the drawer for a frame (display options changed)."""
         self._drawn.pop("options", None)
-        self._apply_projector(bool(self.display_panel.good.get("projector", False)))
         self._dirty.set()
-
-    def _apply_projector(self, on: bool) -> None:
-        """The projector preset, this browser's own: a larger readout and lines twice as thick."""
-        if self.run_panel.large == on:
-            return
-        self.run_panel.large = on
-        k = PROJECTOR_LINES if on else 1.0
-        with self.client.atomic():
-            for name, handle in self.scene.lines.items():
-                handle.thickness = LINE_WIDTH[name] * k
-            for name, handle in self.scene.casings.items():
-                handle.thickness = (LINE_WIDTH[name] + CASING_EXTRA) * k
-            for handle in self.scene.compare_lines.values():
-                handle.thickness = LINE_WIDTH["compare"] * k
-        self._drawn.pop("run", None)  # the readout again, in its new size
 
     def _draw_loop(self) -> None:
         """Draw the latest state when it is due: every 1/MAX_FPS s, or at the shared budget's pace.
