@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from app.session.controller import Controller, Refused, View
 from app.web.panels import ALGORITHM_LABELS, bind, choice, guarded
 from app.session.maptools import cell_text, landing_cell
+from app.web.framing import DEFAULT_VIEW, frame_pose
 from app.web.scene import cell_points, path_segments
 from planner.algorithms.registry import make_config
 from planner.algorithms.explain import (
@@ -74,6 +75,8 @@ class ExplainView:
         """The ant being explained (None when explain mode is off)."""
         self.cursor = 0
         """The step shown: 0..n_steps (n_steps: the ant has finished)."""
+        self._zoomed = False
+        """Zoom to the ant was pressed: the camera follows the ant until Reset view or Close explain mode."""
         self._source: tuple[int, int] | None = None  # (id of the session, its map version) explained
         self._run_mark: tuple[int, int] = (0, 0)  # (runs started, iterations done) when the explanation was made
         self.stale = False
@@ -159,21 +162,37 @@ class ExplainView:
         return ex
 
     def zoom(self) -> None:
-        """Move this browser's camera close above the explained ant's current cell (its labels then read)."""
-        client = getattr(self.ctx, "client", None)
+        """Frame the explained ant, its candidate cells and their labels in this browser's view (left of the
+        panel), and keep following the ant on Next step, Back and Finish ant until Reset view or Close."""
         with self._lock:
-            ex = self.explanation
-            if ex is None:
+            if self.explanation is None:
                 raise Refused("press Explain the next iteration first")
-            walk = ex.walk
-            cell = walk.step(self.cursor).cell if self.cursor < walk.n_steps else walk.walk_at(self.cursor)[-1]
-            look_at = cell_points(walk.grid, np.array([cell]), 0.0)[0].astype(np.float64)
-        if client is None:
+            self._zoomed = True
+            self._frame_ant()
+
+    def _frame_ant(self) -> None:
+        """Caller holds the lock: point the camera at the ant's cell and the cells around it (ZOOM_CELLS each way)."""
+        client = getattr(self.ctx, "client", None)
+        ex = self.explanation
+        if client is None or ex is None:
             return
+        walk = ex.walk
+        cell = walk.step(self.cursor).cell if self.cursor < walk.n_steps else walk.walk_at(self.cursor)[-1]
+        centre = cell_points(walk.grid, np.array([cell]), 0.0)[0].astype(np.float64)
         r = walk.grid.cell_size
+        reach = np.array([ZOOM_CELLS * r, ZOOM_CELLS * r, 0.0])
+        top = np.array([0.0, 0.0, (LABEL_Z + 1.5) * r])  # the labels stand above the candidate cells
+        cam = client.camera
+        size = (cam.image_width, cam.image_height, cam.fov) if cam.image_width > 0 and cam.fov > 0 else DEFAULT_VIEW
+        position, look_at = frame_pose(centre - reach, centre + reach + top, *size)
         with client.atomic():
+            client.camera.position = position
             client.camera.look_at = look_at
-            client.camera.position = look_at + np.array([0.0, -3.0 * r, 5.0 * r])
+
+    def unzoom(self) -> None:
+        """Stop following the ant (Reset view or Close explain mode)."""
+        with self._lock:
+            self._zoomed = False
 
     def _inputs(self, ctrl: Controller) -> IterationInputs:
         """What the next iteration walks with: the paused run's, or the next Run's first iteration."""
@@ -219,11 +238,14 @@ class ExplainView:
             n = ex.walk.n_steps
             self.cursor = min(max(to(self.cursor, n), 0), n)
             self._draw()
+            if self._zoomed:  # the camera follows the ant
+                self._frame_ant()
 
     def close(self) -> None:
         """Leave explain mode: hide its labels and lines."""
         with self._lock:
             self.explanation, self.cursor, self._source = None, 0, None
+            self._zoomed = False
             self._draw()
 
     def sync(self, view: View, ctrl: Controller) -> None:
@@ -363,6 +385,13 @@ def _cells(path: NDArray[np.int32]) -> str:
     return " → ".join(cells)
 
 
+TINY_NOTE = ("<small>eta^beta can be tiny (2.9e-21 is a distance to the power 2 beta = 14): only the ratios "
+             "between the candidates matter, since p divides each one's tau^alpha x eta^beta by their sum.</small>")
+"""A word for students on the table's tiny numbers."""
+ZOOM_CELLS = 2.5
+"""How many cells each way Zoom to the ant shows around the ant (its candidates and their labels)."""
+
+
 def explain_markdown(ex: Explanation, cursor: int, stale: bool = False, of_paused: bool = True) -> str:
     """The panel's text for step ``cursor`` of the explained ant (``cursor == n_steps``: it has finished).
 
@@ -390,7 +419,7 @@ def explain_markdown(ex: Explanation, cursor: int, stale: bool = False, of_pause
     step = walk.step(cursor)
     lines = [head, "", f"**Step {cursor + 1} of {walk.n_steps}** at {cell_text(step.cell)}", ""]
     if step.candidates:
-        lines += ["| move to | tau^alpha | eta^beta | p (eq. 2) | P (eq. 6) |", "|---|---|---|---|---|"]
+        lines += [TINY_NOTE, "", "| move to | tau^alpha | eta^beta | p (eq. 2) | P (eq. 6) |", "|---|---|---|---|---|"]
         for c in step.candidates:
             cell = cell_text(c.cell)
             if c.direction == step.choice:

@@ -121,6 +121,10 @@ def disable_button_group(handle: viser.GuiButtonGroupHandle, disabled: bool) -> 
     handle._queue_update("disabled", disabled)  # noqa: SLF001
 
 
+PROJECTOR_LINES = 2.0
+"""How much thicker the projector preset draws the path lines."""
+
+
 class ClientView:
     """The panels, scene and drawer of one browser.
 
@@ -295,11 +299,11 @@ class ClientView:
         with tabs.add_tab("Plan", viser.Icon.ROUTE):
             self.algorithm_panel: AlgorithmPanel = build_algorithm_panel(gui, self)
             self.run_panel: RunPanel = build_run_panel(gui, self)
+            self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)  # the legend, under the chart
             self.explain.build_panel(gui)
             self.parameter_panel: ParameterPanel = build_parameter_panel(gui, self)
             build_key_parameters(gui, self, self.parameter_panel, slider=True)
             build_key_parameters(gui, self, self.parameter_panel, slider=False)
-            self.display_panel: DisplayPanel = build_display_panel(gui, self.redraw)
             self.level_view_panel: LevelViewPanel = build_level_view_panel(gui, self.scene, self.redraw)
             self.run_files_panel: RunFilesPanel = build_run_files_panel(gui, self)
             self.gui_record_replay = build_replay_button(gui, self, guarded, lambda: draw_options(self.display_panel))
@@ -315,7 +319,9 @@ class ClientView:
         self.tabs = tabs
 
     def reset_view(self) -> None:
-        """Frame the whole map in the part of this browser's canvas the panel leaves free."""
+        """Frame the whole map in the part of this browser's canvas the panel leaves free (and stop following
+        the explained ant)."""
+        self.explain.unzoom()
         self.scene.frame_camera(self.client)
 
     def _on_camera(self, camera: Any) -> None:
@@ -342,7 +348,23 @@ class ClientView:
     def redraw(self) -> None:
         """Ask the drawer for a frame (display options changed)."""
         self._drawn.pop("options", None)
+        self._apply_projector(bool(self.display_panel.good.get("projector", False)))
         self._dirty.set()
+
+    def _apply_projector(self, on: bool) -> None:
+        """The projector preset, this browser's own: a larger readout and lines twice as thick."""
+        if self.run_panel.large == on:
+            return
+        self.run_panel.large = on
+        k = PROJECTOR_LINES if on else 1.0
+        with self.client.atomic():
+            for name, handle in self.scene.lines.items():
+                handle.thickness = LINE_WIDTH[name] * k
+            for name, handle in self.scene.casings.items():
+                handle.thickness = (LINE_WIDTH[name] + CASING_EXTRA) * k
+            for handle in self.scene.compare_lines.values():
+                handle.thickness = LINE_WIDTH["compare"] * k
+        self._drawn.pop("run", None)  # the readout again, in its new size
 
     def _draw_loop(self) -> None:
         """Draw the latest state when it is due: every 1/MAX_FPS s, or at the shared budget's pace.

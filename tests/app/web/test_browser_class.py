@@ -280,3 +280,37 @@ def test_the_projector_preset_is_this_browsers_own(app: Any, open_page: Callable
     wait_for(lambda: a.view.scene.lines["best"].thickness > b.view.scene.lines["best"].thickness, what="thicker lines")
     a.page.locator("div[style*='1.45em']").first.wait_for(timeout=30_000)  # the larger readout
     assert not b.view.run_panel.large and b.page.locator("div[style*='1.45em']").count() == 0
+
+
+# ------------------------------------------------------------------ explain mode's camera
+def test_zoom_to_the_ant_frames_it_and_its_candidates_and_follows_it(app: Any, open_page: Callable[..., Page]) -> None:
+    from app.cli.screenshots import screen_xy
+    from app.web.scene import cell_points
+
+    p = open_page()
+    p.ctrl.set_algorithm("iaca")
+    p.ctrl.set_param("iaca", "ants", 10)
+    p.tab("Plan")
+    p.page.get_by_text("Explain the next iteration", exact=True).first.click()  # open the folder
+    p.page.get_by_role("button", name="Explain the next iteration").click()
+    wait_for(lambda: p.view.explain.explanation is not None, what="the explanation")
+    p.page.get_by_text("only the ratios", exact=False).first.wait_for(timeout=30_000)  # the word on tiny eta^beta
+    edge = panel_left(p)
+    p.page.get_by_role("button", name="Zoom to the ant").click()
+    grid = p.ctrl.grid
+    for k in range(5):
+        ex, cursor = p.view.explain.explanation, p.view.explain.cursor
+        step = ex.walk.step(cursor)
+        ant = cell_points(grid, np.array([step.cell]), 0.0)[0]
+        wait_for(lambda: abs(screen_xy(p.client.camera, ant, p.viewport)[0] - edge / 2) < 0.2 * edge,
+                 what=f"the camera on the ant at step {k + 1}")
+        for c in step.candidates:  # every candidate shows, left of the panel
+            u, v = screen_xy(p.client.camera, cell_points(grid, np.array([c.cell]), 0.0)[0], p.viewport)
+            assert 0 < u < edge and 0 < v < p.viewport["height"]
+        a = screen_xy(p.client.camera, ant, p.viewport)
+        b = screen_xy(p.client.camera, ant + np.array([grid.cell_size, 0.0, 0.0]), p.viewport)
+        assert 40 < abs(b[0] - a[0]) < edge / 3  # a cell is large enough to read its label, not the whole view
+        if cursor + 1 >= ex.walk.n_steps:
+            break
+        p.page.get_by_role("button", name="Next step").click()
+        wait_for(lambda: p.view.explain.cursor == cursor + 1, what="the next step")
