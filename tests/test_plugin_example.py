@@ -107,8 +107,14 @@ def test_the_apps_dropdown_sliders_and_compare_list_greedy(target: Path) -> None
         ctrl = Controller(load_map({DEFAULT_MAP!r}))
         try:
             greedy = registry.get("greedy")
+            ctrl.set_param("greedy", "max_steps", 7)  # its slider, checked against its own spec
+            from app.session.runs import COMPARE_ALGORITHMS
+            from app.web.panels import COMPARE_SERIES
+            from app.web.scene import COMPARE_RGB
             print(json.dumps({{"choices": algorithm_choices(ctrl), "params": ctrl.params("greedy"),
                                "sliders": list(greedy.sliders), "compared": list(registry.compared()),
+                               "compare_tab": list(COMPARE_ALGORITHMS), "rgb": list(COMPARE_RGB["greedy"]),
+                               "series": [s["label"] for s in COMPARE_SERIES],
                                "problems": list(registry.plugin_problems())}}))
         finally:
             ctrl.close()
@@ -117,8 +123,10 @@ def test_the_apps_dropdown_sliders_and_compare_list_greedy(target: Path) -> None
     assert done.returncode == 0, done.stderr
     got = json.loads(done.stdout.strip().splitlines()[-1])
     assert got["choices"] == {"BACA": "baca", "IACA": "iaca", "GA": "ga", "Optimal (A*)": "optimal", "Greedy": "greedy"}
-    assert got["params"] == {"max_steps": 0} and got["sliders"] == ["max_steps"]
+    assert got["params"] == {"max_steps": 7} and got["sliders"] == ["max_steps"]
     assert "greedy" in got["compared"] and got["problems"] == []
+    assert got["compare_tab"] == ["baca", "iaca", "ga", "greedy"] and got["rgb"] == [20, 160, 90]
+    assert "Greedy" in got["series"]
 
 
 def test_a_broken_plugin_is_one_warning_line_and_the_cli_still_works(target: Path, tmp_path: Path) -> None:
