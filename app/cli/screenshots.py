@@ -92,6 +92,20 @@ def _open(browser: Any, url: str) -> Any:
     return page
 
 
+def _wait_framed(app: Any, client: Any) -> None:
+    """Wait until the browser's camera frames the map for the canvas size it reported (app/web/framing.py)."""
+    import numpy as np
+
+    from app.web.scene import camera_pose
+
+    def framed() -> bool:
+        cam = client.camera
+        return bool(cam.image_width > 0 and np.allclose(
+            cam.position, camera_pose(app.ctrl.grid, cam.image_width, cam.image_height, cam.fov)[0], atol=1e-3))
+
+    _wait(framed)
+
+
 def _click(page: Any, xy: tuple[float, float]) -> None:
     """Hover first and let a few frames pass: viser picks what is under the pointer as it renders."""
     page.mouse.move(*xy)
@@ -102,7 +116,7 @@ def _click(page: Any, xy: tuple[float, float]) -> None:
 def map_editing(app: Any, page: Any, out: Path) -> None:
     """The Map tab after a few clicks that added obstacles, and a click on S that was refused."""
     client = next(iter(app.server.get_clients().values()))
-    _wait(lambda: client.camera.image_width > 0)
+    _wait_framed(app, client)
     page.get_by_role("tab", name="Map").click()
     cells = ((11, 2), (11, 3), (11, 4), (4, 14), (5, 14), (6, 14))
     target = int(app.ctrl.grid.occupancy.sum()) + len(cells)
@@ -178,7 +192,7 @@ def run_heatmap(app: Any, page: Any, out: Path) -> None:
     page.get_by_role("tab", name="Plan").click()
     page.get_by_role("button", name="Run", exact=True).click()
     _wait(lambda: _iteration(app) >= 24)
-    page.get_by_role("button", name="Pause", exact=True).click()
+    app.ctrl.pause()  # at once (a click on a busy machine may land after the run's end)
     page.get_by_role("button", name="Resume", exact=True).wait_for(timeout=30_000)
     _settle(page)
     page.screenshot(path=str(out / "run_heatmap.png"))

@@ -842,10 +842,8 @@ def paper_compare_row(algorithm: str, map_name: str | None) -> str | None:
 
 
 IACA_NOTE = (
-    "<small>**Why IACA ends longer here:** as printed, its eq. (5) heuristic (distances to the power "
-    "2 beta = 14), greedy q0 (eqs. 6-7) and high early rho (eq. 8) send most ants down one path within a few "
-    "iterations: over 20 seeds IACA 38.29, BACA 36.63 (the ablation in docs/RESULTS.md, "
-    "\"Ablation of IACA\", takes each change out).</small>"
+    "<small>**Why IACA ends longer here:** as printed, eqs. (5)-(8) send most ants down one path within a few "
+    "iterations (20 seeds: IACA 38.29, BACA 36.63; \"Ablation of IACA\" in docs/RESULTS.md).</small>"
 )
 """One line on the classic 20x20 map, where the paper's IACA is the longest of the three (docs/RESULTS.md)."""
 

@@ -173,7 +173,7 @@ def test_session_api_refuses_bad_values_and_stays_valid(calls: list[tuple[str, s
 
 
 def test_the_gui_controls_take_the_parameter_tables_ranges(served: Any) -> None:
-    from app.web.panels import ALGORITHM_LABELS
+    from app.web.panels import ALGORITHM_LABELS, SLIDER_TOP
     from planner.algorithms.params import specs_for
 
     server, app = served
@@ -186,6 +186,9 @@ def test_the_gui_controls_take_the_parameter_tables_ranges(served: Any) -> None:
                 continue
             folder = f"{ALGORITHM_LABELS[algo]} parameters" if s.slider else f"More {ALGORITHM_LABELS[algo]} parameters"
             c = client.find(s.label, folder=folder)
+            if s.slider and s.name in SLIDER_TOP:  # a slider with a sensible range, and a box for the table's
+                assert (c.props["min"], c.props["max"]) == (s.lo, SLIDER_TOP[s.name]), (algo, s.name)
+                c = client.find(f"{s.label} (any, to {int(s.hi)})", folder=folder)
             assert (c.props["min"], c.props["max"]) == (s.lo, s.hi), (algo, s.name)
             checked += 1
     assert checked >= 20
