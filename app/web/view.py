@@ -3,7 +3,7 @@
 A :class:`ClientView` builds the panels on ``client.gui`` and the scene on
 ``client.scene`` (viser's per-client API), so nothing it draws reaches another
 browser, and its camera is its own. It subscribes to the session it shows and
-draws in a drawer thread of its own: whenever the session changes, at most
+draws in a drawer thread of its own (:class:`app.web.drawer.Drawer`): whenever the session changes, at most
 :data:`MAX_FPS` frames a second, each frame's updates in one
 ``client.atomic()`` block. That per-browser drawer is also the throttle: a
 slow browser makes only its own drawer skip frames (the latest state is
@@ -46,6 +46,7 @@ from app.web.panels import (
     update_height_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel, update_tool_settings,
 )
 from app.web.map_input import MapInput
+from app.web.drawer import MAX_FPS, URGENT_S, Drawer, FrameBudget  # noqa: F401 - MAX_FPS, URGENT_S: for callers
 from app.web.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
 from app.web.replay import build_replay_button
 from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene, marker_scale
@@ -54,51 +55,6 @@ if TYPE_CHECKING:
     from app.web.server import App
 
 log = logging.getLogger("uav-aco.app")
-
-MAX_FPS = 30.0
-"""Most frames a second one browser's drawer sends, whatever the planner's speed."""
-URGENT_S = 0.25
-"""For this long after a browser's own action, its frames skip the shared budget (so a click answers at once)."""
-
-
-class FrameBudget:
-    """The drawing time all browsers' drawers may spend together, shared out evenly.
-
-    Drawing a frame costs a few milliseconds of Python (the heat image's PNG
-    encoding is most of it), and every drawer competes for the same
-    interpreter lock as the runs and viser's callbacks. Each drawer waits
-    ``interval()`` between frames: 1/:data:`MAX_FPS` while few browsers are
-    busy, and ``busy browsers x mean frame time / share`` once their frames
-    would take more than ``share`` of one core, so that a room of 30 browsers
-    gets fewer frames each instead of slowing every click and every run.
-    A browser's own actions are answered at once (:data:`URGENT_S`).
-
-    Args:
-        share: the fraction of one core that drawing may use.
-    """
-
-    def __init__(self, share: float = 0.5) -> None:
-        self.share = share
-        self._lock = threading.Lock()
-        self._mean_s = 0.004
-        self._busy: dict[int, float] = {}
-
-    def record(self, who: int, seconds: float) -> None:
-        """A frame of drawer ``who`` took ``seconds``."""
-        with self._lock:
-            self._mean_s = 0.9 * self._mean_s + 0.1 * seconds
-            self._busy[who] = time.monotonic()
-
-    def interval(self) -> float:
-        """Seconds a drawer waits between two frames now."""
-        now = time.monotonic()
-        with self._lock:
-            for who, at in list(self._busy.items()):
-                if now - at > 1.0:
-                    del self._busy[who]
-            busy = len(self._busy)
-            mean = self._mean_s
-        return max(1.0 / MAX_FPS, busy * mean / self.share)
 
 FOLLOWING_BANNER = ("### Following the presenter\n"
                     "You see the presenter's map and run, read-only. **Fork** copies them into your own sandbox; "
@@ -140,14 +96,13 @@ class ClientView:
                  drawer: bool = True, budget: FrameBudget | None = None) -> None:
         self.app = app
         self.budget = budget or FrameBudget()
-        self._urgent_until = 0.0
+        self.drawer = Drawer(f"drawer-{client.client_id}", lambda light: self.draw_frame(light=light),
+                             self._frame_failed, self.budget)
         self.client = client
         self.own = own
         self.presenter = presenter
         self._followed: Controller | None = None
         self._lock = threading.RLock()
-        self._dirty = threading.Event()
-        self._closing = threading.Event()
         self._draw_lock = threading.Lock()
         self._drawn: dict[str, Any] = {}
         self._failed_at: object = None
@@ -170,14 +125,13 @@ class ClientView:
         client.camera.on_update(self._on_camera)
         self._unsubscribe = self._watch(own)
         self.draw_frame()
-        self._drawer = threading.Thread(target=self._draw_loop, name=f"drawer-{client.client_id}", daemon=True)
         if drawer:
-            self._drawer.start()
+            self.drawer.start()
 
     # ------------------------------------------------------------ context
     def act(self) -> Controller:
         """The session a user action of this browser changes (refused while it follows the presenter)."""
-        self._urgent_until = time.monotonic() + URGENT_S  # answer this browser's own action at once
+        self.drawer.urgent()  # answer this browser's own action at once
         with self._lock:
             if self._followed is not None:
                 raise Refused("you are following the presenter (read-only): press Fork to get an editable copy, "
@@ -194,7 +148,7 @@ class ClientView:
             return self._followed is not None
 
     def _watch(self, ctrl: Controller) -> Callable[[], None]:
-        off_change = ctrl.subscribe(self._dirty.set)
+        off_change = ctrl.subscribe(self.drawer.wake)
         off_events = ctrl.subscribe_events(self._on_event)
 
         def off() -> None:
@@ -231,7 +185,7 @@ class ClientView:
         self.gui_rejoin.visible = False
         # A follower cannot run the presenter's session: its planner buttons say so by being disabled.
         disable_button_group(self.run_panel.gui_buttons, ctrl is not None)
-        self._dirty.set()
+        self.drawer.wake()
 
     def stop_following(self) -> None:
         """Go back to this browser's own session, and tell the presenter's count."""
@@ -333,23 +287,23 @@ class ClientView:
             following_flight = self.flight_panel.follow[0]
         if not following_flight:
             self._reframe = True
-            self._dirty.set()
+            self.drawer.wake()
 
     def _on_flight_path(self) -> None:
         self._drawn.pop("run", None)  # draw the chosen smoothed path
-        self._dirty.set()
+        self.drawer.wake()
 
     def _on_follow_camera(self, follow: bool) -> None:
         if not follow:
             self.scene.frame_camera(self.client)  # give the map view back
-        self._dirty.set()
+        self.drawer.wake()
 
     # ------------------------------------------------------------ drawing
     def redraw(self) -> None:
         """Ask the drawer for a frame (display options changed)."""
         self._drawn.pop("options", None)
         self._apply_projector(bool(self.display_panel.good.get("projector", False)))
-        self._dirty.set()
+        self.drawer.wake()
 
     def _apply_projector(self, on: bool) -> None:
         """The projector preset, this browser's own: a larger readout and lines twice as thick."""
@@ -365,34 +319,6 @@ class ClientView:
             for handle in self.scene.compare_lines.values():
                 handle.thickness = LINE_WIDTH["compare"] * k
         self._drawn.pop("run", None)  # the readout again, in its new size
-
-    def _draw_loop(self) -> None:
-        """Draw the latest state when it is due: every 1/MAX_FPS s, or at the shared budget's pace.
-
-        While the room is busy, a change that follows this browser's own action is answered at once
-        with a light frame (the panels), and the scene follows at the budget's pace.
-        """
-        last = 0.0
-        pending = False
-        while not self._closing.is_set():
-            woke = self._dirty.wait(timeout=0.02 if pending else 0.5)
-            if self._closing.is_set():
-                break
-            now = time.monotonic()
-            urgent = now < self._urgent_until
-            gap = 1.0 / MAX_FPS if urgent else self.budget.interval()
-            try:
-                if woke:
-                    self._dirty.clear()
-                    pending = True
-                    if urgent and self.budget.interval() > 1.0 / MAX_FPS and now - last < gap:
-                        self.draw_frame(light=True)
-                if pending and now - last >= gap:
-                    pending, last = False, now
-                    self.draw_frame()
-            except Exception as exc:  # noqa: BLE001 - keep drawing later frames
-                pending = False
-                self._frame_failed(exc)
 
     def _frame_failed(self, exc: Exception) -> None:
         """Stop this browser's own run once, with one notification; log the first failure of each run only."""
@@ -513,9 +439,7 @@ class ClientView:
 
     def close(self) -> None:
         """Stop the drawer and stop watching the session."""
-        self._closing.set()
-        self._dirty.set()
+        self.drawer.close()
         self._unsubscribe()
         forget_client(self.client.gui, self.client.client_id)
-        if self._drawer.is_alive() and threading.current_thread() is not self._drawer:
-            self._drawer.join(timeout=2.0)
+
