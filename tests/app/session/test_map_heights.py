@@ -11,7 +11,6 @@ import pytest
 
 from app.session.controller import Controller, Refused
 from app.session.flight import Flight, FlightPath
-from app.web.scene import base_colors, frontier_colors, heat_values, instance_transforms, path_segments, polyline_segments, ray_pick
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile, parse_map_json
 
@@ -237,53 +236,6 @@ def test_the_app_generates_the_same_city_as_the_cli(ctrl: Controller, tmp_path: 
     assert set(np.unique(h).tolist()) == {0, 6} and (after.start, after.goal, after.levels) == (before.start, before.goal, 6)
 
 
-# ------------------------------------------------------------------ scene
-def test_columns_are_drawn_as_high_as_their_buildings_and_no_fly_columns_apart() -> None:
-    g = heights_map().to_grid()
-    positions, scales = instance_transforms(g)
-    assert len(positions) == g.rows * g.cols
-    k = 2 * g.cols + 5
-    assert scales[k, 2] == pytest.approx(3 * 0.5) and positions[k, 2] == 0
-    assert scales[4 * g.cols + 4, 2] == pytest.approx(5 * 0.5) and scales[0, 2] < 0.1
-    colours = base_colors(g)
-    nofly, tall, low, free = colours[4 * g.cols + 4], colours[k], colours[1 * g.cols + 2], colours[0]
-    assert len({tuple(c) for c in (nofly, tall, low, free)}) == 4
-    assert int(nofly[0]) - int(nofly[2]) > 50  # rose, unlike the grey-blue buildings
-    assert tall.astype(int).sum() < low.astype(int).sum() < free.astype(int).sum()  # taller is darker
-
-
-def test_a_click_ray_meets_the_first_building_it_enters() -> None:
-    g = heights_map().to_grid()
-    # Straight down onto the top of the building at (2, 5), then a ray along y at z = 1.0 (below its roof,
-    # 1.5) that starts south of the map in column 5: it enters the building before any tile behind it.
-    x, y = 5.5, 6 - 2 - 0.5
-    assert ray_pick(g, np.array([x, y, 10.0]), np.array([0.0, 0.0, -1.0])) == (2, 5)
-    assert ray_pick(g, np.array([x, -5.0, 1.0]), np.array([0.0, 1.0, 0.0])) == (2, 5)
-    assert ray_pick(g, np.array([x, -5.0, 2.0]), np.array([0.0, 1.0, 0.0])) is None  # above every roof there
-
-
-def test_paths_are_drawn_through_voxel_centres_and_the_smoothed_curve_at_its_own_height() -> None:
-    g = heights_map().to_grid()
-    path = np.array([[0, 0, 0], [1, 1, 1], [1, 2, 2]])
-    seg = path_segments(g, path, 0.1)
-    assert seg.shape == (2, 2, 3)
-    assert np.allclose(seg[:, 0, 2], [0.25 + 0.1, 0.75 + 0.1]) and np.allclose(seg[-1, 1], [2.5, 4.5, 1.25 + 0.1])
-    curve = polyline_segments(np.array([[0.5, 5.5, 0.25], [1.0, 5.0, 0.6], [1.5, 4.5, 1.0]]), 0.2)
-    assert np.allclose(curve[:, 1, 2], [0.8, 1.2])
-
-
-def test_the_pheromone_per_column_is_the_maximum_over_free_levels_or_one_level() -> None:
-    g = heights_map().to_grid()
-    tau = np.arange(g.n_cells, dtype=np.float64).reshape(g.shape)
-    tau[2, 5, 0] = 1e9  # inside the building: never shown
-    values, mask = heat_values(g, tau, None)
-    assert values[2, 5] == tau[2, 5, 4] and values[0, 0] == tau[0, 0, 4] and not mask[4, 4] and mask[2, 5]
-    values, mask = heat_values(g, tau, 2)
-    assert values[0, 1] == tau[0, 1, 2] and not mask[2, 5] and mask[1, 2]
-    order = frontier_colors(g, np.array([g.index((0, 0, 0)), g.index((0, 0, 1)), g.index((0, 1, 0))]), 3)
-    assert order.shape == (6, 8, 3) and tuple(order[0, 0]) != tuple(order[0, 1])
-
-
 # ----------------------------------------------------------------- flight
 def test_a_3d_flight_follows_the_path_height_with_its_climbs() -> None:
     pts = np.array([[0.5, 0.5, 0.25], [3.5, 0.5, 0.25], [6.5, 0.5, 2.25], [9.5, 0.5, 2.25]])
@@ -315,45 +267,3 @@ def test_a_run_on_a_3d_map_climbs_over_a_wall() -> None:
         assert run.snapshot.best_path[:, 2].max() >= 2 and run.smoothed.shape[1] == 3 and run.smoothed[:, 2].max() > 2.0
     finally:
         c.close()
-
-
-def test_the_scene_draws_a_single_run_a_compare_and_a_search_on_a_3d_map() -> None:
-    import viser
-
-    from app.web.scene import DrawOptions, MapScene
-
-    h = np.zeros((5, 7), dtype=np.int64)
-    h[:, 3] = 2
-    c = Controller(MapFile.from_grid(Grid(h, (2, 0, 0), (2, 6, 0), levels=4), name="wall"))
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        scene = MapScene(server.scene, lambda client, cell: None)
-        scene.set_map(c.view().map)
-        assert scene.start.position[2] == pytest.approx(0.05) and scene.uav.position[2] == pytest.approx(0.2)
-        c.set_speed(math.inf)
-        for name, value in (("iterations", 4), ("ants", 8)):
-            c.set_param("iaca", name, value)
-        c.start()
-        assert c.wait_idle(60)
-        scene.draw_run(c.view().run, DrawOptions())
-        assert scene.heat.visible and np.asarray(scene.lines["best"].points)[..., 2].max() > 2.5
-        assert scene.heat.position[2] == pytest.approx(0.06)  # each column's maximum: on the ground
-        scene.heat_level = 2
-        scene.draw_run(c.view().run, DrawOptions())
-        assert scene.heat.position[2] == pytest.approx(2.06)  # level 2: on its floor
-        c.compare()
-        assert c.wait_idle(120)
-        scene.draw_run(c.view().run, DrawOptions())
-        for algo in ("baca", "iaca", "ga"):
-            pts = np.asarray(scene.compare_lines[algo].points)
-            assert scene.compare_lines[algo].visible and pts[..., 2].max() > 2.5
-        c.set_algorithm("optimal")
-        c.start()
-        assert c.wait_idle(60)
-        run = c.view().run
-        assert run.frontier is not None and len(run.frontier) > 0
-        scene.draw_run(run, DrawOptions())
-        assert np.asarray(scene.lines["best"].points)[..., 2].max() > 2.5 and scene.heat.position[2] == pytest.approx(0.06)
-    finally:
-        c.close()
-        server.stop()

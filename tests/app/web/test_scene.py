@@ -15,8 +15,8 @@ from app.session.flight import FlightPath, yaw_wxyz
 from app.web.models import quadrotor_mesh, unit_box
 from app.web.panels import chart_data, compare_table_markdown, readout_markdown
 from app.web.scene import (
-    OBSTACLE_HEIGHT, TILE_HEIGHT, camera_pose, dashed, frontier_colors, heat_colors, instance_transforms,
-    path_segments, world_to_cell,
+    OBSTACLE_HEIGHT, TILE_HEIGHT, base_colors, camera_pose, dashed, frontier_colors, heat_colors, heat_values,
+    instance_transforms, path_segments, polyline_segments, ray_pick, world_to_cell,
 )
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile
@@ -323,6 +323,119 @@ def test_on_a_finished_run_the_best_path_lies_above_the_smoothed_paths_casing() 
               ("best_casing", scene.casings["best"]), ("smoothed_casing", scene.casings["smoothed"]))}
         assert scene.lines["smoothed"].visible and scene.casings["smoothed"].visible
         assert z["best_casing"] < z["smoothed_casing"] < z["best"] < z["smoothed"], z
+    finally:
+        c.close()
+        server.stop()
+
+
+# ------------------------------------------------------- maps of many levels (and one)
+def heights_map() -> MapFile:
+    """6 x 8 columns, 5 levels: a few buildings, a no-fly column, S at level 0 top-left, E at level 1 bottom-right."""
+    h = np.zeros((6, 8), dtype=np.int64)
+    h[1, 2] = 2
+    h[2, 5] = 3
+    h[4, 4] = 5  # no-fly (levels = 5)
+    h[5, 7] = 1  # E stands on this roof
+    return MapFile.from_grid(Grid(h, (0, 0, 0), (5, 7, 1), cell_size=1.0, levels=5, level_height=0.5), name="heights")
+
+
+def test_a_one_level_map_is_drawn_as_2d_maps_always_were() -> None:
+    from app.web.scene import FREE_RGB, OBSTACLE_RGB
+
+    g = grid()
+    colours = base_colors(g)
+    occ = g.occupancy.ravel()
+    assert (colours[occ] == OBSTACLE_RGB).all() and (colours[~occ] == FREE_RGB).all()
+    seg = path_segments(g, np.array([[0, 0], [1, 1]]), z=0.18)
+    assert (seg[..., 2] == np.float32(0.18)).all()  # on the tiles: no flight height on one level
+    tau = np.arange(g.n_cells, dtype=np.float64).reshape(g.shape)
+    values, mask = heat_values(g, tau)
+    assert np.array_equal(mask, ~g.occupancy) and np.array_equal(values[mask], tau[mask])
+
+
+def test_columns_are_drawn_as_high_as_their_buildings_and_no_fly_columns_apart() -> None:
+    g = heights_map().to_grid()
+    positions, scales = instance_transforms(g)
+    assert len(positions) == g.rows * g.cols
+    k = 2 * g.cols + 5
+    assert scales[k, 2] == pytest.approx(3 * 0.5) and positions[k, 2] == 0
+    assert scales[4 * g.cols + 4, 2] == pytest.approx(5 * 0.5) and scales[0, 2] < 0.1
+    colours = base_colors(g)
+    nofly, tall, low, free = colours[4 * g.cols + 4], colours[k], colours[1 * g.cols + 2], colours[0]
+    assert len({tuple(c) for c in (nofly, tall, low, free)}) == 4
+    assert int(nofly[0]) - int(nofly[2]) > 50  # rose, unlike the grey-blue buildings
+    assert tall.astype(int).sum() < low.astype(int).sum() < free.astype(int).sum()  # taller is darker
+
+
+def test_a_click_ray_meets_the_first_building_it_enters() -> None:
+    g = heights_map().to_grid()
+    # Straight down onto the top of the building at (2, 5), then a ray along y at z = 1.0 (below its roof,
+    # 1.5) that starts south of the map in column 5: it enters the building before any tile behind it.
+    x, y = 5.5, 6 - 2 - 0.5
+    assert ray_pick(g, np.array([x, y, 10.0]), np.array([0.0, 0.0, -1.0])) == (2, 5)
+    assert ray_pick(g, np.array([x, -5.0, 1.0]), np.array([0.0, 1.0, 0.0])) == (2, 5)
+    assert ray_pick(g, np.array([x, -5.0, 2.0]), np.array([0.0, 1.0, 0.0])) is None  # above every roof there
+
+
+def test_paths_are_drawn_through_voxel_centres_and_the_smoothed_curve_at_its_own_height() -> None:
+    g = heights_map().to_grid()
+    path = np.array([[0, 0, 0], [1, 1, 1], [1, 2, 2]])
+    seg = path_segments(g, path, 0.1)
+    assert seg.shape == (2, 2, 3)
+    assert np.allclose(seg[:, 0, 2], [0.25 + 0.1, 0.75 + 0.1]) and np.allclose(seg[-1, 1], [2.5, 4.5, 1.25 + 0.1])
+    curve = polyline_segments(np.array([[0.5, 5.5, 0.25], [1.0, 5.0, 0.6], [1.5, 4.5, 1.0]]), 0.2)
+    assert np.allclose(curve[:, 1, 2], [0.8, 1.2])
+
+
+def test_the_pheromone_per_column_is_the_maximum_over_free_levels_or_one_level() -> None:
+    g = heights_map().to_grid()
+    tau = np.arange(g.n_cells, dtype=np.float64).reshape(g.shape)
+    tau[2, 5, 0] = 1e9  # inside the building: never shown
+    values, mask = heat_values(g, tau, None)
+    assert values[2, 5] == tau[2, 5, 4] and values[0, 0] == tau[0, 0, 4] and not mask[4, 4] and mask[2, 5]
+    values, mask = heat_values(g, tau, 2)
+    assert values[0, 1] == tau[0, 1, 2] and not mask[2, 5] and mask[1, 2]
+    order = frontier_colors(g, np.array([g.index((0, 0, 0)), g.index((0, 0, 1)), g.index((0, 1, 0))]), 3)
+    assert order.shape == (6, 8, 3) and tuple(order[0, 0]) != tuple(order[0, 1])
+
+
+def test_the_scene_draws_a_single_run_a_compare_and_a_search_on_a_3d_map() -> None:
+    import viser
+
+    from app.web.scene import DrawOptions, MapScene
+
+    h = np.zeros((5, 7), dtype=np.int64)
+    h[:, 3] = 2
+    c = Controller(MapFile.from_grid(Grid(h, (2, 0, 0), (2, 6, 0), levels=4), name="wall"))
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        scene = MapScene(server.scene, lambda client, cell: None)
+        scene.set_map(c.view().map)
+        assert scene.start.position[2] == pytest.approx(0.05) and scene.uav.position[2] == pytest.approx(0.2)
+        c.set_speed(math.inf)
+        for name, value in (("iterations", 4), ("ants", 8)):
+            c.set_param("iaca", name, value)
+        c.start()
+        assert c.wait_idle(60)
+        scene.draw_run(c.view().run, DrawOptions())
+        assert scene.heat.visible and np.asarray(scene.lines["best"].points)[..., 2].max() > 2.5
+        assert scene.heat.position[2] == pytest.approx(0.06)  # each column's maximum: on the ground
+        scene.heat_level = 2
+        scene.draw_run(c.view().run, DrawOptions())
+        assert scene.heat.position[2] == pytest.approx(2.06)  # level 2: on its floor
+        c.compare()
+        assert c.wait_idle(120)
+        scene.draw_run(c.view().run, DrawOptions())
+        for algo in ("baca", "iaca", "ga"):
+            pts = np.asarray(scene.compare_lines[algo].points)
+            assert scene.compare_lines[algo].visible and pts[..., 2].max() > 2.5
+        c.set_algorithm("optimal")
+        c.start()
+        assert c.wait_idle(60)
+        run = c.view().run
+        assert run.frontier is not None and len(run.frontier) > 0
+        scene.draw_run(run, DrawOptions())
+        assert np.asarray(scene.lines["best"].points)[..., 2].max() > 2.5 and scene.heat.position[2] == pytest.approx(0.06)
     finally:
         c.close()
         server.stop()
