@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.algorithms.optimal import shortest_lengths
 from planner.maps import mapfile
 from planner.maps.grid import Grid
-from planner.algorithms.optimal import shortest_lengths
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "movingai"
 
@@ -28,8 +28,10 @@ def main(argv: list[str] | None = None) -> int:
         lengths, closed = shortest_lengths(grid, starts, goals)
         dt = time.perf_counter() - t
         err = np.max(np.abs(lengths - [float(r[8]) for r in rows]))
-        print(f"{scen.name:30s} {occ.shape[0]:4d}x{occ.shape[1]:<4d} {len(rows):5d} problems {dt:6.2f} s "
-              f"{len(rows) / dt:8.0f} problems/s {closed.sum() / dt / 1e6:5.2f} M closed cells/s  max |err| {err:.1e}")
+        print(
+            f"{scen.name:30s} {occ.shape[0]:4d}x{occ.shape[1]:<4d} {len(rows):5d} problems {dt:6.2f} s "
+            f"{len(rows) / dt:8.0f} problems/s {closed.sum() / dt / 1e6:5.2f} M closed cells/s  max |err| {err:.1e}"
+        )
     return 0
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
-import threading
 import time
 
 import numpy as np
@@ -89,8 +88,12 @@ def measure(side: int, iterations: int, profile: bool = False) -> dict[str, floa
                 profiler.disable()
         elapsed = time.perf_counter() - t0
         marker.content = tag
-        client.wait_for(lambda c: c.find_or_none(tag) is not None or any(
-            x.content == tag for x in c.controls("GuiMarkdownMessage")), timeout=30)
+        client.wait_for(
+            lambda c: (
+                c.find_or_none(tag) is not None or any(x.content == tag for x in c.controls("GuiMarkdownMessage"))
+            ),
+            timeout=30,
+        )
         return elapsed, client.stats()["wire_bytes"] - start - marker_cost[0]
 
     marker_cost = [0]
@@ -103,7 +106,9 @@ def measure(side: int, iterations: int, profile: bool = False) -> dict[str, floa
     for i in range(1, iterations + 1):
         ctrl.step()
         deadline = time.monotonic() + 60
-        while (ctrl.view().run.snapshot is None or ctrl.view().run.snapshot.iteration < i) and time.monotonic() < deadline:
+        while (
+            ctrl.view().run.snapshot is None or ctrl.view().run.snapshot.iteration < i
+        ) and time.monotonic() < deadline:
             time.sleep(0.0005)
         snap = ctrl.view().run.snapshot
         assert snap is not None
@@ -152,11 +157,16 @@ def main(argv: list[str] | None = None) -> int:
 
     warm_up()
     print("\nApp frames (server side; IACA, 50 ants; one frame per iteration; bytes as received by a websocket client)")
-    print(f"{'map':>9} {'planner ms/it':>14} {'frame ms':>9} {'p95 ms':>7} {'KB/frame':>9} {'edit ms':>8} {'KB/edit':>8}")
+    print(
+        f"{'map':>9} {'planner ms/it':>14} {'frame ms':>9} {'p95 ms':>7} {'KB/frame':>9} {'edit ms':>8} {'KB/edit':>8}"
+    )
     for side in [int(x) for x in args.sizes.split(",")]:
         r = measure(side, args.iterations, profile=args.profile)
-        print(f"{side:>4}x{side:<4} {r['planner_ms']:>14.2f} {r['frame_ms']:>9.2f} {r['frame_p95_ms']:>7.2f} "
-              f"{r['frame_kb']:>9.1f} {r['edit_ms']:>8.2f} {r['edit_kb']:>8.1f}", flush=True)
+        print(
+            f"{side:>4}x{side:<4} {r['planner_ms']:>14.2f} {r['frame_ms']:>9.2f} {r['frame_p95_ms']:>7.2f} "
+            f"{r['frame_kb']:>9.1f} {r['edit_ms']:>8.2f} {r['edit_kb']:>8.1f}",
+            flush=True,
+        )
     return 0
 
 

@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 
 import planner.algorithms.colony as colony
-from planner.algorithms.registry import make_config
 from planner.algorithms.iaca import iaca
-from planner.maps.mapfile import load_map
+from planner.algorithms.registry import make_config
 from planner.maps.grid import Grid
+from planner.maps.mapfile import load_map
 
 
 def maps() -> list[tuple[str, Any]]:
@@ -56,7 +56,9 @@ def run_once(grid: Any, threads: int, iterations: int = 100, ants: int = 50) -> 
     steps = 0
     t0 = time.perf_counter()
     snap = None
-    for snap in iaca(grid, make_config("iaca", ants=ants, iterations=iterations), np.random.default_rng(1), threads=threads):
+    for snap in iaca(
+        grid, make_config("iaca", ants=ants, iterations=iterations), np.random.default_rng(1), threads=threads
+    ):
         steps += snap.ant_steps
     wall = time.perf_counter() - t0
     assert snap is not None
@@ -103,7 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     cores = os.cpu_count() or 1
     print(f"\n## Colony speed: IACA 50 ants x 100 iterations, 1 thread and {cores} threads (best of {args.repeats})")
-    print(f"{'map':<34}{'ant-steps/s 1 thr':>19}{f'{cores} thr':>14}{'speed-up':>10}{'wall 1 thr':>12}{f'wall {cores} thr':>12}")
+    print(
+        f"{'map':<34}{'ant-steps/s 1 thr':>19}{f'{cores} thr':>14}{'speed-up':>10}{'wall 1 thr':>12}{f'wall {cores} thr':>12}"
+    )
     for name, grid in maps():
         run_once(grid, 1, iterations=2)  # load the kernels for this table shape
         rows = {}
@@ -111,13 +115,17 @@ def main(argv: list[str] | None = None) -> int:
             best = min((run_once(grid, threads) for _ in range(args.repeats)), key=lambda r: r[1])
             rows[threads] = best
         r1, rn = rows[1], rows[cores]
-        print(f"{name:<34}{r1[2] / r1[1]:>19,.0f}{rn[2] / rn[1]:>14,.0f}{r1[1] / rn[1]:>9.2f}x"
-              f"{r1[0]:>11.3f}s{rn[0]:>11.3f}s")
+        print(
+            f"{name:<34}{r1[2] / r1[1]:>19,.0f}{rn[2] / rn[1]:>14,.0f}{r1[1] / rn[1]:>9.2f}x"
+            f"{r1[0]:>11.3f}s{rn[0]:>11.3f}s"
+        )
     print("(ant-steps/s: the ants' moves over the planner's time; wall: the whole stream, heuristic tables included)")
     print("\n## Time outside the compiled kernels, 1 thread")
     for name, grid in (maps()[0], maps()[3]):
         per_it, share = kernel_share(grid, args.repeats)
-        print(f"{name:<34}{per_it * 1000:>8.3f} ms/iteration, {share * 100:5.1f}% outside the kernels ({', '.join(KERNELS)})")
+        print(
+            f"{name:<34}{per_it * 1000:>8.3f} ms/iteration, {share * 100:5.1f}% outside the kernels ({', '.join(KERNELS)})"
+        )
     return 0
 
 

@@ -26,9 +26,9 @@ import time
 
 import numpy as np
 
+from planner.algorithms.optimal import shortest_path
 from planner.algorithms.registry import make_config
 from planner.maps.mapfile import load_map
-from planner.algorithms.optimal import shortest_path
 from planner.pipeline import plan
 
 MAPS = (("classic_matlab_aco_20x20_G", 100), ("project_30x30_blocks", 300))
@@ -70,9 +70,11 @@ def bench_planners(seeds: int) -> None:
                 smooth.append(rep.smoothed_length)
                 steps += counter[0]
             rate = f"{steps / sum(times):>14,.0f}" if steps else f"{'n/a':>14}"
-            print(f"{map_name:<28}{algo:<6}{iters:>6}{min(lengths):>9.4f}{statistics.fmean(lengths):>9.4f}"
-                  f"{max(lengths):>9.4f}{opt:>9.4f}{statistics.fmean(found):>8.1f}{statistics.fmean(smooth):>9.4f}"
-                  f"{1000 * statistics.fmean(times):>9.1f}{rate}")
+            print(
+                f"{map_name:<28}{algo:<6}{iters:>6}{min(lengths):>9.4f}{statistics.fmean(lengths):>9.4f}"
+                f"{max(lengths):>9.4f}{opt:>9.4f}{statistics.fmean(found):>8.1f}{statistics.fmean(smooth):>9.4f}"
+                f"{1000 * statistics.fmean(times):>9.1f}{rate}"
+            )
 
 
 def bench_lddya(runs: int, iaca_runs: int = 20) -> None:
@@ -90,8 +92,17 @@ def bench_lddya(runs: int, iaca_runs: int = 20) -> None:
     lddya_times, lddya_lengths = [], []
     for seed in range(runs):
         np.random.seed(seed)  # lddya draws from numpy's global generator
-        planner = ACOPlanner(occ, start=list(grid.start), end=list(grid.goal), max_iter=100, population_size=50,
-                             pher_imp=1, dis_imp=7, evaporate=0.7, pher_init=8)
+        planner = ACOPlanner(
+            occ,
+            start=list(grid.start),
+            end=list(grid.goal),
+            max_iter=100,
+            population_size=50,
+            pher_imp=1,
+            dis_imp=7,
+            evaporate=0.7,
+            pher_init=8,
+        )
         t0 = time.perf_counter()
         planner.run()
         lddya_times.append(time.perf_counter() - t0)
@@ -107,8 +118,12 @@ def bench_lddya(runs: int, iaca_runs: int = 20) -> None:
         ours.append(time.perf_counter() - t0)
         our_lengths.append(res.best_length)
     lt, ot = statistics.fmean(lddya_times), statistics.fmean(ours)
-    print(f"lddya ACOPlanner: {lt * 1000:9.1f} ms/run over {runs} runs   (mean length {statistics.fmean(lddya_lengths):.4f})")
-    print(f"uav-aco IACA:     {ot * 1000:9.1f} ms/run over {iaca_runs} runs   (mean length {statistics.fmean(our_lengths):.4f}; wall time of the whole stream)")
+    print(
+        f"lddya ACOPlanner: {lt * 1000:9.1f} ms/run over {runs} runs   (mean length {statistics.fmean(lddya_lengths):.4f})"
+    )
+    print(
+        f"uav-aco IACA:     {ot * 1000:9.1f} ms/run over {iaca_runs} runs   (mean length {statistics.fmean(our_lengths):.4f}; wall time of the whole stream)"
+    )
     print(f"speed-up: {lt / ot:.0f}x")
 
 
@@ -124,7 +139,9 @@ def bench_cold_compile() -> None:
     )
     env = dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(prefix="numba-cold-"))
     for label in ("cold cache", "cache filled"):
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout.split()
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        ).stdout.split()
         print(f"{label:<13} import {out[0]} s, first IACA run {out[1]} s, second run {out[2]} s")
 
 

@@ -59,8 +59,10 @@ from typing import Any
 
 import numpy as np
 
-GOAL = ("p95 GUI round-trip under 200 ms with 30 clients on this 2-core machine, "
-        "and under 5 MB of server memory per idle session")
+GOAL = (
+    "p95 GUI round-trip under 200 ms with 30 clients on this 2-core machine, "
+    "and under 5 MB of server memory per idle session"
+)
 PREFIX = "BENCH "
 """Lines of the serving process meant for the benchmark start with this."""
 
@@ -100,8 +102,11 @@ def serve(lifetime_s: float) -> int:
     Commands (one a line): ``stats`` (one JSON line back), ``reset`` (zero the peaks and frame
     times), ``quit``. End of input or ``lifetime_s`` also ends it.
     """
-    logging.basicConfig(level=logging.WARNING, stream=sys.stderr,
-                        format="%(asctime)s %(levelname)s %(name)s %(threadName)s: %(message)s")
+    logging.basicConfig(
+        level=logging.WARNING,
+        stream=sys.stderr,
+        format="%(asctime)s %(levelname)s %(name)s %(threadName)s: %(message)s",
+    )
     errors: list[str] = []
 
     class Count(logging.Handler):
@@ -137,14 +142,29 @@ def serve(lifetime_s: float) -> int:
         for v in views:
             run = v.own.view().run
             snap = run.snapshot
-            runs.append({"status": run.status.value, "iteration": snap.iteration if snap is not None else 0,
-                         "total": run.total, "queued": run.queued})
+            runs.append(
+                {
+                    "status": run.status.value,
+                    "iteration": snap.iteration if snap is not None else 0,
+                    "total": run.total,
+                    "queued": run.queued,
+                }
+            )
             peaks["queued_ahead"] = max(peaks["queued_ahead"], run.queued)
             frame_ms += [1000 * t for t in list(v.frame_times)]
-        return {"views": len(views), "runs": runs, "frame_ms": frame_ms, "slots": app.pool.slots,
-                "pool_peak": app.pool.peak, "peak_waiting": peaks["waiting"], "peak_running": peaks["running"],
-                "peak_queued_ahead": peaks["queued_ahead"], "errors": len(errors), "first_errors": errors[:5],
-                "threads": threading.active_count()}
+        return {
+            "views": len(views),
+            "runs": runs,
+            "frame_ms": frame_ms,
+            "slots": app.pool.slots,
+            "pool_peak": app.pool.peak,
+            "peak_waiting": peaks["waiting"],
+            "peak_running": peaks["running"],
+            "peak_queued_ahead": peaks["queued_ahead"],
+            "errors": len(errors),
+            "first_errors": errors[:5],
+            "threads": threading.active_count(),
+        }
 
     print(PREFIX + json.dumps({"port": server.get_port(), "pid": os.getpid(), "warmup_s": warmup_s}), flush=True)
     try:
@@ -175,7 +195,12 @@ class ServerProcess:
         self.log = tempfile.NamedTemporaryFile(prefix="uav-aco-sessions-", suffix=".log", delete=False)
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "benchmarks.sessions", "--serve", "--lifetime", str(SERVER_LIFETIME_S)],
-            cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log, text=True, bufsize=1,
+            cwd=ROOT,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self.log,
+            text=True,
+            bufsize=1,
         )
         self._lines: queue.Queue[str] = queue.Queue()
         threading.Thread(target=self._read, name="server-stdout", daemon=True).start()
@@ -186,14 +211,15 @@ class ServerProcess:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
             if line.startswith(PREFIX):
-                self._lines.put(line[len(PREFIX):])
+                self._lines.put(line[len(PREFIX) :])
 
     def _reply(self, timeout: float = 15.0) -> dict[str, Any]:
         try:
             return dict(json.loads(self._lines.get(timeout=timeout)))
         except queue.Empty:
-            raise RuntimeError(f"the server did not answer within {timeout} s (exit code {self.proc.poll()}); "
-                               f"its log: {self.log.name}") from None
+            raise RuntimeError(
+                f"the server did not answer within {timeout} s (exit code {self.proc.poll()}); its log: {self.log.name}"
+            ) from None
 
     def ask(self, cmd: str) -> dict[str, Any]:
         assert self.proc.stdin is not None
@@ -286,8 +312,16 @@ class ClientResult:
         self.errors: list[str] = []
 
 
-def drive(c: Any, iterations: int, speed: int | None, t0: float, window: float, cycles: int, rng: random.Random,
-          res: ClientResult) -> None:
+def drive(
+    c: Any,
+    iterations: int,
+    speed: int | None,
+    t0: float,
+    window: float,
+    cycles: int,
+    rng: random.Random,
+    res: ClientResult,
+) -> None:
     """One browser: set the iterations, Run, then Pause/Resume ``cycles`` times spread over the window
     (at a random moment in each of ``cycles`` equal slots), counting frames and their delays."""
     try:
@@ -297,8 +331,12 @@ def drive(c: Any, iterations: int, speed: int | None, t0: float, window: float, 
         if speed is not None:
             c.set_value("Iterations / s", speed)
         time.sleep(0.3)  # let the server take the values before Run
-        res.first_iteration = c.roundtrip(planner.uuid, option="Run", timeout=30.0,
-                                          until=lambda _: _ITERATION.search(readout.content or "") is not None)
+        res.first_iteration = c.roundtrip(
+            planner.uuid,
+            option="Run",
+            timeout=30.0,
+            until=lambda _: _ITERATION.search(readout.content or "") is not None,
+        )
     except Exception as exc:  # noqa: BLE001
         res.errors.append(f"start: {type(exc).__name__}: {exc}")
         return
@@ -338,8 +376,14 @@ def drive(c: Any, iterations: int, speed: int | None, t0: float, window: float, 
                 res.errors.append(f"cycle {k}: {option!r} not among {opts()}")
                 break
             try:
-                res.roundtrips.append(c.roundtrip(planner.uuid, option=option, timeout=CLICK_TIMEOUT_S,
-                                                  until=lambda _, shows=shows: shows in opts()))
+                res.roundtrips.append(
+                    c.roundtrip(
+                        planner.uuid,
+                        option=option,
+                        timeout=CLICK_TIMEOUT_S,
+                        until=lambda _, shows=shows: shows in opts(),
+                    )
+                )
             except TimeoutError:
                 res.timeouts += 1
                 break
@@ -358,9 +402,15 @@ def run_phase(srv: ServerProcess, clients: list[Any], args: argparse.Namespace) 
     lead = 2.0 + 0.05 * n  # time for every Run to reach the server before the window opens
     t0 = time.perf_counter() + lead
     rngs = [random.Random(1000 * n + i) for i in range(n)]
-    threads = [threading.Thread(target=drive, name=f"drive-{i}", daemon=True,
-                                args=(c, args.iterations, args.speed, t0, args.window, args.cycles, rngs[i], results[i]))
-               for i, c in enumerate(clients)]
+    threads = [
+        threading.Thread(
+            target=drive,
+            name=f"drive-{i}",
+            daemon=True,
+            args=(c, args.iterations, args.speed, t0, args.window, args.cycles, rngs[i], results[i]),
+        )
+        for i, c in enumerate(clients)
+    ]
     for t in threads:
         t.start()
     time.sleep(max(0.0, t0 - time.perf_counter()))
@@ -415,64 +465,100 @@ def _f(x: float, d: int = 1) -> str:
     return "-" if not math.isfinite(x) else f"{x:.{d}f}"
 
 
-def print_report(phases: list[dict[str, Any]], mem: dict[str, Any], args: argparse.Namespace, srv: ServerProcess,
-                 total_s: float) -> None:
-    print(f"\n## Sessions: private mode, IACA on a random 64x64 map, {args.iterations} iterations, "
-          f"{args.speed or 25} iterations/s asked, {args.cycles} Pause/Resume cycles per client in a "
-          f"{args.window:.0f} s window; server in its own process (numba warm-up {srv.warmup_s:.1f} s)")
+def print_report(
+    phases: list[dict[str, Any]], mem: dict[str, Any], args: argparse.Namespace, srv: ServerProcess, total_s: float
+) -> None:
+    print(
+        f"\n## Sessions: private mode, IACA on a random 64x64 map, {args.iterations} iterations, "
+        f"{args.speed or 25} iterations/s asked, {args.cycles} Pause/Resume cycles per client in a "
+        f"{args.window:.0f} s window; server in its own process (numba warm-up {srv.warmup_s:.1f} s)"
+    )
     head = ["", *(f"{p['clients']} client{'s' if p['clients'] > 1 else ''}" for p in phases)]
     rows: list[list[str]] = []
 
     def row(label: str, f: Callable[[dict[str, Any]], str]) -> None:
         rows.append([label, *(f(p) for p in phases)])
 
-    row("GUI round-trip p50 / p95 / max (ms)", lambda p: f"{_ms(pct(p['roundtrips'], 50))} / "
-        f"{_ms(pct(p['roundtrips'], 95))} / {_ms(max(p['roundtrips'], default=math.nan))}")
-    row("round-trips measured / timed out (>10 s) / cycles skipped", lambda p: f"{len(p['roundtrips'])} / {p['timeouts']} / "
-        f"{p['skipped']}")
-    row("Run -> first iteration shown p50 / max (ms)", lambda p: f"{_ms(pct(p['first_iteration'], 50))} / "
-        f"{_ms(max(p['first_iteration'], default=math.nan))}")
-    row("frames/s per client, mean / min", lambda p: f"{_f(statistics.fmean(p['fps']) if p['fps'] else math.nan)} / "
-        f"{_f(min(p['fps'], default=math.nan))}")
-    row("frame delay server -> client p50 / p95 (ms)", lambda p: f"{_ms(pct(p['delays'], 50))} / {_ms(pct(p['delays'], 95))}")
-    row("iterations/s per run, mean / min", lambda p: f"{_f(statistics.fmean(p['iter_rate']) if p['iter_rate'] else math.nan)}"
-        f" / {_f(min(p['iter_rate'], default=math.nan))}")
-    row("server draw time per frame p50 / p95 (ms)", lambda p: f"{_f(pct(p['server']['frame_ms'], 50))} / "
-        f"{_f(pct(p['server']['frame_ms'], 95))}")
-    row("pool slots / most computing / most waiting", lambda p: f"{p['server']['slots']} / {p['server']['pool_peak']} / "
-        f"{p['server']['peak_waiting']}")
+    row(
+        "GUI round-trip p50 / p95 / max (ms)",
+        lambda p: (
+            f"{_ms(pct(p['roundtrips'], 50))} / "
+            f"{_ms(pct(p['roundtrips'], 95))} / {_ms(max(p['roundtrips'], default=math.nan))}"
+        ),
+    )
+    row(
+        "round-trips measured / timed out (>10 s) / cycles skipped",
+        lambda p: f"{len(p['roundtrips'])} / {p['timeouts']} / {p['skipped']}",
+    )
+    row(
+        "Run -> first iteration shown p50 / max (ms)",
+        lambda p: f"{_ms(pct(p['first_iteration'], 50))} / {_ms(max(p['first_iteration'], default=math.nan))}",
+    )
+    row(
+        "frames/s per client, mean / min",
+        lambda p: f"{_f(statistics.fmean(p['fps']) if p['fps'] else math.nan)} / {_f(min(p['fps'], default=math.nan))}",
+    )
+    row(
+        "frame delay server -> client p50 / p95 (ms)",
+        lambda p: f"{_ms(pct(p['delays'], 50))} / {_ms(pct(p['delays'], 95))}",
+    )
+    row(
+        "iterations/s per run, mean / min",
+        lambda p: (
+            f"{_f(statistics.fmean(p['iter_rate']) if p['iter_rate'] else math.nan)}"
+            f" / {_f(min(p['iter_rate'], default=math.nan))}"
+        ),
+    )
+    row(
+        "server draw time per frame p50 / p95 (ms)",
+        lambda p: f"{_f(pct(p['server']['frame_ms'], 50))} / {_f(pct(p['server']['frame_ms'], 95))}",
+    )
+    row(
+        "pool slots / most computing / most waiting",
+        lambda p: f"{p['server']['slots']} / {p['server']['pool_peak']} / {p['server']['peak_waiting']}",
+    )
     row("longest 'queued (N ahead)' of a run", lambda p: str(p["server"]["peak_queued_ahead"]))
     row("CPU cores used: server / clients", lambda p: f"{p['server_cores']:.2f} / {p['client_cores']:.2f}")
     row("server threads", lambda p: str(p["server"]["threads"]))
     widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
-    for i, r in enumerate([head, ["-" * w for w in widths], *rows]):
+    for r in [head, ["-" * w for w in widths], *rows]:
         print("| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |")
 
-    print(f"\nServer memory: RSS {mem['rss0']:.1f} MB with no client, {mem['rss_n']:.1f} MB with {mem['n']} idle clients "
-          f"(GUI built) -> {mem['per_session']:.2f} MB per idle session; "
-          f"{mem['rss_after']:.1f} MB after the {mem['n']}-client runs, sessions still open "
-          f"({(mem['rss_after'] - mem['rss0']) / max(mem['n'], 1):.2f} MB per session that has run once).")
+    print(
+        f"\nServer memory: RSS {mem['rss0']:.1f} MB with no client, {mem['rss_n']:.1f} MB with {mem['n']} idle clients "
+        f"(GUI built) -> {mem['per_session']:.2f} MB per idle session; "
+        f"{mem['rss_after']:.1f} MB after the {mem['n']}-client runs, sessions still open "
+        f"({(mem['rss_after'] - mem['rss0']) / max(mem['n'], 1):.2f} MB per session that has run once)."
+    )
     w = mem["waits"]
-    print(f"{mem['n']} clients connecting at once waited for their whole GUI: p50 {_ms(pct(w, 50))} ms, max {_ms(max(w, default=math.nan))} ms"
-          + (f"; {len(mem['failures'])} never got it: {mem['failures'][:3]}" if mem["failures"] else "") + ".")
+    print(
+        f"{mem['n']} clients connecting at once waited for their whole GUI: p50 {_ms(pct(w, 50))} ms, max {_ms(max(w, default=math.nan))} ms"
+        + (f"; {len(mem['failures'])} never got it: {mem['failures'][:3]}" if mem["failures"] else "")
+        + "."
+    )
     last = phases[-1]
     p95 = pct(last["roundtrips"], 95)
     ok_rt = math.isfinite(p95) and p95 < 0.2 and last["timeouts"] == 0
     ok_mem = mem["per_session"] < 5.0
     print(f"\nGoal (from the issue): {GOAL}.")
-    print(f"Here: p95 {_ms(p95)} ms with {last['clients']} clients ({'met' if ok_rt else 'NOT met'}), "
-          f"{mem['per_session']:.2f} MB per idle session ({'met' if ok_mem else 'NOT met'}); "
-          f"machine: {os.cpu_count()} cores, load average before the run {mem['load']}.")
+    print(
+        f"Here: p95 {_ms(p95)} ms with {last['clients']} clients ({'met' if ok_rt else 'NOT met'}), "
+        f"{mem['per_session']:.2f} MB per idle session ({'met' if ok_mem else 'NOT met'}); "
+        f"machine: {os.cpu_count()} cores, load average before the run {mem['load']}."
+    )
     problems = [e for p in phases for e in p["errors"]]
     if problems:
         print(f"client-side problems ({len(problems)}): {problems[:5]}")
     errors = phases[-1]["server"]["errors"]
     log = srv.log_text()
     lines = log.splitlines()
-    notable = list(dict.fromkeys(line.strip() for line in lines
-                                 if re.search(r"Warning|ERROR|CRITICAL|Traceback|Error:", line)))
-    print(f"server log: {errors} error record(s), {log.count('Traceback')} traceback(s), {len(lines)} line(s)"
-          + (f" ({srv.log.name})" if lines else ""))
+    notable = list(
+        dict.fromkeys(line.strip() for line in lines if re.search(r"Warning|ERROR|CRITICAL|Traceback|Error:", line))
+    )
+    print(
+        f"server log: {errors} error record(s), {log.count('Traceback')} traceback(s), {len(lines)} line(s)"
+        + (f" ({srv.log.name})" if lines else "")
+    )
     for line in notable[:6]:
         print(f"    {line[:240]}")
     print(f"total sessions benchmark time {total_s:.0f} s")
@@ -514,8 +600,15 @@ def main(argv: list[str] | None = None) -> int:
         time.sleep(1.5)
         rss_n = srv.rss_mb()
         n = len(clients)
-        mem = {"rss0": rss0, "rss_n": rss_n, "n": n, "per_session": (rss_n - rss0) / max(n, 1), "waits": waits,
-               "failures": failures, "load": load}
+        mem = {
+            "rss0": rss0,
+            "rss_n": rss_n,
+            "n": n,
+            "per_session": (rss_n - rss0) / max(n, 1),
+            "waits": waits,
+            "failures": failures,
+            "load": load,
+        }
         if clients:
             phases.append(run_phase(srv, clients, args))
         mem["rss_after"] = srv.rss_mb()

@@ -98,8 +98,13 @@ def measure(clients: list[SimClient], window: float) -> dict[str, float]:
     elapsed = time.monotonic() - t0
     fps = [(c.stats()["frames"] - f0) / elapsed for c, f0 in zip(clients, frames0)]
     trips.sort()
-    return {"fps_mean": statistics.mean(fps), "fps_min": min(fps), "rt_p50": 1000 * statistics.median(trips),
-            "rt_p95": 1000 * trips[int(0.95 * (len(trips) - 1))], "trips": len(trips)}
+    return {
+        "fps_mean": statistics.mean(fps),
+        "fps_min": min(fps),
+        "rt_p50": 1000 * statistics.median(trips),
+        "rt_p95": 1000 * trips[int(0.95 * (len(trips) - 1))],
+        "trips": len(trips),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -125,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
         time.sleep(1.0)
         alone = measure(normal, args.window)
         rss_before = rss_mb()
-        slow = [SlowClient(server.get_port(), delay=args.delay, history=200, keep_binary=False) for _ in range(args.slow)]
+        slow = [
+            SlowClient(server.get_port(), delay=args.delay, history=200, keep_binary=False) for _ in range(args.slow)
+        ]
         for c in slow:
             start_run(c)
             c.slow.set()
@@ -142,16 +149,24 @@ def main(argv: list[str] | None = None) -> int:
             c.close()
         app.close()
         server.stop()
-    print(f"\n## A slow browser and the others: {args.clients} normal browsers running IACA on 64x64 at 25 iterations/s; "
-          f"then {args.slow} more, also running, taking {args.delay} s over every frame they receive")
+    print(
+        f"\n## A slow browser and the others: {args.clients} normal browsers running IACA on 64x64 at 25 iterations/s; "
+        f"then {args.slow} more, also running, taking {args.delay} s over every frame they receive"
+    )
     print("| normal browsers | alone | with the slow ones |\n|---|---|---|")
-    print(f"| frames/s, mean / min | {alone['fps_mean']:.1f} / {alone['fps_min']:.1f} | "
-          f"{with_slow['fps_mean']:.1f} / {with_slow['fps_min']:.1f} |")
-    print(f"| GUI round-trip p50 / p95 (ms) | {alone['rt_p50']:.0f} / {alone['rt_p95']:.0f} | "
-          f"{with_slow['rt_p50']:.0f} / {with_slow['rt_p95']:.0f} |")
+    print(
+        f"| frames/s, mean / min | {alone['fps_mean']:.1f} / {alone['fps_min']:.1f} | "
+        f"{with_slow['fps_mean']:.1f} / {with_slow['fps_min']:.1f} |"
+    )
+    print(
+        f"| GUI round-trip p50 / p95 (ms) | {alone['rt_p50']:.0f} / {alone['rt_p95']:.0f} | "
+        f"{with_slow['rt_p50']:.0f} / {with_slow['rt_p95']:.0f} |"
+    )
     print(f"| round-trips measured | {alone['trips']} | {with_slow['trips']} |")
-    print(f"slow browsers received {statistics.mean(slow_fps):.1f} frames/s each; server process RSS "
-          f"{rss_before:.1f} MB before them, {rss_after:.1f} MB after {args.window + 1:.0f} s with them")
+    print(
+        f"slow browsers received {statistics.mean(slow_fps):.1f} frames/s each; server process RSS "
+        f"{rss_before:.1f} MB before them, {rss_after:.1f} MB after {args.window + 1:.0f} s with them"
+    )
     return 0
 
 

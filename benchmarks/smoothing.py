@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 
+from planner.algorithms.optimal import shortest_path
 from planner.maps.grid import Grid
 from planner.maps.mapfile import load_map
-from planner.algorithms.optimal import shortest_path
 from planner.smoothing.spline import smooth_path
 
 
@@ -18,8 +18,10 @@ def bench(label: str, grid: Grid, path: np.ndarray, reps: int = 200) -> None:
     for _ in range(reps):
         r = smooth_path(grid, path)
     dt = (time.perf_counter() - t) / reps
-    print(f"{label:40s} {len(path):5d} cells {dt * 1e3:7.2f} ms  refined={str(r.refined):5s} tripled={len(r.tripled):3d} "
-          f"smoothed {r.length:8.2f} vs grid {grid.path_length(path):8.2f}")
+    print(
+        f"{label:40s} {len(path):5d} cells {dt * 1e3:7.2f} ms  refined={str(r.refined):5s} tripled={len(r.tripled):3d} "
+        f"smoothed {r.length:8.2f} vs grid {grid.path_length(path):8.2f}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -222,14 +222,10 @@ def _message_classes() -> dict[str, type[viser_messages.Message]]:
 
 _CLASSES = _message_classes()
 _GUI_COMPONENT_TYPES = frozenset(
-    name
-    for name, cls in _CLASSES.items()
-    if issubclass(cls, viser_messages._CreateGuiComponentMessage)
+    name for name, cls in _CLASSES.items() if issubclass(cls, viser_messages._CreateGuiComponentMessage)
 )
 _SCENE_NODE_TYPES = frozenset(
-    name
-    for name, cls in _CLASSES.items()
-    if issubclass(cls, viser_messages._CreateSceneNodeMessage)
+    name for name, cls in _CLASSES.items() if issubclass(cls, viser_messages._CreateSceneNodeMessage)
 )
 _NUMERIC_TYPES = frozenset(
     {"GuiNumberMessage", "GuiSliderMessage", "GuiMultiSliderMessage", "GuiVector2Message", "GuiVector3Message"}
@@ -546,9 +542,7 @@ class SimClient:
             open_timeout=open_timeout,
         )
         self.connected_at = time.perf_counter()
-        self._thread = threading.Thread(
-            target=self._receive_loop, name=f"SimClient-{self.url}", daemon=True
-        )
+        self._thread = threading.Thread(target=self._receive_loop, name=f"SimClient-{self.url}", daemon=True)
         self._thread.start()
         try:
             if send_camera:
@@ -796,9 +790,7 @@ class SimClient:
                 w.event.set()
                 self._waiters.remove(w)
 
-    def wait_for(
-        self, predicate: Callable[[SimClient], T], timeout: float = 10.0
-    ) -> T:
+    def wait_for(self, predicate: Callable[[SimClient], T], timeout: float = 10.0) -> T:
         """Block until ``predicate(self)`` is truthy; return its value.
 
         The predicate runs in the receiver thread after every received frame
@@ -929,9 +921,7 @@ class SimClient:
         out.sort(key=lambda c: float(c.props.get("order", 0.0) or 0.0))
         return out
 
-    def find_or_none(
-        self, label: str, type: str | None = None, folder: str | None = None
-    ) -> Control | None:
+    def find_or_none(self, label: str, type: str | None = None, folder: str | None = None) -> Control | None:
         """Like ``find`` but returns None when there is no match."""
         try:
             return self.find(label, type, folder)
@@ -1011,11 +1001,7 @@ class SimClient:
         """Received messages still in the history, optionally of one type and/or
         arrived at or after ``since`` (a ``time.perf_counter()`` value)."""
         with self._lock:
-            return [
-                m
-                for m in self._log
-                if (type is None or m.type == type) and (since is None or m.t >= since)
-            ]
+            return [m for m in self._log if (type is None or m.type == type) and (since is None or m.t >= since)]
 
     def stats(self) -> dict[str, Any]:
         """Counters since connect (or ``reset_stats``): frames, wire bytes
@@ -1028,8 +1014,7 @@ class SimClient:
                 "wire_bytes": self._wire_bytes,
                 "messages": self._messages,
                 "by_type": {
-                    k: {"count": n, "bytes": self._bytes_by_type[k]}
-                    for k, n in self._count_by_type.most_common()
+                    k: {"count": n, "bytes": self._bytes_by_type[k]} for k, n in self._count_by_type.most_common()
                 },
                 "sent_messages": self._sent_messages,
                 "sent_bytes": self._sent_bytes,
@@ -1123,10 +1108,7 @@ class SimClient:
             if control.type in _NUMERIC_TYPES:
                 js = js_value(value)
                 items = js if isinstance(js, list) else [js]
-                if not all(
-                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                    for v in items
-                ):
+                if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in items):
                     raise ValueError(f"a browser cannot send {value!r} to {control.label!r}")
         with self._lock:
             control.value = value  # The browser updates its own store first.
@@ -1305,9 +1287,7 @@ class _Waiter:
         self.error: BaseException | None = None
 
 
-def open_many(
-    url_or_port: int | str, n: int, **kwargs: Any
-) -> list[SimClient]:
+def open_many(url_or_port: int | str, n: int, **kwargs: Any) -> list[SimClient]:
     """Open ``n`` clients (one after another); close them all if one fails."""
     clients: list[SimClient] = []
     try:
@@ -1324,4 +1304,3 @@ def close_all(clients: Iterable[SimClient]) -> None:
     """Close every client in ``clients``."""
     for c in clients:
         c.close()
-

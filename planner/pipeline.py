@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.algorithms.registry import AlgorithmConfig, make_stream
 from planner.algorithms.optimal import OptimalResult
 from planner.algorithms.pool import UNBOUNDED, Cancelled, ComputePool
+from planner.algorithms.registry import AlgorithmConfig, make_stream
 from planner.algorithms.stream import EMPTY_PATH, RunResult, Snapshot, run
 from planner.maps.grid import Grid
 
@@ -166,8 +166,16 @@ def plan(
             sm = smooth_path(grid, result.best_path)
         pts, length, clear, refined = sm.points, sm.length, sm.collision_free, sm.refined
     return PlanReport(
-        algorithm=algorithm, map_name=map_name, rule=grid.rule.value, seed=int(seed),
-        parameters=config.as_dict(), optimal_length=math.nan if optimum is None else optimum.length, result=result,
-        smoothed_points=pts, smoothed_length=length, smoothed_collision_free=clear, smoothed_refined=refined,
+        algorithm=algorithm,
+        map_name=map_name,
+        rule=grid.rule.value,
+        seed=int(seed),
+        parameters=config.as_dict(),
+        optimal_length=math.nan if optimum is None else optimum.length,
+        result=result,
+        smoothed_points=pts,
+        smoothed_length=length,
+        smoothed_collision_free=clear,
+        smoothed_refined=refined,
         optimal_path=EMPTY_PATH if optimum is None else optimum.path,
     )

@@ -32,13 +32,21 @@ import platform
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    BaseModel, ConfigDict, Field, PrivateAttr, StrictBool, StrictInt, StrictStr, ValidationError, field_validator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    StrictBool,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    field_validator,
     model_validator,
 )
 
-from planner.algorithms.registry import AlgorithmConfig, get, make_config
-from planner.maps.mapfile import MAX_FILE_BYTES, MapFile, MapError, parse_map_json, read_json
 from planner.algorithms.params import ParamError
+from planner.algorithms.registry import AlgorithmConfig, get, make_config
+from planner.maps.mapfile import MAX_FILE_BYTES, MapError, MapFile, parse_map_json, read_json
 from planner.pipeline import PlanReport
 
 MAX_RUN_BYTES = MAX_FILE_BYTES
@@ -88,7 +96,7 @@ class RunSummary(BaseModel):
     history: History
 
     @model_validator(mode="after")
-    def _consistent(self) -> "RunSummary":
+    def _consistent(self) -> RunSummary:
         for name in ("best_so_far", "iteration_best", "mean"):
             n = len(getattr(self.history, name))
             if n != self.iterations:
@@ -139,7 +147,7 @@ class RunFile(BaseModel):
         return json.loads(mapfile.to_json())  # the map as its own format writes it
 
     @model_validator(mode="after")
-    def _valid_params(self) -> "RunFile":
+    def _valid_params(self) -> RunFile:
         algorithm = get(self.algorithm)
         names = list(algorithm.parameter_names)
         missing = [n for n in names if n not in self.params]
@@ -147,7 +155,9 @@ class RunFile(BaseModel):
         if unknown:
             raise ValueError(f"params: {self.algorithm} has no parameter {', '.join(unknown)[:80]}")
         if missing:
-            raise ValueError(f"params: missing {', '.join(missing)} (a run file names every parameter of {self.algorithm})")
+            raise ValueError(
+                f"params: missing {', '.join(missing)} (a run file names every parameter of {self.algorithm})"
+            )
         try:
             checked = {n: algorithm.spec(n).check(self.params[n]) for n in names}
             algorithm.make_config(**checked)
@@ -157,8 +167,9 @@ class RunFile(BaseModel):
         self.params.update(checked)
         self._mapfile = parse_map_json(json.dumps(self.map), label="map")
         if self.result.iterations > self.total_iterations:
-            raise ValueError(f"result.iterations {self.result.iterations} is more than the run's "
-                             f"{self.total_iterations} iterations")
+            raise ValueError(
+                f"result.iterations {self.result.iterations} is more than the run's {self.total_iterations} iterations"
+            )
         return self
 
     # ------------------------------------------------------------ derived
@@ -216,11 +227,18 @@ def summary_of(report: PlanReport) -> RunSummary:
     res, h = report.result, report.result.history
     total = int(report.parameters.get("iterations", report.parameters.get("generations", 1)))
     return RunSummary(
-        best_length=_null(report.best_length), found_at=res.best_found_at, optimal_length=_null(report.optimal_length),
-        iterations=res.iterations, stopped=res.iterations < total, best_path=report.best_path.tolist(),
+        best_length=_null(report.best_length),
+        found_at=res.best_found_at,
+        optimal_length=_null(report.optimal_length),
+        iterations=res.iterations,
+        stopped=res.iterations < total,
+        best_path=report.best_path.tolist(),
         smoothed_length=_null(report.smoothed_length),
-        history=History(best_so_far=[_null(v) for v in h["best_so_far"]],
-                        iteration_best=[_null(v) for v in h["iteration_best"]], mean=[_null(v) for v in h["mean"]]),
+        history=History(
+            best_so_far=[_null(v) for v in h["best_so_far"]],
+            iteration_best=[_null(v) for v in h["iteration_best"]],
+            mean=[_null(v) for v in h["mean"]],
+        ),
     )
 
 
@@ -232,9 +250,15 @@ def make_run_file(mapfile: MapFile, algorithm: str, params: dict[str, Any], seed
     Raises:
         RunError: if any part is invalid (one line).
     """
-    raw = {"uav_aco_version": uav_aco_version(), "environment": environment().model_dump(),
-           "map": json.loads(mapfile.to_json()), "algorithm": algorithm, "params": dict(params), "seed": int(seed),
-           "result": summary_of(report).model_dump()}
+    raw = {
+        "uav_aco_version": uav_aco_version(),
+        "environment": environment().model_dump(),
+        "map": json.loads(mapfile.to_json()),
+        "algorithm": algorithm,
+        "params": dict(params),
+        "seed": int(seed),
+        "result": summary_of(report).model_dump(),
+    }
     return _validate(raw, "run")
 
 
@@ -301,8 +325,14 @@ def replay(runfile: RunFile) -> tuple[PlanReport, list[str]]:
         return started[0] <= limit
 
     stopped_run = limit < runfile.total_iterations
-    report = plan(grid, runfile.algorithm, runfile.config(), runfile.seed, map_name=runfile.mapfile.name,
-                  before_iteration=before_iteration if stopped_run else None)
+    report = plan(
+        grid,
+        runfile.algorithm,
+        runfile.config(),
+        runfile.seed,
+        map_name=runfile.mapfile.name,
+        before_iteration=before_iteration if stopped_run else None,
+    )
     differences = result_differences(runfile.result, summary_of(report))
     if differences:
         differences += environment_differences(runfile)
@@ -330,10 +360,14 @@ def result_differences(want: RunSummary, got: RunSummary) -> list[str]:
         if a != b:
             out.append(f"{name.replace('_', ' ')} {_shown(b)} here, {_shown(a)} in the run file")
     if want.best_path != got.best_path:
-        first = next((i for i, (a, b) in enumerate(zip(want.best_path, got.best_path)) if a != b),
-                     min(len(want.best_path), len(got.best_path)))
-        out.append(f"best path differs from cell {first} ({len(got.best_path)} cells here, "
-                   f"{len(want.best_path)} in the run file)")
+        first = next(
+            (i for i, (a, b) in enumerate(zip(want.best_path, got.best_path)) if a != b),
+            min(len(want.best_path), len(got.best_path)),
+        )
+        out.append(
+            f"best path differs from cell {first} ({len(got.best_path)} cells here, "
+            f"{len(want.best_path)} in the run file)"
+        )
     for name in ("best_so_far", "iteration_best", "mean"):
         line = _series_difference(name, getattr(want.history, name), getattr(got.history, name))
         if line:
@@ -345,6 +379,8 @@ def environment_differences(runfile: RunFile) -> list[str]:
     """The versions (uav-aco, Python, NumPy, Numba) that differ between the run file's and this install."""
     here = environment()
     pairs = [("uav-aco", runfile.uav_aco_version, uav_aco_version())]
-    pairs += [(name, getattr(runfile.environment, key), getattr(here, key))
-              for name, key in (("Python", "python"), ("NumPy", "numpy"), ("Numba", "numba"))]
+    pairs += [
+        (name, getattr(runfile.environment, key), getattr(here, key))
+        for name, key in (("Python", "python"), ("NumPy", "numpy"), ("Numba", "numba"))
+    ]
     return [f"{name} {b} here, {a} in the run file" for name, a, b in pairs if a != b]

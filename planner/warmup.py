@@ -16,9 +16,9 @@ def warm_up() -> float:
     """Run every compiled kernel once on a tiny map. Returns the seconds it took."""
     from planner.algorithms.baca import BACAConfig, baca
     from planner.algorithms.ga import GAConfig, ga
-    from planner.maps.grid import Grid
     from planner.algorithms.iaca import IACAConfig, iaca
     from planner.algorithms.optimal import shortest_path
+    from planner.maps.grid import Grid
     from planner.smoothing.spline import smooth_path
 
     t0 = time.perf_counter()

@@ -20,6 +20,7 @@ PACKAGES = ("planner", "app")
 CORE_MAY_NOT_IMPORT = ("argparse", "viser", "trimesh", "app")
 """What no module under planner/ imports: the command line, the front end and its 3D library."""
 
+
 def modules() -> dict[str, Path]:
     out = {}
     for package in PACKAGES:
@@ -30,8 +31,13 @@ def modules() -> dict[str, Path]:
 
 
 def _is_type_checking(test: ast.expr) -> bool:
-    return any(isinstance(n, ast.Name) and n.id == "TYPE_CHECKING" or isinstance(n, ast.Attribute) and n.attr == "TYPE_CHECKING"
-               for n in ast.walk(test))
+    return any(
+        isinstance(n, ast.Name)
+        and n.id == "TYPE_CHECKING"
+        or isinstance(n, ast.Attribute)
+        and n.attr == "TYPE_CHECKING"
+        for n in ast.walk(test)
+    )
 
 
 def imported_names(tree: ast.Module, package: str) -> Iterator[tuple[str, int]]:
@@ -133,7 +139,8 @@ def test_the_graph_counts_function_local_imports_and_not_type_checking_ones() ->
         "from typing import TYPE_CHECKING\n"
         "if TYPE_CHECKING:\n    from app.web import server\n"
         "def f():\n    from planner.maps import grid\n    import planner.pipeline\n"
-        "from . import sibling\n")
+        "from . import sibling\n"
+    )
     names = {n for n, _ in imported_names(tree, "app.cli")}
     assert {"planner.maps.grid", "planner.pipeline", "app.cli.sibling"} <= names
     assert "app.web.server" not in names

@@ -37,7 +37,8 @@ def test_a_run_file_saved_before_the_change_is_reproduced(path: Path) -> None:
 
 def test_plan_run_says_reproduced_for_a_3d_fixture() -> None:
     path = Path(__file__).parent / "data" / "runs_before_one_world" / "iaca_city32_no_corner_cut.json"
-    out = subprocess.run([sys.executable, "-m", "app.cli.main", "plan", "--run", str(path)], capture_output=True,
-                         text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "app.cli.main", "plan", "--run", str(path)], capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1].startswith("reproduced: ")

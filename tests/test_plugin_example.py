@@ -27,9 +27,24 @@ EXAMPLE = ROOT / "docs" / "examples" / "plugin"
 def target(tmp_path_factory: pytest.TempPathFactory) -> Path:
     pytest.importorskip("hatchling", reason="the example's build backend: pip install -e '.[test]'")
     out = tmp_path_factory.mktemp("plugin_target")
-    done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                           "--no-index", "--target", str(out), str(EXAMPLE)],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "--target",
+            str(out),
+            str(EXAMPLE),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     assert (out / "uav_aco_greedy" / "greedy.py").is_file()
     return out
@@ -138,4 +153,6 @@ def test_a_broken_plugin_is_one_warning_line_and_the_cli_still_works(target: Pat
     done = _run(Path(env_target), "-m", "app.cli", "plan", "--help")
     assert done.returncode == 0 and "greedy" in done.stdout
     assert done.stderr.count("\n") == 1, done.stderr
-    assert "plugin 'broken' (no_such_module_anywhere:PLANNER) left out: failed to load: ModuleNotFoundError" in done.stderr
+    assert (
+        "plugin 'broken' (no_such_module_anywhere:PLANNER) left out: failed to load: ModuleNotFoundError" in done.stderr
+    )

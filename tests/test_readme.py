@@ -12,7 +12,8 @@ script's own parser).
 Exceptions, each for a reason:
 
 * ``make test`` would run this suite again, from inside itself. ``make -n test`` must show
-  what the README says it does: Debian's chromium, mypy over ``planner`` and ``app``, pytest.
+  what the README says it does: Debian's chromium, ruff (lint and format check), mypy over ``planner`` and
+  ``app``, pytest.
 * ``make bench`` and ``make results`` take many minutes, and ``make results`` rewrites
   ``docs/RESULTS.md`` in the tree. ``make -n`` must show ``benchmarks.run`` and
   ``uav-aco results``, and that recipe line, run with ``--help``, must exit 0. Any other
@@ -59,8 +60,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 SHELL_LANGUAGES = ("", "sh", "bash", "shell", "console")
-LINKED = ("app", "planner", "static_maps", "docs", "tests", "benchmarks", "Makefile", "pyproject.toml",
-          "README.md", "Dockerfile", ".venv")
+LINKED = (
+    "app",
+    "planner",
+    "static_maps",
+    "docs",
+    "tests",
+    "benchmarks",
+    "Makefile",
+    "pyproject.toml",
+    "README.md",
+    "Dockerfile",
+    ".venv",
+)
 """What the scratch folder links to (never an output name such as bench_out)."""
 TIMEOUT_S = 120.0
 SERVER_START_S = 90.0
@@ -76,8 +88,12 @@ def fenced_blocks(text: str) -> Iterator[tuple[str, str]]:
 
 def readme_commands() -> list[str]:
     """Every distinct line of README.md's shell blocks, in order."""
-    lines = [line.strip() for lang, body in fenced_blocks(README.read_text()) if lang in SHELL_LANGUAGES
-             for line in body.splitlines()]
+    lines = [
+        line.strip()
+        for lang, body in fenced_blocks(README.read_text())
+        if lang in SHELL_LANGUAGES
+        for line in body.splitlines()
+    ]
     distinct: dict[str, str] = {}  # the same command with another comment runs once
     for line in lines:
         if line and not line.startswith("#"):
@@ -156,8 +172,9 @@ USER_ENV = {k: v for k, v in os.environ.items() if k not in _MAKE_VARS}
 
 
 def run(command: str, cwd: Path, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["bash", "-c", command], cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          env=USER_ENV)
+    return subprocess.run(
+        ["bash", "-c", command], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=USER_ENV
+    )
 
 
 def check_exit(proc: subprocess.CompletedProcess[str], command: str) -> None:
@@ -215,9 +232,6 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
         mf = load_map(str(cwd / args.output))
         if args.file.suffix == ".png":  # a height map: a 3-D map of the PNG's size whose E is reachable
-            from planner.maps.mapfile import MapFile
-            from planner.maps.grid import Grid
-
             assert mf.version == 2 and mf.levels == args.levels, mf
             grid = mf.to_grid()
             assert grid.ndim == 3 and grid.reachable()
@@ -239,11 +253,15 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
     elif args.command == "bench":
         out = cwd / args.out
         ablation = getattr(args, "ablation", False)
-        names = ({"functions.csv", "table3.md", "functions.png"} if args.functions else
-                 {"ablation.md", "ablation.csv", "ablation_runs.csv"} if ablation else
-                 {"runs.csv", "summary.md", "convergence.png", "paths.png"})
-        from planner.experiments.bench3d import BUNDLED_3D_MAPS
+        names = (
+            {"functions.csv", "table3.md", "functions.png"}
+            if args.functions
+            else {"ablation.md", "ablation.csv", "ablation_runs.csv"}
+            if ablation
+            else {"runs.csv", "summary.md", "convergence.png", "paths.png"}
+        )
         from app.cli.experiments import DEFAULT_BENCH_MAPS
+        from planner.experiments.bench3d import BUNDLED_3D_MAPS
 
         args.maps = args.maps or list(BUNDLED_3D_MAPS if args.three_d else DEFAULT_BENCH_MAPS)  # None: the default maps
         if args.three_d:
@@ -283,8 +301,15 @@ class Server:
 
     def __init__(self, command: str, cwd: Path) -> None:
         self.command = command
-        self.proc = subprocess.Popen(["bash", "-c", command], cwd=cwd, env=USER_ENV, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        self.proc = subprocess.Popen(
+            ["bash", "-c", command],
+            cwd=cwd,
+            env=USER_ENV,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
         self.lines: list[str] = []
         self._queue: queue.Queue[str | None] = queue.Queue()
         threading.Thread(target=self._read, daemon=True).start()
@@ -310,8 +335,9 @@ class Server:
             self.lines.append(line)
             if m := re.search(pattern, line):
                 return m
-        raise AssertionError(f"{self.command!r}: no line matching {pattern!r} (exit {self.proc.poll()}):\n"
-                             + "".join(self.lines[-40:]))
+        raise AssertionError(
+            f"{self.command!r}: no line matching {pattern!r} (exit {self.proc.poll()}):\n" + "".join(self.lines[-40:])
+        )
 
     def interrupt(self, timeout: float = 30.0) -> int:
         """Ctrl-C to the whole process group; the exit status once everything has stopped."""
@@ -352,8 +378,9 @@ def check_server(command: str, cwd: Path, docker: bool = False) -> None:
     name = load_map(str(cwd / map_ref) if (cwd / map_ref).is_file() else map_ref).name
     server = Server(command, cwd)
     try:
-        m = server.wait_for(r"uav-aco: serving (\S+) at (http://\S+) \((\w+) sessions\)",
-                            600.0 if docker else SERVER_START_S)
+        m = server.wait_for(
+            r"uav-aco: serving (\S+) at (http://\S+) \((\w+) sessions\)", 600.0 if docker else SERVER_START_S
+        )
         assert (m.group(1), m.group(3)) == (name, sessions), m.group(0)
         presenter = server.wait_for(r"presenter: open (http://\S+) on this machine", 10).group(1)
         server.wait_for(r"uav-aco: press Ctrl-C to stop", 10)
@@ -383,7 +410,7 @@ def engine_answers() -> bool:
 
 
 MAKE_DRY = {
-    "test": ("chromium", "-m mypy planner app", "-m pytest"),
+    "test": ("chromium", "-m ruff check .", "-m ruff format --check .", "-m mypy planner app", "-m pytest"),
     "bench": ("-m benchmarks.run",),
     "results": ("uav-aco results",),
 }
@@ -422,8 +449,15 @@ def test_readme_command(command: str, scratch: Path) -> None:
         check_server(command, scratch)
     elif k == "dask":
         distributed = pytest.importorskip("dask.distributed")
-        with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp",
-                                      host="127.0.0.1", scheduler_port=0, dashboard_address=None) as cluster:
+        with distributed.LocalCluster(
+            n_workers=1,
+            threads_per_worker=2,
+            processes=False,
+            protocol="tcp",
+            host="127.0.0.1",
+            scheduler_port=0,
+            dashboard_address=None,
+        ) as cluster:
             real = re.sub(r"tcp://HOST:\d+", cluster.scheduler_address, command)
             proc = run(real, scratch)
         check_exit(proc, real)

@@ -24,7 +24,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from planner.algorithms.colony import ColonySetup, Schedule, colony_stream, goal_distance_eta, step_eta
-from planner.maps.grid import Grid
 from planner.algorithms.params import default, spec, validate_config
 from planner.algorithms.stream import Snapshot
 from planner.maps.grid import Grid
@@ -69,6 +68,13 @@ def baca_setup(grid: Grid, config: BACAConfig) -> ColonySetup:
     eta = goal_distance_eta(grid) if config.heuristic == "goal" else step_eta(grid)
     fixed = Schedule(rho=config.rho, q0=0.0, xi=math.nan)
     return ColonySetup(
-        n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
-        iterations=config.iterations, stuck=config.stuck, eta=eta, schedule=lambda it: fixed,
+        n_ants=config.ants,
+        alpha=config.alpha,
+        beta=config.beta,
+        q=config.q,
+        tau0=config.tau0,
+        iterations=config.iterations,
+        stuck=config.stuck,
+        eta=eta,
+        schedule=lambda it: fixed,
     )

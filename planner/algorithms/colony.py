@@ -112,8 +112,14 @@ def run_key(rng: np.random.Generator) -> np.uint64:
 # ------------------------------------------------------------------ the walk
 @numba.njit(cache=True, nogil=True, inline="always")
 def _move_weights(
-    cur: int, neighbors: NDArray[np.int32], visited: NDArray[np.bool_], tau: NDArray[np.float64],
-    eta_pow: NDArray[np.float64], alpha: float, eta_scale: float, weights: NDArray[np.float64],
+    cur: int,
+    neighbors: NDArray[np.int32],
+    visited: NDArray[np.bool_],
+    tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64],
+    alpha: float,
+    eta_scale: float,
+    weights: NDArray[np.float64],
 ) -> tuple[float, int, int]:
     """Eq. (2)'s numerators ``tau**alpha * eta**beta`` of the allowed moves from ``cur`` into ``weights``
     (-1 where a move is not allowed). Returns (their total, the best move, the number allowed)."""
@@ -169,8 +175,13 @@ def _choose_move(
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _counted_length(dirs: NDArray[np.int8], n: int, dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
-                    counts: NDArray[np.int64]) -> float:
+def _counted_length(
+    dirs: NDArray[np.int8],
+    n: int,
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    counts: NDArray[np.int64],
+) -> float:
     """Length in cells of a path of ``n`` cells whose moves are ``dirs[1:n]``: the number of moves of each
     length class times that length, summed in class order (see planner.maps.grid.Grid.path_length), so equal paths give equal floats."""
     counts[:] = 0
@@ -293,8 +304,15 @@ def _evaporate(tau: NDArray[np.float64], keep: float, sums: NDArray[np.float64],
 
 
 @numba.njit(cache=True, nogil=True)
-def _deposit(tau: NDArray[np.float64], sums: NDArray[np.float64], q: float, paths: NDArray[np.int32],
-             dirs: NDArray[np.int8], path_lens: NDArray[np.int32], lengths: NDArray[np.float64]) -> None:
+def _deposit(
+    tau: NDArray[np.float64],
+    sums: NDArray[np.float64],
+    q: float,
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+) -> None:
     """Eq. (4)'s deposit: ``Q / L_k`` on each move of each ant that reached E, both ways (the opposite of
     direction ``k`` is ``K - 1 - k``, see planner.maps.grid and planner.maps.voxel); ``sums`` follow."""
     last = tau.shape[1] - 1
@@ -314,8 +332,9 @@ def _deposit(tau: NDArray[np.float64], sums: NDArray[np.float64], q: float, path
 
 
 @numba.njit(cache=True, nogil=True)
-def _cell_map(sums: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32], lo: int,
-              hi: int) -> None:
+def _cell_map(
+    sums: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32], lo: int, hi: int
+) -> None:
     """The per-cell pheromone (the mean over a cell's legal moves) from the row sums."""
     for c in range(lo, hi):
         out[c] = sums[c] * inv_moves[c]
@@ -344,8 +363,9 @@ def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32],
-                    lo: int, hi: int) -> None:
+def _cell_pheromone(
+    tau: NDArray[np.float64], inv_moves: NDArray[np.float64], out: NDArray[np.float32], lo: int, hi: int
+) -> None:
     for c in range(lo, hi):
         total = 0.0
         for k in range(tau.shape[1]):
@@ -353,7 +373,9 @@ def _cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], ou
         out[c] = total * inv_moves[c]
 
 
-def cell_pheromone(tau: NDArray[np.float64], inv_moves: NDArray[np.float64], shape: tuple[int, ...]) -> NDArray[np.float32]:
+def cell_pheromone(
+    tau: NDArray[np.float64], inv_moves: NDArray[np.float64], shape: tuple[int, ...]
+) -> NDArray[np.float32]:
     """``(rows, cols) float32`` (``(rows, cols, levels)`` in 3-D) per-cell pheromone: the mean of tau over a cell's
     legal moves (0 for obstacles).
 
@@ -396,8 +418,9 @@ class ColonySetup:
     schedule: Callable[[int], Schedule]
 
 
-def colony_stream(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
-                  threads: int | None = None) -> Iterator[Snapshot]:
+def colony_stream(
+    grid: Grid, setup: ColonySetup, rng: np.random.Generator, threads: int | None = None
+) -> Iterator[Snapshot]:
     """Validate, then return the snapshot generator of an ant-colony run.
 
     Args:
@@ -506,8 +529,10 @@ class _Walker:
         self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
         cells = np.linspace(0, grid.n_cells, len(self.chunks) + 1).round().astype(int)
         self.cell_ranges = [(int(lo), int(hi)) for lo, hi in zip(cells[:-1], cells[1:])]
-        self.scratch = [(np.zeros(grid.n_cells, dtype=np.bool_), np.zeros(grid.n_cells, dtype=np.int32))
-                        for _ in range(self.threads)]
+        self.scratch = [
+            (np.zeros(grid.n_cells, dtype=np.bool_), np.zeros(grid.n_cells, dtype=np.int32))
+            for _ in range(self.threads)
+        ]
         self.pool = _executor(self.threads - 1) if self.threads > 1 else None
         self.n_ants = n_ants
         self.sums = np.zeros(grid.n_cells)  # each cell's pheromone row sum, kept by evaporation and deposit
@@ -547,9 +572,17 @@ class _Walker:
             raise errors[0]
         return sum(results)
 
-    def walk(self, args: tuple[object, ...], seeds: NDArray[np.uint64], paths: NDArray[np.int32], dirs: NDArray[np.int8],
-             path_lens: NDArray[np.int32], lengths: NDArray[np.float64], ant_steps: NDArray[np.int64],
-             tail: tuple[NDArray[np.int64], NDArray[np.float64]]) -> int:
+    def walk(
+        self,
+        args: tuple[object, ...],
+        seeds: NDArray[np.uint64],
+        paths: NDArray[np.int32],
+        dirs: NDArray[np.int8],
+        path_lens: NDArray[np.int32],
+        lengths: NDArray[np.float64],
+        ant_steps: NDArray[np.int64],
+        tail: tuple[NDArray[np.int64], NDArray[np.float64]],
+    ) -> int:
         kernel: Any = walk_colony
         if self.pool is None or not self.parallel:
             t = time.perf_counter()
@@ -564,14 +597,35 @@ class _Walker:
         def chunk(i: int, t: int) -> int:
             visited, marked = self.scratch[t]
             lo, hi = self.chunks[i]
-            return int(kernel(*args, seeds[lo:hi], paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi],
-                              visited, marked, ant_steps[lo:hi], *tail))
+            return int(
+                kernel(
+                    *args,
+                    seeds[lo:hi],
+                    paths[lo:hi],
+                    dirs[lo:hi],
+                    path_lens[lo:hi],
+                    lengths[lo:hi],
+                    visited,
+                    marked,
+                    ant_steps[lo:hi],
+                    *tail,
+                )
+            )
 
         return self._share(len(self.chunks), chunk)
 
-    def update(self, tau: NDArray[np.float64], rho: float, q: float, paths: NDArray[np.int32], dirs: NDArray[np.int8],
-               path_lens: NDArray[np.int32], lengths: NDArray[np.float64], inv_moves: NDArray[np.float64],
-               cell_out: NDArray[np.float32]) -> None:
+    def update(
+        self,
+        tau: NDArray[np.float64],
+        rho: float,
+        q: float,
+        paths: NDArray[np.int32],
+        dirs: NDArray[np.int8],
+        path_lens: NDArray[np.int32],
+        lengths: NDArray[np.float64],
+        inv_moves: NDArray[np.float64],
+        cell_out: NDArray[np.float32],
+    ) -> None:
         """Eq. (4) on ``tau``, then the per-cell pheromone map into ``cell_out`` (one pass over ``tau``)."""
         sums = self.sums
         if self.pool is None or not self.parallel:
@@ -613,8 +667,17 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     for it in range(1, setup.iterations + 1):
         t_it = time.perf_counter()
         sch = setup.schedule(it)
-        args = (nbr, tau, eta_pow, float(setup.alpha), float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
-                float(sch.q0), grid.start_index, grid.goal_index, setup.stuck == "backtrack")
+        args = (
+            nbr,
+            tau,
+            eta_pow,
+            float(setup.alpha),
+            float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
+            float(sch.q0),
+            grid.start_index,
+            grid.goal_index,
+            setup.stuck == "backtrack",
+        )
         seeds = ant_seeds(key, it, setup.n_ants)
         ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, (tables.dir_class, tables.class_len))
         cell_map = np.empty(grid.n_cells, dtype=np.float32)
@@ -632,9 +695,20 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
         pheromone.flags.writeable = False
         busy += time.perf_counter() - t_it
         yield Snapshot(
-            iteration=it, iteration_best_path=it_path, iteration_best_length=it_len,
-            best_path=best_path, best_length=best_len, mean_length=mean,
-            successes=int(ok), dead=setup.n_ants - int(ok),
-            pheromone=pheromone, rho=sch.rho, q0=sch.q0, xi=sch.xi, elapsed_s=busy,
-            ant_steps=steps, tau=tau_view, run_key=int(key),
+            iteration=it,
+            iteration_best_path=it_path,
+            iteration_best_length=it_len,
+            best_path=best_path,
+            best_length=best_len,
+            mean_length=mean,
+            successes=int(ok),
+            dead=setup.n_ants - int(ok),
+            pheromone=pheromone,
+            rho=sch.rho,
+            q0=sch.q0,
+            xi=sch.xi,
+            elapsed_s=busy,
+            ant_steps=steps,
+            tau=tau_view,
+            run_key=int(key),
         )

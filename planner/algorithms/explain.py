@@ -119,7 +119,11 @@ class Step:
 
     def describe(self) -> str:
         """Eq. (6)'s draw in words: ``q = 0.41 < q0 = 0.57: exploit`` or ``explore: roulette r = ...``."""
-        head = f"q = {self.q:.4f} {'<' if self.kind == 'exploit' else '>='} q0 = {self.q0:.4f}: " if self.q is not None else ""
+        head = (
+            f"q = {self.q:.4f} {'<' if self.kind == 'exploit' else '>='} q0 = {self.q0:.4f}: "
+            if self.q is not None
+            else ""
+        )
         if self.kind == "exploit":
             return head + "exploit (the best move)"
         if self.kind == "explore":
@@ -205,17 +209,30 @@ class AntWalk:
             p = float(w[k]) / total if total > 0.0 else 1.0 / len(allowed)
             p_rule = (self.q0 if k == best else 0.0) + (1.0 - self.q0) * p
             t = float(self.tau[cur, k])
-            cands.append(Candidate(
-                direction=int(k), cell=grid.cell(int(nbr[cur, k])), tau=t, tau_alpha=_pow(t, self.alpha),
-                eta_beta=float(self.eta_pow[cur, k]) * self.eta_scale, weight=float(w[k]), p=p, p_rule=p_rule,
-                best=bool(k == best),
-            ))
+            cands.append(
+                Candidate(
+                    direction=int(k),
+                    cell=grid.cell(int(nbr[cur, k])),
+                    tau=t,
+                    tau_alpha=_pow(t, self.alpha),
+                    eta_beta=float(self.eta_pow[cur, k]) * self.eta_scale,
+                    weight=float(w[k]),
+                    p=p,
+                    p_rule=p_rule,
+                    best=bool(k == best),
+                )
+            )
         to = int(self.to[i])
         return Step(
-            index=i, cell=grid.cell(cur), kind=KIND_NAMES[kind], candidates=tuple(cands),
-            q=None if math.isnan(self.q[i]) else float(self.q[i]), q0=self.q0,
+            index=i,
+            cell=grid.cell(cur),
+            kind=KIND_NAMES[kind],
+            candidates=tuple(cands),
+            q=None if math.isnan(self.q[i]) else float(self.q[i]),
+            q0=self.q0,
             r=None if math.isnan(self.r[i]) else float(self.r[i]),
-            choice=None if self.choice[i] < 0 else int(self.choice[i]), to=None if to < 0 else grid.cell(to),
+            choice=None if self.choice[i] < 0 else int(self.choice[i]),
+            to=None if to < 0 else grid.cell(to),
         )
 
 
@@ -238,8 +255,16 @@ def _first_best(w: NDArray[np.float64]) -> int:
     return best_k
 
 
-def explain_ant(grid: Grid, tau: NDArray[np.float64], eta_pow: NDArray[np.float64], alpha: float, eta_scale: float,
-                q0: float, seed: int, backtrack: bool) -> AntWalk:
+def explain_ant(
+    grid: Grid,
+    tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64],
+    alpha: float,
+    eta_scale: float,
+    q0: float,
+    seed: int,
+    backtrack: bool,
+) -> AntWalk:
     """Walk one ant as :func:`planner.algorithms.colony.walk_colony` does, recording every decision.
 
     Args:
@@ -314,11 +339,22 @@ def explain_ant(grid: Grid, tau: NDArray[np.float64], eta_pow: NDArray[np.float6
         rs.append(r)
     cells = grid.cells(np.array(path, dtype=np.int64))  # (0, 2) or (0, 3) for an ant that died
     return AntWalk(
-        grid=grid, seed=int(seed), alpha=alpha, q0=q0, eta_scale=eta_scale, tau=tau_c, eta_pow=eta_c,
-        at=_ro(np.array(at, dtype=np.int32)), weights=_ro(np.array(weights, dtype=np.float64).reshape(-1, n_dirs)),
-        kinds=_ro(np.array(kinds, dtype=np.int8)), q=_ro(np.array(qs)), r=_ro(np.array(rs)),
-        choice=_ro(np.array(choices, dtype=np.int8)), to=_ro(np.array(tos, dtype=np.int32)),
-        path=_ro(cells.astype(np.int32)), length=grid.path_length(cells) if path else math.inf,
+        grid=grid,
+        seed=int(seed),
+        alpha=alpha,
+        q0=q0,
+        eta_scale=eta_scale,
+        tau=tau_c,
+        eta_pow=eta_c,
+        at=_ro(np.array(at, dtype=np.int32)),
+        weights=_ro(np.array(weights, dtype=np.float64).reshape(-1, n_dirs)),
+        kinds=_ro(np.array(kinds, dtype=np.int8)),
+        q=_ro(np.array(qs)),
+        r=_ro(np.array(rs)),
+        choice=_ro(np.array(choices, dtype=np.int8)),
+        to=_ro(np.array(tos, dtype=np.int32)),
+        path=_ro(cells.astype(np.int32)),
+        length=grid.path_length(cells) if path else math.inf,
     )
 
 
@@ -415,8 +451,9 @@ class IterationInputs:
     seeds: NDArray[np.uint64]
 
 
-def iteration_inputs(grid: Grid, algorithm: str, config: AlgorithmConfig, tau: NDArray[np.float64] | None, key: int,
-                     iteration: int) -> IterationInputs:
+def iteration_inputs(
+    grid: Grid, algorithm: str, config: AlgorithmConfig, tau: NDArray[np.float64] | None, key: int, iteration: int
+) -> IterationInputs:
     """What iteration ``iteration`` of a run (``key``: its ``run_key``) will walk with.
 
     Args:
@@ -442,10 +479,21 @@ def iteration_inputs(grid: Grid, algorithm: str, config: AlgorithmConfig, tau: N
     scale = float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0
     seeds = ant_seeds(np.uint64(key), iteration, setup.n_ants)
     return IterationInputs(
-        grid=grid, algorithm=algorithm, iteration=iteration, n_ants=setup.n_ants, alpha=float(setup.alpha),
-        beta=float(setup.beta), q0=float(sch.q0), xi=float(sch.xi), eta_scale=scale, rho=float(sch.rho),
-        backtrack=setup.stuck == "backtrack", tau=_ro(tau_c), eta=_ro(np.array(setup.eta, copy=True)),
-        eta_pow=_ro(eta_pow), seeds=_ro(seeds),
+        grid=grid,
+        algorithm=algorithm,
+        iteration=iteration,
+        n_ants=setup.n_ants,
+        alpha=float(setup.alpha),
+        beta=float(setup.beta),
+        q0=float(sch.q0),
+        xi=float(sch.xi),
+        eta_scale=scale,
+        rho=float(sch.rho),
+        backtrack=setup.stuck == "backtrack",
+        tau=_ro(tau_c),
+        eta=_ro(np.array(setup.eta, copy=True)),
+        eta_pow=_ro(eta_pow),
+        seeds=_ro(seeds),
     )
 
 
@@ -473,13 +521,33 @@ def kernel_walks(inputs: IterationInputs) -> KernelWalks:
     lens = np.zeros(n, dtype=np.int32)
     lengths = np.zeros(n, dtype=np.float64)
     # Writable copies of the arrays the colony passes writable, so the kernel's compiled signature is reused.
-    walk_colony(t.neighbors, np.array(inputs.tau), np.array(inputs.eta_pow), inputs.alpha, inputs.eta_scale,
-                inputs.q0, grid.start_index, grid.goal_index, inputs.backtrack, np.array(inputs.seeds), paths, dirs,
-                lens, lengths, np.zeros(grid.n_cells, np.bool_), np.zeros(grid.n_cells, np.int32),
-                np.zeros(n, np.int64), t.dir_class, t.class_len)
+    walk_colony(
+        t.neighbors,
+        np.array(inputs.tau),
+        np.array(inputs.eta_pow),
+        inputs.alpha,
+        inputs.eta_scale,
+        inputs.q0,
+        grid.start_index,
+        grid.goal_index,
+        inputs.backtrack,
+        np.array(inputs.seeds),
+        paths,
+        dirs,
+        lens,
+        lengths,
+        np.zeros(grid.n_cells, np.bool_),
+        np.zeros(grid.n_cells, np.int32),
+        np.zeros(n, np.int64),
+        t.dir_class,
+        t.class_len,
+    )
     best = int(np.argmin(lengths)) if np.isfinite(lengths).any() else -1
-    return KernelWalks(paths=tuple(_ro(grid.cells(paths[a, : lens[a]])) for a in range(n)),
-                       lengths=_ro(lengths * grid.cell_size), best=best)
+    return KernelWalks(
+        paths=tuple(_ro(grid.cells(paths[a, : lens[a]])) for a in range(n)),
+        lengths=_ro(lengths * grid.cell_size),
+        best=best,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -515,8 +583,16 @@ def explain_iteration(inputs: IterationInputs, ant: int | str = "best") -> Expla
         a = int(ant)
     else:
         raise ValueError(f"ant must be 'best' or 0..{inputs.n_ants - 1}, got {ant!r}")
-    walk = explain_ant(inputs.grid, inputs.tau, inputs.eta_pow, inputs.alpha, inputs.eta_scale, inputs.q0,
-                       int(inputs.seeds[a]), inputs.backtrack)
+    walk = explain_ant(
+        inputs.grid,
+        inputs.tau,
+        inputs.eta_pow,
+        inputs.alpha,
+        inputs.eta_scale,
+        inputs.q0,
+        int(inputs.seeds[a]),
+        inputs.backtrack,
+    )
     return Explanation(inputs=inputs, ant=a, is_best=a == walks.best, best=walks.best, walk=walk)
 
 

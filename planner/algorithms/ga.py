@@ -61,7 +61,6 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.maps.grid import SQRT2, Grid
 from planner.algorithms.params import default, validate_config
 from planner.algorithms.stream import Snapshot, empty_path, frozen
 from planner.maps.grid import Grid
@@ -117,6 +116,7 @@ def _push(out: NDArray[np.int64], m: int, pos: NDArray[np.int64], cell: int) -> 
 
 _Work = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]]
 """The GA's scratch arrays (crossover and mutation reuse them between generations)."""
+
 
 @numba.njit(cache=True, nogil=True)
 def _copy(dst: NDArray[np.int64], src: NDArray[np.int64], n: int) -> None:
@@ -250,8 +250,15 @@ def _initial_population(
 
 @numba.njit(cache=True, nogil=True)
 def _crossover_pair(
-    a: NDArray[np.int64], na: int, b: NDArray[np.int64], nb: int, rng: np.random.Generator,
-    child1: NDArray[np.int64], child2: NDArray[np.int64], pos: NDArray[np.int64], scratch: NDArray[np.int64],
+    a: NDArray[np.int64],
+    na: int,
+    b: NDArray[np.int64],
+    nb: int,
+    rng: np.random.Generator,
+    child1: NDArray[np.int64],
+    child2: NDArray[np.int64],
+    pos: NDArray[np.int64],
+    scratch: NDArray[np.int64],
 ) -> tuple[int, int, int]:
     """One-point crossover at a random shared cell (not S or E). Returns (len1, len2, cut cell or -1)."""
     for t in range(nb):
@@ -286,8 +293,13 @@ def _crossover_pair(
 
 @numba.njit(cache=True, nogil=True)
 def _mutate(
-    row: NDArray[np.int64], n: int, neighbors: NDArray[np.int32], coords: NDArray[np.float64], bias: float,
-    rng: np.random.Generator, work: _Work,
+    row: NDArray[np.int64],
+    n: int,
+    neighbors: NDArray[np.int32],
+    coords: NDArray[np.float64],
+    bias: float,
+    rng: np.random.Generator,
+    work: _Work,
 ) -> int:
     """Re-route the stretch between two random positions of ``row[:n]`` in place. Returns the new length."""
     pos, sub, scratch, visited, marked = work
@@ -326,9 +338,20 @@ def _tournament(lengths: NDArray[np.float64], size: int, rng: np.random.Generato
 
 @numba.njit(cache=True, nogil=True)
 def _breed(
-    pop: NDArray[np.int64], lens: NDArray[np.int64], lengths: NDArray[np.float64], elite: NDArray[np.int64],
-    pc: float, pm: float, tsize: int, bias: float, neighbors: NDArray[np.int32], coords: NDArray[np.float64],
-    rng: np.random.Generator, new_pop: NDArray[np.int64], new_lens: NDArray[np.int64], work: _Work,
+    pop: NDArray[np.int64],
+    lens: NDArray[np.int64],
+    lengths: NDArray[np.float64],
+    elite: NDArray[np.int64],
+    pc: float,
+    pm: float,
+    tsize: int,
+    bias: float,
+    neighbors: NDArray[np.int32],
+    coords: NDArray[np.float64],
+    rng: np.random.Generator,
+    new_pop: NDArray[np.int64],
+    new_lens: NDArray[np.int64],
+    work: _Work,
 ) -> None:
     """One generation: elites, then tournament pairs crossed with ``pc``, children mutated with ``pm``."""
     pos, sub, scratch = work[0], work[1], work[2]
@@ -360,8 +383,13 @@ def _breed(
 
 @numba.njit(cache=True, nogil=True)
 def _evaluate(
-    pop: NDArray[np.int64], lens: NDArray[np.int64], neighbors: NDArray[np.int32], dir_class: NDArray[np.int64],
-    class_len: NDArray[np.float64], lengths: NDArray[np.float64], counts: NDArray[np.float32],
+    pop: NDArray[np.int64],
+    lens: NDArray[np.int64],
+    neighbors: NDArray[np.int32],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    counts: NDArray[np.float32],
 ) -> None:
     """Path lengths in cell units (moves counted per length class, like every planner), and how many
     individuals pass through each cell."""
@@ -508,22 +536,48 @@ class _State:
         """Make the initial population and evaluate it."""
         g, c = self.grid, self.config
         _initial_population(
-            g.tables.neighbors, g.coords, g.start_index, g.goal_index, self.candidates, g.goal_distance,
-            c.waypoints, float(c.bias), rng, self.pop, self.lens, self.work,
+            g.tables.neighbors,
+            g.coords,
+            g.start_index,
+            g.goal_index,
+            self.candidates,
+            g.goal_distance,
+            c.waypoints,
+            float(c.bias),
+            rng,
+            self.pop,
+            self.lens,
+            self.work,
         )
-        _evaluate(self.pop, self.lens, g.tables.neighbors, g.tables.dir_class, g.tables.class_len, self.lengths, self.counts)
+        _evaluate(
+            self.pop, self.lens, g.tables.neighbors, g.tables.dir_class, g.tables.class_len, self.lengths, self.counts
+        )
 
     def breed(self, rng: np.random.Generator) -> None:
         """Replace the population by the next generation and evaluate it."""
         g, c = self.grid, self.config
         elite = np.argsort(self.lengths, kind="stable")[: c.elite].astype(np.int64)
         _breed(
-            self.pop, self.lens, self.lengths, elite, float(c.crossover), float(c.mutation), c.tournament,
-            float(c.bias), g.tables.neighbors, g.coords, rng, self.new_pop, self.new_lens, self.work,
+            self.pop,
+            self.lens,
+            self.lengths,
+            elite,
+            float(c.crossover),
+            float(c.mutation),
+            c.tournament,
+            float(c.bias),
+            g.tables.neighbors,
+            g.coords,
+            rng,
+            self.new_pop,
+            self.new_lens,
+            self.work,
         )
         self.pop, self.new_pop = self.new_pop, self.pop
         self.lens, self.new_lens = self.new_lens, self.lens
-        _evaluate(self.pop, self.lens, g.tables.neighbors, g.tables.dir_class, g.tables.class_len, self.lengths, self.counts)
+        _evaluate(
+            self.pop, self.lens, g.tables.neighbors, g.tables.dir_class, g.tables.class_len, self.lengths, self.counts
+        )
 
 
 def ga(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iterator[Snapshot]:
@@ -559,7 +613,14 @@ def _generations(grid: Grid, config: GAConfig, rng: np.random.Generator) -> Iter
         mean = float(state.lengths.mean()) * r
         busy += time.perf_counter() - t_gen
         yield Snapshot(
-            iteration=gen, iteration_best_path=it_path, iteration_best_length=it_len,
-            best_path=best_path, best_length=best_len, mean_length=mean,
-            successes=config.population, dead=0, pheromone=pheromone, elapsed_s=busy,
+            iteration=gen,
+            iteration_best_path=it_path,
+            iteration_best_length=it_len,
+            best_path=best_path,
+            best_length=best_len,
+            mean_length=mean,
+            successes=config.population,
+            dead=0,
+            pheromone=pheromone,
+            elapsed_s=busy,
         )

@@ -31,7 +31,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.algorithms.colony import ColonySetup, Schedule, colony_stream, goal_distance_eta
-from planner.maps.grid import Grid
 from planner.algorithms.params import default, validate_config
 from planner.algorithms.stream import Snapshot
 from planner.maps.grid import Grid
@@ -123,7 +122,13 @@ def iaca_setup(grid: Grid, config: IACAConfig) -> ColonySetup:
     (also read by explain mode)."""
     plan = config.schedule()
     return ColonySetup(
-        n_ants=config.ants, alpha=config.alpha, beta=config.beta, q=config.q, tau0=config.tau0,
-        iterations=config.iterations, stuck=config.stuck,
-        eta=iaca_eta(grid) if config.eta_mode == "eq5" else goal_distance_eta(grid), schedule=lambda it: plan[it - 1],
+        n_ants=config.ants,
+        alpha=config.alpha,
+        beta=config.beta,
+        q=config.q,
+        tau0=config.tau0,
+        iterations=config.iterations,
+        stuck=config.stuck,
+        eta=iaca_eta(grid) if config.eta_mode == "eq5" else goal_distance_eta(grid),
+        schedule=lambda it: plan[it - 1],
     )

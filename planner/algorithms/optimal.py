@@ -59,8 +59,9 @@ class OptimalResult:
 
 # --------------------------------------------------------------- numba kernels
 @numba.njit(cache=True, nogil=True)
-def _sift_up(heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.float64],
-             pos: NDArray[np.int32], i: int) -> None:
+def _sift_up(
+    heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.float64], pos: NDArray[np.int32], i: int
+) -> None:
     """Move the heap entry at ``i`` up to its place (smaller f first; on equal f, larger g)."""
     node, fk, gk = heap[i], hf[i], hg[i]
     while i > 0:
@@ -76,8 +77,9 @@ def _sift_up(heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.fl
 
 
 @numba.njit(cache=True, nogil=True)
-def _sift_down(heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.float64],
-               pos: NDArray[np.int32], size: int) -> None:
+def _sift_down(
+    heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.float64], pos: NDArray[np.int32], size: int
+) -> None:
     """Move the heap entry at the root down to its place."""
     i = 0
     node, fk, gk = heap[0], hf[0], hg[0]
@@ -118,10 +120,22 @@ def heuristic_kind(grid: Grid) -> int:
 
 @numba.njit(cache=True, nogil=True)
 def _astar(
-    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
-    coords: NDArray[np.float64], heuristic: int, start: int, goal: int, stamp: int | np.int64,
-    state: NDArray[np.int32], counts: NDArray[np.int32], gcost: NDArray[np.float64], parent: NDArray[np.int32],
-    pos: NDArray[np.int32], heap: NDArray[np.int32], hf: NDArray[np.float64], hg: NDArray[np.float64],
+    neighbors: NDArray[np.int32],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    heuristic: int,
+    start: int,
+    goal: int,
+    stamp: int | np.int64,
+    state: NDArray[np.int32],
+    counts: NDArray[np.int32],
+    gcost: NDArray[np.float64],
+    parent: NDArray[np.int32],
+    pos: NDArray[np.int32],
+    heap: NDArray[np.int32],
+    hf: NDArray[np.float64],
+    hg: NDArray[np.float64],
     order: NDArray[np.int32],
 ) -> int:
     """One A* search from ``start`` to ``goal`` (cell indices) over a ``(n_cells, K) int32`` move table.
@@ -189,8 +203,15 @@ def _astar(
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _f(counts: NDArray[np.int32], class_len: NDArray[np.float64], coords: NDArray[np.float64], heuristic: int,
-       v: int, goal: int, gv: float) -> float:
+def _f(
+    counts: NDArray[np.int32],
+    class_len: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    heuristic: int,
+    v: int,
+    goal: int,
+    gv: float,
+) -> float:
     """f = g + h of cell ``v`` (whose counts and cost ``gv`` are set): see :func:`heuristic_kind`."""
     if heuristic == EUCLIDEAN:
         h = 0.0
@@ -209,13 +230,31 @@ def _f(counts: NDArray[np.int32], class_len: NDArray[np.float64], coords: NDArra
 
 
 @numba.njit(cache=True, nogil=True)
-def _work_arrays(n: int, n_cls: int) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float64],
-                                              NDArray[np.int32], NDArray[np.int32], NDArray[np.int32],
-                                              NDArray[np.int32], NDArray[np.float64], NDArray[np.float64]]:
+def _work_arrays(
+    n: int, n_cls: int
+) -> tuple[
+    NDArray[np.int32],
+    NDArray[np.int32],
+    NDArray[np.float64],
+    NDArray[np.int32],
+    NDArray[np.int32],
+    NDArray[np.int32],
+    NDArray[np.int32],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]:
     """The work arrays of :func:`_astar`: state (zeroed), counts, cost, parent, pos, heap, order, hf, hg."""
-    return (np.zeros(n, dtype=np.int32), np.empty((n, n_cls), dtype=np.int32), np.empty(n, dtype=np.float64),
-            np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32),
-            np.empty(n, dtype=np.int32), np.empty(n, dtype=np.float64), np.empty(n, dtype=np.float64))
+    return (
+        np.zeros(n, dtype=np.int32),
+        np.empty((n, n_cls), dtype=np.int32),
+        np.empty(n, dtype=np.float64),
+        np.empty(n, dtype=np.int32),
+        np.empty(n, dtype=np.int32),
+        np.empty(n, dtype=np.int32),
+        np.empty(n, dtype=np.int32),
+        np.empty(n, dtype=np.float64),
+        np.empty(n, dtype=np.float64),
+    )
 
 
 @numba.njit(cache=True, nogil=True)
@@ -236,13 +275,35 @@ def _trace(parent: NDArray[np.int32], goal: int) -> NDArray[np.int32]:
 
 @numba.njit(cache=True, nogil=True)
 def _astar_path(
-    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
-    coords: NDArray[np.float64], heuristic: int, start: int, goal: int,
+    neighbors: NDArray[np.int32],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    heuristic: int,
+    start: int,
+    goal: int,
 ) -> tuple[NDArray[np.int32], float, NDArray[np.int32]]:
     """A* with fresh work arrays. Returns (path cell indices, length in cells, closed order)."""
     state, counts, gcost, parent, pos, heap, order, hf, hg = _work_arrays(neighbors.shape[0], class_len.shape[0])
-    k = _astar(neighbors, dir_class, class_len, coords, heuristic, start, goal, np.int64(1),
-               state, counts, gcost, parent, pos, heap, hf, hg, order)
+    k = _astar(
+        neighbors,
+        dir_class,
+        class_len,
+        coords,
+        heuristic,
+        start,
+        goal,
+        np.int64(1),
+        state,
+        counts,
+        gcost,
+        parent,
+        pos,
+        heap,
+        hf,
+        hg,
+        order,
+    )
     if state[goal] != 3:
         return np.empty(0, dtype=np.int32), np.inf, order[:k].copy()
     return _trace(parent, goal), gcost[goal], order[:k].copy()
@@ -250,9 +311,15 @@ def _astar_path(
 
 @numba.njit(cache=True, nogil=True)
 def _astar_lengths(
-    neighbors: NDArray[np.int32], dir_class: NDArray[np.int64], class_len: NDArray[np.float64],
-    coords: NDArray[np.float64], heuristic: int, starts: NDArray[np.int64], goals: NDArray[np.int64],
-    lengths: NDArray[np.float64], expanded: NDArray[np.int64],
+    neighbors: NDArray[np.int32],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    heuristic: int,
+    starts: NDArray[np.int64],
+    goals: NDArray[np.int64],
+    lengths: NDArray[np.float64],
+    expanded: NDArray[np.int64],
 ) -> None:
     """Many A* searches on one map, sharing one set of work arrays (see :func:`_astar`); lengths in cells."""
     state, counts, gcost, parent, pos, heap, order, hf, hg = _work_arrays(neighbors.shape[0], class_len.shape[0])
@@ -262,8 +329,25 @@ def _astar_lengths(
             lengths[i], expanded[i] = 0.0, 0
             continue
         stamp = i + 1
-        expanded[i] = _astar(neighbors, dir_class, class_len, coords, heuristic, s, t, stamp,
-                             state, counts, gcost, parent, pos, heap, hf, hg, order)
+        expanded[i] = _astar(
+            neighbors,
+            dir_class,
+            class_len,
+            coords,
+            heuristic,
+            s,
+            t,
+            stamp,
+            state,
+            counts,
+            gcost,
+            parent,
+            pos,
+            heap,
+            hf,
+            hg,
+            order,
+        )
         lengths[i] = gcost[t] if state[t] == 2 * stamp + 1 else np.inf
 
 
@@ -277,7 +361,9 @@ def _cell_index(grid: Grid, cell: Sequence[int] | NDArray[np.integer], label: st
     return grid.index(rc)
 
 
-def _search_inputs(grid: Grid) -> tuple[NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], int]:
+def _search_inputs(
+    grid: Grid,
+) -> tuple[NDArray[np.int32], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], int]:
     tables = grid.tables
     return tables.neighbors, tables.dir_class, tables.class_len, grid.coords, heuristic_kind(grid)
 
@@ -297,12 +383,17 @@ def shortest_path(grid: Grid) -> OptimalResult:
     if len(idx) == 0:
         return OptimalResult(path=empty_path(grid.ndim), length=math.inf, expanded=expanded, reachable=False)
     return OptimalResult(
-        path=frozen(grid.cells(idx)), length=float(length) * grid.cell_size, expanded=expanded, reachable=True,
+        path=frozen(grid.cells(idx)),
+        length=float(length) * grid.cell_size,
+        expanded=expanded,
+        reachable=True,
     )
 
 
 def shortest_lengths(
-    grid: Grid, starts: NDArray[np.integer], goals: NDArray[np.integer],
+    grid: Grid,
+    starts: NDArray[np.integer],
+    goals: NDArray[np.integer],
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Optimal lengths between many cell pairs on one grid (its S and E are ignored).
 
@@ -375,8 +466,15 @@ def _optimal_snapshots(grid: Grid) -> Iterator[Snapshot]:
     pheromone = frozen(expansion_map(grid, res.expanded))
     elapsed = time.perf_counter() - t0
     yield Snapshot(
-        iteration=1, iteration_best_path=res.path, iteration_best_length=res.length,
-        best_path=res.path, best_length=res.length, mean_length=res.length,
-        successes=1, dead=0, pheromone=pheromone, elapsed_s=elapsed,
+        iteration=1,
+        iteration_best_path=res.path,
+        iteration_best_length=res.length,
+        best_path=res.path,
+        best_length=res.length,
+        mean_length=res.length,
+        successes=1,
+        dead=0,
+        pheromone=pheromone,
+        elapsed_s=elapsed,
         expanded=res.expanded,
     )

@@ -107,10 +107,22 @@ def _aliases(registered: tuple[Algorithm[AlgorithmConfig], ...]) -> tuple[Option
     rho = tuple(a.name for a in registered if _takes(a, "rho") or _takes(a, "rho0", "rho_mode"))
     q0 = tuple(a.name for a in registered if _takes(a, "q0"))
     return (
-        Option("iterations", "iterations of a colony, or generations of the GA (default 100)", "int",
-               algorithms=iterations, spec=spec("iterations"), alias=True),
-        Option("rho", "BACA's rho (default 0.3); for IACA a fixed rho instead of eq. (8)", "float",
-               algorithms=rho, spec=spec("rho"), alias=True),
+        Option(
+            "iterations",
+            "iterations of a colony, or generations of the GA (default 100)",
+            "int",
+            algorithms=iterations,
+            spec=spec("iterations"),
+            alias=True,
+        ),
+        Option(
+            "rho",
+            "BACA's rho (default 0.3); for IACA a fixed rho instead of eq. (8)",
+            "float",
+            algorithms=rho,
+            spec=spec("rho"),
+            alias=True,
+        ),
         Option("q0", "IACA: 'dynamic' (eq. 7, default) or a fixed number in [0, 1]", "text", algorithms=q0, alias=True),
     )
 
@@ -133,7 +145,9 @@ def options() -> tuple[Option, ...]:
             continue
         takers = specs[name]
         first = takers[0][1]
-        agree = all((s.kind, s.lo, s.hi, s.choices) == (first.kind, first.lo, first.hi, first.choices) for _, s in takers)
+        agree = all(
+            (s.kind, s.lo, s.hi, s.choices) == (first.kind, first.lo, first.hi, first.choices) for _, s in takers
+        )
         choices = tuple(dict.fromkeys(c for _, s in takers for c in s.choices))
         who = tuple(a for a, _ in takers)
         out.append(Option(name, f"{_who(who)}: {first.help}", first.kind, choices, who, first if agree else None))
@@ -173,8 +187,9 @@ def _flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
-def _apply_iterations(alg: Algorithm[AlgorithmConfig], values: Mapping[str, ParamValue],
-                      params: dict[str, ParamValue]) -> None:
+def _apply_iterations(
+    alg: Algorithm[AlgorithmConfig], values: Mapping[str, ParamValue], params: dict[str, ParamValue]
+) -> None:
     if "iterations" not in values:
         return
     target = alg.iterations or "iterations"
@@ -184,7 +199,9 @@ def _apply_iterations(alg: Algorithm[AlgorithmConfig], values: Mapping[str, Para
     params[target] = given
 
 
-def _apply_rho(alg: Algorithm[AlgorithmConfig], values: Mapping[str, ParamValue], params: dict[str, ParamValue]) -> None:
+def _apply_rho(
+    alg: Algorithm[AlgorithmConfig], values: Mapping[str, ParamValue], params: dict[str, ParamValue]
+) -> None:
     if "rho" not in values:
         return
     rho = values["rho"]

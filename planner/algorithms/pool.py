@@ -49,8 +49,12 @@ class ComputePool:
             return len(self._queue)
 
     @contextmanager
-    def slot(self, cancelled: Callable[[], bool] = lambda: False,
-             on_wait: Callable[[int], None] | None = None, poll_s: float = 0.05) -> Iterator[None]:
+    def slot(
+        self,
+        cancelled: Callable[[], bool] = lambda: False,
+        on_wait: Callable[[int], None] | None = None,
+        poll_s: float = 0.05,
+    ) -> Iterator[None]:
         """Hold one slot for the ``with`` block.
 
         Args:

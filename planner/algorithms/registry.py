@@ -142,8 +142,9 @@ class Algorithm(Generic[C]):
         known = set(self.parameter_names)
         unknown = sorted(set(params) - known)
         if unknown:
-            raise ValueError(f"{self.name} has no parameter {', '.join(unknown)}; "
-                             f"it takes: {', '.join(sorted(known)) or 'none'}")
+            raise ValueError(
+                f"{self.name} has no parameter {', '.join(unknown)}; it takes: {', '.join(sorted(known)) or 'none'}"
+            )
         config = self.config_class(**params)
         config.validate()
         return config
@@ -164,15 +165,45 @@ def _optimal(grid: Grid, config: OptimalConfig, rng: np.random.Generator) -> Ite
     return optimal_stream(grid)
 
 
-BACA = Algorithm("baca", "the basic ant colony algorithm (BACA, eqs. 2-4)", BACAConfig, baca, specs_for("baca"),
-                 GuiInfo("BACA", colony=True, color=(140, 60, 200)), iterations="iterations")
-IACA = Algorithm("iaca", "the improved ant colony algorithm (IACA, eqs. 5-8) of Qi, Zhang and Zhang 2022", IACAConfig,
-                 iaca, specs_for("iaca"), GuiInfo("IACA", colony=True, color=(230, 30, 40)), iterations="iterations")
-GA = Algorithm("ga", "a genetic algorithm (GA), the paper's baseline", GAConfig, ga, specs_for("ga"),
-               GuiInfo("GA", color=(30, 90, 230)), iterations="generations", unit="generation")
-OPTIMAL = Algorithm("optimal", "the exact optimum (A*), the reference of every figure", OptimalConfig, _optimal, (),
-                    GuiInfo("Optimal (A*)", compare=False, color=(255, 255, 255),
-                            note="A\\* has no parameters: it gives the exact optimum."), contender=False)
+BACA = Algorithm(
+    "baca",
+    "the basic ant colony algorithm (BACA, eqs. 2-4)",
+    BACAConfig,
+    baca,
+    specs_for("baca"),
+    GuiInfo("BACA", colony=True, color=(140, 60, 200)),
+    iterations="iterations",
+)
+IACA = Algorithm(
+    "iaca",
+    "the improved ant colony algorithm (IACA, eqs. 5-8) of Qi, Zhang and Zhang 2022",
+    IACAConfig,
+    iaca,
+    specs_for("iaca"),
+    GuiInfo("IACA", colony=True, color=(230, 30, 40)),
+    iterations="iterations",
+)
+GA = Algorithm(
+    "ga",
+    "a genetic algorithm (GA), the paper's baseline",
+    GAConfig,
+    ga,
+    specs_for("ga"),
+    GuiInfo("GA", color=(30, 90, 230)),
+    iterations="generations",
+    unit="generation",
+)
+OPTIMAL = Algorithm(
+    "optimal",
+    "the exact optimum (A*), the reference of every figure",
+    OptimalConfig,
+    _optimal,
+    (),
+    GuiInfo(
+        "Optimal (A*)", compare=False, color=(255, 255, 255), note="A\\* has no parameters: it gives the exact optimum."
+    ),
+    contender=False,
+)
 
 BUILTINS: tuple[Algorithm[AlgorithmConfig], ...] = (BACA, IACA, GA, OPTIMAL)
 """The built-in algorithms, in the order every list shows them (plugins follow, by name)."""
@@ -256,7 +287,9 @@ def plugin_problem(obj: object, taken: Mapping[str, Algorithm[AlgorithmConfig]])
     except Exception as exc:  # noqa: BLE001 - see _registered
         return f"its config class does not build with its defaults ({type(exc).__name__}: {_one_line(str(exc))})"
     if sorted(fields) != sorted(names):
-        return f"its config's fields ({', '.join(sorted(fields))}) are not its specs' names ({', '.join(sorted(names))})"
+        return (
+            f"its config's fields ({', '.join(sorted(fields))}) are not its specs' names ({', '.join(sorted(names))})"
+        )
     for s in obj.specs:
         if fields[s.name] != s.default:
             return f"its config's default of {s.name} ({fields[s.name]!r}) is not its spec's ({s.default!r})"
@@ -365,7 +398,27 @@ def make_stream(name: str, grid: Grid, config: AlgorithmConfig, rng: np.random.G
     return get(name).stream(grid, config, rng)
 
 
-__all__ = ["ALGORITHM_NAMES", "BUILTINS", "BUILTIN_NAMES", "ENTRY_POINT_GROUP", "Algorithm", "AlgorithmConfig",
-           "GuiInfo", "OptimalConfig", "ParamValue", "StreamFunction", "UnknownAlgorithm", "algorithms",
-           "compared", "contenders", "get", "make_config", "make_stream", "names", "parameter_names",
-           "plugin_problem", "plugin_problems", "reload"]
+__all__ = [
+    "ALGORITHM_NAMES",
+    "BUILTINS",
+    "BUILTIN_NAMES",
+    "ENTRY_POINT_GROUP",
+    "Algorithm",
+    "AlgorithmConfig",
+    "GuiInfo",
+    "OptimalConfig",
+    "ParamValue",
+    "StreamFunction",
+    "UnknownAlgorithm",
+    "algorithms",
+    "compared",
+    "contenders",
+    "get",
+    "make_config",
+    "make_stream",
+    "names",
+    "parameter_names",
+    "plugin_problem",
+    "plugin_problems",
+    "reload",
+]

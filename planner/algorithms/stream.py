@@ -19,6 +19,7 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+
 def empty_path(ndim: int = 2) -> NDArray[np.int32]:
     """A read-only ``(0, ndim) int32`` path: no path, on a map whose cells have ``ndim`` coordinates."""
     out = np.zeros((0, ndim), dtype=np.int32)

@@ -74,10 +74,12 @@ class Variant:
         }
 
 
-VARIANTS: tuple[Variant, ...] = tuple(sorted(
-    (Variant(*bits) for bits in itertools.product((False, True), repeat=3)),
-    key=lambda v: (len(v.on), [not v.has(c) for c in CHANGES]),
-))
+VARIANTS: tuple[Variant, ...] = tuple(
+    sorted(
+        (Variant(*bits) for bits in itertools.product((False, True), repeat=3)),
+        key=lambda v: (len(v.on), [not v.has(c) for c in CHANGES]),
+    )
+)
 """The 8 variants: none, the three alone, the three pairs, all three (= IACA)."""
 BY_NAME = {v.name: v for v in VARIANTS}
 NONE, FULL = VARIANTS[0], VARIANTS[-1]
@@ -85,8 +87,11 @@ NONE, FULL = VARIANTS[0], VARIANTS[-1]
 
 def variant_of(parameters: dict[str, Any]) -> Variant:
     """The variant of an IACA run's parameters."""
-    return Variant(parameters.get("eta_mode", "eq5") == "eq5", parameters["q0_mode"] == "dynamic",
-                   parameters["rho_mode"] == "adaptive")
+    return Variant(
+        parameters.get("eta_mode", "eq5") == "eq5",
+        parameters["q0_mode"] == "dynamic",
+        parameters["rho_mode"] == "adaptive",
+    )
 
 
 def ablation_tasks(maps: Sequence[MapSpec], runs: int, seed: int, iterations: int | None = None) -> list[PathTask]:
@@ -141,11 +146,19 @@ class Row:
 def summarize(map_name: str, name: str, runs: Sequence[PathRecord], baca: Sequence[PathRecord]) -> Row:
     ln, it = describe(_length(r) for r in runs), describe(_iteration(r) for r in runs)
     bl = [_length(r) for r in baca]
-    return Row(map_name, name, len(runs), ln.mean, ln.std, it.mean, it.std,
-               relative_change(ln.mean, describe(bl).mean) if baca else math.nan,
-               mann_whitney_p([_length(r) for r in runs], bl) if baca else math.nan,
-               mann_whitney_p([_iteration(r) for r in runs], [_iteration(r) for r in baca]) if baca else math.nan,
-               ln.failures)
+    return Row(
+        map_name,
+        name,
+        len(runs),
+        ln.mean,
+        ln.std,
+        it.mean,
+        it.std,
+        relative_change(ln.mean, describe(bl).mean) if baca else math.nan,
+        mann_whitney_p([_length(r) for r in runs], bl) if baca else math.nan,
+        mann_whitney_p([_iteration(r) for r in runs], [_iteration(r) for r in baca]) if baca else math.nan,
+        ln.failures,
+    )
 
 
 def table_rows(records: Sequence[PathRecord], map_name: str) -> list[Row]:
@@ -161,8 +174,19 @@ def same_as_baca(records: Sequence[PathRecord], map_name: str) -> bool | None:
     off = variants.get(NONE.name)
     if not baca or not off or len(off) != len(baca):
         return None
-    key = lambda r: (r.seed_index, r.seed, r.best_length, r.path_cells, r.best_found_at, r.successes,  # noqa: E731
-                     tuple(r.best_so_far.tolist()), tuple(map(tuple, r.best_path.tolist())))
+
+    def key(r: PathRecord) -> tuple[object, ...]:
+        return (
+            r.seed_index,
+            r.seed,
+            r.best_length,
+            r.path_cells,
+            r.best_found_at,
+            r.successes,
+            tuple(r.best_so_far.tolist()),
+            tuple(map(tuple, r.best_path.tolist())),
+        )
+
     return sorted(map(key, baca)) == sorted(map(key, off))
 
 
@@ -196,12 +220,18 @@ def effects(records: Sequence[PathRecord], map_name: str) -> list[Effect]:
 
         alone = Variant(*(c == x for x in CHANGES)).name
         without = Variant(*(c != x for x in CHANGES)).name
-        out.append(Effect(
-            c, main(lm), main(im),
-            lm.get(alone, math.nan) - lm.get(NONE.name, math.nan),
-            mann_whitney_p([_length(r) for r in variants.get(alone, [])], [_length(r) for r in variants.get(NONE.name, [])]),
-            lm.get(FULL.name, math.nan) - lm.get(without, math.nan),
-        ))
+        out.append(
+            Effect(
+                c,
+                main(lm),
+                main(im),
+                lm.get(alone, math.nan) - lm.get(NONE.name, math.nan),
+                mann_whitney_p(
+                    [_length(r) for r in variants.get(alone, [])], [_length(r) for r in variants.get(NONE.name, [])]
+                ),
+                lm.get(FULL.name, math.nan) - lm.get(without, math.nan),
+            )
+        )
     return out
 
 
@@ -220,35 +250,55 @@ def map_markdown(spec: MapSpec, records: Sequence[PathRecord]) -> str:
     rows = table_rows(records, spec.name)
     if not rows:
         return ""
-    head = ("| variant | eq. 5 | eqs. 6-7 | eq. 8 | runs | mean length | std | vs BACA | p (length) | "
-            "mean conv. iteration | std | p (iteration) |")
+    head = (
+        "| variant | eq. 5 | eqs. 6-7 | eq. 8 | runs | mean length | std | vs BACA | p (length) | "
+        "mean conv. iteration | std | p (iteration) |"
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
-        name = {"BACA": "BACA (baseline)", NONE.name: "none (BACA's configuration)",
-                FULL.name: f"{FULL.name} (IACA)"}.get(r.variant, r.variant)
+        name = {
+            "BACA": "BACA (baseline)",
+            NONE.name: "none (BACA's configuration)",
+            FULL.name: f"{FULL.name} (IACA)",
+        }.get(r.variant, r.variant)
         fails = f" ({r.failures} without a path)" if r.failures else ""
         base = r.variant == "BACA"
         lines.append(
             f"| {name} | {_mark(r.variant, 'eq5')} | {_mark(r.variant, 'eq6-7')} | {_mark(r.variant, 'eq8')} | "
             f"{r.runs}{fails} | {_f(r.mean_length, '.4f')} | {_f(r.std_length, '.4f')} | "
             f"{'' if base else _f(r.change_vs_baca, '+.2f') + '%'} | {'' if base else _f(r.p_length, '.3g')} | "
-            f"{_f(r.mean_iteration, '.1f')} | {_f(r.std_iteration, '.1f')} | {'' if base else _f(r.p_iteration, '.3g')} |")
+            f"{_f(r.mean_iteration, '.1f')} | {_f(r.std_iteration, '.1f')} | {'' if base else _f(r.p_iteration, '.3g')} |"
+        )
     same = same_as_baca(records, spec.name)
-    note = {True: "The all-off variant's runs are BACA's, bit for bit (same lengths, paths and curves for every seed).",
-            False: "**The all-off variant's runs differ from BACA's.**", None: ""}[same]
+    note = {
+        True: "The all-off variant's runs are BACA's, bit for bit (same lengths, paths and curves for every seed).",
+        False: "**The all-off variant's runs differ from BACA's.**",
+        None: "",
+    }[same]
     eff = effects(records, spec.name)
-    elines = ["| change | main effect on length | main effect on conv. iteration | added alone to BACA: length "
-              "(p) | IACA minus IACA without it: length |", "|---|---|---|---|---|"]
+    elines = [
+        "| change | main effect on length | main effect on conv. iteration | added alone to BACA: length "
+        "(p) | IACA minus IACA without it: length |",
+        "|---|---|---|---|---|",
+    ]
     for e in eff:
-        elines.append(f"| {CHANGE_LABELS[e.change]} | {_f(e.main_length, '+.3f')} | {_f(e.main_iteration, '+.1f')} | "
-                      f"{_f(e.alone_length, '+.3f')} ({_f(e.alone_p, '.2g')}) | {_f(e.removed_length, '+.3f')} |")
-    return "\n\n".join(p for p in [
-        "\n".join(lines), note,
-        "Effects on the mean length (cells) and the mean convergence iteration. Main effect: mean of the four "
-        "variants with the change minus the four without. Added alone: that change's variant minus `none` "
-        "(Mann-Whitney p of the two). IACA minus IACA without it: IACA's mean minus that of the variant with the "
-        "other two changes only (positive: the change lengthens IACA's paths).",
-        "\n".join(elines)] if p)
+        elines.append(
+            f"| {CHANGE_LABELS[e.change]} | {_f(e.main_length, '+.3f')} | {_f(e.main_iteration, '+.1f')} | "
+            f"{_f(e.alone_length, '+.3f')} ({_f(e.alone_p, '.2g')}) | {_f(e.removed_length, '+.3f')} |"
+        )
+    return "\n\n".join(
+        p
+        for p in [
+            "\n".join(lines),
+            note,
+            "Effects on the mean length (cells) and the mean convergence iteration. Main effect: mean of the four "
+            "variants with the change minus the four without. Added alone: that change's variant minus `none` "
+            "(Mann-Whitney p of the two). IACA minus IACA without it: IACA's mean minus that of the variant with the "
+            "other two changes only (positive: the change lengthens IACA's paths).",
+            "\n".join(elines),
+        ]
+        if p
+    )
 
 
 def ablation_markdown(maps: Sequence[MapSpec], records: Sequence[PathRecord], level: int = 2) -> str:
@@ -275,8 +325,10 @@ def conclusions(maps: Sequence[MapSpec], records: Sequence[PathRecord]) -> list[
         b, full = rows["BACA"], rows[FULL.name]
         eff = effects(records, spec.name)
         ranked = sorted(eff, key=lambda e: -abs(e.main_length) if math.isfinite(e.main_length) else 0.0)
-        text = (f"**Ablation, {spec.name}.** IACA's mean length is {full.mean_length:.2f} against BACA's "
-                f"{b.mean_length:.2f} ({full.change_vs_baca:+.1f}%, p = {full.p_length:.2g}). ")
+        text = (
+            f"**Ablation, {spec.name}.** IACA's mean length is {full.mean_length:.2f} against BACA's "
+            f"{b.mean_length:.2f} ({full.change_vs_baca:+.1f}%, p = {full.p_length:.2g}). "
+        )
         alone = []
         for e in eff:
             r = rows.get(Variant(*(e.change == x for x in CHANGES)).name)
@@ -285,36 +337,64 @@ def conclusions(maps: Sequence[MapSpec], records: Sequence[PathRecord]) -> list[
             sig = "significant" if r.p_length < ALPHA else "not significant"
             alone.append(f"{CHANGE_LABELS[e.change]} {e.alone_length:+.2f} (p = {r.p_length:.2g}, {sig})")
         if alone:
-            text += "Each change added alone to BACA's configuration moves the mean length by: " + "; ".join(alone) + ". "
+            text += (
+                "Each change added alone to BACA's configuration moves the mean length by: " + "; ".join(alone) + ". "
+            )
         if ranked and math.isfinite(ranked[0].main_length):
-            text += ("Main effects on the mean length over all eight variants, largest in size first: " + "; ".join(
-                f"{CHANGE_LABELS[e.change]} {e.main_length:+.2f}" for e in ranked) + ". ")
+            text += (
+                "Main effects on the mean length over all eight variants, largest in size first: "
+                + "; ".join(f"{CHANGE_LABELS[e.change]} {e.main_length:+.2f}" for e in ranked)
+                + ". "
+            )
         removed = [e for e in eff if math.isfinite(e.removed_length)]
         if removed:
-            text += ("Without one change, IACA's mean length moves by: " + "; ".join(
-                f"without {CHANGE_LABELS[e.change]} {-e.removed_length:+.2f}" for e in removed) + ". ")
+            text += (
+                "Without one change, IACA's mean length moves by: "
+                + "; ".join(f"without {CHANGE_LABELS[e.change]} {-e.removed_length:+.2f}" for e in removed)
+                + ". "
+            )
         singles = [e.alone_length for e in eff]
         combined = full.mean_length - rows[NONE.name].mean_length if NONE.name in rows else math.nan
         if all(math.isfinite(x) for x in singles) and math.isfinite(combined):
-            text += (f"The three effects alone add up to {sum(singles):+.2f}; all three together give {combined:+.2f} "
-                     f"(interaction {combined - sum(singles):+.2f}). ")
+            text += (
+                f"The three effects alone add up to {sum(singles):+.2f}; all three together give {combined:+.2f} "
+                f"(interaction {combined - sum(singles):+.2f}). "
+            )
         shortest = min((r for k, r in rows.items() if k != "BACA"), key=lambda r: r.mean_length)
-        text += (f"The shortest mean length of the eight variants is `{shortest.variant}`'s"
-                 + (" (BACA's configuration" if shortest.variant == NONE.name else " (")
-                 + (", " if shortest.variant == NONE.name else "") + f"{shortest.mean_length:.2f}"
-                 + (f", {shortest.change_vs_baca:+.1f}% against BACA, p = {shortest.p_length:.2g}" if shortest.variant != NONE.name else "")
-                 + "). ")
+        text += (
+            f"The shortest mean length of the eight variants is `{shortest.variant}`'s"
+            + (" (BACA's configuration" if shortest.variant == NONE.name else " (")
+            + (", " if shortest.variant == NONE.name else "")
+            + f"{shortest.mean_length:.2f}"
+            + (
+                f", {shortest.change_vs_baca:+.1f}% against BACA, p = {shortest.p_length:.2g}"
+                if shortest.variant != NONE.name
+                else ""
+            )
+            + "). "
+        )
         it = sorted(eff, key=lambda e: e.main_iteration if math.isfinite(e.main_iteration) else 0.0)
         if it and math.isfinite(it[0].main_iteration):
-            text += (f"Convergence: BACA's final best comes at iteration {b.mean_iteration:.1f} on average, IACA's at "
-                     f"{full.mean_iteration:.1f}; the change that brings it earliest is {CHANGE_LABELS[it[0].change]} "
-                     f"(main effect {it[0].main_iteration:+.1f} iterations).")
+            text += (
+                f"Convergence: BACA's final best comes at iteration {b.mean_iteration:.1f} on average, IACA's at "
+                f"{full.mean_iteration:.1f}; the change that brings it earliest is {CHANGE_LABELS[it[0].change]} "
+                f"(main effect {it[0].main_iteration:+.1f} iterations)."
+            )
         out.append(text.strip())
     return out
 
 
-ROW_COLUMNS = ("runs", "mean_length", "std_length", "mean_iteration", "std_iteration", "change_vs_baca",
-               "p_length", "p_iteration", "failures")
+ROW_COLUMNS = (
+    "runs",
+    "mean_length",
+    "std_length",
+    "mean_iteration",
+    "std_iteration",
+    "change_vs_baca",
+    "p_length",
+    "p_iteration",
+    "failures",
+)
 
 
 def write_ablation_csv(path: Path, maps: Sequence[MapSpec], records: Sequence[PathRecord]) -> None:
@@ -324,8 +404,14 @@ def write_ablation_csv(path: Path, maps: Sequence[MapSpec], records: Sequence[Pa
         for spec in maps:
             for r in table_rows(records, spec.name):
                 flags = [""] * 3 if r.variant == "BACA" else [int(BY_NAME[r.variant].has(c)) for c in CHANGES]
-                w.writerow([r.map, r.variant, *flags,
-                            *(f"{v:.6g}" if isinstance(v, float) else v for v in (getattr(r, c) for c in ROW_COLUMNS))])
+                w.writerow(
+                    [
+                        r.map,
+                        r.variant,
+                        *flags,
+                        *(f"{v:.6g}" if isinstance(v, float) else v for v in (getattr(r, c) for c in ROW_COLUMNS)),
+                    ]
+                )
 
 
 @dataclass(frozen=True)
@@ -335,8 +421,16 @@ class AblationOutput:
     files: list[Path]
 
 
-def run_ablation(maps: Sequence[MapSpec], runs: int, seed: int, out: Path, iterations: int | None = None,
-                 workers: int | None = None, dask: Any = None, progress: bool = True) -> AblationOutput:
+def run_ablation(
+    maps: Sequence[MapSpec],
+    runs: int,
+    seed: int,
+    out: Path,
+    iterations: int | None = None,
+    workers: int | None = None,
+    dask: Any = None,
+    progress: bool = True,
+) -> AblationOutput:
     """Run BACA and the 8 variants on every map and write ``ablation_runs.csv``, ``ablation.csv``, ``ablation.md``."""
     from planner.experiments.report import write_runs_csv
 
@@ -346,6 +440,11 @@ def run_ablation(maps: Sequence[MapSpec], runs: int, seed: int, out: Path, itera
     files = [out / "ablation_runs.csv", out / "ablation.csv", out / "ablation.md"]
     write_runs_csv(files[0], records)
     write_ablation_csv(files[1], maps, records)
-    files[2].write_text("# Ablation of IACA\n\n" + ablation_markdown(maps, records) + "\n\n"
-                        + "\n\n".join(conclusions(maps, records)) + "\n")
+    files[2].write_text(
+        "# Ablation of IACA\n\n"
+        + ablation_markdown(maps, records)
+        + "\n\n"
+        + "\n\n".join(conclusions(maps, records))
+        + "\n"
+    )
     return AblationOutput(list(maps), records, files)

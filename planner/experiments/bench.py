@@ -17,7 +17,14 @@ from typing import Any
 
 from planner.experiments.executors import execute
 from planner.experiments.runner import (
-    FunctionRecord, FunctionTask, MapSpec, PathRecord, PathTask, default_iterations, run_seeds, run_task,
+    FunctionRecord,
+    FunctionTask,
+    MapSpec,
+    PathRecord,
+    PathTask,
+    default_iterations,
+    run_seeds,
+    run_task,
 )
 
 PATH_ALGORITHMS = ("baca", "iaca", "ga")
@@ -26,8 +33,9 @@ TABLE3_ANALOGUE = {"acor": "baca", "iacor": "iaca"}
 """ACO_R variants that stand for the paper's algorithms in Table 3."""
 
 
-def algorithm_parameters(algorithm: str, spec: MapSpec, iterations: int | None = None,
-                         overrides: dict[str, Any] | None = None) -> tuple[tuple[str, Any], ...]:
+def algorithm_parameters(
+    algorithm: str, spec: MapSpec, iterations: int | None = None, overrides: dict[str, Any] | None = None
+) -> tuple[tuple[str, Any], ...]:
     """Every field of ``algorithm``'s config on ``spec``: the paper's defaults, the map's iteration count, overrides.
 
     Raises:
@@ -43,18 +51,27 @@ def algorithm_parameters(algorithm: str, spec: MapSpec, iterations: int | None =
     return tuple(sorted(alg.make_config(**params).as_dict().items()))
 
 
-def path_tasks(maps: Sequence[MapSpec], algorithms: Sequence[str], runs: int, seed: int,
-               iterations: int | None = None) -> list[PathTask]:
+def path_tasks(
+    maps: Sequence[MapSpec], algorithms: Sequence[str], runs: int, seed: int, iterations: int | None = None
+) -> list[PathTask]:
     """Tasks for every (map, algorithm, run): run ``i`` has the same seed on every map and algorithm."""
     seeds = run_seeds(seed, runs)
     return [
         PathTask(spec, alg, algorithm_parameters(alg, spec, iterations), i, s)
-        for spec in maps for alg in algorithms for i, s in enumerate(seeds)
+        for spec in maps
+        for alg in algorithms
+        for i, s in enumerate(seeds)
     ]
 
 
-def function_tasks(functions: Sequence[str], variants: Sequence[str], runs: int, seed: int,
-                   iterations: int | None = None, dim: int = 30) -> list[FunctionTask]:
+def function_tasks(
+    functions: Sequence[str],
+    variants: Sequence[str],
+    runs: int,
+    seed: int,
+    iterations: int | None = None,
+    dim: int = 30,
+) -> list[FunctionTask]:
     """Tasks for every (function, ACO_R variant, run)."""
     from planner.experiments.acor import variant_config
     from planner.experiments.functions import get_function
@@ -79,9 +96,18 @@ class BenchOutput:
     files: list[Path]
 
 
-def run_bench(maps: Sequence[MapSpec], algorithms: Sequence[str], runs: int, seed: int, out: Path,
-              iterations: int | None = None, workers: int | None = None, dask: Any = None,
-              progress: bool = True, header: str = "") -> BenchOutput:
+def run_bench(
+    maps: Sequence[MapSpec],
+    algorithms: Sequence[str],
+    runs: int,
+    seed: int,
+    out: Path,
+    iterations: int | None = None,
+    workers: int | None = None,
+    dask: Any = None,
+    progress: bool = True,
+    header: str = "",
+) -> BenchOutput:
     """Run the grid bench and write ``runs.csv``, ``summary.md``, ``convergence.png`` and ``paths.png`` to ``out``."""
     from planner.experiments.figures import plot_convergence, plot_paths
     from planner.experiments.report import summary_markdown, write_runs_csv
@@ -105,15 +131,31 @@ class FunctionsOutput:
     files: list[Path]
 
 
-def run_functions(functions: Sequence[str], variants: Sequence[str], runs: int, seed: int, out: Path,
-                  iterations: int | None = None, workers: int | None = None, dask: Any = None,
-                  progress: bool = True, dim: int = 30) -> FunctionsOutput:
+def run_functions(
+    functions: Sequence[str],
+    variants: Sequence[str],
+    runs: int,
+    seed: int,
+    out: Path,
+    iterations: int | None = None,
+    workers: int | None = None,
+    dask: Any = None,
+    progress: bool = True,
+    dim: int = 30,
+) -> FunctionsOutput:
     """Run Table 3 (ACO_R variants on the test functions) and write ``functions.csv``, ``table3.md``, ``functions.png``."""
     from planner.experiments.figures import plot_function_convergence
     from planner.experiments.report import table3_markdown, write_functions_csv
 
     tasks = function_tasks(functions, variants, runs, seed, iterations, dim)
-    records: list[FunctionRecord] = execute(run_task, tasks, workers=workers, dask=dask, desc="table 3", progress=progress)  # type: ignore[arg-type]
+    records: list[FunctionRecord] = execute(
+        run_task,  # type: ignore[arg-type]
+        tasks,
+        workers=workers,
+        dask=dask,
+        desc="table 3",
+        progress=progress,
+    )
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "functions.csv", out / "table3.md", out / "functions.png"]
     write_functions_csv(files[0], records)

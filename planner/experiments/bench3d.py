@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from planner.experiments.runner import MapSpec
-from planner.maps.grid import Grid
 
 BUNDLED_3D_MAPS = ("city_32x32x8", "city_64x64x16", "terrain_64x64x16")
 """The bundled 3-D maps ``bench --3d`` runs by default."""
@@ -49,8 +48,14 @@ def gain_3d(spec: MapSpec) -> Gain3D:
     opt3 = shortest_path(grid).length
     goal_col = grid.heights[grid.goal[0], grid.goal[1]]
     if goal_col > level:
-        return Gain3D(spec.name, grid.shape, level, opt3, math.inf,
-                      f"E's column is {int(goal_col)} levels high: no 2-D path at level {level}")
+        return Gain3D(
+            spec.name,
+            grid.shape,
+            level,
+            opt3,
+            math.inf,
+            f"E's column is {int(goal_col)} levels high: no 2-D path at level {level}",
+        )
     flat = grid.at_level(level)
     res = shortest_path(flat)
     note = "" if res.reachable else f"E cannot be reached at level {level}"
@@ -69,6 +74,10 @@ def gain_markdown(gains: Sequence[Gain3D]) -> str:
         two = f"{g.optimum_2d:.4f}" if math.isfinite(g.optimum_2d) else f"none ({g.note})"
         gain = f"{g.shorter_by * 100:.2f}%" if math.isfinite(g.shorter_by) else "-"
         lines.append(f"| {g.name} | {'x'.join(map(str, g.shape))} | {g.level} | {g.optimum_3d:.4f} | {two} | {gain} |")
-    lines += ["", "Both optima are exact (A*): the 3-D one over the 26-neighbour voxel graph, the 2-D one over the "
-              "8-neighbour grid of the map's slice at the start's level, under the map's rule.", ""]
+    lines += [
+        "",
+        "Both optima are exact (A*): the 3-D one over the 26-neighbour voxel graph, the 2-D one over the "
+        "8-neighbour grid of the map's slice at the start's level, under the map's rule.",
+        "",
+    ]
     return "\n".join(lines)

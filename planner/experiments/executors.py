@@ -105,8 +105,9 @@ def _execute_pool(fn: Callable[[T], R], tasks: list[T], n: int, desc: str, progr
     return results
 
 
-def _execute_dask(fn: Callable[[T], R], tasks: list[T], dask: Any, desc: str, progress: bool,
-                  connect_timeout: float) -> list[R]:
+def _execute_dask(
+    fn: Callable[[T], R], tasks: list[T], dask: Any, desc: str, progress: bool, connect_timeout: float
+) -> list[R]:
     from dask.distributed import Client, as_completed
 
     own = isinstance(dask, str)

@@ -15,10 +15,16 @@ from numpy.typing import NDArray
 
 from planner.experiments.report import by_algorithm, label
 from planner.experiments.runner import FunctionRecord, MapSpec, PathRecord
-from planner.maps.grid import Grid
 
-COLORS = {"baca": "tab:blue", "iaca": "tab:red", "ga": "tab:green",
-          "acor": "tab:blue", "iacor": "tab:red", "acor+eq7": "tab:orange", "acor+eq8": "tab:purple"}
+COLORS = {
+    "baca": "tab:blue",
+    "iaca": "tab:red",
+    "ga": "tab:green",
+    "acor": "tab:blue",
+    "iacor": "tab:red",
+    "acor+eq7": "tab:orange",
+    "acor+eq8": "tab:purple",
+}
 
 
 def _figure(n_panels: int, width: float = 6.0, height: float = 4.2) -> tuple[Any, list[Any]]:
@@ -60,8 +66,11 @@ def plot_convergence(path: Path, maps: Sequence[MapSpec], records: Sequence[Path
         if groups:
             opt = next(iter(groups.values()))[0].optimal_length
             ax.axhline(opt, color="black", ls="--", lw=1, label=f"optimum {opt:.4f}")
-        ax.set(title=f"{spec.name} ({'x'.join(map(str, spec.grid().shape))})", xlabel="iteration (GA: generation)",
-               ylabel="best-so-far path length")
+        ax.set(
+            title=f"{spec.name} ({'x'.join(map(str, spec.grid().shape))})",
+            xlabel="iteration (GA: generation)",
+            ylabel="best-so-far path length",
+        )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.savefig(path, dpi=110)
@@ -77,8 +86,15 @@ def plot_paths(path: Path, maps: Sequence[MapSpec], records: Sequence[PathRecord
         r = grid.cell_size
         # A 3-D map from above: its building heights in grey (the paths' x, y; their climbs are not shown).
         image = grid.heights / grid.levels if grid.ndim == 3 else grid.occupancy
-        ax.imshow(image, cmap="Greys", vmin=0, vmax=1.4, origin="upper",
-                  extent=(0, grid.cols * r, 0, grid.rows * r), interpolation="nearest")
+        ax.imshow(
+            image,
+            cmap="Greys",
+            vmin=0,
+            vmax=1.4,
+            origin="upper",
+            extent=(0, grid.cols * r, 0, grid.rows * r),
+            interpolation="nearest",
+        )
         opt = shortest_path(grid)
         if len(opt.path):
             xy = grid.world(opt.path)
@@ -89,14 +105,33 @@ def plot_paths(path: Path, maps: Sequence[MapSpec], records: Sequence[PathRecord
                 continue
             color = COLORS.get(alg, "gray")
             xy = grid.world(best.best_path)
-            ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.4, marker=".", ms=3,
-                    label=f"{label(alg)} best {best.best_length:.2f} (run {best.seed_index})")
+            ax.plot(
+                xy[:, 0],
+                xy[:, 1],
+                color=color,
+                lw=1.4,
+                marker=".",
+                ms=3,
+                label=f"{label(alg)} best {best.best_length:.2f} (run {best.seed_index})",
+            )
             sp = best.smoothed_points
-            ax.plot(sp[:, 0], sp[:, 1], color=color, lw=1.0, ls="--", label=f"{label(alg)} smoothed {best.smoothed_length:.2f}")
+            ax.plot(
+                sp[:, 0],
+                sp[:, 1],
+                color=color,
+                lw=1.0,
+                ls="--",
+                label=f"{label(alg)} smoothed {best.smoothed_length:.2f}",
+            )
         for cell, mark in ((grid.start, "o"), (grid.goal, "*")):
             xy = grid.world(np.asarray([cell]))
             ax.plot(xy[0, 0], xy[0, 1], mark, color="gold", mec="black", ms=11)
-        ax.set(title=f"{spec.name}" + (" (from above)" if grid.ndim == 3 else ""), xlim=(0, grid.cols * r), ylim=(0, grid.rows * r), aspect="equal")
+        ax.set(
+            title=f"{spec.name}" + (" (from above)" if grid.ndim == 3 else ""),
+            xlim=(0, grid.cols * r),
+            ylim=(0, grid.rows * r),
+            aspect="equal",
+        )
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.05), ncol=2, frameon=False)
     fig.savefig(path, dpi=110)
 
@@ -120,8 +155,15 @@ def plot_function_convergence(path: Path, records: Sequence[FunctionRecord]) -> 
     fig.savefig(path, dpi=110)
 
 
-def plot_heatmap(path: Path, xs: Sequence[Any], ys: Sequence[Any], panels: Sequence[tuple[str, NDArray[np.float64], str]],
-                 xlabel: str, ylabel: str, title: str) -> None:
+def plot_heatmap(
+    path: Path,
+    xs: Sequence[Any],
+    ys: Sequence[Any],
+    panels: Sequence[tuple[str, NDArray[np.float64], str]],
+    xlabel: str,
+    ylabel: str,
+    title: str,
+) -> None:
     """Annotated heatmaps side by side: ``panels`` of (title, ``(len(ys), len(xs))`` values, number format)."""
     fig, axes = _figure(len(panels), 4.8, 3.9)
     for ax, (name, values, spec) in zip(axes, panels):
@@ -132,8 +174,15 @@ def plot_heatmap(path: Path, xs: Sequence[Any], ys: Sequence[Any], panels: Seque
         finite = values[np.isfinite(values)]
         mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
         for (i, j), v in np.ndenumerate(values):
-            ax.text(j, i, format(v, spec) if np.isfinite(v) else "-", ha="center", va="center", fontsize=8,
-                    color="black" if np.isfinite(v) and v > mid else "white")
+            ax.text(
+                j,
+                i,
+                format(v, spec) if np.isfinite(v) else "-",
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="black" if np.isfinite(v) and v > mid else "white",
+            )
         fig.colorbar(im, ax=ax, shrink=0.85)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)

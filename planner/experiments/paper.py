@@ -37,7 +37,8 @@ CLASSIC_20 = "classic_matlab_aco_20x20_G"
 MAP_30 = "project_30x30_blocks"
 
 TABLES: dict[str, Any] = json.loads(
-    resources.files("planner.experiments").joinpath("paper_tables.json").read_text(encoding="utf-8"))
+    resources.files("planner.experiments").joinpath("paper_tables.json").read_text(encoding="utf-8")
+)
 """The whole transcription, as loaded."""
 
 ALGORITHMS = ("baca", "ga", "iaca")
@@ -50,19 +51,21 @@ _METRIC_KEYS = {"length": "length", "time": "time_s", "cells": "path_cells", "it
 PAPER_MAPS: dict[str, str] = {
     CLASSIC_20: "the paper's Table 4, on its 20x20 map; ours is the classic MATLAB map it most likely used",
     MAP_30: "the paper's Table 5, on its 30x30 map, which the paper does not publish: ours is another map, so no cell "
-            "of Table 5 can be checked against a run of ours, and they stand beside ours as the paper's numbers only",
+    "of Table 5 can be checked against a run of ours, and they stand beside ours as the paper's numbers only",
 }
 """Maps for which the summaries show a 'paper' column, and what that column refers to."""
 
 CLAIM_NOTES: dict[str, str] = {
     MAP_30: "The text's comparison of IACA with GA on this map (13.8% shorter, running time added by 6.4%) does not "
-            "follow from Table 5's cells: 13.8% is (51.94 - 45.62) / 45.62, relative to IACA, and the table has IACA "
-            "faster than GA, by 6.0%.",
+    "follow from Table 5's cells: 13.8% is (51.94 - 45.62) / 45.62, relative to IACA, and the table has IACA "
+    "faster than GA, by 6.0%.",
 }
 """What the paper's text gets wrong about its own table, per map."""
 
-TIME_NOTE = ("The paper's times are MATLAB 2017b seconds on the authors' laptop (Intel Core i7-8565U, Windows 10); "
-             "ours are our compiled planner's seconds on this machine, so only the ratios between algorithms compare.")
+TIME_NOTE = (
+    "The paper's times are MATLAB 2017b seconds on the authors' laptop (Intel Core i7-8565U, Windows 10); "
+    "ours are our compiled planner's seconds on this machine, so only the ratios between algorithms compare."
+)
 
 CLASSIC_20_ANY_ANGLE = 32.7581
 """Any-angle bound of ``classic_matlab_aco_20x20_G`` (:func:`planner.experiments.anyangle.any_angle_length`, to 4
@@ -145,21 +148,34 @@ def printed_tables_markdown(ours: dict[tuple[str, str, str], float] | None = Non
     for map_name in _TABLE_OF_MAP:
         key, number = _TABLE_OF_MAP[map_name]
         t = paper_table45(map_name)
-        lines += [f"Table {number} ({key.split('_')[1]}; {TABLES[key]['note']}):", "",
-                  "| algorithm | length of the path | time consuming (s, MATLAB) | number of path grids | "
-                  "number of convergent iterations |", "|---|---|---|---|---|"]
+        lines += [
+            f"Table {number} ({key.split('_')[1]}; {TABLES[key]['note']}):",
+            "",
+            "| algorithm | length of the path | time consuming (s, MATLAB) | number of path grids | "
+            "number of convergent iterations |",
+            "|---|---|---|---|---|",
+        ]
         for alg in ALGORITHMS:
             r = t[alg]
-            lines.append(f"| {alg.upper()} | {r['length']:g} | {r['time']:g} | {r['cells']:.0f} | {r['iterations']:.0f} |")
+            lines.append(
+                f"| {alg.upper()} | {r['length']:g} | {r['time']:g} | {r['cells']:.0f} | {r['iterations']:.0f} |"
+            )
         lines.append("")
-    lines += ["The paper's text against its own tables (IACA's change against each baseline)"
-              + (", and ours (the change of our means, on our map of that size)" if ours is not None else "") + ":", "",
-              "| table | IACA vs | metric | the text claims | from the table's cells |"
-              + (" ours |" if ours is not None else ""), "|---|---|---|---|---|" + ("---|" if ours is not None else "")]
+    lines += [
+        "The paper's text against its own tables (IACA's change against each baseline)"
+        + (", and ours (the change of our means, on our map of that size)" if ours is not None else "")
+        + ":",
+        "",
+        "| table | IACA vs | metric | the text claims | from the table's cells |"
+        + (" ours |" if ours is not None else ""),
+        "|---|---|---|---|---|" + ("---|" if ours is not None else ""),
+    ]
     for (map_name, base, metric), pct in CLAIMS.items():
         change = paper_change(map_name, "iaca", base, metric)
-        row = (f"| {table_number(map_name)} | {base.upper()} | {metric} | {pct:+.1f}% | "
-               f"{'' if change is None else f'{change:+.2f}%'} |")
+        row = (
+            f"| {table_number(map_name)} | {base.upper()} | {metric} | {pct:+.1f}% | "
+            f"{'' if change is None else f'{change:+.2f}%'} |"
+        )
         if ours is not None:
             mine = ours.get((map_name, base, metric))
             row += f" {'-' if mine is None else f'{mine:+.2f}% ({map_name})'} |"

@@ -18,7 +18,15 @@ from pathlib import Path
 from typing import Any
 
 from planner.experiments.paper import (
-    CLAIM_NOTES, CLASSIC_20, PAPER_MAPS, TIME_NOTE, paper_change, paper_claim, paper_table3, paper_value, table_number,
+    CLAIM_NOTES,
+    CLASSIC_20,
+    PAPER_MAPS,
+    TIME_NOTE,
+    paper_change,
+    paper_claim,
+    paper_table3,
+    paper_value,
+    table_number,
 )
 from planner.experiments.runner import FunctionRecord, MapSpec, PathRecord
 from planner.experiments.stats import Stats, describe, hit_rate, mann_whitney_p, relative_change
@@ -31,7 +39,12 @@ METRICS: dict[str, tuple[str, Callable[[PathRecord], float], str, str]] = {
     "smoothed": ("smoothed length", lambda r: r.smoothed_length, ".4f", ".4f"),
     "time": ("time consuming (s)", lambda r: r.time_s, ".4f", ".4f"),
     "cells": ("number of path grids", lambda r: float(r.path_cells) if r.path_cells else math.nan, ".1f", ".0f"),
-    "iterations": ("number of convergent iterations", lambda r: float(r.best_found_at) if r.path_cells else math.nan, ".1f", ".0f"),
+    "iterations": (
+        "number of convergent iterations",
+        lambda r: float(r.best_found_at) if r.path_cells else math.nan,
+        ".1f",
+        ".0f",
+    ),
 }
 
 
@@ -61,17 +74,48 @@ def write_runs_csv(path: Path, records: Sequence[PathRecord]) -> None:
     params: list[str] = []
     for r in records:
         params += [p for p in r.parameters if p not in params]
-    head = ["map", "rule", "algorithm", "seed_index", "seed", *params, "optimal_length", "best_length",
-            "smoothed_length", "smoothed_collision_free", "path_cells", "best_found_at", "iterations_run",
-            "time_s", "successes", "success_rate"]
+    head = [
+        "map",
+        "rule",
+        "algorithm",
+        "seed_index",
+        "seed",
+        *params,
+        "optimal_length",
+        "best_length",
+        "smoothed_length",
+        "smoothed_collision_free",
+        "path_cells",
+        "best_found_at",
+        "iterations_run",
+        "time_s",
+        "successes",
+        "success_rate",
+    ]
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(head)
         for r in records:
-            w.writerow([r.map, r.rule, r.algorithm, r.seed_index, r.seed, *(r.parameters.get(p, "") for p in params),
-                        _csv_num(r.optimal_length), _csv_num(r.best_length), _csv_num(r.smoothed_length),
-                        r.smoothed_collision_free, r.path_cells, r.best_found_at, r.iterations,
-                        f"{r.time_s:.6f}", r.successes, _csv_num(r.success_rate)])
+            w.writerow(
+                [
+                    r.map,
+                    r.rule,
+                    r.algorithm,
+                    r.seed_index,
+                    r.seed,
+                    *(r.parameters.get(p, "") for p in params),
+                    _csv_num(r.optimal_length),
+                    _csv_num(r.best_length),
+                    _csv_num(r.smoothed_length),
+                    r.smoothed_collision_free,
+                    r.path_cells,
+                    r.best_found_at,
+                    r.iterations,
+                    f"{r.time_s:.6f}",
+                    r.successes,
+                    _csv_num(r.success_rate),
+                ]
+            )
 
 
 def write_functions_csv(path: Path, records: Sequence[FunctionRecord]) -> None:
@@ -83,8 +127,19 @@ def write_functions_csv(path: Path, records: Sequence[FunctionRecord]) -> None:
         w = csv.writer(fh)
         w.writerow(["function", "dim", "variant", "seed_index", "seed", *params, "best_value", "evaluations", "time_s"])
         for r in records:
-            w.writerow([r.function, r.dim, r.variant, r.seed_index, r.seed, *(r.parameters.get(p, "") for p in params),
-                        repr(r.best_value), r.evaluations, f"{r.time_s:.6f}"])
+            w.writerow(
+                [
+                    r.function,
+                    r.dim,
+                    r.variant,
+                    r.seed_index,
+                    r.seed,
+                    *(r.parameters.get(p, "") for p in params),
+                    repr(r.best_value),
+                    r.evaluations,
+                    f"{r.time_s:.6f}",
+                ]
+            )
 
 
 def _csv_num(v: float) -> str:
@@ -110,13 +165,16 @@ def map_table(spec: MapSpec, records: Sequence[PathRecord]) -> str:
     groups = by_algorithm(records, spec.name)
     show_paper = spec.name in PAPER_MAPS
     head = "| algorithm | metric | mean | best | worst | std |" + (
-        f" paper (Table {table_number(spec.name)}) |" if show_paper else "")
+        f" paper (Table {table_number(spec.name)}) |" if show_paper else ""
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for alg, runs in groups.items():
         for i, (key, (name, _, f_mean, f_ext)) in enumerate(METRICS.items()):
             s = metric_stats(runs, key)
-            row = f"| {label(alg) if i == 0 else ''} | {name} | {fmt(s.mean, f_mean)} | {fmt(s.best, f_ext)} | " \
-                  f"{fmt(s.worst, f_ext)} | {fmt(s.std, f_mean)} |"
+            row = (
+                f"| {label(alg) if i == 0 else ''} | {name} | {fmt(s.mean, f_mean)} | {fmt(s.best, f_ext)} | "
+                f"{fmt(s.worst, f_ext)} | {fmt(s.std, f_mean)} |"
+            )
             if show_paper:
                 row += f" {paper_fmt(paper_value(spec.name, alg, key), 'g')} |"
             lines.append(row)
@@ -135,8 +193,11 @@ def map_notes(spec: MapSpec, records: Sequence[PathRecord]) -> str:
         hits = hit_rate([r.best_length for r in runs], optimum)
         found = sum(r.path_cells > 0 for r in runs)
         gap = relative_change(metric_stats(runs, "length").mean, optimum)
-        parts.append(f"{label(alg)} {round(hits * len(runs))}/{len(runs)} (mean gap {fmt(gap, '+.2f')}%"
-                     + (f", no path in {len(runs) - found} runs" if found < len(runs) else "") + ")")
+        parts.append(
+            f"{label(alg)} {round(hits * len(runs))}/{len(runs)} (mean gap {fmt(gap, '+.2f')}%"
+            + (f", no path in {len(runs) - found} runs" if found < len(runs) else "")
+            + ")"
+        )
     out.append("- Runs that found the optimum: " + "; ".join(parts) + ".")
     rates = [f"{label(a)} {fmt(100 * _mean([r.success_rate for r in runs]), '.1f')}%" for a, runs in groups.items()]
     out.append("- Ants (GA: individuals) that reached E, over all iterations: " + "; ".join(rates) + ".")
@@ -158,7 +219,9 @@ def comparison_table(spec: MapSpec, records: Sequence[PathRecord], target: str =
     bases = [a for a in groups if a != target]
     head = "| metric |" + "".join(f" {label(target)} vs {label(b)}: change of mean | p (Mann-Whitney) |" for b in bases)
     paper_cols = [b for b in bases if spec.name in PAPER_MAPS and paper_value(spec.name, b, "length") is not None]
-    head += "".join(f" paper (Table {table_number(spec.name)}; its text), {label(target)} vs {label(b)} |" for b in paper_cols)
+    head += "".join(
+        f" paper (Table {table_number(spec.name)}; its text), {label(target)} vs {label(b)} |" for b in paper_cols
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for key, (name, getter, _, _) in METRICS.items():
         mine = [getter(r) for r in groups[target]]
@@ -179,12 +242,13 @@ def our_changes(records: Sequence[PathRecord], target: str = "iaca") -> dict[tup
     from planner.experiments.paper import CLAIMS
 
     out = {}
-    for (map_name, base, metric) in CLAIMS:
+    for map_name, base, metric in CLAIMS:
         groups = by_algorithm(records, map_name)
         if target in groups and base in groups:
             getter = METRICS[metric][1]
-            out[(map_name, base, metric)] = relative_change(_mean([getter(r) for r in groups[target]]),
-                                                            _mean([getter(r) for r in groups[base]]))
+            out[(map_name, base, metric)] = relative_change(
+                _mean([getter(r) for r in groups[target]]), _mean([getter(r) for r in groups[base]])
+            )
     return out
 
 
@@ -211,14 +275,16 @@ def paper_note(spec: MapSpec) -> str:
             v, c = paper_value(spec.name, a, "length"), paper_value(spec.name, a, "cells")
             wrong = []
             if v is not None and v < bound:
-                wrong.append(f"its length {v:g} is below this map's any-angle bound, {bound:.4f} (the shortest "
-                             "collision-free curve between the centres of S and E: no path on this map is shorter)")
+                wrong.append(
+                    f"its length {v:g} is below this map's any-angle bound, {bound:.4f} (the shortest "
+                    "collision-free curve between the centres of S and E: no path on this map is shorter)"
+                )
             if c is not None and c < fewest:
                 wrong.append(f"its {c:.0f} path cells are fewer than any S-E path of this map has ({fewest})")
             if wrong:
-                text += (f" The paper's {label(a)} row is not a path on this map: " + "; ".join(wrong) + ".")
+                text += f" The paper's {label(a)} row is not a path on this map: " + "; ".join(wrong) + "."
     text += (" " + CLAIM_NOTES[spec.name]) if spec.name in CLAIM_NOTES else ""
-    text += f" \"{NOT_PRINTED}\": the paper prints no such figure."
+    text += f' "{NOT_PRINTED}": the paper prints no such figure.'
     return text
 
 
@@ -249,17 +315,26 @@ def summary_markdown(maps: Sequence[MapSpec], records: Sequence[PathRecord], hea
             continue
         iters = sorted({r.iterations for r in runs})
         n_runs = max(len(v) for v in by_algorithm(runs, spec.name).values())
-        parts.append(f"## {spec.name} ({spec.size}, rule `{spec.rule}`, "
-                     f"{'/'.join(map(str, iters))} iterations, {n_runs} runs per algorithm)")
+        parts.append(
+            f"## {spec.name} ({spec.size}, rule `{spec.rule}`, "
+            f"{'/'.join(map(str, iters))} iterations, {n_runs} runs per algorithm)"
+        )
         if spec.name in PAPER_MAPS:
             parts.append(paper_note(spec))
         parts += [map_table(spec, runs), map_notes(spec, runs)]
         comp = comparison_table(spec, runs)
         if comp:
-            parts += ["Relative change of IACA's mean against each baseline (negative: IACA lower), "
-                      "and the two-sided Mann-Whitney U p-value of the two samples"
-                      + ("; beside them the paper's change, from its table's cells, and the percentage its text "
-                         "claims" if spec.name in PAPER_MAPS else "") + ":", comp]
+            parts += [
+                "Relative change of IACA's mean against each baseline (negative: IACA lower), "
+                "and the two-sided Mann-Whitney U p-value of the two samples"
+                + (
+                    "; beside them the paper's change, from its table's cells, and the percentage its text claims"
+                    if spec.name in PAPER_MAPS
+                    else ""
+                )
+                + ":",
+                comp,
+            ]
     return "\n\n".join(parts) + "\n"
 
 
@@ -283,8 +358,10 @@ def table3_markdown(records: Sequence[FunctionRecord], analogue: dict[str, str] 
         paper = [paper_table3(function, paper_alg, k) if paper_alg else None for k in ("mean", "worst", "best")]
         paper_txt = [paper_fmt(p, ".3g") if paper_alg else "" for p in paper]
         name = variant + (f" ({label(paper_alg)} analogue)" if paper_alg else "")
-        lines.append(f"| {function} ({runs[0].dim}-D) | {name} | {len(runs)} | {fmt(s.mean, '.3e')} | "
-                     f"{fmt(s.worst, '.3e')} | {fmt(s.best, '.3e')} | {fmt(s.std, '.2e')} | " + " | ".join(paper_txt) + " |")
+        lines.append(
+            f"| {function} ({runs[0].dim}-D) | {name} | {len(runs)} | {fmt(s.mean, '.3e')} | "
+            f"{fmt(s.worst, '.3e')} | {fmt(s.best, '.3e')} | {fmt(s.std, '.2e')} | " + " | ".join(paper_txt) + " |"
+        )
     return "\n".join(lines)
 
 

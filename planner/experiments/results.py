@@ -65,7 +65,11 @@ def machine_lines(setup: ResultsSetup) -> list[str]:
                 break
     except OSError:
         model = platform.processor() or "unknown"
-    where = f"Dask scheduler {setup.dask}" if setup.dask else f"{setup.workers or default_workers()} local worker process(es)"
+    where = (
+        f"Dask scheduler {setup.dask}"
+        if setup.dask
+        else f"{setup.workers or default_workers()} local worker process(es)"
+    )
     return [
         f"- CPU: {model}; {os.cpu_count()} logical cores, {default_workers()} available to this process",
         f"- {platform.system()} {platform.release()}; Python {platform.python_version()}; numpy {numpy.__version__}, "
@@ -80,17 +84,17 @@ def _commands(setup: ResultsSetup, docs: Path) -> dict[str, str]:
     out = docs / "results"
     sweeps = {
         name: f"uav-aco sweep {CLASSIC_20} --algorithm iaca "
-              + " ".join(f"--{k} {','.join(str(v) for v in vs)}" for k, vs in grid.items())
-              + f" --runs {setup.sweep_runs} --seed {setup.seed}{it} --out {out / name}"
+        + " ".join(f"--{k} {','.join(str(v) for v in vs)}" for k, vs in grid.items())
+        + f" --runs {setup.sweep_runs} --seed {setup.seed}{it} --out {out / name}"
         for name, grid in SWEEPS.items()
     }
     return {
         "bench": f"uav-aco bench --maps {CLASSIC_20} {MAP_30} --algorithms baca,iaca,ga --runs {setup.runs} "
-                 f"--seed {setup.seed}{it} --out {out / 'bench'}",
+        f"--seed {setup.seed}{it} --out {out / 'bench'}",
         "ablation": f"uav-aco bench --ablation --maps {CLASSIC_20} {MAP_30} --runs {setup.runs} "
-                    f"--seed {setup.seed}{it} --out {out / 'ablation'}",
+        f"--seed {setup.seed}{it} --out {out / 'ablation'}",
         "functions": f"uav-aco bench --functions --algorithms {','.join(FUNCTION_VARIANTS)} --runs {setup.runs} "
-                     f"--seed {setup.seed} --iterations {setup.function_iterations} --out {out / 'functions'}",
+        f"--seed {setup.seed} --iterations {setup.function_iterations} --out {out / 'functions'}",
         **sweeps,
     }
 
@@ -105,14 +109,23 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     maps = [MapSpec.load(CLASSIC_20), MapSpec.load(MAP_30)]
     times: dict[str, float] = {}
     t = time.perf_counter()
-    bench = run_bench(maps, ["baca", "iaca", "ga"], setup.runs, setup.seed, out / "bench", iterations=setup.iterations, **opts)
+    bench = run_bench(
+        maps, ["baca", "iaca", "ga"], setup.runs, setup.seed, out / "bench", iterations=setup.iterations, **opts
+    )
     times["bench"] = time.perf_counter() - t
     t = time.perf_counter()
     ablation = run_ablation(maps, setup.runs, setup.seed, out / "ablation", iterations=setup.iterations, **opts)
     times["ablation"] = time.perf_counter() - t
     t = time.perf_counter()
-    funcs = run_functions(["sphere", "alpine"], FUNCTION_VARIANTS, setup.runs, setup.seed, out / "functions",
-                          iterations=setup.function_iterations, **opts)
+    funcs = run_functions(
+        ["sphere", "alpine"],
+        FUNCTION_VARIANTS,
+        setup.runs,
+        setup.seed,
+        out / "functions",
+        iterations=setup.function_iterations,
+        **opts,
+    )
     times["functions"] = time.perf_counter() - t
     fixed = {"iterations": setup.iterations} if setup.iterations else None
     sweeps = {}
@@ -135,8 +148,8 @@ def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
     """Per bench map: grid optimum, smoothed optimum, any-angle optimum, straight line."""
     import numpy as np
 
-    from planner.experiments.anyangle import any_angle_length
     from planner.algorithms.optimal import shortest_path
+    from planner.experiments.anyangle import any_angle_length
     from planner.smoothing.spline import smooth_path
 
     out = {}
@@ -145,18 +158,20 @@ def reference_lengths(maps: list[MapSpec]) -> dict[str, dict[str, float]]:
         opt = shortest_path(grid)
         a, b = grid.world(np.asarray([grid.start, grid.goal]))
         out[spec.name] = {
-            "grid": opt.length, "cells": float(len(opt.path)), "smoothed": smooth_path(grid, opt.path).length,
-            "any_angle": any_angle_length(grid), "straight": float(np.hypot(*(a - b))),
+            "grid": opt.length,
+            "cells": float(len(opt.path)),
+            "smoothed": smooth_path(grid, opt.path).length,
+            "any_angle": any_angle_length(grid),
+            "straight": float(np.hypot(*(a - b))),
         }
     return out
 
 
 def optima_table() -> str:
     """Markdown: the exact optimum of every bundled map under every movement rule (2-D maps, then 3-D maps)."""
-    from planner.maps.grid import RULE_NAMES, UnreachableGoal
-    from planner.maps.mapfile import MapFile, bundled_map_names, load_map
     from planner.algorithms.optimal import shortest_path
-    from planner.maps.grid import RULE_NAMES_3D
+    from planner.maps.grid import RULE_NAMES, RULE_NAMES_3D, UnreachableGoal
+    from planner.maps.mapfile import bundled_map_names, load_map
 
     maps = [(name, load_map(name)) for name in bundled_map_names()]
     out = []
@@ -189,9 +204,17 @@ def _mmss(seconds: float) -> str:
     return f"{m} min {s:02d} s"
 
 
-def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: FunctionsOutput, sweeps: dict[str, SweepOutput],
-           refs: dict[str, dict[str, float]], times: dict[str, float], total: float,
-           ablation: AblationOutput | None = None) -> str:
+def render(
+    docs: Path,
+    setup: ResultsSetup,
+    bench: BenchOutput,
+    funcs: FunctionsOutput,
+    sweeps: dict[str, SweepOutput],
+    refs: dict[str, dict[str, float]],
+    times: dict[str, float],
+    total: float,
+    ablation: AblationOutput | None = None,
+) -> str:
     """The whole RESULTS.md."""
     from planner.experiments.report import our_changes, parameters_line, summary_markdown, table3_markdown
 
@@ -212,13 +235,19 @@ def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: Functions
         "## Tables 4 and 5: path planning on the 20x20 and 30x30 maps",
         "Parameters (the paper's Tables 1 and 2; 100 iterations on 20x20, 300 on 30x30, section 5.2):\n\n"
         + parameters_line(bench.records)
-        + "\n\nThe paper's Table 1 (BACA and IACA): " + ", ".join(f"{k} = {v:g}" for k, v in TABLE1.items())
+        + "\n\nThe paper's Table 1 (BACA and IACA): "
+        + ", ".join(f"{k} = {v:g}" for k, v in TABLE1.items())
         + f"; rho(0) = {RHO0:g} for IACA (Figure 2); no rho or tau0 for BACA. Table 2 (GA): "
-        + ", ".join(f"{k.replace('_', ' ')} = {v:g}" for k, v in TABLE2.items()) + ".",
-        "### The paper's Tables 4 and 5, as printed\n\n" + printed_tables_markdown(our_changes(bench.records))
-        + "\n\n" + PAPER_TABLES_NOTE.format(
-            bound=opt20["any_angle"], ga_length=paper_change(MAP_30, "iaca", "ga", "length"),
-            ga_time=-(paper_change(MAP_30, "iaca", "ga", "time") or 0.0)),
+        + ", ".join(f"{k.replace('_', ' ')} = {v:g}" for k, v in TABLE2.items())
+        + ".",
+        "### The paper's Tables 4 and 5, as printed\n\n"
+        + printed_tables_markdown(our_changes(bench.records))
+        + "\n\n"
+        + PAPER_TABLES_NOTE.format(
+            bound=opt20["any_angle"],
+            ga_length=paper_change(MAP_30, "iaca", "ga", "length"),
+            ga_time=-(paper_change(MAP_30, "iaca", "ga", "time") or 0.0),
+        ),
         _demote(summary_markdown(bench.maps, bench.records)),
         "### Reference lengths (not in the paper)\n\n" + reference_table(refs),
         "![convergence](results/bench/convergence.png)\n\n*Best-so-far length per iteration: mean over the runs "
@@ -228,8 +257,9 @@ def render(docs: Path, setup: ResultsSetup, bench: BenchOutput, funcs: Functions
         "### Exact optima of every bundled map\n\n" + optima_table(),
         *(ablation_section(ablation) if ablation else []),
         "## Table 3: continuous test functions (30-D, ACO_R)",
-        TABLE3_NOTE.format(iters=funcs.records[0].parameters["iterations"], evals=funcs.records[0].evaluations,
-                           runs=setup.runs),
+        TABLE3_NOTE.format(
+            iters=funcs.records[0].parameters["iterations"], evals=funcs.records[0].evaluations, runs=setup.runs
+        ),
         table3_markdown(funcs.records, TABLE3_ANALOGUE),
         "![functions](results/functions/functions.png)\n\n*Best-so-far value per iteration: median and best-worst band.*",
         "## Parameter sensitivity: IACA on the classic 20x20 map",
@@ -269,10 +299,12 @@ def ablation_section(ablation: AblationOutput) -> list[str]:
     from planner.experiments.ablation import conclusions
 
     runs = max((r.seed_index for r in ablation.records), default=-1) + 1
-    return ["## Ablation of IACA: what each of its three changes does",
-            ABLATION_INTRO.format(runs=runs),
-            ablation_markdown(ablation.maps, ablation.records, level=3),
-            "\n\n".join(conclusions(ablation.maps, ablation.records))]
+    return [
+        "## Ablation of IACA: what each of its three changes does",
+        ABLATION_INTRO.format(runs=runs),
+        ablation_markdown(ablation.maps, ablation.records, level=3),
+        "\n\n".join(conclusions(ablation.maps, ablation.records)),
+    ]
 
 
 def sweep_section(name: str, so: SweepOutput, optimum: float) -> str:
@@ -296,11 +328,16 @@ TABLE3_NOTE = (
 
 
 def reference_table(refs: dict[str, dict[str, float]]) -> str:
-    lines = ["| map | grid optimum (A*) | optimum's cells | smoothed optimum | any-angle optimum | straight line S-E |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| map | grid optimum (A*) | optimum's cells | smoothed optimum | any-angle optimum | straight line S-E |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, r in refs.items():
-        lines.append(f"| {name} | {r['grid']:.4f} | {r['cells']:.0f} | {r['smoothed']:.4f} | {r['any_angle']:.4f} | {r['straight']:.4f} |")
+        lines.append(
+            f"| {name} | {r['grid']:.4f} | {r['cells']:.0f} | {r['smoothed']:.4f} | {r['any_angle']:.4f} | {r['straight']:.4f} |"
+        )
     return "\n".join(lines) + (
         "\n\nThe any-angle optimum is the shortest curve from S's centre to E's centre that stays out of every "
         "obstacle (visibility graph over the obstacle corners): no collision-free path, smoothed or not, can be "
-        "shorter. The smoothed optimum is our B-spline smoothing (section 4.4) of the A* path.")
+        "shorter. The smoothed optimum is our B-spline smoothing (section 4.4) of the A* path."
+    )

@@ -26,7 +26,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import Grid
-from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile, load_map, parse_map_json
 
 SMALL_MAP_CELLS = 20 * 20
@@ -61,11 +60,11 @@ class MapSpec:
     cols: int
 
     @classmethod
-    def from_mapfile(cls, mf: MapFile, rule: str | None = None) -> "MapSpec":
+    def from_mapfile(cls, mf: MapFile, rule: str | None = None) -> MapSpec:
         return cls(name=mf.name, json=mf.to_json(), rule=rule or mf.rule, rows=mf.rows, cols=mf.cols)
 
     @classmethod
-    def load(cls, ref: str, rule: str | None = None) -> "MapSpec":
+    def load(cls, ref: str, rule: str | None = None) -> MapSpec:
         """Load a map file or bundled map by name (raises MapError)."""
         return cls.from_mapfile(load_map(ref), rule)
 
@@ -157,10 +156,23 @@ class PathRecord:
     def outcome(self) -> tuple[Any, ...]:
         """Everything that must not depend on workers or executor (all but the timing)."""
         return (
-            self.map, self.algorithm, self.seed_index, self.seed, tuple(sorted(self.parameters.items())),
-            self.rule, self.optimal_length, self.best_length, self.smoothed_length, self.smoothed_collision_free,
-            self.path_cells, self.best_found_at, self.iterations, self.successes, self.agents,
-            tuple(self.best_so_far.tolist()), tuple(map(tuple, self.best_path.tolist())),
+            self.map,
+            self.algorithm,
+            self.seed_index,
+            self.seed,
+            tuple(sorted(self.parameters.items())),
+            self.rule,
+            self.optimal_length,
+            self.best_length,
+            self.smoothed_length,
+            self.smoothed_collision_free,
+            self.path_cells,
+            self.best_found_at,
+            self.iterations,
+            self.successes,
+            self.agents,
+            tuple(self.best_so_far.tolist()),
+            tuple(map(tuple, self.best_path.tolist())),
             tuple(map(tuple, np.round(self.smoothed_points, 12).tolist())),
         )
 
@@ -170,7 +182,7 @@ def agents_of(parameters: dict[str, Any]) -> int:
     return int(parameters.get("ants", parameters.get("population", 0)))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def warm_up(algorithm: str) -> None:
     """Load (or compile) the compiled kernels of ``algorithm`` once per process, so no run's time includes it."""
     from planner.algorithms.registry import get
@@ -193,12 +205,22 @@ def run_path_task(task: PathTask) -> PathRecord:
     report = plan(task.map.grid(), task.algorithm, config, task.seed, map_name=task.map.name)
     res = report.result
     return PathRecord(
-        map=task.map.name, algorithm=task.algorithm, seed_index=task.seed_index, seed=task.seed,
-        parameters=config.as_dict(), rule=report.rule, optimal_length=float(report.optimal_length),
-        best_length=float(report.best_length), smoothed_length=float(report.smoothed_length),
-        smoothed_collision_free=bool(report.smoothed_collision_free), path_cells=int(len(report.best_path)),
-        best_found_at=int(res.best_found_at), iterations=int(res.iterations), time_s=float(res.elapsed_s),
-        successes=int(sum(res.history["successes"])), agents=agents_of(config.as_dict()),
+        map=task.map.name,
+        algorithm=task.algorithm,
+        seed_index=task.seed_index,
+        seed=task.seed,
+        parameters=config.as_dict(),
+        rule=report.rule,
+        optimal_length=float(report.optimal_length),
+        best_length=float(report.best_length),
+        smoothed_length=float(report.smoothed_length),
+        smoothed_collision_free=bool(report.smoothed_collision_free),
+        path_cells=int(len(report.best_path)),
+        best_found_at=int(res.best_found_at),
+        iterations=int(res.iterations),
+        time_s=float(res.elapsed_s),
+        successes=int(sum(res.history["successes"])),
+        agents=agents_of(config.as_dict()),
         best_so_far=np.asarray(res.history["best_so_far"], dtype=np.float64),
         best_path=np.asarray(report.best_path, dtype=np.int32),
         smoothed_points=np.asarray(report.smoothed_points, dtype=np.float64),
@@ -235,9 +257,18 @@ class FunctionRecord:
 
     def outcome(self) -> tuple[Any, ...]:
         """Everything but the timing."""
-        return (self.function, self.dim, self.variant, self.seed_index, self.seed,
-                tuple(sorted(self.parameters.items())), self.best_value, self.evaluations, tuple(self.history.tolist()),
-                tuple(self.best_x.tolist()))
+        return (
+            self.function,
+            self.dim,
+            self.variant,
+            self.seed_index,
+            self.seed,
+            tuple(sorted(self.parameters.items())),
+            self.best_value,
+            self.evaluations,
+            tuple(self.history.tolist()),
+            tuple(self.best_x.tolist()),
+        )
 
 
 def run_function_task(task: FunctionTask) -> FunctionRecord:
@@ -251,9 +282,17 @@ def run_function_task(task: FunctionTask) -> FunctionRecord:
     res = acor(fn.func, fn.lower, fn.upper, fn.dim, config, np.random.default_rng(task.seed))
     elapsed = time.perf_counter() - t0
     return FunctionRecord(
-        function=fn.name, dim=fn.dim, variant=task.variant, seed_index=task.seed_index, seed=task.seed,
-        parameters=config.as_dict(), best_value=res.best_value, evaluations=res.evaluations,
-        time_s=elapsed, history=res.history, best_x=res.best_x,
+        function=fn.name,
+        dim=fn.dim,
+        variant=task.variant,
+        seed_index=task.seed_index,
+        seed=task.seed,
+        parameters=config.as_dict(),
+        best_value=res.best_value,
+        evaluations=res.evaluations,
+        time_s=elapsed,
+        history=res.history,
+        best_x=res.best_x,
     )
 
 

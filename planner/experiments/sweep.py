@@ -105,7 +105,12 @@ class SweepPoint:
 def summarize(combo: dict[str, Any], runs: Sequence[PathRecord]) -> SweepPoint:
     s = describe(r.best_length for r in runs)
     return SweepPoint(
-        combo=combo, runs=len(runs), mean_length=s.mean, std_length=s.std, best_length=s.best, worst_length=s.worst,
+        combo=combo,
+        runs=len(runs),
+        mean_length=s.mean,
+        std_length=s.std,
+        best_length=s.best,
+        worst_length=s.worst,
         optimum_rate=hit_rate([r.best_length for r in runs], runs[0].optimal_length),
         success_rate=float(np.mean([r.success_rate for r in runs])),
         mean_found_at=float(np.mean([r.best_found_at for r in runs])),
@@ -121,9 +126,18 @@ class SweepOutput:
     files: list[Path]
 
 
-def run_sweep(spec: MapSpec, algorithm: str, swept: dict[str, list[Any]], runs: int, seed: int, out: Path,
-              workers: int | None = None, dask: Any = None, progress: bool = True,
-              fixed: dict[str, Any] | None = None) -> SweepOutput:
+def run_sweep(
+    spec: MapSpec,
+    algorithm: str,
+    swept: dict[str, list[Any]],
+    runs: int,
+    seed: int,
+    out: Path,
+    workers: int | None = None,
+    dask: Any = None,
+    progress: bool = True,
+    fixed: dict[str, Any] | None = None,
+) -> SweepOutput:
     """Run every combination ``runs`` times and write ``sweep.csv``, ``sweep_runs.csv`` and the heatmaps to ``out``.
 
     ``fixed``: flag values (by flag dest) used in every combination but not swept.
@@ -137,7 +151,7 @@ def run_sweep(spec: MapSpec, algorithm: str, swept: dict[str, list[Any]], runs: 
     params = [combination_parameters(algorithm, spec, {**(fixed or {}), **c}) for c in combos]
     tasks = [PathTask(spec, algorithm, p, i, s) for p in params for i, s in enumerate(seeds)]
     records: list[PathRecord] = execute(run_task, tasks, workers=workers, dask=dask, desc="sweep", progress=progress)  # type: ignore[arg-type]
-    points = [summarize(c, records[k * runs:(k + 1) * runs]) for k, c in enumerate(combos)]
+    points = [summarize(c, records[k * runs : (k + 1) * runs]) for k, c in enumerate(combos)]
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "sweep.csv", out / "sweep_runs.csv"]
     write_sweep_csv(files[0], points)
@@ -146,8 +160,18 @@ def run_sweep(spec: MapSpec, algorithm: str, swept: dict[str, list[Any]], runs: 
     return SweepOutput(points, records, files)
 
 
-POINT_COLUMNS = ("runs", "mean_length", "std_length", "best_length", "worst_length", "optimum_rate",
-                 "success_rate", "mean_found_at", "mean_smoothed", "mean_time_s")
+POINT_COLUMNS = (
+    "runs",
+    "mean_length",
+    "std_length",
+    "best_length",
+    "worst_length",
+    "optimum_rate",
+    "success_rate",
+    "mean_found_at",
+    "mean_smoothed",
+    "mean_time_s",
+)
 
 
 def write_sweep_csv(path: Path, points: Sequence[SweepPoint]) -> None:
@@ -163,8 +187,9 @@ def _cell(v: Any) -> Any:
     return f"{v:.6g}" if isinstance(v, float) and math.isfinite(v) else v
 
 
-def pair_grid(points: Sequence[SweepPoint], p: str, q: str | None, field: str,
-              swept: dict[str, list[Any]]) -> np.ndarray:
+def pair_grid(
+    points: Sequence[SweepPoint], p: str, q: str | None, field: str, swept: dict[str, list[Any]]
+) -> np.ndarray:
     """``(len(values of p), len(values of q)) float64`` mean of ``field`` over the other swept parameters."""
     ys = swept[p]
     xs = swept[q] if q else [None]
@@ -177,8 +202,9 @@ def pair_grid(points: Sequence[SweepPoint], p: str, q: str | None, field: str,
     return out
 
 
-def plot_sweep(out: Path, spec: MapSpec, algorithm: str, swept: dict[str, list[Any]],
-               points: Sequence[SweepPoint]) -> list[Path]:
+def plot_sweep(
+    out: Path, spec: MapSpec, algorithm: str, swept: dict[str, list[Any]], points: Sequence[SweepPoint]
+) -> list[Path]:
     """One heatmap figure per pair of swept parameters (or one row for a single parameter)."""
     from planner.experiments.figures import plot_heatmap
 
@@ -189,10 +215,19 @@ def plot_sweep(out: Path, spec: MapSpec, algorithm: str, swept: dict[str, list[A
         others = [n for n in names if n not in (p, q)]
         note = f"; averaged over {', '.join(others)}" if others else ""
         path = out / (f"heatmap_{p}_{q}.png" if q else f"heatmap_{p}.png")
-        panels = [("mean best length", pair_grid(points, p, q, "mean_length", swept), ".2f"),
-                  ("success rate (ants reaching E)", pair_grid(points, p, q, "success_rate", swept), ".2f")]
-        plot_heatmap(path, swept[q] if q else [""], swept[p], panels, q or "", p,
-                     f"{algorithm.upper()} on {spec.name}, {points[0].runs} runs per cell{note}")
+        panels = [
+            ("mean best length", pair_grid(points, p, q, "mean_length", swept), ".2f"),
+            ("success rate (ants reaching E)", pair_grid(points, p, q, "success_rate", swept), ".2f"),
+        ]
+        plot_heatmap(
+            path,
+            swept[q] if q else [""],
+            swept[p],
+            panels,
+            q or "",
+            p,
+            f"{algorithm.upper()} on {spec.name}, {points[0].runs} runs per cell{note}",
+        )
         files.append(path)
     return files
 
@@ -200,10 +235,17 @@ def plot_sweep(out: Path, spec: MapSpec, algorithm: str, swept: dict[str, list[A
 def sweep_markdown(points: Sequence[SweepPoint], optimum: float) -> str:
     """Markdown table of every combination, shortest mean first."""
     names = list(points[0].combo)
-    head = "| " + " | ".join(names) + " | mean length | std | best | worst | optimum found | success rate | convergent iteration |"
+    head = (
+        "| "
+        + " | ".join(names)
+        + " | mean length | std | best | worst | optimum found | success rate | convergent iteration |"
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for p in sorted(points, key=lambda pt: (pt.mean_length, pt.std_length)):
-        lines.append("| " + " | ".join(str(p.combo[n]) for n in names)
-                     + f" | {p.mean_length:.4f} | {p.std_length:.4f} | {p.best_length:.4f} | {p.worst_length:.4f} | "
-                       f"{100 * p.optimum_rate:.0f}% | {100 * p.success_rate:.1f}% | {p.mean_found_at:.1f} |")
+        lines.append(
+            "| "
+            + " | ".join(str(p.combo[n]) for n in names)
+            + f" | {p.mean_length:.4f} | {p.std_length:.4f} | {p.best_length:.4f} | {p.worst_length:.4f} | "
+            f"{100 * p.optimum_rate:.0f}% | {100 * p.success_rate:.1f}% | {p.mean_found_at:.1f} |"
+        )
     return "\n".join(lines) + f"\n\n(optimum {optimum:.4f})"

@@ -40,19 +40,16 @@ bottom-right, and E is reachable from S under the map's rule, or a ``ValueError`
 from __future__ import annotations
 
 import io
-import json
 import numbers
 import struct
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Grid, Rule
-from planner.maps.mapfile import MAX_FILE_BYTES, MapError, MapFile, first_free_corners, parse_map_json
+from planner.maps.mapfile import MAX_FILE_BYTES, MapError, MapFile, first_free_corners
 
 GENERATORS_2D: tuple[str, ...] = ("maze", "rooms", "random")
 """The generator kinds that make maps of one level (the app's dropdown and ``uav-aco generate``)."""
@@ -103,8 +100,15 @@ def _rule(rule: Any) -> Rule:
     return Rule.parse(rule)
 
 
-def _finalise(occ: NDArray[np.bool_], rule: Rule, name: str, description: str, source: str,
-              start: tuple[int, int] | None = None, goal: tuple[int, int] | None = None) -> MapFile:
+def _finalise(
+    occ: NDArray[np.bool_],
+    rule: Rule,
+    name: str,
+    description: str,
+    source: str,
+    start: tuple[int, int] | None = None,
+    goal: tuple[int, int] | None = None,
+) -> MapFile:
     """The map file of ``occ``: default start/goal at free corners, E reachable from S, or ValueError."""
     if start is None or goal is None:
         try:
@@ -114,8 +118,10 @@ def _finalise(occ: NDArray[np.bool_], rule: Rule, name: str, description: str, s
         start, goal = start or corners[0], goal or corners[1]
     grid = Grid(occ, start, goal, rule)
     if not grid.reachable():
-        raise ValueError(f"{name}: the goal {list(goal)} cannot be reached from the start {list(start)} "
-                         f"under movement rule {rule.value!r}")
+        raise ValueError(
+            f"{name}: the goal {list(goal)} cannot be reached from the start {list(start)} "
+            f"under movement rule {rule.value!r}"
+        )
     return MapFile.from_grid(grid, name, description=description, source=source)
 
 
@@ -129,8 +135,11 @@ def _maze_dfs(nr: int, nc: int, rng: np.random.Generator, occ: NDArray[np.bool_]
     stack = [(i, j)]
     while stack:
         i, j = stack[-1]
-        options = [(i + di, j + dj) for di, dj in ((-1, 0), (0, -1), (0, 1), (1, 0))
-                   if 0 <= i + di < nr and 0 <= j + dj < nc and not visited[i + di, j + dj]]
+        options = [
+            (i + di, j + dj)
+            for di, dj in ((-1, 0), (0, -1), (0, 1), (1, 0))
+            if 0 <= i + di < nr and 0 <= j + dj < nc and not visited[i + di, j + dj]
+        ]
         if not options:
             stack.pop()
             continue
@@ -193,10 +202,13 @@ def maze(rows: int, cols: int, seed: int, method: str = "dfs", rule: Rule | str 
     rng = np.random.default_rng(seed)
     (_maze_dfs if method == "dfs" else _maze_division)(nr, nc, rng, occ)
     label = "randomised depth-first" if method == "dfs" else "recursive-division"
-    return _finalise(occ, rule, f"maze_{method}_{rows}x{cols}_seed{seed}",
-                     f"{label} maze, {rows}x{cols}, seed {seed} (uav-aco generate)",
-                     f"uav-aco generate maze --rows {rows} --cols {cols} --seed {seed} --method {method}"
-                     f" --rule {rule.value}")
+    return _finalise(
+        occ,
+        rule,
+        f"maze_{method}_{rows}x{cols}_seed{seed}",
+        f"{label} maze, {rows}x{cols}, seed {seed} (uav-aco generate)",
+        f"uav-aco generate maze --rows {rows} --cols {cols} --seed {seed} --method {method} --rule {rule.value}",
+    )
 
 
 # ------------------------------------------------------------------- rooms
@@ -205,8 +217,7 @@ def _odd_between(lo: int, hi: int) -> range:
     return range(lo + 1 - lo % 2, hi + 1, 2)
 
 
-def rooms(rows: int, cols: int, seed: int, min_room: int = 4, door: int = 2,
-          rule: Rule | str = Rule.CORNER) -> MapFile:
+def rooms(rows: int, cols: int, seed: int, min_room: int = 4, door: int = 2, rule: Rule | str = Rule.CORNER) -> MapFile:
     """Rooms separated by one-cell walls, each wall with one door.
 
     Walls lie on odd rows and columns, at least ``min_room`` cells from the walls around
@@ -248,11 +259,15 @@ def rooms(rows: int, cols: int, seed: int, min_room: int = 4, door: int = 2,
             occ[r0 : r1 + 1, w] = True
             occ[d : min(d + door, r1 + 1), w] = False
             regions += [(r0, c0, r1, w - 1), (r0, w + 1, r1, c1)]
-    return _finalise(occ, rule, f"rooms_{rows}x{cols}_seed{seed}",
-                     f"rooms with doors, {rows}x{cols}, seed {seed}, rooms of {min_room}+ cells, doors {door} wide"
-                     " (uav-aco generate)",
-                     f"uav-aco generate rooms --rows {rows} --cols {cols} --seed {seed} --min-room {min_room}"
-                     f" --door {door} --rule {rule.value}")
+    return _finalise(
+        occ,
+        rule,
+        f"rooms_{rows}x{cols}_seed{seed}",
+        f"rooms with doors, {rows}x{cols}, seed {seed}, rooms of {min_room}+ cells, doors {door} wide"
+        " (uav-aco generate)",
+        f"uav-aco generate rooms --rows {rows} --cols {cols} --seed {seed} --min-room {min_room}"
+        f" --door {door} --rule {rule.value}",
+    )
 
 
 # -------------------------------------------------------- random obstacles
@@ -302,8 +317,15 @@ def carve_corridor(occ: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     return cleared
 
 
-def random_obstacles(rows: int, cols: int, density: float, seed: int, start: tuple[int, int] | None = None,
-                     goal: tuple[int, int] | None = None, rule: Rule | str = Rule.CORNER) -> MapFile:
+def random_obstacles(
+    rows: int,
+    cols: int,
+    density: float,
+    seed: int,
+    start: tuple[int, int] | None = None,
+    goal: tuple[int, int] | None = None,
+    rule: Rule | str = Rule.CORNER,
+) -> MapFile:
     """Random obstacles covering about ``density`` of the cells, always with a path from S to E.
 
     Each cell is an obstacle iff its ``rng.random()`` draw (row-major) is below ``density``;
@@ -335,16 +357,26 @@ def random_obstacles(rows: int, cols: int, density: float, seed: int, start: tup
     cleared = 0
     if not Grid(occ, s, g, rule).reachable():
         cleared = carve_corridor(occ, s, g)
-    command = f"uav-aco generate random --rows {rows} --cols {cols} --seed {seed} --density {density!r} --rule {rule.value}"
+    command = (
+        f"uav-aco generate random --rows {rows} --cols {cols} --seed {seed} --density {density!r} --rule {rule.value}"
+    )
     if start is not None or goal is not None:
         command += f" --start {s[0]},{s[1]} --goal {g[0]},{g[1]}"
-    return _finalise(occ, rule, f"random_{density:.2f}_{rows}x{cols}_seed{seed}",
-                     f"random obstacles, density {density:g}, {rows}x{cols}, seed {seed}, "
-                     f"{cleared} cells cleared to keep a path from S to E (uav-aco generate)", command, s, g)
+    return _finalise(
+        occ,
+        rule,
+        f"random_{density:.2f}_{rows}x{cols}_seed{seed}",
+        f"random obstacles, density {density:g}, {rows}x{cols}, seed {seed}, "
+        f"{cleared} cells cleared to keep a path from S to E (uav-aco generate)",
+        command,
+        s,
+        g,
+    )
 
 
-def generate(kind: str, *, rows: int, cols: int, seed: int, method: str | None = None, levels: int | None = None,
-             **options: Any) -> MapFile:
+def generate(
+    kind: str, *, rows: int, cols: int, seed: int, method: str | None = None, levels: int | None = None, **options: Any
+) -> MapFile:
     """One map from the generator ``kind`` of :data:`GENERATORS` (the same file ``uav-aco generate KIND`` writes).
 
     Args:
@@ -365,8 +397,9 @@ def generate(kind: str, *, rows: int, cols: int, seed: int, method: str | None =
     if method is not None and kind != "maze":
         raise ValueError(f"method applies only to maze, not to {kind}")
     if (levels is None) != (kind in GENERATORS_2D):
-        raise ValueError(f"levels applies to {' and '.join(GENERATORS_3D)} only" if levels is not None
-                         else f"{kind} needs levels")
+        raise ValueError(
+            f"levels applies to {' and '.join(GENERATORS_3D)} only" if levels is not None else f"{kind} needs levels"
+        )
     if kind == "maze":
         return maze(rows, cols, seed, method or "dfs", **options)
     if kind == "rooms":
@@ -392,8 +425,14 @@ def _max_height(max_height: int | None, levels: int) -> int:
     return levels - 1 if max_height is None else _int("max_height", max_height, 0, levels)
 
 
-def height_map(heights: NDArray[np.integer], levels: int, name: str, description: str,
-               rule: Rule | str = Rule.CORNER, source: str | None = None) -> MapFile:
+def height_map(
+    heights: NDArray[np.integer],
+    levels: int,
+    name: str,
+    description: str,
+    rule: Rule | str = Rule.CORNER,
+    source: str | None = None,
+) -> MapFile:
     """The map file of a height field: S and E on the lowest free voxel of the first free columns from the
     top-left and the bottom-right, E reachable from S under ``rule``, or ValueError (one line, named)."""
     h = np.minimum(heights, levels).astype(np.int64)
@@ -406,9 +445,19 @@ def height_map(heights: NDArray[np.integer], levels: int, name: str, description
     return MapFile.from_grid(grid, name, description=description, source=source)
 
 
-def city(rows: int, cols: int, levels: int, seed: int, block: int = 6, street: int = 2, density: float = 0.85,
-         min_height: int | None = None, max_height: int | None = None, rule: Rule | str = Rule.CORNER,
-         source: str | None = None) -> MapFile:
+def city(
+    rows: int,
+    cols: int,
+    levels: int,
+    seed: int,
+    block: int = 6,
+    street: int = 2,
+    density: float = 0.85,
+    min_height: int | None = None,
+    max_height: int | None = None,
+    rule: Rule | str = Rule.CORNER,
+    source: str | None = None,
+) -> MapFile:
     """Blocks of buildings with random heights, separated by streets (height 0).
 
     Streets ``street`` cells wide run along rows and columns every ``block + street`` cells
@@ -446,13 +495,27 @@ def city(rows: int, cols: int, levels: int, seed: int, block: int = 6, street: i
                 for c, d in zip(cs[:-1], cs[1:]):
                     h = int(rng.integers(low, top + 1))
                     heights[a:b, c:d] = h if rng.random() < density else 0
-    return height_map(heights, levels, f"city_{rows}x{cols}x{levels}_seed{seed}",
-                       f"city blocks of {block} with streets of {street}, buildings {low}..{top} levels high, "
-                       f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)", rule, source)
+    return height_map(
+        heights,
+        levels,
+        f"city_{rows}x{cols}x{levels}_seed{seed}",
+        f"city blocks of {block} with streets of {street}, buildings {low}..{top} levels high, "
+        f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)",
+        rule,
+        source,
+    )
 
 
-def terrain(rows: int, cols: int, levels: int, seed: int, smoothness: float | None = None,
-            max_height: int | None = None, rule: Rule | str = Rule.CORNER, source: str | None = None) -> MapFile:
+def terrain(
+    rows: int,
+    cols: int,
+    levels: int,
+    seed: int,
+    smoothness: float | None = None,
+    max_height: int | None = None,
+    rule: Rule | str = Rule.CORNER,
+    source: str | None = None,
+) -> MapFile:
     """A smooth random height field: white noise through a Gaussian filter, scaled to ``0..max_height``.
 
     Args:
@@ -476,9 +539,15 @@ def terrain(rows: int, cols: int, levels: int, seed: int, smoothness: float | No
     lo, hi = float(noise.min()), float(noise.max())
     unit = (noise - lo) / (hi - lo) if hi > lo else np.zeros_like(noise)
     heights = np.minimum(np.floor(unit * (top + 1)), top).astype(np.int32)
-    return height_map(heights, levels, f"terrain_{rows}x{cols}x{levels}_seed{seed}",
-                       f"smooth random terrain (sigma {float(sigma):g} cells), ground 0..{top} levels, "
-                       f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)", rule, source)
+    return height_map(
+        heights,
+        levels,
+        f"terrain_{rows}x{cols}x{levels}_seed{seed}",
+        f"smooth random terrain (sigma {float(sigma):g} cells), ground 0..{top} levels, "
+        f"{rows}x{cols}x{levels}, seed {seed} (uav-aco generate)",
+        rule,
+        source,
+    )
 
 
 # -------------------------------------------------------------- PNG import
@@ -558,6 +627,18 @@ def heights_to_png(heights: NDArray[np.integer], levels: int) -> bytes:
     return out.getvalue()
 
 
-__all__ = ["GENERATORS", "GENERATORS_2D", "GENERATORS_3D", "MAZE_METHODS", "carve_corridor", "city", "generate",
-           "heights_from_png", "heights_to_png", "maze", "random_obstacles", "rooms", "terrain"]
-
+__all__ = [
+    "GENERATORS",
+    "GENERATORS_2D",
+    "GENERATORS_3D",
+    "MAZE_METHODS",
+    "carve_corridor",
+    "city",
+    "generate",
+    "heights_from_png",
+    "heights_to_png",
+    "maze",
+    "random_obstacles",
+    "rooms",
+    "terrain",
+]

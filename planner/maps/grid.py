@@ -109,7 +109,7 @@ class Rule(str, Enum):
     SIX = "6"
 
     @classmethod
-    def parse(cls, value: "Rule | str") -> "Rule":
+    def parse(cls, value: Rule | str) -> Rule:
         """Return the rule named by ``value``, with a clear error otherwise."""
         return parse_rule(cls, value)
 
@@ -118,7 +118,7 @@ class Rule(str, Enum):
         """Face neighbours only (``4`` on one level, ``6`` on more)."""
         return self in (Rule.FOUR, Rule.SIX)
 
-    def on(self, levels: int) -> "Rule":
+    def on(self, levels: int) -> Rule:
         """This rule as a map of ``levels`` levels names it (the face rule is ``4`` on one level, else ``6``)."""
         if self.face_only:
             return Rule.FOUR if levels == 1 else Rule.SIX
@@ -296,7 +296,9 @@ class Grid:
         if not 1 <= levels <= MAX_LEVELS:
             raise ValueError(f"levels must be from 1 to {MAX_LEVELS}, got {levels}")
         if levels > 1 and h.size * levels > MAX_VOXELS:
-            raise ValueError(f"{h.shape[0]}x{h.shape[1]}x{levels} is {h.size * levels} voxels, over the {MAX_VOXELS} limit")
+            raise ValueError(
+                f"{h.shape[0]}x{h.shape[1]}x{levels} is {h.size * levels} voxels, over the {MAX_VOXELS} limit"
+            )
         h.flags.writeable = False
         object.__setattr__(self, "heights", h)
         object.__setattr__(self, "levels", levels)
@@ -322,7 +324,9 @@ class Grid:
         if not self.in_bounds(v):
             raise ValueError(f"{name} {list(v)} is outside the {self.size_text} {'grid' if self.ndim == 2 else 'map'}")
         if self.blocked_at(v):
-            where = "on an obstacle" if self.ndim == 2 else f"inside a building (height {int(self.heights[v[0], v[1]])})"
+            where = (
+                "on an obstacle" if self.ndim == 2 else f"inside a building (height {int(self.heights[v[0], v[1]])})"
+            )
             raise ValueError(f"{name} {list(v)} is {where}")
         return v
 
@@ -429,19 +433,24 @@ class Grid:
         return np.stack([x, y, (rc[:, 2] + 0.5) * self.level_height], axis=-1)
 
     # ----------------------------------------------------------- variations
-    def replace(self, **changes: object) -> "Grid":
+    def replace(self, **changes: object) -> Grid:
         """A copy with some fields changed (``heights``, ``start``, ``goal``, ``rule``, ...), checked again."""
         fields: dict[str, object] = {
-            "heights": self.heights, "start": self.start, "goal": self.goal, "rule": self.rule,
-            "cell_size": self.cell_size, "levels": self.levels, "level_height": self.level_height,
+            "heights": self.heights,
+            "start": self.start,
+            "goal": self.goal,
+            "rule": self.rule,
+            "cell_size": self.cell_size,
+            "levels": self.levels,
+            "level_height": self.level_height,
         }
         fields.update(changes)
         return Grid(**fields)  # type: ignore[arg-type]
 
-    def with_rule(self, rule: Rule | str) -> "Grid":
+    def with_rule(self, rule: Rule | str) -> Grid:
         return self.replace(rule=Rule.parse(rule))
 
-    def at_level(self, level: int) -> "Grid":
+    def at_level(self, level: int) -> Grid:
         """The same map flown at one level only: a one-level map whose columns are blocked where ``level`` is."""
         heights = np.where(self.heights > level, 1, 0)
         return Grid(heights, self.start[:2], self.goal[:2], self.rule.on(1), self.cell_size, 1, self.level_height)

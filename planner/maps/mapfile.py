@@ -39,7 +39,16 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, StrictStr, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Grid, Rule, rule_names
 
@@ -128,7 +137,7 @@ class MapFile(BaseModel):
         return value
 
     @model_validator(mode="after")
-    def _consistent(self) -> "MapFile":
+    def _consistent(self) -> MapFile:
         if self.version == 1:
             self._check_version_1()
         else:
@@ -136,7 +145,9 @@ class MapFile(BaseModel):
         names = rule_names(self.n_levels)
         if self.rule not in RULE_VALUES:
             where = "" if self.version == 1 else " for a 3-D map"
-            raise ValueError(f"rule: unknown movement rule {_shown(self.rule)}{where}; choose one of: {', '.join(names)}")
+            raise ValueError(
+                f"rule: unknown movement rule {_shown(self.rule)}{where}; choose one of: {', '.join(names)}"
+            )
         self.rule = Rule(self.rule).on(self.n_levels).value  # 4 and 6 name one rule: the map's name for it
         for label, cell in (("start", self.start), ("goal", self.goal)):
             self._check_endpoint(label, cell)
@@ -194,7 +205,9 @@ class MapFile(BaseModel):
         r, c, lev = cell
         assert self.heights is not None
         if not (0 <= r < self.rows and 0 <= c < self.cols and 0 <= lev < self.n_levels):
-            raise ValueError(f"{label} [{r}, {c}, {lev}] is outside the {self.rows}x{self.cols}x{self.n_levels} map (0-based)")
+            raise ValueError(
+                f"{label} [{r}, {c}, {lev}] is outside the {self.rows}x{self.cols}x{self.n_levels} map (0-based)"
+            )
         if lev < self.heights[r][c]:
             raise ValueError(f"{label} [{r}, {c}, {lev}] is inside a building (height {self.heights[r][c]})")
 
@@ -212,20 +225,36 @@ class MapFile(BaseModel):
         return np.array([[ch == "1" for ch in row] for row in self.grid], dtype=np.int64)
 
     def to_grid(self, rule: Rule | str | None = None) -> Grid:
-        return Grid(self.column_heights(), self.start, self.goal, Rule.parse(rule or self.rule), self.cell_size,
-                    self.n_levels, 1.0 if self.level_height is None else self.level_height)
+        return Grid(
+            self.column_heights(),
+            self.start,
+            self.goal,
+            Rule.parse(rule or self.rule),
+            self.cell_size,
+            self.n_levels,
+            1.0 if self.level_height is None else self.level_height,
+        )
 
     @classmethod
-    def from_grid(cls, grid: Grid, name: str, description: str | None = None, source: str | None = None) -> "MapFile":
+    def from_grid(cls, grid: Grid, name: str, description: str | None = None, source: str | None = None) -> MapFile:
         """The map file of a grid: version 1 for a map of one level, version 2 otherwise."""
-        common: dict[str, Any] = dict(name=name, rows=grid.rows, cols=grid.cols, cell_size=grid.cell_size,
-                                      rule=grid.rule.value, start=grid.start, goal=grid.goal, description=description,
-                                      source=source)
+        common: dict[str, Any] = dict(
+            name=name,
+            rows=grid.rows,
+            cols=grid.cols,
+            cell_size=grid.cell_size,
+            rule=grid.rule.value,
+            start=grid.start,
+            goal=grid.goal,
+            description=description,
+            source=source,
+        )
         if grid.levels == 1:
             rows = ["".join("1" if v else "0" for v in row) for row in grid.occupancy]
             return cls(version=1, grid=rows, **common)
-        return cls(version=2, levels=grid.levels, level_height=grid.level_height, heights=grid.heights.tolist(),
-                   **common)
+        return cls(
+            version=2, levels=grid.levels, level_height=grid.level_height, heights=grid.heights.tolist(), **common
+        )
 
     def to_json(self) -> str:
         """The file's text: version 1 as pydantic writes it; version 2 one line per field and per row of heights."""
@@ -239,13 +268,18 @@ class MapFile(BaseModel):
         return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-
-
 def _shown(value: Any, limit: int = 40) -> str:
     """A user's value for a one-line message: strings quoted and cut short, anything else by its JSON type."""
     if isinstance(value, str):
         return repr(value[:limit]) + ("..." if len(value) > limit else "")
-    names = {bool: "a boolean", int: "a number", float: "a number", list: "an array", dict: "an object", type(None): "null"}
+    names = {
+        bool: "a boolean",
+        int: "a number",
+        float: "a number",
+        list: "an array",
+        dict: "an object",
+        type(None): "null",
+    }
     return names.get(type(value), type(value).__name__)
 
 
@@ -374,7 +408,17 @@ def parse_movingai(data: bytes | str, name: str = "movingai", max_side: int = MA
     return occ, name
 
 
-SCENARIO_FIELDS = ("bucket", "map", "map width", "map height", "start x", "start y", "goal x", "goal y", "optimal length")
+SCENARIO_FIELDS = (
+    "bucket",
+    "map",
+    "map width",
+    "map height",
+    "start x",
+    "start y",
+    "goal x",
+    "goal y",
+    "optimal length",
+)
 """The fields of one problem line of a Moving AI ``.scen`` file, in order."""
 
 
@@ -383,8 +427,11 @@ def _scenario_problem(
 ) -> tuple[tuple[int, int], tuple[int, int], float, tuple[int, int], int]:
     """Problem ``index`` of a .scen file: start, goal (row, col), optimal length, map (width, height), file line number."""
     label = _display(label)
-    problems = [(n, ln) for n, ln in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), 1)
-                if n > 1 and ln.strip()]
+    problems = [
+        (n, ln)
+        for n, ln in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), 1)
+        if n > 1 and ln.strip()
+    ]
     if not 0 <= index < len(problems):
         raise MapError(f"{label}: scenario index {index} is out of range (the file has {len(problems)} problems)")
     lineno, line = problems[index]
@@ -430,7 +477,11 @@ def first_free_corners(occ: np.ndarray) -> tuple[tuple[int, int], tuple[int, int
 
 
 def movingai_to_mapfile(
-    data: bytes | str, name: str, scenario: str | None = None, index: int = 0, source: str | None = None,
+    data: bytes | str,
+    name: str,
+    scenario: str | None = None,
+    index: int = 0,
+    source: str | None = None,
     scenario_label: str = "scenario",
 ) -> MapFile:
     """Convert a Moving AI map (and optionally one scenario line) to a :class:`MapFile`.
@@ -446,8 +497,10 @@ def movingai_to_mapfile(
         start, goal, opt, size, lineno = _scenario_problem(scenario, index, scenario_label)
         height, width = occ.shape
         if size != (width, height):
-            raise MapError(f"{_display(scenario_label)}: line {lineno}: the scenario is for a {size[0]}x{size[1]} map "
-                           f"but {shown} is {width}x{height} (width x height)")
+            raise MapError(
+                f"{_display(scenario_label)}: line {lineno}: the scenario is for a {size[0]}x{size[1]} map "
+                f"but {shown} is {width}x{height} (width x height)"
+            )
         for what, (r, c) in (("start", start), ("goal", goal)):
             where = f"{_display(scenario_label)}: line {lineno}: {what} (x {c}, y {r})"
             if not (r < height and c < width):
@@ -458,8 +511,17 @@ def movingai_to_mapfile(
     else:
         start, goal = first_free_corners(occ)
     rows = ["".join("1" if v else "0" for v in row) for row in occ]
-    raw = dict(name=name, rows=occ.shape[0], cols=occ.shape[1], rule=Rule.NO_CORNER_CUT.value,
-               start=list(start), goal=list(goal), grid=rows, description=desc, source=source)
+    raw = dict(
+        name=name,
+        rows=occ.shape[0],
+        cols=occ.shape[1],
+        rule=Rule.NO_CORNER_CUT.value,
+        start=list(start),
+        goal=list(goal),
+        grid=rows,
+        description=desc,
+        source=source,
+    )
     try:
         return MapFile.model_validate(raw)
     except ValidationError as exc:

@@ -100,9 +100,9 @@ def bspline_basis(t: NDArray[np.floating]) -> NDArray[np.float64]:
     t = np.asarray(t, dtype=np.float64)
     t2 = t * t
     t3 = t2 * t
-    return np.stack(
-        [(1.0 - t) ** 3, 3.0 * t3 - 6.0 * t2 + 4.0, -3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0, t3], axis=-1
-    ) / 6.0
+    return (
+        np.stack([(1.0 - t) ** 3, 3.0 * t3 - 6.0 * t2 + 4.0, -3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0, t3], axis=-1) / 6.0
+    )
 
 
 def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10) -> SmoothResult:
@@ -227,9 +227,12 @@ def _sample(windows: NDArray[np.float64], per_segment: int, closed: bool) -> NDA
     return np.matmul(bspline_basis(t), windows)
 
 
-def _refine(occ: NDArray[np.bool_], ctrl: NDArray[np.float64], per_segment: int,
-            bad_segments: Callable[[NDArray[np.bool_], NDArray[np.float64], int], NDArray[np.bool_]] | None = None,
-            ) -> tuple[NDArray[np.int64], bool]:
+def _refine(
+    occ: NDArray[np.bool_],
+    ctrl: NDArray[np.float64],
+    per_segment: int,
+    bad_segments: Callable[[NDArray[np.bool_], NDArray[np.float64], int], NDArray[np.bool_]] | None = None,
+) -> tuple[NDArray[np.int64], bool]:
     """Triple control points until no spline segment collides (inner two of a window first).
 
     Windows found clear are remembered by their control points, so each round
@@ -299,9 +302,7 @@ def _box_has_obstacle(occ: NDArray[np.bool_], windows: NDArray[np.float64]) -> N
     return total > 0
 
 
-def _segment_hits(
-    occ: NDArray[np.bool_], a: NDArray[np.float64], b: NDArray[np.float64]
-) -> NDArray[np.bool_]:
+def _segment_hits(occ: NDArray[np.bool_], a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
     """``(k,) bool``: segment a[i]-b[i] (cell units) collides (see :func:`curve_collides`)."""
     shape = np.array(occ.shape)
     k = len(a)

@@ -21,11 +21,21 @@ from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile, load_map
 from planner.pipeline import PlanReport, plan
 from planner.runfile import (
-    MAX_RUN_BYTES, RunError, RunFile, environment_differences, make_run_file, parse_run_json, replay,
+    MAX_RUN_BYTES,
+    RunError,
+    RunFile,
+    environment_differences,
+    make_run_file,
+    parse_run_json,
+    replay,
 )
 
-SMALL = {"baca": {"ants": 8, "iterations": 12}, "iaca": {"ants": 8, "iterations": 12},
-         "ga": {"population": 12, "generations": 8}, "optimal": {}}
+SMALL = {
+    "baca": {"ants": 8, "iterations": 12},
+    "iaca": {"ants": 8, "iterations": 12},
+    "ga": {"population": 12, "generations": 8},
+    "optimal": {},
+}
 
 
 def small_map() -> MapFile:
@@ -193,14 +203,17 @@ def test_a_bad_run_file_is_one_line_naming_the_field(case: tuple[str, Any, str])
     assert "\n" not in message and message.startswith("bad.json: ") and expected in message, message
 
 
-@pytest.mark.parametrize("data, expected", [
-    (b"", "not valid JSON"),
-    (b"\xff\xfe", "not valid UTF-8"),
-    (b'{"format": "uav-aco-run", "seed": NaN}', "NaN is not a JSON number"),
-    (b"[1, 2]", "expected a JSON object"),
-    (b"[" * 100_000, "nested too deeply"),
-    (b" " * (MAX_RUN_BYTES + 1), "over the"),
-])
+@pytest.mark.parametrize(
+    "data, expected",
+    [
+        (b"", "not valid JSON"),
+        (b"\xff\xfe", "not valid UTF-8"),
+        (b'{"format": "uav-aco-run", "seed": NaN}', "NaN is not a JSON number"),
+        (b"[1, 2]", "expected a JSON object"),
+        (b"[" * 100_000, "nested too deeply"),
+        (b" " * (MAX_RUN_BYTES + 1), "over the"),
+    ],
+)
 def test_undecodable_files_are_one_line(data: bytes, expected: str) -> None:
     with pytest.raises(RunError) as info:
         parse_run_json(data, "x.json")
@@ -217,8 +230,20 @@ def test_integral_floats_of_integer_parameters_are_normalised() -> None:
 # ------------------------------------------------------------------- CLI
 def test_cli_save_run_then_run_reproduces(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "run.json"
-    argv = ["plan", "classic_matlab_aco_20x20_G", "--algorithm", "iaca", "--seed", "1", "--ants", "10",
-            "--iterations", "15", "--rule", "no-corner-cut"]
+    argv = [
+        "plan",
+        "classic_matlab_aco_20x20_G",
+        "--algorithm",
+        "iaca",
+        "--seed",
+        "1",
+        "--ants",
+        "10",
+        "--iterations",
+        "15",
+        "--rule",
+        "no-corner-cut",
+    ]
     assert main(argv + ["--json", "--save-run", str(path)]) == 0
     planned = json.loads(capsys.readouterr().out)
     rf = parse_run_json(path.read_bytes())
@@ -244,13 +269,17 @@ def test_cli_run_says_what_differs_with_exit_status_1(tmp_path: Path, capsys: py
     assert verdict.startswith("NOT reproduced: found at ")
 
 
-@pytest.mark.parametrize("extra, expected", [
-    (["--seed", "2"], "do not also give --seed"),
-    (["--beta", "3"], "do not also give --beta"),
-    (["classic_matlab_aco_20x20_G"], "do not also give a map"),
-])
-def test_cli_run_refuses_other_run_settings(tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str],
-                                            expected: str) -> None:
+@pytest.mark.parametrize(
+    "extra, expected",
+    [
+        (["--seed", "2"], "do not also give --seed"),
+        (["--beta", "3"], "do not also give --beta"),
+        (["classic_matlab_aco_20x20_G"], "do not also give a map"),
+    ],
+)
+def test_cli_run_refuses_other_run_settings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], expected: str
+) -> None:
     path = tmp_path / "run.json"
     path.write_text(run_file("iaca").to_json())
     assert main(["plan", "--run", str(path), *extra]) == 2

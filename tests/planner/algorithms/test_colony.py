@@ -10,11 +10,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planner.algorithms.baca import BACAConfig, baca
-from planner.algorithms.colony import GOAL_ETA, ant_seeds, evaporate_and_deposit, goal_distance_eta, step_eta, walk_colony
-from planner.maps.grid import SQRT2, Grid, UnreachableGoal
+from planner.algorithms.colony import (
+    GOAL_ETA,
+    ant_seeds,
+    evaporate_and_deposit,
+    goal_distance_eta,
+    step_eta,
+    walk_colony,
+)
 from planner.algorithms.iaca import IACAConfig, iaca, iaca_eta, q0_dynamic, rho_next, rho_schedule, xi_factor
-from planner.maps.mapfile import load_map
 from planner.algorithms.stream import best_found_at, run
+from planner.maps.grid import SQRT2, Grid, UnreachableGoal
+from planner.maps.mapfile import load_map
 from tests.conftest import assert_legal_path, random_grids
 
 
@@ -22,18 +29,44 @@ def open_grid(rows: int = 3, cols: int = 3, start=(1, 1), goal=(0, 0), rule: str
     return Grid(np.zeros((rows, cols), bool), start, goal, rule)
 
 
-def walk(grid: Grid, tau, eta_pow, n_ants: int, seed: int, q0: float = 0.0, alpha: float = 1.0, scale: float = 1.0,
-         backtrack: bool = False):
+def walk(
+    grid: Grid,
+    tau,
+    eta_pow,
+    n_ants: int,
+    seed: int,
+    q0: float = 0.0,
+    alpha: float = 1.0,
+    scale: float = 1.0,
+    backtrack: bool = False,
+):
     n_free = int((~grid.occupancy).sum())
     paths = np.zeros((n_ants, n_free), np.int32)
     dirs = np.zeros((n_ants, n_free), np.int8)
     lens = np.zeros(n_ants, np.int32)
     lengths = np.zeros(n_ants)
     t = grid.tables
-    ok = walk_colony(t.neighbors, tau, eta_pow, alpha, scale, q0, grid.start_index,
-                     grid.goal_index, backtrack, ant_seeds(np.uint64(seed), 1, n_ants), paths, dirs, lens, lengths,
-                     np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(n_ants, np.int64),
-                     t.dir_class, t.class_len)
+    ok = walk_colony(
+        t.neighbors,
+        tau,
+        eta_pow,
+        alpha,
+        scale,
+        q0,
+        grid.start_index,
+        grid.goal_index,
+        backtrack,
+        ant_seeds(np.uint64(seed), 1, n_ants),
+        paths,
+        dirs,
+        lens,
+        lengths,
+        np.zeros(grid.n_cells, bool),
+        np.zeros(grid.n_cells, np.int32),
+        np.zeros(n_ants, np.int64),
+        t.dir_class,
+        t.class_len,
+    )
     return ok, paths, dirs, lens, lengths
 
 
@@ -138,7 +171,9 @@ def test_eq4_evaporation_and_deposit_both_ways() -> None:
     tau = np.where(g.tables.neighbors >= 0, 8.0, 0.0)
     paths = np.array([[0, 1, 2], [0, 0, 0]], np.int32)
     dirs = np.array([[-1, 4, 4], [0, 0, 0]], np.int8)
-    evaporate_and_deposit(tau, g.tables.neighbors, 0.3, 1.0, paths, dirs, np.array([3, 0], np.int32), np.array([2.0, np.inf]))
+    evaporate_and_deposit(
+        tau, g.tables.neighbors, 0.3, 1.0, paths, dirs, np.array([3, 0], np.int32), np.array([2.0, np.inf])
+    )
     expected = 0.7 * 8 + 1.0 / 2
     assert math.isclose(tau[0, 4], expected) and math.isclose(tau[1, 3], expected)  # 0->1 and 1->0
     assert math.isclose(tau[1, 4], expected) and math.isclose(tau[2, 3], expected)  # 1->2 and 2->1
@@ -168,13 +203,21 @@ def test_unreachable_goal_is_reported_before_any_ant(algo: str) -> None:
     occ[:, 1] = True
     g = Grid(occ, (0, 0), (2, 2))
     with pytest.raises(UnreachableGoal):
-        baca(g, BACAConfig(), np.random.default_rng(0)) if algo == "baca" else iaca(g, IACAConfig(), np.random.default_rng(0))
+        baca(g, BACAConfig(), np.random.default_rng(0)) if algo == "baca" else iaca(
+            g, IACAConfig(), np.random.default_rng(0)
+        )
 
 
 @pytest.mark.parametrize(
     ("config", "match"),
-    [(BACAConfig(ants=0), "ants"), (BACAConfig(rho=1.5), "rho"), (BACAConfig(heuristic="x"), "heuristic"),
-     (IACAConfig(q0_mode="fixed", q0=2.0), "q0"), (IACAConfig(stuck="fly"), "stuck"), (IACAConfig(rho0=0), "rho0")],
+    [
+        (BACAConfig(ants=0), "ants"),
+        (BACAConfig(rho=1.5), "rho"),
+        (BACAConfig(heuristic="x"), "heuristic"),
+        (IACAConfig(q0_mode="fixed", q0=2.0), "q0"),
+        (IACAConfig(stuck="fly"), "stuck"),
+        (IACAConfig(rho0=0), "rho0"),
+    ],
 )
 def test_bad_parameters_are_named(config, match: str) -> None:
     with pytest.raises(ValueError, match=match):
@@ -199,7 +242,10 @@ def test_every_path_is_legal(grid: Grid, algo: str, stuck: str) -> None:
         assert snap.successes + snap.dead == 8
         assert snap.best_length <= previous
         previous = snap.best_length
-        for path, length in ((snap.best_path, snap.best_length), (snap.iteration_best_path, snap.iteration_best_length)):
+        for path, length in (
+            (snap.best_path, snap.best_length),
+            (snap.iteration_best_path, snap.iteration_best_length),
+        ):
             if len(path):
                 assert_legal_path(grid, path, length)
         assert snap.pheromone.shape == (grid.rows, grid.cols) and snap.pheromone.dtype == np.float32
@@ -287,8 +333,10 @@ def test_a_run_is_the_same_on_one_and_on_two_threads(kind: str, monkeypatch: pyt
         other = list(algo(grid, cfg, np.random.default_rng(9), threads=threads))
         for a, b in zip(one, other, strict=True):
             np.testing.assert_array_equal(a.iteration_best_path, b.iteration_best_path)
-            np.testing.assert_equal((a.iteration_best_length, a.mean_length, a.successes),
-                                    (b.iteration_best_length, b.mean_length, b.successes))
+            np.testing.assert_equal(
+                (a.iteration_best_length, a.mean_length, a.successes),
+                (b.iteration_best_length, b.mean_length, b.successes),
+            )
             np.testing.assert_array_equal(a.pheromone, b.pheromone)
     # ...and the ants are not all alike: the seed matters.
     again = list(algo(grid, cfg, np.random.default_rng(10), threads=2))
@@ -318,8 +366,10 @@ def test_concurrent_runs_share_the_thread_pool_and_each_gets_its_own_result(monk
     monkeypatch.setattr(planner.algorithms.colony, "PARALLEL_MIN_S", 0.0)
     grid = load_map("classic_matlab_aco_20x20_G").to_grid()
     cfg = IACAConfig(ants=24, iterations=15)
-    expected = {seed: [s.iteration_best_length for s in iaca(grid, cfg, np.random.default_rng(seed), threads=1)]
-                for seed in range(4)}
+    expected = {
+        seed: [s.iteration_best_length for s in iaca(grid, cfg, np.random.default_rng(seed), threads=1)]
+        for seed in range(4)
+    }
     got: dict[int, list[float]] = {}
 
     def go(seed: int) -> None:

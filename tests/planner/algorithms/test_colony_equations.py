@@ -27,8 +27,8 @@ import pytest
 
 from planner.algorithms.baca import BACAConfig, baca
 from planner.algorithms.colony import GOAL_ETA, walk_colony
-from planner.maps.grid import DIRECTIONS, Grid
 from planner.algorithms.iaca import IACAConfig, iaca, iaca_eta
+from planner.maps.grid import DIRECTIONS, Grid
 from planner.maps.mapfile import load_map
 from tests.planner.algorithms.streams import Stream, ant_seed, run_key
 
@@ -53,10 +53,27 @@ def first_moves(grid: Grid, tau, eta_pow, seeds, q0: float = 0.0, alpha: float =
     for seed in seeds:
         paths = np.zeros((1, n_free), np.int32)
         dirs = np.zeros((1, n_free), np.int8)
-        walk_colony(nbr, tau, eta_pow, alpha, 1.0, q0, grid.start_index, grid.goal_index, False,
-                    np.array([seed], np.uint64), paths, dirs, np.zeros(1, np.int32), np.zeros(1),
-                    np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), np.zeros(1, np.int64),
-                    grid.tables.dir_class, grid.tables.class_len)
+        walk_colony(
+            nbr,
+            tau,
+            eta_pow,
+            alpha,
+            1.0,
+            q0,
+            grid.start_index,
+            grid.goal_index,
+            False,
+            np.array([seed], np.uint64),
+            paths,
+            dirs,
+            np.zeros(1, np.int32),
+            np.zeros(1),
+            np.zeros(grid.n_cells, bool),
+            np.zeros(grid.n_cells, np.int32),
+            np.zeros(1, np.int64),
+            grid.tables.dir_class,
+            grid.tables.class_len,
+        )
         out.append(int(dirs[0, 1]))
     return out
 
@@ -259,8 +276,9 @@ def reference_run(grid: Grid, kind: str, cfg, heuristic: str, seed: int):
         if walks:
             lengths = [w[2] for w in walks]
             best = walks[int(np.argmin(lengths))]  # the first ant among equally short ones
-            out.append((grid.cells(np.array(best[0])), best[2], float(np.mean(lengths)), len(walks), tau.copy(),
-                        (rho, q0, xi)))
+            out.append(
+                (grid.cells(np.array(best[0])), best[2], float(np.mean(lengths)), len(walks), tau.copy(), (rho, q0, xi))
+            )
         else:
             out.append((None, math.inf, math.nan, 0, tau.copy(), (rho, q0, xi)))
     return out
@@ -272,14 +290,19 @@ CASES = [
     ("iaca", IACAConfig(ants=10, iterations=6, q0_mode="fixed", q0=0.3, rho_mode="fixed", rho0=0.4), "iaca"),
     ("iaca", IACAConfig(ants=8, iterations=5, stuck="backtrack", beta=4.0), "iaca"),
     ("baca", BACAConfig(ants=12, iterations=6), "goal"),
-    ("baca", BACAConfig(ants=10, iterations=5, heuristic="step", alpha=1.5, beta=2.0, rho=0.5, stuck="backtrack"),
-     "step"),
+    (
+        "baca",
+        BACAConfig(ants=10, iterations=5, heuristic="step", alpha=1.5, beta=2.0, rho=0.5, stuck="backtrack"),
+        "step",
+    ),
 ]
 
 
-@pytest.mark.parametrize(("kind", "cfg", "heuristic"), CASES,
-                         ids=["iaca-default", "iaca-alpha-beta-q-tau0", "iaca-fixed", "iaca-backtrack", "baca-goal",
-                              "baca-step-backtrack"])
+@pytest.mark.parametrize(
+    ("kind", "cfg", "heuristic"),
+    CASES,
+    ids=["iaca-default", "iaca-alpha-beta-q-tau0", "iaca-fixed", "iaca-backtrack", "baca-goal", "baca-step-backtrack"],
+)
 def test_run_matches_an_independent_reimplementation(kind: str, cfg, heuristic: str) -> None:
     grid = load_map(CLASSIC).to_grid()
     if heuristic == "iaca":

@@ -9,16 +9,22 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from planner.algorithms.registry import make_config
 from planner.algorithms.colony import GOAL_ETA, ant_seeds, ant_uniforms, walk_colony
 from planner.algorithms.explain import (
-    SplitMix64, explain_ant, explain_iteration, inspect_cell, iteration_inputs, kernel_walks, run_key_for_seed,
+    SplitMix64,
+    explain_ant,
+    explain_iteration,
+    inspect_cell,
+    iteration_inputs,
+    kernel_walks,
+    run_key_for_seed,
 )
-from planner.maps.grid import Grid
 from planner.algorithms.iaca import iaca_eta, q0_dynamic, xi_factor
+from planner.algorithms.registry import make_config
+from planner.algorithms.stream import Snapshot
+from planner.maps.grid import Grid
 from planner.maps.mapfile import load_map
 from planner.pipeline import plan
-from planner.algorithms.stream import Snapshot
 from tests.conftest import random_grids
 
 MAPS = ("classic_matlab_aco_20x20_G", "project_30x30_blocks", "movingai_maze-32-32-2", "winsleo_variant_20x20")
@@ -32,10 +38,27 @@ def kernel(grid: Grid, tau, eta_pow, alpha, scale, q0, seeds, backtrack):
     dirs = np.zeros((n, grid.n_free), np.int8)
     lens = np.zeros(n, np.int32)
     steps = np.zeros(n, np.int64)
-    walk_colony(t.neighbors, np.array(tau, dtype=np.float64), np.array(eta_pow, dtype=np.float64), float(alpha),
-                float(scale), float(q0), grid.start_index, grid.goal_index, backtrack, np.asarray(seeds, np.uint64),
-                paths, dirs, lens, np.zeros(n), np.zeros(grid.n_cells, bool), np.zeros(grid.n_cells, np.int32), steps,
-                t.dir_class, t.class_len)
+    walk_colony(
+        t.neighbors,
+        np.array(tau, dtype=np.float64),
+        np.array(eta_pow, dtype=np.float64),
+        float(alpha),
+        float(scale),
+        float(q0),
+        grid.start_index,
+        grid.goal_index,
+        backtrack,
+        np.asarray(seeds, np.uint64),
+        paths,
+        dirs,
+        lens,
+        np.zeros(n),
+        np.zeros(grid.n_cells, bool),
+        np.zeros(grid.n_cells, np.int32),
+        steps,
+        t.dir_class,
+        t.class_len,
+    )
     return [grid.cells(paths[a, : lens[a]]) for a in range(n)], steps
 
 
@@ -75,8 +98,9 @@ def test_the_explained_walk_is_the_kernels_on_bundled_maps(name: str, algorithm:
     for seed, stuck, it in ((1, "die", 1), (7, "backtrack", 3), (11, "die", 40)):
         cfg = make_config(algorithm, ants=12, stuck=stuck)
         inputs = iteration_inputs(grid, algorithm, cfg, rough_tau(grid, seed) if it > 1 else None, 1000 + seed, it)
-        dead, back = assert_same_ants(grid, inputs.tau, inputs.eta_pow, inputs.alpha, inputs.eta_scale, inputs.q0,
-                                      inputs.seeds, inputs.backtrack)
+        dead, back = assert_same_ants(
+            grid, inputs.tau, inputs.eta_pow, inputs.alpha, inputs.eta_scale, inputs.q0, inputs.seeds, inputs.backtrack
+        )
         totals[0] += dead
         totals[1] += back
     if name == "movingai_maze-32-32-2":  # a maze: the property covered ants that died and ants that stepped back
@@ -84,10 +108,17 @@ def test_the_explained_walk_is_the_kernels_on_bundled_maps(name: str, algorithm:
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(grid=random_grids(max_side=9), seed=st.integers(0, 2**64 - 1), alpha=st.sampled_from([0.0, 0.5, 1.0, 2.0, 3.7]),
-       q0=st.sampled_from([0.0, 0.3, 0.9, 1.0]), backtrack=st.booleans(), tiny=st.booleans())
-def test_the_explained_walk_is_the_kernels_on_random_grids(grid: Grid, seed: int, alpha: float, q0: float,
-                                                            backtrack: bool, tiny: bool) -> None:
+@given(
+    grid=random_grids(max_side=9),
+    seed=st.integers(0, 2**64 - 1),
+    alpha=st.sampled_from([0.0, 0.5, 1.0, 2.0, 3.7]),
+    q0=st.sampled_from([0.0, 0.3, 0.9, 1.0]),
+    backtrack=st.booleans(),
+    tiny=st.booleans(),
+)
+def test_the_explained_walk_is_the_kernels_on_random_grids(
+    grid: Grid, seed: int, alpha: float, q0: float, backtrack: bool, tiny: bool
+) -> None:
     tau = rough_tau(grid, seed % 1000)
     eta_pow = iaca_eta(grid) ** 7
     scale = 0.0 if tiny else 0.37  # 0: every weight is 0 (as when xi**beta underflows), so the uniform pick is taken
@@ -280,11 +311,14 @@ def test_the_explained_walk_is_the_kernels_in_3d(rule: str) -> None:
     grid = Grid(heights, (0, 0, 0), (6, 6, 2), rule=rule, levels=3)
     assert grid.tables.neighbors.shape[1] == 26
     for algorithm, stuck in (("iaca", "backtrack"), ("baca", "die")):
-        inputs = iteration_inputs(grid, algorithm, make_config(algorithm, ants=8, stuck=stuck), rough_tau(grid, 3),
-                                  77, 4)
-        assert_same_ants(grid, inputs.tau, inputs.eta_pow, inputs.alpha, inputs.eta_scale, inputs.q0, inputs.seeds,
-                         inputs.backtrack)
+        inputs = iteration_inputs(
+            grid, algorithm, make_config(algorithm, ants=8, stuck=stuck), rough_tau(grid, 3), 77, 4
+        )
+        assert_same_ants(
+            grid, inputs.tau, inputs.eta_pow, inputs.alpha, inputs.eta_scale, inputs.q0, inputs.seeds, inputs.backtrack
+        )
     step = explain_iteration(inputs, 0).walk.step(0)
     assert len(step.cell) == 3 and all(len(c.cell) == 3 for c in step.candidates)
     assert inspect_cell(grid, inputs.tau, inputs.eta, (0, 0, 0)).goal_distance == pytest.approx(
-        float(grid.goal_distance[0]) * grid.cell_size)
+        float(grid.goal_distance[0]) * grid.cell_size
+    )

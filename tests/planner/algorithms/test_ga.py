@@ -10,10 +10,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from planner.algorithms.registry import make_config, make_stream
 from planner.algorithms.ga import GAConfig, crossover, ga, initial_population, mutate, random_subpath, remove_loops
-from planner.maps.grid import RULE_NAMES, Grid, UnreachableGoal
+from planner.algorithms.registry import make_config, make_stream
 from planner.algorithms.stream import run
+from planner.maps.grid import RULE_NAMES, Grid, UnreachableGoal
 from tests.conftest import assert_legal_path, random_grids
 
 # A small, busy configuration: mutation and crossover happen often, so the property tests exercise both.
@@ -30,8 +30,15 @@ def as_cells(grid: Grid, indices) -> np.ndarray:
 
 def stream_signature(snaps) -> list[tuple]:
     return [
-        (s.iteration, s.best_length, s.best_path.tolist(), s.iteration_best_length, s.iteration_best_path.tolist(),
-         s.mean_length, s.pheromone.tolist())
+        (
+            s.iteration,
+            s.best_length,
+            s.best_path.tolist(),
+            s.iteration_best_length,
+            s.iteration_best_path.tolist(),
+            s.mean_length,
+            s.pheromone.tolist(),
+        )
         for s in snaps
     ]
 
@@ -216,7 +223,8 @@ def test_elapsed_time_counts_the_planner_only(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setattr(ga_module, "time", clock)
     state = ga_module._State
     for name, cost in (("__init__", 0.5), ("seed", 1.0), ("breed", 1.0)):
-        def timed(self, *args, _real=getattr(state, name), _cost=cost):
+
+        def timed(self, *args, _real=getattr(state, name), _cost=cost):  # noqa: B008 - bind this loop's method
             clock.now += _cost
             return _real(self, *args)
 
@@ -251,9 +259,20 @@ def test_diagonal_squeeze_depends_on_the_rule() -> None:
 @pytest.mark.parametrize(
     ("field", "value"),
     [
-        ("population", 0), ("population", 2.5), ("population", True), ("crossover", 1.5), ("crossover", -0.1),
-        ("crossover", math.nan), ("mutation", 2.0), ("generations", 0), ("elite", -1), ("elite", 51),
-        ("tournament", 0), ("waypoints", -1), ("bias", -1.0), ("bias", math.inf),
+        ("population", 0),
+        ("population", 2.5),
+        ("population", True),
+        ("crossover", 1.5),
+        ("crossover", -0.1),
+        ("crossover", math.nan),
+        ("mutation", 2.0),
+        ("generations", 0),
+        ("elite", -1),
+        ("elite", 51),
+        ("tournament", 0),
+        ("waypoints", -1),
+        ("bias", -1.0),
+        ("bias", math.inf),
     ],
 )
 def test_validation_names_the_bad_parameter(field: str, value: object) -> None:

@@ -16,9 +16,9 @@ from hypothesis.extra import numpy as hnp
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from planner.algorithms.optimal import OptimalResult, optimal_stream, shortest_length, shortest_lengths, shortest_path
 from planner.maps import mapfile
 from planner.maps.grid import RULE_NAMES, SQRT2, Grid, Rule, UnreachableGoal
-from planner.algorithms.optimal import OptimalResult, optimal_stream, shortest_length, shortest_lengths, shortest_path
 
 DATA = Path(__file__).resolve().parents[2] / "data"
 MOVINGAI = DATA / "movingai"
@@ -50,9 +50,18 @@ def read_scenarios(path: Path) -> list[dict[str, object]]:
         f = line.split("\t") if "\t" in line else line.split()
         sx, sy, gx, gy = (int(v) for v in f[4:8])
         decimals = len(f[8].split(".")[1]) if "." in f[8] else 0
-        out.append(dict(line=number, map=Path(f[1]).name, width=int(f[2]), height=int(f[3]),
-                        start=(sy, sx), goal=(gy, gx), optimal=float(f[8]),
-                        tol=0.5 * 10.0**-decimals + 1e-6))
+        out.append(
+            dict(
+                line=number,
+                map=Path(f[1]).name,
+                width=int(f[2]),
+                height=int(f[3]),
+                start=(sy, sx),
+                goal=(gy, gx),
+                optimal=float(f[8]),
+                tol=0.5 * 10.0**-decimals + 1e-6,
+            )
+        )
     return out
 
 
@@ -128,8 +137,9 @@ def reference_cases() -> list[tuple[str, str, str, float]]:
     return cases
 
 
-@pytest.mark.parametrize(("name", "file", "rule", "expected"), reference_cases(),
-                         ids=[f"{c[0]}-{c[2]}" for c in reference_cases()])
+@pytest.mark.parametrize(
+    ("name", "file", "rule", "expected"), reference_cases(), ids=[f"{c[0]}-{c[2]}" for c in reference_cases()]
+)
 def test_reference_map_optimum(name: str, file: str, rule: str, expected: float) -> None:
     raw = json.loads((REFERENCE / file).read_text())
     occ = np.array(raw["grid"], dtype=np.int64) == 1
@@ -151,9 +161,15 @@ def center_blocked(rule: str, cell_size: float = 1.0) -> Grid:
     return Grid(occ, (0, 0), (2, 2), rule, cell_size)
 
 
-@pytest.mark.parametrize(("rule", "expected"), [
-    ("corner", 2 + SQRT2), ("no-squeeze", 2 + SQRT2), ("no-corner-cut", 4.0), ("4", 4.0),
-])
+@pytest.mark.parametrize(
+    ("rule", "expected"),
+    [
+        ("corner", 2 + SQRT2),
+        ("no-squeeze", 2 + SQRT2),
+        ("no-corner-cut", 4.0),
+        ("4", 4.0),
+    ],
+)
 def test_around_a_centre_obstacle(rule: str, expected: float) -> None:
     # corner/no-squeeze: (0,0)->(0,1)->(1,2)->(2,2); the diagonal passes the obstacle's corner.
     res = shortest_path(center_blocked(rule))
@@ -161,9 +177,15 @@ def test_around_a_centre_obstacle(rule: str, expected: float) -> None:
     assert shortest_path(center_blocked(rule, cell_size=2.5)).length == pytest.approx(2.5 * expected, abs=1e-12)
 
 
-@pytest.mark.parametrize(("rule", "expected"), [
-    ("corner", 3 * SQRT2), ("no-squeeze", 3 * SQRT2), ("no-corner-cut", 3 * SQRT2), ("4", 6.0),
-])
+@pytest.mark.parametrize(
+    ("rule", "expected"),
+    [
+        ("corner", 3 * SQRT2),
+        ("no-squeeze", 3 * SQRT2),
+        ("no-corner-cut", 3 * SQRT2),
+        ("4", 6.0),
+    ],
+)
 def test_empty_map_lengths(rule: str, expected: float) -> None:
     res = shortest_path(Grid(np.zeros((4, 4), dtype=bool), (3, 0), (0, 3), rule))
     assert res.length == pytest.approx(expected, abs=1e-12)
@@ -194,9 +216,15 @@ def test_unreachable(rule: str) -> None:
         optimal_stream(grid)  # at once, before the first next()
 
 
-@pytest.mark.parametrize(("rule", "reachable"), [
-    ("corner", True), ("no-squeeze", False), ("no-corner-cut", False), ("4", False),
-])
+@pytest.mark.parametrize(
+    ("rule", "reachable"),
+    [
+        ("corner", True),
+        ("no-squeeze", False),
+        ("no-corner-cut", False),
+        ("4", False),
+    ],
+)
 def test_diagonal_squeeze_depends_on_the_rule(rule: str, reachable: bool) -> None:
     occ = np.array([[0, 1], [1, 0]], dtype=bool)
     res = shortest_path(Grid(occ, (0, 0), (1, 1), rule))
@@ -265,7 +293,9 @@ def small_maps(draw: st.DrawFn) -> tuple[np.ndarray, tuple[int, int], tuple[int,
 @pytest.mark.parametrize("rule", RULE_NAMES)
 @settings(max_examples=60, deadline=None)
 @given(case=small_maps(), cell_size=st.sampled_from([1.0, 0.5, 3.0]))
-def test_matches_dijkstra(rule: str, case: tuple[np.ndarray, tuple[int, int], tuple[int, int]], cell_size: float) -> None:
+def test_matches_dijkstra(
+    rule: str, case: tuple[np.ndarray, tuple[int, int], tuple[int, int]], cell_size: float
+) -> None:
     occ, start, goal = case
     grid = Grid(occ, start, goal, rule, cell_size)
     dist = dijkstra_from(grid, start)
@@ -292,7 +322,11 @@ BUNDLED_MOVINGAI = sorted(mapfile.static_maps_dir().glob("movingai_*.json"))
 
 def test_four_moving_ai_maps_are_bundled() -> None:
     assert {p.stem for p in BUNDLED_MOVINGAI} >= {
-        "movingai_maze-32-32-2", "movingai_room-32-32-4", "movingai_random-32-32-20", "movingai_arena"}
+        "movingai_maze-32-32-2",
+        "movingai_room-32-32-4",
+        "movingai_random-32-32-20",
+        "movingai_arena",
+    }
 
 
 @pytest.mark.parametrize("path", BUNDLED_MOVINGAI, ids=[p.stem for p in BUNDLED_MOVINGAI])

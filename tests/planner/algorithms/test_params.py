@@ -7,8 +7,8 @@ import math
 import pytest
 
 from app.cli.main import main
-from planner.algorithms.registry import make_config
 from planner.algorithms.params import PARAMS, ParamError, Spec, specs_for
+from planner.algorithms.registry import make_config
 
 
 @pytest.mark.parametrize("s", PARAMS, ids=[s.name for s in PARAMS])

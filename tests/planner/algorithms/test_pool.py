@@ -80,9 +80,21 @@ def test_plan_holds_a_slot_per_iteration_and_a_stop_while_queued_ends_the_run() 
     stop = threading.Event()
     queued: list[int] = []
     with pool.slot():  # the only slot is taken: the run must wait, then be stopped while it waits
-        t = threading.Thread(target=lambda: queued.append(-1) if plan(
-            grid, "iaca", make_config("iaca", iterations=5), 0, stop=stop, pool=pool, on_queue=queued.append,
-        ).result.stopped else queued.append(-2))
+        t = threading.Thread(
+            target=lambda: (
+                queued.append(-1)
+                if plan(
+                    grid,
+                    "iaca",
+                    make_config("iaca", iterations=5),
+                    0,
+                    stop=stop,
+                    pool=pool,
+                    on_queue=queued.append,
+                ).result.stopped
+                else queued.append(-2)
+            )
+        )
         t.start()
         while not queued:
             time.sleep(0.005)

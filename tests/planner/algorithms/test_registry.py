@@ -17,7 +17,7 @@ from planner.algorithms.options import OptionError, config_from_options, options
 from planner.algorithms.params import PARAMS, specs_for
 from planner.maps.grid import Grid
 
-PLUGIN = '''
+PLUGIN = """
 from dataclasses import asdict, dataclass
 
 from planner.algorithms.params import Spec, validate_config
@@ -51,7 +51,7 @@ BAD_DEFAULT = Algorithm("toy_default", "a default off its spec", Config, stream,
 ANTS_AS_CHOICE = Algorithm("toy_ants", "ants of another kind", Config, stream,
                            (Spec("ants", "Ants", "choice", "a", choices=("a",)),), GuiInfo("Toy 5"))
 NOT_AN_ALGORITHM = object()
-'''
+"""
 
 
 @pytest.fixture
@@ -77,7 +77,12 @@ def test_the_builtins_in_their_order() -> None:
         assert alg.specs == specs_for(name)
         assert alg.sliders == tuple(s.name for s in specs_for(name) if s.slider)
         assert alg.make_config().as_dict() == {s.name: s.default for s in specs_for(name)}
-    assert [registry.get(n).iterations for n in registry.BUILTIN_NAMES] == ["iterations", "iterations", "generations", None]
+    assert [registry.get(n).iterations for n in registry.BUILTIN_NAMES] == [
+        "iterations",
+        "iterations",
+        "generations",
+        None,
+    ]
     assert [registry.get(n).gui.colony for n in registry.BUILTIN_NAMES] == [True, True, False, False]
     with pytest.raises(registry.UnknownAlgorithm, match="choose one of: baca, iaca, ga, optimal"):
         registry.get("aco")
@@ -109,17 +114,32 @@ def test_a_plugin_registers_and_gets_options(plugin_module: str) -> None:
 
 
 def test_broken_plugins_are_left_out_with_one_line_each(plugin_module: str, caplog: pytest.LogCaptureFixture) -> None:
-    values = [f"{plugin_module}:GOOD", f"{plugin_module}:TAKEN", f"{plugin_module}:SAME_LABEL",
-              f"{plugin_module}:BAD_NAME", f"{plugin_module}:BAD_DEFAULT", f"{plugin_module}:ANTS_AS_CHOICE",
-              f"{plugin_module}:NOT_AN_ALGORITHM", "no_such_module_anywhere:X", f"{plugin_module}:MISSING"]
+    values = [
+        f"{plugin_module}:GOOD",
+        f"{plugin_module}:TAKEN",
+        f"{plugin_module}:SAME_LABEL",
+        f"{plugin_module}:BAD_NAME",
+        f"{plugin_module}:BAD_DEFAULT",
+        f"{plugin_module}:ANTS_AS_CHOICE",
+        f"{plugin_module}:NOT_AN_ALGORITHM",
+        "no_such_module_anywhere:X",
+        f"{plugin_module}:MISSING",
+    ]
     with caplog.at_level(logging.WARNING, logger="uav-aco.plugins"):
         problems = registry.reload(lambda: _points(*values))
     assert registry.names() == (*registry.BUILTIN_NAMES, "toy")  # only the good one
     assert len(problems) == len(values) - 1 and all("\n" not in p for p in problems)
     assert [r.getMessage() for r in caplog.records] == list(problems)
-    expected = ["is taken", "label is not taken", "is not 1-32 lowercase", "default of steps", "built-in one of that name",
-                "not a planner.algorithms.registry.Algorithm", "failed to load: ModuleNotFoundError",
-                "failed to load: AttributeError"]
+    expected = [
+        "is taken",
+        "label is not taken",
+        "is not 1-32 lowercase",
+        "default of steps",
+        "built-in one of that name",
+        "not a planner.algorithms.registry.Algorithm",
+        "failed to load: ModuleNotFoundError",
+        "failed to load: AttributeError",
+    ]
     for problem, needle in zip(problems, expected):
         assert problem.startswith("uav-aco: plugin ") and " left out: " in problem and needle in problem, problem
     assert registry.plugin_problems() == problems
@@ -141,7 +161,9 @@ def test_options_keep_the_flag_table_of_the_builtins() -> None:
     names = [o.name for o in options()]
     assert names[:3] == ["iterations", "rho", "q0"]
     builtin = [n for n in names if n in {s.name for s in PARAMS}]
-    assert builtin == ["iterations", "rho", "q0"] + [s.name for s in PARAMS if s.name not in ("iterations", "rho", "q0")]
+    assert builtin == ["iterations", "rho", "q0"] + [
+        s.name for s in PARAMS if s.name not in ("iterations", "rho", "q0")
+    ]
     by_name = {o.name: o for o in options()}
     assert by_name["iterations"].algorithms == ("baca", "iaca", "ga")
     assert by_name["rho"].algorithms == ("baca", "iaca") and by_name["q0"].algorithms == ("iaca",)

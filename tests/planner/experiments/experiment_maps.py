@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from planner.experiments.runner import MapSpec
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile
-from planner.experiments.runner import MapSpec
 
 
 def tiny_spec(name: str = "tiny8") -> MapSpec:

@@ -8,27 +8,48 @@ import math
 
 import numpy as np
 import pytest
+from experiment_maps import tiny_spec
 
 from app.cli.main import main
-from planner.algorithms.registry import make_config
 from planner.algorithms.baca import BACAConfig, baca
 from planner.algorithms.colony import ColonySetup, Schedule, colony_stream
+from planner.algorithms.iaca import IACAConfig, iaca, iaca_eta, q0_dynamic, rho_schedule, xi_factor
+from planner.algorithms.registry import make_config
 from planner.experiments.ablation import (
-    CHANGES, FULL, NONE, VARIANTS, Variant, ablation_tasks, effects, table_rows, variant_of,
+    CHANGES,
+    FULL,
+    NONE,
+    VARIANTS,
+    Variant,
+    ablation_tasks,
+    effects,
+    table_rows,
+    variant_of,
 )
 from planner.experiments.runner import MapSpec, PathRecord
-from planner.algorithms.iaca import IACAConfig, iaca, iaca_eta, q0_dynamic, rho_schedule, xi_factor
 from planner.maps.mapfile import load_map
-
-from experiment_maps import tiny_spec
 
 CLASSIC = "classic_matlab_aco_20x20_G"
 
 
 def _snapshots(stream):
-    return [(s.iteration, s.best_length, s.iteration_best_length, s.mean_length, s.successes, s.dead, s.rho, s.q0,
-             repr(s.xi), s.best_path.tobytes(), s.iteration_best_path.tobytes(), s.pheromone.tobytes())
-            for s in stream]
+    return [
+        (
+            s.iteration,
+            s.best_length,
+            s.iteration_best_length,
+            s.mean_length,
+            s.successes,
+            s.dead,
+            s.rho,
+            s.q0,
+            repr(s.xi),
+            s.best_path.tobytes(),
+            s.iteration_best_path.tobytes(),
+            s.pheromone.tobytes(),
+        )
+        for s in stream
+    ]
 
 
 def test_eight_distinct_variants_from_none_to_iaca():
@@ -63,8 +84,17 @@ def test_iacas_default_is_still_eqs_5_to_8():
     n = 20
     rhos = rho_schedule(0.8, n)
     plan = [Schedule(rho=rhos[it - 1], q0=q0_dynamic(it), xi=xi_factor(it, n)) for it in range(1, n + 1)]
-    setup = ColonySetup(n_ants=50, alpha=1.0, beta=7.0, q=1.0, tau0=8.0, iterations=n, stuck="die",
-                        eta=iaca_eta(grid), schedule=lambda it: plan[it - 1])
+    setup = ColonySetup(
+        n_ants=50,
+        alpha=1.0,
+        beta=7.0,
+        q=1.0,
+        tau0=8.0,
+        iterations=n,
+        stuck="die",
+        eta=iaca_eta(grid),
+        schedule=lambda it: plan[it - 1],
+    )
     by_hand = _snapshots(colony_stream(grid, setup, np.random.default_rng(5)))
     assert IACAConfig().eta_mode == "eq5"
     assert _snapshots(iaca(grid, IACAConfig(iterations=n), np.random.default_rng(5))) == by_hand
@@ -100,11 +130,27 @@ def _synthetic(variant: Variant | None, i: int) -> PathRecord:
         length = 10.0 + variant.eq5 + 2 * variant.eq67 + 4 * variant.eq8
         it = 50 - 10 * variant.eq67
     length += i / 10
-    return PathRecord(map="m", algorithm=alg, seed_index=i, seed=i, parameters=params, rule="corner",
-                      optimal_length=9.0, best_length=length, smoothed_length=length, smoothed_collision_free=True,
-                      path_cells=5, best_found_at=it, iterations=100, time_s=0.01, successes=1, agents=50,
-                      best_so_far=np.full(3, length), best_path=np.zeros((5, 2), np.int32),
-                      smoothed_points=np.zeros((0, 2)))
+    return PathRecord(
+        map="m",
+        algorithm=alg,
+        seed_index=i,
+        seed=i,
+        parameters=params,
+        rule="corner",
+        optimal_length=9.0,
+        best_length=length,
+        smoothed_length=length,
+        smoothed_collision_free=True,
+        path_cells=5,
+        best_found_at=it,
+        iterations=100,
+        time_s=0.01,
+        successes=1,
+        agents=50,
+        best_so_far=np.full(3, length),
+        best_path=np.zeros((5, 2), np.int32),
+        smoothed_points=np.zeros((0, 2)),
+    )
 
 
 def test_effects_hand_checked():
@@ -124,8 +170,23 @@ def test_bench_ablation_on_a_tiny_budget(tmp_path, capsys):
     path = tmp_path / "tiny8.json"
     path.write_text(tiny_spec().json)
     out = tmp_path / "abl"
-    rc = main(["bench", "--ablation", "--maps", str(path), "--runs", "2", "--iterations", "3", "--workers", "1",
-               "--no-progress", "--out", str(out)])
+    rc = main(
+        [
+            "bench",
+            "--ablation",
+            "--maps",
+            str(path),
+            "--runs",
+            "2",
+            "--iterations",
+            "3",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     assert {f.name for f in out.iterdir()} == {"ablation_runs.csv", "ablation.csv", "ablation.md"}
     rows = list(csv.DictReader((out / "ablation.csv").open()))

@@ -5,9 +5,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from planner.algorithms.iaca import rho_next
 from planner.experiments.acor import VARIANTS, _schedules, acor, archive_spread, rank_weights, variant_config
 from planner.experiments.functions import alpine, sphere
-from planner.algorithms.iaca import rho_next
 
 
 def test_rank_weights_are_normalised_gaussian_ranks():

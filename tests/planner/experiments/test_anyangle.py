@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from planner.algorithms.optimal import shortest_path
 from planner.experiments.anyangle import any_angle_length
 from planner.maps.grid import Grid
-from planner.algorithms.optimal import shortest_path
 
 
 def test_empty_grid_is_the_straight_line():
@@ -70,8 +70,12 @@ def _reference_bounds() -> list[tuple[str, str, float]]:
 def test_the_reference_maps_state_the_corrected_bounds():
     """The copies are the corrected ones (/work/shared/reference_maps): not 28.5173, 27.7121, 28.2259."""
     bounds = {name: value for name, _, value in _reference_bounds()}
-    assert bounds == {"classic_matlab_aco_20x20_G": 32.7581, "classic_matlab_ga_20x20": 29.1961,
-                      "winsleo_variant_20x20": 28.9899, "project_30x30_blocks": 48.2652}
+    assert bounds == {
+        "classic_matlab_aco_20x20_G": 32.7581,
+        "classic_matlab_ga_20x20": 29.1961,
+        "winsleo_variant_20x20": 28.9899,
+        "project_30x30_blocks": 48.2652,
+    }
     for path in REFERENCE.glob("*.json"):
         assert "geometrically possible" not in path.read_text(), path.name
 
@@ -96,8 +100,12 @@ def test_the_map_files_agree_with_the_index():
     in tests/planner/algorithms/test_optimal.py); one for other end points (``..._if_start_R_C_goal_R_C``) is checked here."""
     from planner.maps.grid import Rule
 
-    rules = {"8conn_corner_cutting_allowed": Rule.CORNER, "8conn_no_corner_cutting": Rule.NO_CORNER_CUT,
-             "8conn_no_squeeze": Rule.NO_SQUEEZE, "4conn": Rule.FOUR}
+    rules = {
+        "8conn_corner_cutting_allowed": Rule.CORNER,
+        "8conn_no_corner_cutting": Rule.NO_CORNER_CUT,
+        "8conn_no_squeeze": Rule.NO_SQUEEZE,
+        "4conn": Rule.FOUR,
+    }
     index = json.loads((REFERENCE / "index.json").read_text())
     other_ends = 0
     for entry in index["maps"]:

@@ -11,8 +11,28 @@ from app.cli.main import main
 
 COMMANDS = {
     "bench": ["bench", "--runs", "1", "--iterations", "1", "--workers", "1", "--no-progress"],
-    "bench --functions": ["bench", "--functions", "--runs", "1", "--iterations", "1", "--workers", "1", "--no-progress"],
-    "sweep": ["sweep", "classic_matlab_aco_20x20_G", "--alpha", "1,2", "--runs", "1", "--workers", "1", "--no-progress"],
+    "bench --functions": [
+        "bench",
+        "--functions",
+        "--runs",
+        "1",
+        "--iterations",
+        "1",
+        "--workers",
+        "1",
+        "--no-progress",
+    ],
+    "sweep": [
+        "sweep",
+        "classic_matlab_aco_20x20_G",
+        "--alpha",
+        "1,2",
+        "--runs",
+        "1",
+        "--workers",
+        "1",
+        "--no-progress",
+    ],
     "results": ["results", "--runs", "1", "--workers", "1", "--no-progress"],
 }
 
@@ -26,8 +46,13 @@ def no_runs(monkeypatch):
     """Make any run, anywhere, fail the test: the refusal must come before the first."""
     from planner.experiments import bench, executors, results, sweep
 
-    for module, name in ((bench, "run_bench"), (bench, "run_functions"), (sweep, "run_sweep"),
-                         (results, "generate_results"), (executors, "execute")):
+    for module, name in (
+        (bench, "run_bench"),
+        (bench, "run_functions"),
+        (sweep, "run_sweep"),
+        (results, "generate_results"),
+        (executors, "execute"),
+    ):
         monkeypatch.setattr(module, name, _no_run)
 
 
@@ -36,8 +61,13 @@ def no_runs(monkeypatch):
 def test_missing_module_is_refused_at_once(monkeypatch, capsys, tmp_path, no_runs, command, missing):
     monkeypatch.chdir(tmp_path)  # nothing may be written here either
     monkeypatch.setitem(sys.modules, missing, None)  # "import matplotlib" now raises ImportError
-    assert main(COMMANDS[command] + (["--out", str(tmp_path / "out")] if command != "results" else
-                                     ["--docs", str(tmp_path / "docs")])) == 2
+    assert (
+        main(
+            COMMANDS[command]
+            + (["--out", str(tmp_path / "out")] if command != "results" else ["--docs", str(tmp_path / "docs")])
+        )
+        == 2
+    )
     out, err = capsys.readouterr()
     assert out == ""
     lines = err.splitlines()

@@ -1,12 +1,11 @@
 """Results do not depend on the number of workers or on the executor (local pool, Dask)."""
 
 import pytest
+from experiment_maps import tiny_spec
 
 from planner.experiments.bench import function_tasks, path_tasks
 from planner.experiments.executors import execute
 from planner.experiments.runner import run_task
-
-from experiment_maps import tiny_spec
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +29,10 @@ def test_process_pool_matches_serial(tasks, serial):
 
 def test_dask_local_cluster_matches_serial(tasks, serial):
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         got = execute(run_task, tasks, dask=client, progress=False)
     assert [r.outcome() for r in got] == serial
 

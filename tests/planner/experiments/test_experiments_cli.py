@@ -2,9 +2,9 @@
 
 import csv
 
-from app.cli.main import main
-
 from experiment_maps import tiny_spec
+
+from app.cli.main import main
 
 
 def _map_file(tmp_path):
@@ -15,8 +15,22 @@ def _map_file(tmp_path):
 
 def test_bench_writes_its_outputs(tmp_path, capsys):
     out = tmp_path / "b"
-    rc = main(["bench", "--maps", _map_file(tmp_path), "--runs", "2", "--iterations", "3", "--workers", "1",
-               "--no-progress", "--out", str(out)])
+    rc = main(
+        [
+            "bench",
+            "--maps",
+            _map_file(tmp_path),
+            "--runs",
+            "2",
+            "--iterations",
+            "3",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     rows = list(csv.DictReader((out / "runs.csv").open()))
     assert sorted({r["algorithm"] for r in rows}) == ["baca", "ga", "iaca"] and len(rows) == 6
@@ -27,8 +41,25 @@ def test_bench_writes_its_outputs(tmp_path, capsys):
 
 def test_bench_functions(tmp_path):
     out = tmp_path / "f"
-    rc = main(["bench", "--functions", "--algorithms", "baca,iaca", "--runs", "2", "--iterations", "5", "--dim", "2",
-               "--workers", "1", "--no-progress", "--out", str(out)])
+    rc = main(
+        [
+            "bench",
+            "--functions",
+            "--algorithms",
+            "baca,iaca",
+            "--runs",
+            "2",
+            "--iterations",
+            "5",
+            "--dim",
+            "2",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     rows = list(csv.DictReader((out / "functions.csv").open()))
     assert {r["variant"] for r in rows} == {"acor", "iacor"} and len(rows) == 8
@@ -52,8 +83,23 @@ def test_user_errors_are_one_line(tmp_path, capsys):
 
 def test_sweep_one_parameter(tmp_path):
     out = tmp_path / "s"
-    rc = main(["sweep", _map_file(tmp_path), "--alpha", "1,2", "--runs", "1", "--iterations", "3", "--workers", "1",
-               "--no-progress", "--out", str(out)])
+    rc = main(
+        [
+            "sweep",
+            _map_file(tmp_path),
+            "--alpha",
+            "1,2",
+            "--runs",
+            "1",
+            "--iterations",
+            "3",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     assert (out / "heatmap_alpha.png").is_file() and len((out / "sweep.csv").read_text().splitlines()) == 3
 
@@ -62,12 +108,36 @@ def test_results_regenerates_the_report(tmp_path):
     docs = tmp_path / "docs"
     (docs / "results" / "bench").mkdir(parents=True)
     (docs / "results" / "bench" / "stale.png").write_bytes(b"old")
-    rc = main(["results", "--docs", str(docs), "--runs", "2", "--sweep-runs", "1", "--iterations", "3",
-               "--function-iterations", "3", "--workers", "1", "--no-progress"])
+    rc = main(
+        [
+            "results",
+            "--docs",
+            str(docs),
+            "--runs",
+            "2",
+            "--sweep-runs",
+            "1",
+            "--iterations",
+            "3",
+            "--function-iterations",
+            "3",
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     text = (docs / "RESULTS.md").read_text()
-    for heading in ("## Machine", "## Commands", "## Tables 4 and 5", "### The paper's Tables 4 and 5, as printed",
-                    "## Ablation of IACA", "## Table 3", "## Parameter sensitivity", "## Discussion"):
+    for heading in (
+        "## Machine",
+        "## Commands",
+        "## Tables 4 and 5",
+        "### The paper's Tables 4 and 5, as printed",
+        "## Ablation of IACA",
+        "## Table 3",
+        "## Parameter sensitivity",
+        "## Discussion",
+    ):
         assert heading in text
     assert "n/a" not in text and "bit for bit" in text and (docs / "results" / "ablation" / "ablation.csv").is_file()
     assert not (docs / "results" / "bench" / "stale.png").exists()

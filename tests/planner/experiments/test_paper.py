@@ -18,10 +18,14 @@ PACKAGED = Path(paper.__file__).with_name("paper_tables.json")
 SHARED = Path(__file__).resolve().parents[4] / "shared" / "paper" / "tables.json"
 METRIC = {"length": "length", "time_s": "time", "path_cells": "cells", "convergence_iteration": "iterations"}
 EXPECTED_CLAIMS = {
-    (CLASSIC_20, "baca", "length"): -15.4, (CLASSIC_20, "baca", "time"): -14.1,
-    (CLASSIC_20, "ga", "length"): -22.8, (CLASSIC_20, "ga", "time"): -14.6,
-    (MAP_30, "baca", "length"): -14.2, (MAP_30, "baca", "time"): -8.7,
-    (MAP_30, "ga", "length"): -13.8, (MAP_30, "ga", "time"): 6.4,
+    (CLASSIC_20, "baca", "length"): -15.4,
+    (CLASSIC_20, "baca", "time"): -14.1,
+    (CLASSIC_20, "ga", "length"): -22.8,
+    (CLASSIC_20, "ga", "time"): -14.6,
+    (MAP_30, "baca", "length"): -14.2,
+    (MAP_30, "baca", "time"): -8.7,
+    (MAP_30, "ga", "length"): -13.8,
+    (MAP_30, "ga", "time"): 6.4,
 }
 
 
@@ -65,8 +69,11 @@ def test_the_claims_of_the_text_are_parsed():
         import re
 
         for pct in re.findall(r"[\d.]+(?=%)", text):
-            assert any(abs(abs(v) - float(pct)) < 1e-12 for (m, _, _), v in paper.CLAIMS.items()
-                       if (m == CLASSIC_20) == (key == "20x20")), (key, pct)
+            assert any(
+                abs(abs(v) - float(pct)) < 1e-12
+                for (m, _, _), v in paper.CLAIMS.items()
+                if (m == CLASSIC_20) == (key == "20x20")
+            ), (key, pct)
 
 
 def test_the_claims_follow_from_the_tables_but_for_table_5_against_ga():
@@ -102,10 +109,25 @@ def test_the_classic_maps_any_angle_constant():
 # ------------------------------------------------------------ shown where we report
 def _rec(map_name: str, alg: str, i: int, length: float) -> PathRecord:
     return PathRecord(
-        map=map_name, algorithm=alg, seed_index=i, seed=i, parameters={"ants": 4, "iterations": 10}, rule="corner",
-        optimal_length=34.3848, best_length=length, smoothed_length=length - 0.5, smoothed_collision_free=True,
-        path_cells=30 + i, best_found_at=5 + i, iterations=10, time_s=0.01 * (i + 1), successes=20, agents=4,
-        best_so_far=np.full(10, length), best_path=np.zeros((30 + i, 2), np.int32), smoothed_points=np.zeros((0, 2)),
+        map=map_name,
+        algorithm=alg,
+        seed_index=i,
+        seed=i,
+        parameters={"ants": 4, "iterations": 10},
+        rule="corner",
+        optimal_length=34.3848,
+        best_length=length,
+        smoothed_length=length - 0.5,
+        smoothed_collision_free=True,
+        path_cells=30 + i,
+        best_found_at=5 + i,
+        iterations=10,
+        time_s=0.01 * (i + 1),
+        successes=20,
+        agents=4,
+        best_so_far=np.full(10, length),
+        best_path=np.zeros((30 + i, 2), np.int32),
+        smoothed_points=np.zeros((0, 2)),
     )
 
 
@@ -131,14 +153,21 @@ def test_the_summary_shows_every_cell_of_tables_4_and_5(map_name):
     assert "not printed" in table  # the smoothed length, which the paper does not print
     assert "MATLAB" in text
     if map_name == CLASSIC_20:
-        assert "below this map's any-angle bound, 32.7581" in text and "fewer than any S-E path of this map has (30)" in text
+        assert (
+            "below this map's any-angle bound, 32.7581" in text
+            and "fewer than any S-E path of this map has (30)" in text
+        )
     else:
         assert "does not publish" in text and "another map" in text
 
 
 def test_table3_shows_every_cell_of_the_papers_table_3():
-    recs = [FunctionRecord(fn, 30, v, i, i, {"iterations": 5}, 1e-3 * (i + 1), 100, 0.1, np.array([1.0]))
-            for fn in ("sphere", "alpine") for v in ("acor", "acor+eq7", "iacor") for i in range(2)]
+    recs = [
+        FunctionRecord(fn, 30, v, i, i, {"iterations": 5}, 1e-3 * (i + 1), 100, 0.1, np.array([1.0]))
+        for fn in ("sphere", "alpine")
+        for v in ("acor", "acor+eq7", "iacor")
+        for i in range(2)
+    ]
     table = table3_markdown(recs, {"acor": "baca", "iacor": "iaca"})
     assert "n/a" not in table
     for fn, algs in paper.TABLES["table3_functions"].items():
@@ -163,8 +192,14 @@ def test_printed_tables_hold_every_number_of_tables_4_and_5_and_the_claims():
 def test_no_printed_figure_is_n_a_in_the_results_text():
     from planner.experiments import results
 
-    for note in (results.TABLE3_NOTE, results.PAPER_TABLES_NOTE, results.ABLATION_INTRO, paper.TIME_NOTE,
-                 *paper.PAPER_MAPS.values(), *paper.CLAIM_NOTES.values()):
+    for note in (
+        results.TABLE3_NOTE,
+        results.PAPER_TABLES_NOTE,
+        results.ABLATION_INTRO,
+        paper.TIME_NOTE,
+        *paper.PAPER_MAPS.values(),
+        *paper.CLAIM_NOTES.values(),
+    ):
         assert "n/a" not in note
     committed = Path(__file__).resolve().parents[3] / "docs" / "RESULTS.md"
     text = committed.read_text()
@@ -179,12 +214,23 @@ def test_no_printed_figure_is_n_a_in_the_results_text():
 def test_the_apps_compare_table_has_a_paper_row_per_algorithm_on_the_classic_map_only():
     import dataclasses
 
-    from app.web.panels import compare_table_markdown
     from app.session.runs import EMPTY_RUN, CompareEntry
+    from app.web.panels import compare_table_markdown
 
-    entries = tuple(CompareEntry(algorithm=a, best_so_far=np.full(3, 36.0), best_path=np.zeros((30, 2), np.int32),
-                                 done=True, length=36.0, time_s=0.02, cells=30, found_at=3, smoothed_length=35.5)
-                    for a in ("baca", "iaca", "ga"))
+    entries = tuple(
+        CompareEntry(
+            algorithm=a,
+            best_so_far=np.full(3, 36.0),
+            best_path=np.zeros((30, 2), np.int32),
+            done=True,
+            length=36.0,
+            time_s=0.02,
+            cells=30,
+            found_at=3,
+            smoothed_length=35.5,
+        )
+        for a in ("baca", "iaca", "ga")
+    )
     run = dataclasses.replace(EMPTY_RUN, mode="compare", compare=entries, optimum=34.3848)
     text = compare_table_markdown(run, CLASSIC_20)
     assert "n/a" not in text and "MATLAB" in text and str(paper.CLASSIC_20_ANY_ANGLE) in text
@@ -192,8 +238,10 @@ def test_the_apps_compare_table_has_a_paper_row_per_algorithm_on_the_classic_map
     for alg, label in (("baca", "BACA"), ("iaca", "IACA"), ("ga", "GA")):
         i = next(k for k, line in enumerate(lines) if line.startswith(f"| {label} |"))
         row = paper.paper_table45(CLASSIC_20)[alg]
-        assert lines[i + 1] == (f"| _paper {label}_ | {row['length']:g} | {row['time']:g} s (MATLAB) | "
-                                f"{row['cells']:.0f} | {row['iterations']:.0f} | not printed |")
+        assert lines[i + 1] == (
+            f"| _paper {label}_ | {row['length']:g} | {row['time']:g} s (MATLAB) | "
+            f"{row['cells']:.0f} | {row['iterations']:.0f} | not printed |"
+        )
     for other in (None, MAP_30, "classic_matlab_ga_20x20"):
         assert "_paper" not in compare_table_markdown(run, other)
     assert "_paper" not in compare_table_markdown(run)

@@ -2,26 +2,43 @@ import csv
 import math
 
 import numpy as np
+from experiment_maps import tiny_spec
 
 from planner.experiments.report import comparison_table, map_table, summary_markdown, table3_markdown, write_runs_csv
 from planner.experiments.runner import FunctionRecord, PathRecord
-
-from experiment_maps import tiny_spec
 
 
 def _rec(alg, i, length, cells=5, found=3):
     path = np.zeros((cells, 2), np.int32) if math.isfinite(length) else np.zeros((0, 2), np.int32)
     return PathRecord(
-        map="tiny8", algorithm=alg, seed_index=i, seed=100 + i, parameters={"ants": 4, "iterations": 10},
-        rule="corner", optimal_length=8.0, best_length=length, smoothed_length=length - 0.5 if math.isfinite(length) else math.nan,
-        smoothed_collision_free=True, path_cells=cells if math.isfinite(length) else 0, best_found_at=found,
-        iterations=10, time_s=0.01 * (i + 1), successes=20, agents=4,
-        best_so_far=np.full(10, length), best_path=path, smoothed_points=np.zeros((0, 2)),
+        map="tiny8",
+        algorithm=alg,
+        seed_index=i,
+        seed=100 + i,
+        parameters={"ants": 4, "iterations": 10},
+        rule="corner",
+        optimal_length=8.0,
+        best_length=length,
+        smoothed_length=length - 0.5 if math.isfinite(length) else math.nan,
+        smoothed_collision_free=True,
+        path_cells=cells if math.isfinite(length) else 0,
+        best_found_at=found,
+        iterations=10,
+        time_s=0.01 * (i + 1),
+        successes=20,
+        agents=4,
+        best_so_far=np.full(10, length),
+        best_path=path,
+        smoothed_points=np.zeros((0, 2)),
     )
 
 
-RECORDS = [_rec("baca", 0, 10.0, found=4), _rec("baca", 1, 12.0, found=8),
-           _rec("iaca", 0, 8.0, found=1), _rec("iaca", 1, 9.0, found=3)]
+RECORDS = [
+    _rec("baca", 0, 10.0, found=4),
+    _rec("baca", 1, 12.0, found=8),
+    _rec("iaca", 0, 8.0, found=1),
+    _rec("iaca", 1, 9.0, found=3),
+]
 
 
 def test_map_table_hand_checked():
@@ -57,8 +74,10 @@ def test_runs_csv(tmp_path):
 
 
 def test_table3_hand_checked():
-    recs = [FunctionRecord("sphere", 30, "iacor", i, i, {"iterations": 5}, v, 100, 0.1, np.array([v]))
-            for i, v in enumerate([1e-3, 3e-3])]
+    recs = [
+        FunctionRecord("sphere", 30, "iacor", i, i, {"iterations": 5}, v, 100, 0.1, np.array([v]))
+        for i, v in enumerate([1e-3, 3e-3])
+    ]
     table = table3_markdown(recs, {"iacor": "iaca"})
     assert "| sphere (30-D) | iacor (IACA analogue) | 2 | 2.000e-03 | 3.000e-03 | 1.000e-03 |" in table
     assert "| 7.64e-82 | 6.49e-69 | 0 |" in table  # the paper's Table 3, every cell
@@ -72,9 +91,13 @@ def test_figures_are_written(tmp_path):
 
     spec = tiny_spec()
     recs = execute(run_task, path_tasks([spec], ["baca", "iaca"], 2, 0, iterations=4), workers=1, progress=False)
-    frecs = execute(run_task, function_tasks(["sphere"], ["acor"], 2, 0, iterations=5, dim=2), workers=1, progress=False)
-    for name, draw in (("c.png", lambda p: plot_convergence(p, [spec], recs)),
-                       ("p.png", lambda p: plot_paths(p, [spec], recs)),
-                       ("f.png", lambda p: plot_function_convergence(p, frecs))):
+    frecs = execute(
+        run_task, function_tasks(["sphere"], ["acor"], 2, 0, iterations=5, dim=2), workers=1, progress=False
+    )
+    for name, draw in (
+        ("c.png", lambda p: plot_convergence(p, [spec], recs)),
+        ("p.png", lambda p: plot_paths(p, [spec], recs)),
+        ("f.png", lambda p: plot_function_convergence(p, frecs)),
+    ):
         draw(tmp_path / name)
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

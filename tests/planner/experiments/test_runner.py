@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
+from experiment_maps import tiny_spec
 
 from planner.experiments.bench import algorithm_parameters, path_tasks
 from planner.experiments.runner import MapSpec, default_iterations, run_seeds, run_task
-
-from experiment_maps import tiny_spec
 
 
 @pytest.fixture

@@ -18,8 +18,18 @@ from scipy.sparse.csgraph import dijkstra
 
 from app.cli.main import main
 from planner.maps.generate import (
-    GENERATORS, GENERATORS_2D, GENERATORS_3D, city, generate, height_map, heights_from_png, heights_to_png, maze,
-    random_obstacles, rooms, terrain,
+    GENERATORS,
+    GENERATORS_2D,
+    GENERATORS_3D,
+    city,
+    generate,
+    height_map,
+    heights_from_png,
+    heights_to_png,
+    maze,
+    random_obstacles,
+    rooms,
+    terrain,
 )
 from planner.maps.grid import RULE_NAMES, Grid
 from planner.maps.mapfile import MapFile, load_map
@@ -50,8 +60,13 @@ def reachable_26(heights: np.ndarray, levels: int, start: tuple[int, int, int]) 
         r, c, lev = queue.popleft()
         for dr, dc, dl in steps:
             v = (r + dr, c + dc, lev + dl)
-            if 0 <= v[0] < rows and 0 <= v[1] < cols and 0 <= v[2] < levels and v[2] >= heights[v[0], v[1]] \
-                    and v not in seen:
+            if (
+                0 <= v[0] < rows
+                and 0 <= v[1] < cols
+                and 0 <= v[2] < levels
+                and v[2] >= heights[v[0], v[1]]
+                and v not in seen
+            ):
                 seen.add(v)
                 queue.append(v)
     return seen
@@ -90,8 +105,13 @@ def test_the_source_command_makes_the_map_again(tmp_path, capsys) -> None:
 
 # ------------------------------------------------------------------- mazes
 @settings(max_examples=60, deadline=None)
-@given(rows=st.integers(2, 40), cols=st.integers(3, 40), seed=st.integers(0, 2**40), method=st.sampled_from(["dfs", "division"]),
-       transpose=st.booleans())
+@given(
+    rows=st.integers(2, 40),
+    cols=st.integers(3, 40),
+    seed=st.integers(0, 2**40),
+    method=st.sampled_from(["dfs", "division"]),
+    transpose=st.booleans(),
+)
 def test_mazes_are_perfect(rows: int, cols: int, seed: int, method: str, transpose: bool) -> None:
     if transpose:
         rows, cols = cols, rows
@@ -114,9 +134,14 @@ def test_mazes_are_perfect(rows: int, cols: int, seed: int, method: str, transpo
 
 def test_maze_methods_differ_and_refuse_bad_arguments() -> None:
     assert maze(41, 41, 3, "dfs").grid != maze(41, 41, 3, "division").grid
-    for args, message in [((2, 2, 0), "at least 3"), ((1, 9, 0), "rows must be from 2 to 256"),
-                          ((9, 257, 0), "cols must be from 2 to 256"), ((9, 9, -1), "seed"), ((9, 9, True), "seed"),
-                          ((9.0, 9, 0), "rows must be an integer")]:
+    for args, message in [
+        ((2, 2, 0), "at least 3"),
+        ((1, 9, 0), "rows must be from 2 to 256"),
+        ((9, 257, 0), "cols must be from 2 to 256"),
+        ((9, 9, -1), "seed"),
+        ((9, 9, True), "seed"),
+        ((9.0, 9, 0), "rows must be an integer"),
+    ]:
         with pytest.raises(ValueError, match=message):
             maze(*args)
     with pytest.raises(ValueError, match="unknown maze method 'prim'"):
@@ -125,8 +150,13 @@ def test_maze_methods_differ_and_refuse_bad_arguments() -> None:
 
 # ------------------------------------------------------------------- rooms
 @settings(max_examples=60, deadline=None)
-@given(rows=st.integers(2, 60), cols=st.integers(2, 60), seed=st.integers(0, 2**40), min_room=st.integers(1, 8),
-       door=st.integers(1, 3))
+@given(
+    rows=st.integers(2, 60),
+    cols=st.integers(2, 60),
+    seed=st.integers(0, 2**40),
+    min_room=st.integers(1, 8),
+    door=st.integers(1, 3),
+)
 def test_rooms_are_connected_by_doors(rows: int, cols: int, seed: int, min_room: int, door: int) -> None:
     mf = rooms(rows, cols, seed, min_room=min_room, door=door)
     occ = occupancy(mf)
@@ -175,9 +205,14 @@ def fewest_obstacles_on_a_4_path(occ: np.ndarray, start: tuple[int, int], goal: 
 
 
 @settings(max_examples=120, deadline=None)
-@given(rows=st.integers(2, 30), cols=st.integers(2, 30), seed=st.integers(0, 2**40),
-       density=st.one_of(st.floats(0.0, 0.6), st.sampled_from([0.0, 0.6, 0.9, 1.0])), rule=st.sampled_from(RULE_NAMES),
-       data=st.data())
+@given(
+    rows=st.integers(2, 30),
+    cols=st.integers(2, 30),
+    seed=st.integers(0, 2**40),
+    density=st.one_of(st.floats(0.0, 0.6), st.sampled_from([0.0, 0.6, 0.9, 1.0])),
+    rule=st.sampled_from(RULE_NAMES),
+    data=st.data(),
+)
 def test_random_obstacles_always_keep_a_path(rows, cols, seed, density, rule, data) -> None:
     cells = st.tuples(st.integers(0, rows - 1), st.integers(0, cols - 1))
     start, goal = data.draw(cells), data.draw(cells)
@@ -204,9 +239,13 @@ def test_random_obstacles_at_full_density_and_its_errors() -> None:
     mf = random_obstacles(50, 60, 1.0, 7)
     occ = occupancy(mf)
     assert (~occ).sum() == 50 + 60 - 1, "a shortest 4-connected corridor from corner to corner"
-    for kwargs, message in [(dict(density=1.5), "density"), (dict(density=float("nan")), "density"),
-                            (dict(density=0.2, start=(0, 60)), "start col"), (dict(density=0.2, goal=(5,)), "goal"),
-                            (dict(density=0.2, rule="8"), "unknown movement rule")]:
+    for kwargs, message in [
+        (dict(density=1.5), "density"),
+        (dict(density=float("nan")), "density"),
+        (dict(density=0.2, start=(0, 60)), "start col"),
+        (dict(density=0.2, goal=(5,)), "goal"),
+        (dict(density=0.2, rule="8"), "unknown movement rule"),
+    ]:
         with pytest.raises(ValueError, match=message):
             random_obstacles(50, 60, seed=0, **kwargs)
 
@@ -231,8 +270,14 @@ def test_generate_entry_point() -> None:
 
 # ------------------------------------------------------------- 3D heights
 @settings(max_examples=25, deadline=None)
-@given(kind=st.sampled_from(GENERATORS_3D), rows=st.integers(2, 24), cols=st.integers(2, 24), levels=st.integers(1, 10),
-       seed=st.integers(0, 2**40), no_fly=st.booleans())
+@given(
+    kind=st.sampled_from(GENERATORS_3D),
+    rows=st.integers(2, 24),
+    cols=st.integers(2, 24),
+    levels=st.integers(1, 10),
+    seed=st.integers(0, 2**40),
+    no_fly=st.booleans(),
+)
 def test_height_maps_in_range_with_free_connected_ends(kind, rows, cols, levels, seed, no_fly) -> None:
     try:
         mf = generate(kind, rows=rows, cols=cols, levels=levels, seed=seed, max_height=levels if no_fly else None)
@@ -283,7 +328,14 @@ def test_height_map_checks_reachability_under_the_rule() -> None:
 def test_city_map_file_has_the_version_2_fields() -> None:
     mf = city(16, 20, 6, 1, source="here")
     d = json.loads(mf.to_json())
-    assert (d["version"], d["rows"], d["cols"], d["levels"], d["start"], d["goal"]) == (2, 16, 20, 6, [0, 0, 0], [15, 19, 0])
+    assert (d["version"], d["rows"], d["cols"], d["levels"], d["start"], d["goal"]) == (
+        2,
+        16,
+        20,
+        6,
+        [0, 0, 0],
+        [15, 19, 0],
+    )
     assert d["heights"] == mf.heights and d["source"] == "here"
 
 
@@ -327,15 +379,25 @@ def _chunk(kind: bytes, body: bytes) -> bytes:
 
 def test_bad_pngs_give_one_line_errors() -> None:
     good = png_bytes(np.zeros((8, 8), np.uint8))
-    bomb = (b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", struct.pack(">IIBBBBB", 100_000, 100_000, 8, 0, 0, 0, 0))
-            + _chunk(b"IDAT", zlib.compress(b"\x00" * 100_001 * 10)) + _chunk(b"IEND", b""))
+    bomb = (
+        b"\x89PNG\r\n\x1a\n"
+        + _chunk(b"IHDR", struct.pack(">IIBBBBB", 100_000, 100_000, 8, 0, 0, 0, 0))
+        + _chunk(b"IDAT", zlib.compress(b"\x00" * 100_001 * 10))
+        + _chunk(b"IEND", b"")
+    )
     flipped = bytearray(good)
     flipped[40:50] = b"\xff" * 10
     cases = [
-        (b"GIF89a" + b"\x00" * 40, "not a PNG file"), (b"", "not a PNG file"), ("text", "must be bytes"),
-        (good[:30], "corrupt PNG"), (bytes(flipped), "corrupt PNG"), (bomb, "100000x100000 pixels"),
-        (png_bytes(np.zeros((2, 300), np.uint8)), "300x2 pixels"), (png_bytes(np.zeros((1, 1), np.uint8)), "1x1 pixels"),
-        (good[:8] + b"\x00" * 30, "no IHDR"), (good + b"\x00" * (4 * 1024 * 1024), "over the"),
+        (b"GIF89a" + b"\x00" * 40, "not a PNG file"),
+        (b"", "not a PNG file"),
+        ("text", "must be bytes"),
+        (good[:30], "corrupt PNG"),
+        (bytes(flipped), "corrupt PNG"),
+        (bomb, "100000x100000 pixels"),
+        (png_bytes(np.zeros((2, 300), np.uint8)), "300x2 pixels"),
+        (png_bytes(np.zeros((1, 1), np.uint8)), "1x1 pixels"),
+        (good[:8] + b"\x00" * 30, "no IHDR"),
+        (good + b"\x00" * (4 * 1024 * 1024), "over the"),
     ]
     for data, message in cases:
         with pytest.raises(ValueError, match=message) as info:
@@ -351,32 +413,62 @@ def test_cli_writes_the_generated_map(tmp_path, capsys) -> None:
     assert main(["generate", "maze", "--rows", "41", "--cols", "41", "--seed", "3", "-o", str(out)]) == 0
     assert f"wrote {out}" in capsys.readouterr().err
     assert load_map(out) == generate("maze", rows=41, cols=41, seed=3, method="dfs")
-    assert main(["generate", "maze", "--rows", "41", "--cols", "41", "--seed", "3", "-o", str(out), "--method",
-                 "division"]) == 0, "-o overwrites, as for convert"
+    assert (
+        main(
+            ["generate", "maze", "--rows", "41", "--cols", "41", "--seed", "3", "-o", str(out), "--method", "division"]
+        )
+        == 0
+    ), "-o overwrites, as for convert"
     assert load_map(out) == maze(41, 41, 3, "division")
     capsys.readouterr()
-    assert main(["generate", "random", "--rows", "12", "--cols", "15", "--seed", "2", "--density", "0.4", "--rule",
-                 "no-corner-cut", "--start", "3,4", "--goal", "11,0", "--name", "my map"]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                "random",
+                "--rows",
+                "12",
+                "--cols",
+                "15",
+                "--seed",
+                "2",
+                "--density",
+                "0.4",
+                "--rule",
+                "no-corner-cut",
+                "--start",
+                "3,4",
+                "--goal",
+                "11,0",
+                "--name",
+                "my map",
+            ]
+        )
+        == 0
+    )
     printed = MapFile.model_validate_json(capsys.readouterr().out)
     expected = random_obstacles(12, 15, 0.4, 2, (3, 4), (11, 0), "no-corner-cut")
     assert printed.name == "my map" and printed.model_copy(update={"name": expected.name}) == expected
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["rooms", "--method", "dfs"], "--method does not apply to rooms (it is for maze)"),
-    (["maze", "--density", "0.3"], "--density does not apply to maze"),
-    (["maze", "--levels", "4"], "--levels does not apply to maze"),
-    (["city", "--method", "dfs"], "--method does not apply to city"),
-    (["maze", "--rule", "8"], "invalid choice: '8'"),
-    (["maze", "--rows", "300"], "argument --rows: must be from 2 to 256"),
-    (["random", "--density", "nan"], "argument --density"),
-    (["random", "--start", "1;2"], "argument --start: expected ROW,COL"),
-    (["random", "--start", "0,0", "--goal", "0,0"], "same cell"),
-    (["random", "--goal", "30,0"], "goal row must be from 0 to 19"),
-    (["maze", "--seed", "-1"], "argument --seed"),
-    (["cave"], "invalid choice: 'cave'"),
-    (["maze", "--name", "a\tb"], "control characters"),
-])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["rooms", "--method", "dfs"], "--method does not apply to rooms (it is for maze)"),
+        (["maze", "--density", "0.3"], "--density does not apply to maze"),
+        (["maze", "--levels", "4"], "--levels does not apply to maze"),
+        (["city", "--method", "dfs"], "--method does not apply to city"),
+        (["maze", "--rule", "8"], "invalid choice: '8'"),
+        (["maze", "--rows", "300"], "argument --rows: must be from 2 to 256"),
+        (["random", "--density", "nan"], "argument --density"),
+        (["random", "--start", "1;2"], "argument --start: expected ROW,COL"),
+        (["random", "--start", "0,0", "--goal", "0,0"], "same cell"),
+        (["random", "--goal", "30,0"], "goal row must be from 0 to 19"),
+        (["maze", "--seed", "-1"], "argument --seed"),
+        (["cave"], "invalid choice: 'cave'"),
+        (["maze", "--name", "a\tb"], "control characters"),
+    ],
+)
 def test_cli_errors_are_one_line(capsys, args: list[str], message: str) -> None:
     base = ["--rows", "20", "--cols", "20"] if "--rows" not in args else ["--cols", "20"]
     code = main(["generate", *args, *base])
@@ -387,8 +479,27 @@ def test_cli_errors_are_one_line(capsys, args: list[str], message: str) -> None:
 @pytest.mark.parametrize("kind", GENERATORS_3D)
 def test_cli_writes_3d_maps(tmp_path, capsys, kind: str) -> None:
     out = tmp_path / f"{kind}.json"
-    assert main(["generate", kind, "--rows", "32", "--cols", "24", "--levels", "8", "--seed", "1", "--max-height", "8",
-                 "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "generate",
+                kind,
+                "--rows",
+                "32",
+                "--cols",
+                "24",
+                "--levels",
+                "8",
+                "--seed",
+                "1",
+                "--max-height",
+                "8",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     mf = load_map(out)
     assert mf.version == 2 and mf.version == 2
     made = generate(kind, rows=32, cols=24, levels=8, seed=1, max_height=8)

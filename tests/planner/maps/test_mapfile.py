@@ -10,14 +10,33 @@ import pytest
 
 from planner.maps.grid import Grid
 from planner.maps.mapfile import (
-    DEFAULT_MAP, MAX_FILE_BYTES, MAX_SIDE, MapError, MapFile, bundled_map_names, load_map, movingai_to_mapfile,
-    parse_map_json, parse_movingai, parse_scenario_line,
+    DEFAULT_MAP,
+    MAX_FILE_BYTES,
+    MAX_SIDE,
+    MapError,
+    MapFile,
+    bundled_map_names,
+    load_map,
+    movingai_to_mapfile,
+    parse_map_json,
+    parse_movingai,
+    parse_scenario_line,
 )
 
 
 def good(**over) -> dict:
-    d = {"format": "uav-aco-map", "version": 1, "name": "t", "rows": 2, "cols": 3, "cell_size": 1.0, "rule": "corner",
-         "start": [0, 0], "goal": [1, 2], "grid": ["010", "000"]}
+    d = {
+        "format": "uav-aco-map",
+        "version": 1,
+        "name": "t",
+        "rows": 2,
+        "cols": 3,
+        "cell_size": 1.0,
+        "rule": "corner",
+        "start": [0, 0],
+        "goal": [1, 2],
+        "grid": ["010", "000"],
+    }
     d.update(over)
     return d
 
@@ -54,8 +73,12 @@ def test_bad_maps_get_one_clear_message(over: dict, message: str) -> None:
 
 @pytest.mark.parametrize(
     ("data", "message"),
-    [(b"{not json", "not valid JSON"), (b"\xff\xfe\x00", "not a text file"), (b"[1, 2]", "JSON object"),
-     (b" " * (MAX_FILE_BYTES + 1), "over the")],
+    [
+        (b"{not json", "not valid JSON"),
+        (b"\xff\xfe\x00", "not a text file"),
+        (b"[1, 2]", "JSON object"),
+        (b" " * (MAX_FILE_BYTES + 1), "over the"),
+    ],
 )
 def test_junk_files(data: bytes, message: str) -> None:
     with pytest.raises(MapError, match=message):
@@ -84,10 +107,13 @@ def test_movingai_parse_crlf_and_passable_characters() -> None:
 
 @pytest.mark.parametrize(
     ("text", "message"),
-    [("type octile\nheight 2\nwidth 2\nmap\n..\n.?\n", "unknown characters"),
-     ("type octile\nheight 3\nwidth 2\nmap\n..\n..\n", "height 3"),
-     ("type octile\nheight 2\nwidth 3\nmap\n..\n..\n", "width is 3"),
-     ("hello\n", "Moving AI"), ("type octile\nheight x\nwidth 2\nmap\n", "integer")],
+    [
+        ("type octile\nheight 2\nwidth 2\nmap\n..\n.?\n", "unknown characters"),
+        ("type octile\nheight 3\nwidth 2\nmap\n..\n..\n", "height 3"),
+        ("type octile\nheight 2\nwidth 3\nmap\n..\n..\n", "width is 3"),
+        ("hello\n", "Moving AI"),
+        ("type octile\nheight x\nwidth 2\nmap\n", "integer"),
+    ],
 )
 def test_bad_movingai_files(text: str, message: str) -> None:
     with pytest.raises(MapError, match=message):

@@ -13,13 +13,12 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from planner.algorithms.registry import make_config
-from planner.maps.grid import Grid
-from planner.maps.mapfile import MapError, MapFile, parse_map_json
 from planner.algorithms.optimal import shortest_path
+from planner.algorithms.registry import make_config
+from planner.maps.grid import RULE_NAMES_3D, Grid, directions
+from planner.maps.mapfile import MapError, MapFile, parse_map_json
 from planner.pipeline import plan
 from planner.smoothing.spline import curve_collides, smooth_path
-from planner.maps.grid import Grid, RULE_NAMES_3D, directions
 
 OFFSETS = [d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0)]
 
@@ -161,7 +160,8 @@ def test_a_one_level_3d_map_has_the_2d_optimum(rows: int, cols: int, seed: int, 
     flat = Grid(occ, (0, 0), (rows - 1, cols - 1), rule)
     voxel = Grid(occ.astype(int), (0, 0, 0), (rows - 1, cols - 1, 0), rule=rule, levels=1)
     assert shortest_path(voxel).length == pytest.approx(shortest_path(flat).length, rel=1e-12) or (
-        math.isinf(shortest_path(flat).length) and math.isinf(shortest_path(voxel).length))
+        math.isinf(shortest_path(flat).length) and math.isinf(shortest_path(voxel).length)
+    )
     four = Grid(occ, (0, 0), (rows - 1, cols - 1), "4")
     six = Grid(occ.astype(int), (0, 0, 0), (rows - 1, cols - 1, 0), rule="6", levels=1)
     assert shortest_path(six).length == shortest_path(four).length
@@ -182,8 +182,13 @@ def test_every_planner_returns_legal_3d_paths_and_a_collision_free_smoothed_curv
     grid = city().with_rule(rule)
     short = {"ga": {"generations": 15, "population": 20}, "optimal": {}}.get(algorithm, {"iterations": 15, "ants": 20})
     seen: list[np.ndarray] = []
-    report = plan(grid, algorithm, make_config(algorithm, **short), seed=2,
-                  on_snapshot=lambda s: seen.append(s.iteration_best_path) if len(s.iteration_best_path) else None)
+    report = plan(
+        grid,
+        algorithm,
+        make_config(algorithm, **short),
+        seed=2,
+        on_snapshot=lambda s: seen.append(s.iteration_best_path) if len(s.iteration_best_path) else None,
+    )
     assert report.best_path.shape[1] == 3
     assert_legal_3d(grid, report.best_path, report.best_length)
     for p in seen:
@@ -265,18 +270,24 @@ def test_version_2_map_files_round_trip_and_plan() -> None:
 BASE = '"format": "uav-aco-map", "version": 2, "name": "x", "rows": 1, "cols": 3, "levels": 2'
 
 
-@pytest.mark.parametrize(("body", "needle"), [
-    (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]], "rule": "8"', "rule"),
-    (BASE + ', "start": [0, 1, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "inside a building"),
-    (BASE + ', "start": [0, 0, 2], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "outside"),
-    (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1]]', "ragged"),
-    (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, true, 0]]', "boolean"),
-    (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, -1, 0]]', "heights"),
-    (BASE + ', "start": [0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "start"),
-    (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]], "level_height": 0', "level_height"),
-    ('"format": "uav-aco-map", "version": 2, "name": "x", "rows": 256, "cols": 256, "levels": 64, '
-     '"start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0]]', "voxel"),
-])
+@pytest.mark.parametrize(
+    ("body", "needle"),
+    [
+        (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]], "rule": "8"', "rule"),
+        (BASE + ', "start": [0, 1, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "inside a building"),
+        (BASE + ', "start": [0, 0, 2], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "outside"),
+        (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1]]', "ragged"),
+        (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, true, 0]]', "boolean"),
+        (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, -1, 0]]', "heights"),
+        (BASE + ', "start": [0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]]', "start"),
+        (BASE + ', "start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0, 1, 0]], "level_height": 0', "level_height"),
+        (
+            '"format": "uav-aco-map", "version": 2, "name": "x", "rows": 256, "cols": 256, "levels": 64, '
+            '"start": [0, 0, 0], "goal": [0, 2, 0], "heights": [[0]]',
+            "voxel",
+        ),
+    ],
+)
 def test_bad_version_2_map_files_give_one_line_naming_the_problem(body: str, needle: str) -> None:
     with pytest.raises(MapError) as err:
         parse_map_json("{" + body + "}")
@@ -285,7 +296,7 @@ def test_bad_version_2_map_files_give_one_line_naming_the_problem(body: str, nee
 
 
 def test_version_1_files_still_load_as_2d_maps() -> None:
-    from planner.maps.mapfile import MapFile, load_map
+    from planner.maps.mapfile import load_map
 
     mf = load_map("classic_matlab_aco_20x20_G")
     assert mf.version == 1 and isinstance(mf.to_grid(), Grid)
@@ -293,7 +304,9 @@ def test_version_1_files_still_load_as_2d_maps() -> None:
 
 # ---------------------------------------------------------------------- CLI
 @pytest.mark.parametrize("algorithm", ["baca", "iaca", "ga", "optimal"])
-def test_plan_on_the_bundled_64x64x16_city_prints_json_with_voxel_paths(algorithm: str, capsys: pytest.CaptureFixture[str]) -> None:
+def test_plan_on_the_bundled_64x64x16_city_prints_json_with_voxel_paths(
+    algorithm: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     import json
 
     from app.cli.main import main
@@ -338,8 +351,26 @@ def test_bench_3d_writes_the_gain_table(tmp_path, capsys: pytest.CaptureFixture[
     from app.cli.main import main
 
     out = tmp_path / "b"
-    assert main(["bench", "--3d", "--maps", "city_32x32x8", "--runs", "1", "--iterations", "3", "--workers", "1",
-                 "--no-progress", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--3d",
+                "--maps",
+                "city_32x32x8",
+                "--runs",
+                "1",
+                "--iterations",
+                "3",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     text = (out / "gain_3d.md").read_text()
     assert "| city_32x32x8 | 32x32x8 | 0 |" in text and "3-D shorter by" in capsys.readouterr().out
     assert main(["bench", "--3d", "--maps", "classic_matlab_aco_20x20_G", "--runs", "1", "--out", str(out)]) == 2

@@ -8,7 +8,6 @@ stream function and what the app shows of it.
 from __future__ import annotations
 
 from planner.algorithms.registry import Algorithm, GuiInfo
-
 from uav_aco_greedy.greedy import SPECS, GreedyConfig, greedy
 
 GREEDY = Algorithm(
@@ -17,8 +16,13 @@ GREEDY = Algorithm(
     config_class=GreedyConfig,
     stream=greedy,
     specs=SPECS,
-    gui=GuiInfo("Greedy", colony=False, compare=True, color=(20, 160, 90),
-                note="Greedy always takes the free neighbour closest to E, and gives up when it has none."),
+    gui=GuiInfo(
+        "Greedy",
+        colony=False,
+        compare=True,
+        color=(20, 160, 90),
+        note="Greedy always takes the free neighbour closest to E, and gives up when it has none.",
+    ),
 )
 
 __all__ = ["GREEDY", "GreedyConfig", "greedy"]

@@ -24,8 +24,17 @@ from planner.algorithms.params import Spec, validate_config
 from planner.algorithms.stream import Snapshot
 from planner.maps.grid import Grid
 
-MAX_STEPS = Spec("max_steps", "Max steps", "int", 0, 0, 1_000_000, 1, slider=True,
-                 help="give up after this many moves (0: no limit; a walk never revisits a cell anyway)")
+MAX_STEPS = Spec(
+    "max_steps",
+    "Max steps",
+    "int",
+    0,
+    0,
+    1_000_000,
+    1,
+    slider=True,
+    help="give up after this many moves (0: no limit; a walk never revisits a cell anyway)",
+)
 SPECS: tuple[Spec, ...] = (MAX_STEPS,)
 """The planner's parameters: they become ``--max-steps`` on the command line and a slider in the app."""
 
@@ -90,7 +99,14 @@ def _walk(grid: Grid, config: GreedyConfig) -> Iterator[Snapshot]:
     for array in (path, pheromone):
         array.flags.writeable = False  # snapshots are immutable
     yield Snapshot(
-        iteration=1, iteration_best_path=path, iteration_best_length=length, best_path=path, best_length=length,
-        mean_length=length if reached else math.nan, successes=int(reached), dead=int(not reached),
-        pheromone=pheromone, elapsed_s=time.perf_counter() - t0,
+        iteration=1,
+        iteration_best_path=path,
+        iteration_best_length=length,
+        best_path=path,
+        best_length=length,
+        mean_length=length if reached else math.nan,
+        successes=int(reached),
+        dead=int(not reached),
+        pheromone=pheromone,
+        elapsed_s=time.perf_counter() - t0,
     )
