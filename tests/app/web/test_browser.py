@@ -227,6 +227,7 @@ CHART = """() => {
 def chart_points(p: Page, at_least: int) -> tuple[int, int]:
     """Wait until the browser's convergence chart holds ``at_least`` points; return them and the red curve's reach."""
     p.page.wait_for_function(f"() => (({CHART})()?.n ?? 0) >= {at_least}", timeout=60_000)
+    p.page.evaluate(CHART.replace("const r =", "c.chart.root.scrollIntoView({block: 'nearest'}); const r ="))
     p.wait_frames()
     box = p.page.evaluate(CHART)
     clip = {k: box[k] for k in ("x", "y", "width", "height")}
