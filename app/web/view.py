@@ -22,14 +22,12 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import viser
 
 from app.session.controller import PAINT_TOOLS, Controller, Refused, View
@@ -46,10 +44,11 @@ from app.web.panels import (
     update_height_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel, update_tool_settings,
 )
 from app.web.map_input import MapInput
+from app.web.camera import ViewCamera
 from app.web.drawer import MAX_FPS, URGENT_S, Drawer, FrameBudget  # noqa: F401 - MAX_FPS, URGENT_S: for callers
 from app.web.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
 from app.web.replay import build_replay_button
-from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene, marker_scale
+from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene
 
 if TYPE_CHECKING:
     from app.web.server import App
@@ -106,13 +105,6 @@ class ClientView:
         self._draw_lock = threading.Lock()
         self._drawn: dict[str, Any] = {}
         self._failed_at: object = None
-        self._framed = False
-        self._own_camera: tuple[Any, Any, Any] | None = None
-        self._restore_camera: tuple[Any, Any, Any] | None = None
-        self._sized = False
-        """Whether this browser has reported its canvas size (its first frame assumed one)."""
-        self._reframe = False
-        """Frame the map again on the next frame (for the canvas size the browser reported)."""
         self.frame_times: deque[float] = deque(maxlen=500)
         client.scene.set_up_direction("+z")
         # No environment map: it washes the tile colours out (and costs ~100 KB per client).
@@ -122,7 +114,7 @@ class ClientView:
         self.painter = self.input.painter
         self.explain = ExplainView(self, client.scene)
         self._build_gui()
-        client.camera.on_update(self._on_camera)
+        self.camera = ViewCamera(client, self.scene, self.drawer.wake, self._chasing)  # app/web/camera.py
         self._unsubscribe = self._watch(own)
         self.draw_frame()
         if drawer:
@@ -171,14 +163,9 @@ class ClientView:
             self._unsubscribe = self._watch(self.shown())
             self._drawn.clear()
             if starting:  # keep this browser's own view of its own map, to give it back afterwards
-                cam = self.client.camera
-                self._own_camera = (np.array(cam.position), np.array(cam.look_at), np.array(cam.up_direction))
-                self._framed = False
-            elif ctrl is None and self._own_camera is not None:
-                position, look_at, up = self._own_camera
-                self._own_camera = None
-                self._restore_camera = (position, look_at, up)
-                self._framed = True
+                self.camera.keep_own()
+            elif ctrl is None:
+                self.camera.give_back()
         self.gui_banner.visible = ctrl is not None
         self.gui_fork.visible = ctrl is not None
         self.gui_unfollow.visible = ctrl is not None
@@ -276,18 +263,12 @@ class ClientView:
         """Frame the whole map in the part of this browser's canvas the panel leaves free (and stop following
         the explained ant)."""
         self.explain.unzoom()
-        self.scene.frame_camera(self.client)
+        self.camera.frame()
 
-    def _on_camera(self, camera: Any) -> None:
-        """Frame the map again once, when the browser first reports its canvas size (the first frame assumed one)."""
-        if self._sized or self.client.camera.image_width <= 0:
-            return
-        self._sized = True
+    def _chasing(self) -> bool:
+        """Whether this browser's flight camera is on."""
         with self._lock:
-            following_flight = self.flight_panel.follow[0]
-        if not following_flight:
-            self._reframe = True
-            self.drawer.wake()
+            return bool(self.flight_panel.follow[0])
 
     def _on_flight_path(self) -> None:
         self._drawn.pop("run", None)  # draw the chosen smoothed path
@@ -295,7 +276,7 @@ class ClientView:
 
     def _on_follow_camera(self, follow: bool) -> None:
         if not follow:
-            self.scene.frame_camera(self.client)  # give the map view back
+            self.camera.frame()  # give the map view back
         self.drawer.wake()
 
     # ------------------------------------------------------------ drawing
@@ -372,17 +353,7 @@ class ClientView:
                 if self._drawn.get("flight") != (who, flight.version) or resized:
                     self._draw_flight(flight)
                     self._drawn["flight"] = (who, flight.version)
-            if self._restore_camera is not None:
-                position, look_at, up = self._restore_camera
-                self._restore_camera = None
-                with self.client.atomic():
-                    self.client.camera.up_direction = up
-                    self.client.camera.position = position
-                    self.client.camera.look_at = look_at
-            elif resized or not self._framed or self._reframe:
-                self._reframe = False
-                self.scene.frame_camera(self.client)
-                self._framed = True
+            self.camera.after_frame(resized)
             elapsed = time.perf_counter() - t0
             self.frame_times.append(elapsed)
             self.budget.record(id(self), elapsed)
@@ -431,11 +402,7 @@ class ClientView:
         self.scene.uav.position = position
         self.scene.uav.wxyz = wxyz
         if self.flight_panel.follow[0]:
-            yaw = path.yaw_at(f.distance)
-            k = marker_scale(grid)
-            back = np.array([-math.cos(yaw), -math.sin(yaw), 0.0]) * 4.0 * r * k + np.array([0.0, 0.0, 4.5 * r * k])
-            self.client.camera.position = position + back
-            self.client.camera.look_at = position
+            self.camera.chase(grid, position, path.yaw_at(f.distance))
 
     def close(self) -> None:
         """Stop the drawer and stop watching the session."""
