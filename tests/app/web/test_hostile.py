@@ -84,7 +84,10 @@ def test_crafted_gui_messages_for_every_control_change_nothing_and_log_no_traceb
     assert own.view().map is before_map and own.view().seed == before_seed
     assert {a: own.params(a) for a in ("baca", "iaca", "ga")} == before_params
     assert not own.runner.active
-    assert any("refused" in n["body"] or "must" in n["body"] for n in evil.notifications)
+    deadline = time.monotonic() + 10  # a number field's last value is taken a second after it (app/web/hardening.py)
+    while not any("refused" in n["body"] or "must" in n["body"] for n in evil.notifications):
+        assert time.monotonic() < deadline, "no refusal was reported"
+        time.sleep(0.05)
     newcomer, _ = connect(server, app)  # the server still serves new browsers
     newcomer.wait_for(lambda _c: "/map/cells" in newcomer.scene_names(), timeout=20)
     assert newcomer.find("Algorithm") is not None
