@@ -197,7 +197,7 @@ async def _check_and_pass(self: Any, client_id: Any, message: _messages.GuiUpdat
         value: Any = None
         if not isinstance(updates, dict) or set(updates) != {"value"}:
             reason = "only a control's value may be sent"
-        elif getattr(impl, "disabled", False) or not getattr(impl, "visible", True):
+        elif getattr(impl.props, "disabled", False) or not getattr(impl.props, "visible", True):  # the props hold them
             reason = "the control is disabled or hidden"
         else:
             ok, value = check_value(impl.value, updates["value"])
