@@ -36,6 +36,8 @@ serve: $(VENV)/.installed
 	$(VENV)/bin/uav-aco serve $(MAP) --host $(HOST) --port $(PORT) --sessions $(SESSIONS)
 
 test: $(VENV)/.installed-test chromium
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 	$(PY) -m mypy planner app
 	$(PY) -m pytest -n 2 --dist loadgroup -q
 

@@ -28,7 +28,9 @@ class OneLineParser(argparse.ArgumentParser):
     """
 
     def error(self, message: str) -> NoReturn:
-        message = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in message)  # a newline in argv stays one line
+        message = "".join(
+            ch if ch.isprintable() else repr(ch)[1:-1] for ch in message
+        )  # a newline in argv stays one line
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
@@ -100,8 +102,10 @@ def print_plan(algorithm: str, map_name: str, grid: Grid, seed: int, report: Pla
     print(f"  best length      {report.best_length:.4f}  (optimum {report.optimal_length:.4f}, gap {gap:.2f}%)")
     print(f"  path cells       {len(report.best_path)}")
     print(f"  found at         iteration {report.result.best_found_at} of {report.result.iterations}")
-    print(f"  smoothed length  {d['smoothed']['length']:.4f}  (collision-free: {'yes' if report.smoothed_collision_free else 'NO'}"
-          f"{', refined near obstacles' if report.smoothed_refined else ''})")
+    print(
+        f"  smoothed length  {d['smoothed']['length']:.4f}  (collision-free: {'yes' if report.smoothed_collision_free else 'NO'}"
+        f"{', refined near obstacles' if report.smoothed_refined else ''})"
+    )
     print(f"  time             {report.result.elapsed_s * 1000:.1f} ms")
 
 

@@ -35,32 +35,54 @@ def _executor_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_bench(sub: Any) -> None:
-    p = sub.add_parser("bench", help="run the paper's experiments (Tables 4/5, Table 3 with --functions, "
-                                     "an ablation of IACA with --ablation)",
-                       description="Run every (map, algorithm, seed) with the paper's parameters and write "
-                                   "runs.csv, summary.md, convergence.png and paths.png; with --functions, Table 3; "
-                                   "with --ablation, IACA with each of its three changes on or off (8 variants) "
-                                   "beside BACA, written to ablation.md, ablation.csv and ablation_runs.csv.")
-    p.add_argument("--maps", nargs="+", metavar="NAME|FILE", default=None,
-                   help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)}; "
-                        "with --3d the bundled 3-D maps)")
-    p.add_argument("--algorithms", default=None,
-                   help=f"comma-separated: {','.join(contenders())} (default baca,iaca,ga); with --functions: ACO_R variants "
-                        "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all)")
+    p = sub.add_parser(
+        "bench",
+        help="run the paper's experiments (Tables 4/5, Table 3 with --functions, an ablation of IACA with --ablation)",
+        description="Run every (map, algorithm, seed) with the paper's parameters and write "
+        "runs.csv, summary.md, convergence.png and paths.png; with --functions, Table 3; "
+        "with --ablation, IACA with each of its three changes on or off (8 variants) "
+        "beside BACA, written to ablation.md, ablation.csv and ablation_runs.csv.",
+    )
+    p.add_argument(
+        "--maps",
+        nargs="+",
+        metavar="NAME|FILE",
+        default=None,
+        help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)}; "
+        "with --3d the bundled 3-D maps)",
+    )
+    p.add_argument(
+        "--algorithms",
+        default=None,
+        help=f"comma-separated: {','.join(contenders())} (default baca,iaca,ga); with --functions: ACO_R variants "
+        "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all)",
+    )
     p.add_argument("--runs", type=int, default=20, help="runs per map and algorithm (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
-    p.add_argument("--iterations", type=int,
-                   help="iterations (GA: generations); default 100 on 20x20 maps, 300 on larger ones; "
-                        "with --functions, ACO_R iterations (default 3000)")
+    p.add_argument(
+        "--iterations",
+        type=int,
+        help="iterations (GA: generations); default 100 on 20x20 maps, 300 on larger ones; "
+        "with --functions, ACO_R iterations (default 3000)",
+    )
     p.add_argument("--rule", help="movement rule for every map (default: each map's own)")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--functions", action="store_true", help="run Table 3 (Sphere and Alpine, ACO_R) instead of the maps")
-    mode.add_argument("--3d", dest="three_d", action="store_true",
-                      help="the bundled 3-D maps (unless --maps names others): gap to the exact 3-D optimum, and how "
-                           "much shorter the 3-D optimum is than the 2-D optimum at the start's level (gain_3d.md)")
-    mode.add_argument("--ablation", action="store_true",
-                      help="ablation of IACA on the maps: eq. (5), eqs. (6)-(7) and eq. (8) each on or off "
-                           "(off: BACA's heuristic 1/d_jE, q0 = 0, fixed rho = 0.3), beside BACA")
+    mode.add_argument(
+        "--functions", action="store_true", help="run Table 3 (Sphere and Alpine, ACO_R) instead of the maps"
+    )
+    mode.add_argument(
+        "--3d",
+        dest="three_d",
+        action="store_true",
+        help="the bundled 3-D maps (unless --maps names others): gap to the exact 3-D optimum, and how "
+        "much shorter the 3-D optimum is than the 2-D optimum at the start's level (gain_3d.md)",
+    )
+    mode.add_argument(
+        "--ablation",
+        action="store_true",
+        help="ablation of IACA on the maps: eq. (5), eqs. (6)-(7) and eq. (8) each on or off "
+        "(off: BACA's heuristic 1/d_jE, q0 = 0, fixed rho = 0.3), beside BACA",
+    )
     p.add_argument("--dim", type=int, default=30, help="dimension of the test functions (default 30)")
     p.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder (default bench_out)")
     _executor_arguments(p)
@@ -70,9 +92,12 @@ def _add_bench(sub: Any) -> None:
 def _add_sweep(sub: Any) -> None:
     from planner.experiments.sweep import sweepable_options
 
-    p = sub.add_parser("sweep", help="parameter sensitivity: every combination of the values given",
-                       description="Sweep any algorithm parameter over comma-separated values, e.g. "
-                                   "--alpha 0.5,1,2 --beta 3,5,7,9; writes sweep.csv and a heatmap per pair.")
+    p = sub.add_parser(
+        "sweep",
+        help="parameter sensitivity: every combination of the values given",
+        description="Sweep any algorithm parameter over comma-separated values, e.g. "
+        "--alpha 0.5,1,2 --beta 3,5,7,9; writes sweep.csv and a heatmap per pair.",
+    )
     p.add_argument("map", help="map file or bundled map name")
     p.add_argument("--algorithm", "-a", choices=contenders(), default="iaca", help=algorithm_help(contenders()))
     p.add_argument("--runs", type=int, default=10, help="runs per combination (default 10)")
@@ -87,8 +112,11 @@ def _add_sweep(sub: Any) -> None:
 
 
 def _add_results(sub: Any) -> None:
-    p = sub.add_parser("results", help="regenerate docs/RESULTS.md (Tables 3-5, figures, sweep) from scratch",
-                       description="Rerun every experiment of docs/RESULTS.md and rewrite it and docs/results/.")
+    p = sub.add_parser(
+        "results",
+        help="regenerate docs/RESULTS.md (Tables 3-5, figures, sweep) from scratch",
+        description="Rerun every experiment of docs/RESULTS.md and rewrite it and docs/results/.",
+    )
     p.add_argument("--docs", type=Path, default=Path("docs"), help="docs folder (default docs)")
     p.add_argument("--runs", type=int, default=20, help="runs per map/function and algorithm (default 20)")
     p.add_argument("--sweep-runs", type=int, default=10, help="runs per sweep combination (default 10)")
@@ -125,8 +153,9 @@ def _require_bench_extra(args: argparse.Namespace) -> None:
         shown = _relative(pip) if pip.exists() else f"{_relative(Path(sys.executable))} -m pip"
         root = Path(__file__).resolve().parents[2]
         target = f"-e '{_relative(root)}[bench]'" if (root / "pyproject.toml").is_file() else "'uav-aco[bench]'"
-        raise CLIError(f"this command needs the bench extra ({', '.join(missing)} not installed): "
-                       f"{shown} install {target}")
+        raise CLIError(
+            f"this command needs the bench extra ({', '.join(missing)} not installed): {shown} install {target}"
+        )
 
 
 def _relative(path: Path) -> str:
@@ -188,8 +217,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
         files = ao.files
     elif args.functions:
         variants = _split(args.algorithms or ",".join(VARIANTS), tuple(VARIANTS), FUNCTION_ALIASES)
-        fo = run_functions(["sphere", "alpine"], variants, args.runs, args.seed, args.out,
-                           iterations=args.iterations, dim=args.dim, **opts)  # type: ignore[arg-type]
+        fo = run_functions(
+            ["sphere", "alpine"],
+            variants,
+            args.runs,
+            args.seed,
+            args.out,
+            iterations=args.iterations,
+            dim=args.dim,
+            **opts,
+        )  # type: ignore[arg-type]
         print(fo.files[1].read_text())
         files = fo.files
     else:
@@ -234,8 +271,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     swept = {k: v for k, v in swept.items() if len(v) > 1} or {k: [v] for k, v in fixed.items()}
     fixed = {k: v for k, v in fixed.items() if k not in swept}
     (spec,) = _load_maps([args.map], args.rule)
-    so = run_sweep(spec, args.algorithm, swept, args.runs, args.seed, args.out, fixed=fixed,
-                   workers=args.workers, dask=args.dask, progress=not args.no_progress)
+    so = run_sweep(
+        spec,
+        args.algorithm,
+        swept,
+        args.runs,
+        args.seed,
+        args.out,
+        fixed=fixed,
+        workers=args.workers,
+        dask=args.dask,
+        progress=not args.no_progress,
+    )
     print(sweep_markdown(so.points, so.records[0].optimal_length))
     print("wrote " + ", ".join(str(f) for f in so.files), file=sys.stderr)
     return 0
@@ -246,9 +293,16 @@ def cmd_results(args: argparse.Namespace) -> int:
     from planner.experiments.results import ResultsSetup, generate_results
 
     _check_counts(args)
-    setup = ResultsSetup(runs=args.runs, sweep_runs=args.sweep_runs, seed=args.seed, iterations=args.iterations,
-                         function_iterations=args.function_iterations, workers=args.workers, dask=args.dask,
-                         progress=not args.no_progress)
+    setup = ResultsSetup(
+        runs=args.runs,
+        sweep_runs=args.sweep_runs,
+        seed=args.seed,
+        iterations=args.iterations,
+        function_iterations=args.function_iterations,
+        workers=args.workers,
+        dask=args.dask,
+        progress=not args.no_progress,
+    )
     path, seconds = generate_results(args.docs, setup)
     print(f"wrote {path} in {seconds:.0f} s", file=sys.stderr)
     return 0

@@ -18,17 +18,30 @@ from typing import Any
 
 from app.cli.common import CLIError, seed_type
 from planner.maps.generate import (
-    GENERATORS_2D, GENERATORS_3D, MAX_SIDE, MAZE_METHODS, MIN_SIDE, generate,
+    GENERATORS_2D,
+    GENERATORS_3D,
+    MAX_SIDE,
+    MAZE_METHODS,
+    MIN_SIDE,
+    generate,
 )
-from planner.maps.grid import MAX_LEVELS, RULE_NAMES
+from planner.maps.grid import MAX_LEVELS, RULE_NAMES, RULE_NAMES_3D
 from planner.maps.mapfile import MapFile, parse_map_json
-from planner.maps.grid import RULE_NAMES_3D
 
 # Which kinds each optional flag applies to (the rest are refused by name).
 APPLIES: dict[str, tuple[str, ...]] = {
-    "method": ("maze",), "density": ("random", "city"), "rule": GENERATORS_2D + GENERATORS_3D, "start": ("random",),
-    "goal": ("random",), "min_room": ("rooms",), "door": ("rooms",), "levels": GENERATORS_3D,
-    "block": ("city",), "street": ("city",), "max_height": GENERATORS_3D, "smoothness": ("terrain",),
+    "method": ("maze",),
+    "density": ("random", "city"),
+    "rule": GENERATORS_2D + GENERATORS_3D,
+    "start": ("random",),
+    "goal": ("random",),
+    "min_room": ("rooms",),
+    "door": ("rooms",),
+    "levels": GENERATORS_3D,
+    "block": ("city",),
+    "street": ("city",),
+    "max_height": GENERATORS_3D,
+    "smoothness": ("terrain",),
 }
 DEFAULT_LEVELS = 8
 
@@ -70,17 +83,28 @@ def cell_type(text: str) -> tuple[int, int]:
 
 
 def add_generate_parser(sub: Any) -> None:
-    p = sub.add_parser("generate", help="generate a seeded map (maze, rooms, random; city, terrain in 3D)",
-                       description="Generate a seeded, reproducible map file.")
+    p = sub.add_parser(
+        "generate",
+        help="generate a seeded map (maze, rooms, random; city, terrain in 3D)",
+        description="Generate a seeded, reproducible map file.",
+    )
     p.add_argument("kind", choices=GENERATORS_2D + GENERATORS_3D)
     p.add_argument("--rows", type=_ranged_int(MIN_SIDE, MAX_SIDE), required=True, help=f"rows, {MIN_SIDE}..{MAX_SIDE}")
-    p.add_argument("--cols", type=_ranged_int(MIN_SIDE, MAX_SIDE), required=True, help=f"columns, {MIN_SIDE}..{MAX_SIDE}")
+    p.add_argument(
+        "--cols", type=_ranged_int(MIN_SIDE, MAX_SIDE), required=True, help=f"columns, {MIN_SIDE}..{MAX_SIDE}"
+    )
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the generator (default 0)")
     p.add_argument("--method", choices=MAZE_METHODS, help="maze: dfs (randomised depth-first, default) or division")
-    p.add_argument("--density", type=_ranged_float(0.0, 1.0),
-                   help="random: obstacle probability (default 0.25); city: share of lots built (default 0.85)")
-    p.add_argument("--rule", choices=tuple(dict.fromkeys(RULE_NAMES + RULE_NAMES_3D)),
-                   help=f"the map's movement rule (default corner; 2D: {', '.join(RULE_NAMES)}; 3D: {', '.join(RULE_NAMES_3D)})")
+    p.add_argument(
+        "--density",
+        type=_ranged_float(0.0, 1.0),
+        help="random: obstacle probability (default 0.25); city: share of lots built (default 0.85)",
+    )
+    p.add_argument(
+        "--rule",
+        choices=tuple(dict.fromkeys(RULE_NAMES + RULE_NAMES_3D)),
+        help=f"the map's movement rule (default corner; 2D: {', '.join(RULE_NAMES)}; 3D: {', '.join(RULE_NAMES_3D)})",
+    )
     p.add_argument("--start", type=cell_type, help="random: ROW,COL of S (default 0,0)")
     p.add_argument("--goal", type=cell_type, help="random: ROW,COL of E (default the bottom-right corner)")
     p.add_argument("--min-room", type=_ranged_int(1, MAX_SIDE), help="rooms: smallest room side (default 4)")
@@ -88,8 +112,11 @@ def add_generate_parser(sub: Any) -> None:
     p.add_argument("--levels", type=_ranged_int(1, MAX_LEVELS), help=f"3D: flight levels (default {DEFAULT_LEVELS})")
     p.add_argument("--block", type=_ranged_int(1, MAX_SIDE), help="city: block side (default 6)")
     p.add_argument("--street", type=_ranged_int(1, MAX_SIDE), help="city: street width (default 2)")
-    p.add_argument("--max-height", type=_ranged_int(0, MAX_LEVELS),
-                   help="3D: tallest building or ground (default levels - 1; levels makes no-fly columns)")
+    p.add_argument(
+        "--max-height",
+        type=_ranged_int(0, MAX_LEVELS),
+        help="3D: tallest building or ground (default levels - 1; levels makes no-fly columns)",
+    )
     p.add_argument("--smoothness", type=_ranged_float(0.5, 64.0), help="terrain: filter sigma in cells")
     p.add_argument("--name", help="map name (default: kind, size and seed)")
     p.add_argument("-o", "--output", type=Path, help="output JSON file (default: standard output)")
@@ -120,16 +147,26 @@ def cmd_generate(args: argparse.Namespace) -> int:
         levels = options.pop("levels", DEFAULT_LEVELS)
         rule = options.pop("rule", "corner")
         flags = "".join(f" --{k.replace('_', '-')} {v}" for k, v in options.items())
-        mf = generate(kind, rows=args.rows, cols=args.cols, levels=levels, seed=args.seed, rule=rule, **options,
-                      source=f"uav-aco generate {kind} --rows {args.rows} --cols {args.cols} "
-                             f"--levels {levels} --seed {args.seed}{flags} --rule {rule}")
+        mf = generate(
+            kind,
+            rows=args.rows,
+            cols=args.cols,
+            levels=levels,
+            seed=args.seed,
+            rule=rule,
+            **options,
+            source=f"uav-aco generate {kind} --rows {args.rows} --cols {args.cols} "
+            f"--levels {levels} --seed {args.seed}{flags} --rule {rule}",
+        )
     if args.name is not None:
         mf = parse_map_json(json.dumps({**mf.model_dump(mode="json", exclude_none=True), "name": args.name}), "--name")
     text = mf.to_json()
     if args.output:
         args.output.write_text(text)
-        print(f"wrote {args.output} ({mf.name}, {mf.rows}x{mf.cols}, start {list(mf.start)}, goal {list(mf.goal)})",
-              file=sys.stderr)
+        print(
+            f"wrote {args.output} ({mf.name}, {mf.rows}x{mf.cols}, start {list(mf.start)}, goal {list(mf.goal)})",
+            file=sys.stderr,
+        )
     else:
         sys.stdout.write(text)
     return 0

@@ -55,7 +55,9 @@ def check_can_listen(host: str, port: int) -> None:
             if exc.errno == errno.EADDRINUSE:
                 continue
             if exc.errno == errno.EACCES:
-                raise CLIError(f"--port {attempt}: permission denied (ports below 1024 need administrator rights)") from None
+                raise CLIError(
+                    f"--port {attempt}: permission denied (ports below 1024 need administrator rights)"
+                ) from None
             if exc.errno == errno.EADDRNOTAVAIL:
                 raise CLIError(f"--host {host}: not an address of this machine ({exc.strerror})") from None
             raise CLIError(f"--host {host} --port {attempt}: cannot listen there ({exc.strerror or exc})") from None
@@ -70,16 +72,32 @@ def check_can_listen(host: str, port: int) -> None:
 def add_serve_parser(sub: Any) -> None:
     p = sub.add_parser("serve", help="start the web app", description="Start the interactive web app.")
     p.add_argument("map", nargs="?", default=None, help="map file or bundled map name (default: the classic 20x20 map)")
-    p.add_argument("--host", type=host_type, default="127.0.0.1",
-                   help="IP address to bind, or localhost (default 127.0.0.1: this machine only; 0.0.0.0: every interface)")
+    p.add_argument(
+        "--host",
+        type=host_type,
+        default="127.0.0.1",
+        help="IP address to bind, or localhost (default 127.0.0.1: this machine only; 0.0.0.0: every interface)",
+    )
     p.add_argument("--port", type=port_type, default=8080, help="port, 0..65535 (default 8080; 0: any free port)")
-    p.add_argument("--sessions", choices=("private", "shared"), default="private",
-                   help="private (default): every browser its own sandbox; shared: one map and run for all")
-    p.add_argument("--presenter-port", type=port_type, default=None,
-                   help="the presenter's port (default: --port + 1; 0: any free port)")
-    p.add_argument("--presenter-host", type=host_type, default="127.0.0.1",
-                   help="where the presenter's port listens (default 127.0.0.1: only this machine can present; "
-                        "0.0.0.0 only inside a container whose port is published on the host's 127.0.0.1)")
+    p.add_argument(
+        "--sessions",
+        choices=("private", "shared"),
+        default="private",
+        help="private (default): every browser its own sandbox; shared: one map and run for all",
+    )
+    p.add_argument(
+        "--presenter-port",
+        type=port_type,
+        default=None,
+        help="the presenter's port (default: --port + 1; 0: any free port)",
+    )
+    p.add_argument(
+        "--presenter-host",
+        type=host_type,
+        default="127.0.0.1",
+        help="where the presenter's port listens (default 127.0.0.1: only this machine can present; "
+        "0.0.0.0 only inside a container whose port is published on the host's 127.0.0.1)",
+    )
     p.set_defaults(func=cmd_serve)
 
 
@@ -89,8 +107,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
     check_can_listen(args.presenter_host, min(presenter, 65535))
     from app.web.server import serve  # viser is imported only for this command
 
-    serve(args.map, host=args.host, port=args.port, sessions=args.sessions, presenter_port=min(presenter, 65535),
-          presenter_host=args.presenter_host)
+    serve(
+        args.map,
+        host=args.host,
+        port=args.port,
+        sessions=args.sessions,
+        presenter_port=min(presenter, 65535),
+        presenter_host=args.presenter_host,
+    )
     return 0
 
 

@@ -19,8 +19,18 @@ from planner.algorithms.registry import AlgorithmConfig, ParamValue, algorithms,
 from planner.maps.grid import RULE_NAMES, RULE_NAMES_3D
 from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, load_map, movingai_to_mapfile
 
-__all__ = ["USER_ERRORS", "CLIError", "OneLineParser", "add_algorithm_arguments", "add_convert_parser",
-           "add_plan_parser", "config_from_args", "print_plan", "seed_type", "strict_json"]
+__all__ = [
+    "USER_ERRORS",
+    "CLIError",
+    "OneLineParser",
+    "add_algorithm_arguments",
+    "add_convert_parser",
+    "add_plan_parser",
+    "config_from_args",
+    "print_plan",
+    "seed_type",
+    "strict_json",
+]
 
 
 def _option_type(option: Option) -> Callable[[str], ParamValue]:
@@ -57,16 +67,26 @@ def algorithm_help(among: Sequence[str] | None = None) -> str:
     shown = [a for a in algorithms() if among is None or a.name in among]
     return "the planner (default iaca): " + "; ".join(f"{a.name}, {a.title}" for a in shown)
 
+
 def add_plan_parser(sub: Any) -> None:
-    p = sub.add_parser("plan", help="plan a path on a map, headless", description="Plan a path on a map file or bundled map.")
+    p = sub.add_parser(
+        "plan", help="plan a path on a map, headless", description="Plan a path on a map file or bundled map."
+    )
     # map, --algorithm and --seed default to None so that --run can tell them apart from the defaults (see cmd_plan).
-    p.add_argument("map", nargs="?", default=None,
-                   help=f"map file (.json or Moving AI .map) or bundled map name (default: {DEFAULT_MAP}, as for serve)")
+    p.add_argument(
+        "map",
+        nargs="?",
+        default=None,
+        help=f"map file (.json or Moving AI .map) or bundled map name (default: {DEFAULT_MAP}, as for serve)",
+    )
     p.add_argument("--algorithm", "-a", choices=names(), default=None, help=algorithm_help())
     p.add_argument("--seed", type=seed_type, default=None, help="seed of the run's random generator (default 0)")
-    p.add_argument("--rule", choices=RULE_NAMES + tuple(r for r in RULE_NAMES_3D if r not in RULE_NAMES),
-                   help="movement rule (default: the map's; 2-D maps: corner, no-squeeze, no-corner-cut, 4; "
-                        "3-D maps: corner, no-corner-cut, 6)")
+    p.add_argument(
+        "--rule",
+        choices=RULE_NAMES + tuple(r for r in RULE_NAMES_3D if r not in RULE_NAMES),
+        help="movement rule (default: the map's; 2-D maps: corner, no-squeeze, no-corner-cut, 4; "
+        "3-D maps: corner, no-corner-cut, 6)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     add_run_arguments(p)
     add_algorithm_arguments(p)
@@ -98,9 +118,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def add_convert_parser(sub: Any) -> None:
-    p = sub.add_parser("convert", help="convert a Moving AI .map, or a grayscale PNG height map, to a uav-aco map file",
-                       description="Convert a Moving AI .map (2-D) or a grayscale PNG height map (3-D: black is "
-                                   "height 0, white is --levels, a no-fly column) to a uav-aco map file.")
+    p = sub.add_parser(
+        "convert",
+        help="convert a Moving AI .map, or a grayscale PNG height map, to a uav-aco map file",
+        description="Convert a Moving AI .map (2-D) or a grayscale PNG height map (3-D: black is "
+        "height 0, white is --levels, a no-fly column) to a uav-aco map file.",
+    )
     p.add_argument("file", type=Path, help="Moving AI .map file or .png height map")
     p.add_argument("--levels", type=int, help="flight levels of a PNG height map (1..64; required for a .png)")
     p.add_argument("--scen", type=Path, help="scenario file to take start and goal from")
@@ -117,7 +140,9 @@ def cmd_convert(args: argparse.Namespace) -> int:
         if not path.is_file():
             raise CLIError(f"{_shown_path(path)}: no such file")
         if path.stat().st_size > MAX_FILE_BYTES:
-            raise CLIError(f"{_shown_path(path)}: file is {path.stat().st_size} bytes, over the {MAX_FILE_BYTES}-byte limit")
+            raise CLIError(
+                f"{_shown_path(path)}: file is {path.stat().st_size} bytes, over the {MAX_FILE_BYTES}-byte limit"
+            )
     if args.file.suffix.lower() == ".png":
         return _convert_png(args)
     if args.levels is not None:
@@ -126,12 +151,20 @@ def cmd_convert(args: argparse.Namespace) -> int:
     source = f"Moving AI benchmark (Sturtevant 2012): {args.file.name}"
     if args.scen:
         source += f", scenario {args.scen.name} line {args.index}"
-    mf = movingai_to_mapfile(args.file.read_bytes(), args.name or args.file.stem, scen, args.index, source=source,
-                             scenario_label=str(args.scen))
+    mf = movingai_to_mapfile(
+        args.file.read_bytes(),
+        args.name or args.file.stem,
+        scen,
+        args.index,
+        source=source,
+        scenario_label=str(args.scen),
+    )
     text = mf.to_json()
     if args.output:
         args.output.write_text(text)
-        print(f"wrote {args.output} ({mf.rows}x{mf.cols}, start {list(mf.start)}, goal {list(mf.goal)})", file=sys.stderr)
+        print(
+            f"wrote {args.output} ({mf.rows}x{mf.cols}, start {list(mf.start)}, goal {list(mf.goal)})", file=sys.stderr
+        )
     else:
         sys.stdout.write(text)
     return 0
@@ -151,8 +184,10 @@ def _convert_png(args: argparse.Namespace) -> int:
     text = mf.to_json()
     if args.output:
         args.output.write_text(text)
-        print(f"wrote {args.output} ({mf.rows}x{mf.cols}x{mf.levels}, start {list(mf.start)}, goal {list(mf.goal)})",
-              file=sys.stderr)
+        print(
+            f"wrote {args.output} ({mf.rows}x{mf.cols}x{mf.levels}, start {list(mf.start)}, goal {list(mf.goal)})",
+            file=sys.stderr,
+        )
     else:
         sys.stdout.write(text)
     return 0

@@ -22,28 +22,48 @@ MAX_REPLAY_FILE_BYTES = 256 * 2**20
 
 def add_replay_parsers(sub: Any) -> None:
     """Register ``record`` and ``replay`` on the console script's subparsers."""
-    p = sub.add_parser("record", help="plan a path headless and record the run as a .viser replay",
-                       description="Plan a path headless (as `plan` does) and record the run as a .viser replay: "
-                                   "the grid, every iteration's paths, heatmap and chart, then the UAV's flight.")
+    p = sub.add_parser(
+        "record",
+        help="plan a path headless and record the run as a .viser replay",
+        description="Plan a path headless (as `plan` does) and record the run as a .viser replay: "
+        "the grid, every iteration's paths, heatmap and chart, then the UAV's flight.",
+    )
     p.add_argument("map", nargs="?", default=DEFAULT_MAP, help=f"map file or bundled map name (default: {DEFAULT_MAP})")
     p.add_argument("--algorithm", "-a", choices=names(), default="iaca", help=algorithm_help())
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the run's random generator (default 0)")
-    p.add_argument("--rule", choices=[r.value for r in Rule], help="movement rule (default: the map's; 4 and 6 both "
-                   "name the face rule)")
-    p.add_argument("-o", "--output", type=Path, required=True,
-                   help="the recording: FILE.viser (play it with `uav-aco replay`), or FILE.html (one page that plays "
-                        "in a browser with no server)")
+    p.add_argument(
+        "--rule",
+        choices=[r.value for r in Rule],
+        help="movement rule (default: the map's; 4 and 6 both name the face rule)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        help="the recording: FILE.viser (play it with `uav-aco replay`), or FILE.html (one page that plays "
+        "in a browser with no server)",
+    )
     add_algorithm_arguments(p)
     p.set_defaults(func=cmd_record)
 
-    p = sub.add_parser("replay", help="play a .viser replay in viser's own client (or export it as a static site)",
-                       description="Serve a .viser recording with viser's playback client on a tiny local web server "
-                                   "(until Ctrl-C), or with --export write the two files that any static web host can serve.")
+    p = sub.add_parser(
+        "replay",
+        help="play a .viser replay in viser's own client (or export it as a static site)",
+        description="Serve a .viser recording with viser's playback client on a tiny local web server "
+        "(until Ctrl-C), or with --export write the two files that any static web host can serve.",
+    )
     p.add_argument("file", type=Path, help="a .viser recording (from `uav-aco record` or the app's Record replay)")
-    p.add_argument("--host", type=host_type, default="127.0.0.1", help="IP address to bind (default 127.0.0.1: this machine only)")
+    p.add_argument(
+        "--host", type=host_type, default="127.0.0.1", help="IP address to bind (default 127.0.0.1: this machine only)"
+    )
     p.add_argument("--port", type=port_type, default=8080, help="port, 0..65535 (default 8080; 0: any free port)")
-    p.add_argument("--export", type=Path, metavar="DIR",
-                   help="write DIR/index.html (viser's client) and DIR/<file> instead of serving, and exit")
+    p.add_argument(
+        "--export",
+        type=Path,
+        metavar="DIR",
+        help="write DIR/index.html (viser's client) and DIR/<file> instead of serving, and exit",
+    )
     p.set_defaults(func=cmd_replay)
 
 
@@ -70,8 +90,11 @@ def cmd_record(args: argparse.Namespace) -> int:
     else:
         args.output.write_bytes(data)
     kept = len(log.frames())
-    print(f"wrote {args.output} ({args.algorithm} on {mapfile.name}, seed {args.seed}: best {report.best_length:.4f}, "
-          f"{report.result.iterations} iterations, {kept} frames)", file=sys.stderr)
+    print(
+        f"wrote {args.output} ({args.algorithm} on {mapfile.name}, seed {args.seed}: best {report.best_length:.4f}, "
+        f"{report.result.iterations} iterations, {kept} frames)",
+        file=sys.stderr,
+    )
     return 0
 
 
@@ -109,8 +132,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         (out / "index.html").write_bytes(client_page())
         (out / name).write_bytes(data)
-        print(f"wrote {out / 'index.html'} and {out / name}: serve {out} with any static web server and open "
-              f"index.html{playback_query(name)}", file=sys.stderr)
+        print(
+            f"wrote {out / 'index.html'} and {out / name}: serve {out} with any static web server and open "
+            f"index.html{playback_query(name)}",
+            file=sys.stderr,
+        )
         return 0
     try:
         server = open_replay_server(data, name, args.host, args.port)

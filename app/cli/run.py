@@ -14,8 +14,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from planner.maps.mapfile import MapFile
 from app.cli.common import CLIError, print_plan, strict_json
+from planner.maps.mapfile import MapFile
 from planner.pipeline import PlanReport
 from planner.runfile import MAX_RUN_BYTES, RunError, environment_differences, make_run_file, parse_run_json, replay
 
@@ -25,11 +25,19 @@ NOT_REPRODUCED = 1
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """``--run`` and ``--save-run`` of ``uav-aco plan``."""
-    p.add_argument("--run", type=Path, metavar="RUN.json",
-                   help="replay a run file (the app's Save run, or --save-run): its map, rule, algorithm, parameters "
-                        "and seed; says whether the result is reproduced (exit status 1 if not)")
-    p.add_argument("--save-run", type=Path, metavar="RUN.json",
-                   help="write this run's run file (map, rule, algorithm, every parameter, seed, result)")
+    p.add_argument(
+        "--run",
+        type=Path,
+        metavar="RUN.json",
+        help="replay a run file (the app's Save run, or --save-run): its map, rule, algorithm, parameters "
+        "and seed; says whether the result is reproduced (exit status 1 if not)",
+    )
+    p.add_argument(
+        "--save-run",
+        type=Path,
+        metavar="RUN.json",
+        help="write this run's run file (map, rule, algorithm, every parameter, seed, result)",
+    )
 
 
 def run_conflicts(args: argparse.Namespace, flags: list[str]) -> None:
@@ -38,8 +46,10 @@ def run_conflicts(args: argparse.Namespace, flags: list[str]) -> None:
     if getattr(args, "map", None) is not None:
         given.insert(0, "a map")
     if given:
-        raise CLIError(f"--run takes the map, rule, algorithm, parameters and seed from the run file: "
-                       f"do not also give {', '.join(given)}")
+        raise CLIError(
+            f"--run takes the map, rule, algorithm, parameters and seed from the run file: "
+            f"do not also give {', '.join(given)}"
+        )
 
 
 def read_run_file(path: Path) -> Any:
@@ -53,8 +63,9 @@ def read_run_file(path: Path) -> Any:
     return parse_run_json(path.read_bytes(), shown)
 
 
-def save_run_file(path: Path, mapfile: MapFile, grid: Any, algorithm: str, config: Any, seed: int,
-                  report: PlanReport) -> None:
+def save_run_file(
+    path: Path, mapfile: MapFile, grid: Any, algorithm: str, config: Any, seed: int, report: PlanReport
+) -> None:
     """Write the run file of ``report`` (the map with the rule the run used) and say so on standard error."""
     mf = mapfile.model_copy(update={"rule": grid.rule.value})
     text = make_run_file(mf, algorithm, config.as_dict(), seed, report).to_json()
@@ -68,8 +79,10 @@ def reproduced_line(report: PlanReport, differences: list[str]) -> str:
         return "NOT reproduced: " + "; ".join(differences)
     if not math.isfinite(report.best_length):
         return f"reproduced: no path in {report.result.iterations} iterations (same as the run file)"
-    return (f"reproduced: best length {report.best_length:.4f} at iteration {report.result.best_found_at} "
-            f"(same as the run file)")
+    return (
+        f"reproduced: best length {report.best_length:.4f} at iteration {report.result.best_found_at} "
+        f"(same as the run file)"
+    )
 
 
 def cmd_plan_run(args: argparse.Namespace) -> int:
@@ -85,8 +98,12 @@ def cmd_plan_run(args: argparse.Namespace) -> int:
     notes = [] if differences else environment_differences(runfile)
     if args.json:
         d = report.to_json_dict()
-        d["replay"] = {"run_file": str(args.run), "reproduced": not differences, "differences": differences,
-                       "versions_differ": notes}
+        d["replay"] = {
+            "run_file": str(args.run),
+            "reproduced": not differences,
+            "differences": differences,
+            "versions_differ": notes,
+        }
         print(strict_json(d))
     else:
         print_plan(runfile.algorithm, runfile.mapfile.name, grid, runfile.seed, report)

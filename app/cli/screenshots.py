@@ -21,9 +21,17 @@ from typing import Any
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-gl=angle",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
 ]
 VIEWPORT = {"width": 1280, "height": 800}
 
@@ -39,11 +47,13 @@ def screen_xy(camera: Any, point: Any, viewport: dict[str, int]) -> tuple[float,
     import numpy as np
 
     w, qx, qy, qz = camera.wxyz
-    rot = np.array([
-        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * w), 2 * (qx * qz + qy * w)],
-        [2 * (qx * qy + qz * w), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * w)],
-        [2 * (qx * qz - qy * w), 2 * (qy * qz + qx * w), 1 - 2 * (qx * qx + qy * qy)],
-    ])
+    rot = np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * w), 2 * (qx * qz + qy * w)],
+            [2 * (qx * qy + qz * w), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * w)],
+            [2 * (qx * qz - qy * w), 2 * (qy * qz + qx * w), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
     pc = rot.T @ (np.asarray(point, dtype=float) - camera.position)
     f = camera.image_height / 2 / math.tan(camera.fov / 2)
     u = camera.image_width / 2 + f * pc[0] / pc[2]
@@ -72,7 +82,9 @@ def _wait(predicate: Callable[[], bool], timeout: float = 60.0) -> None:
 def _settle(page: Any, frames: int = 8) -> None:
     """Let the renderer draw a few frames so that the latest scene is on screen."""
     start = page.evaluate("() => window.__viserTestpoints.rendererInfo.render.frame")
-    page.wait_for_function(f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + frames}", timeout=60_000)
+    page.wait_for_function(
+        f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + frames}", timeout=60_000
+    )
 
 
 def _iteration(app: Any) -> int:
@@ -85,7 +97,9 @@ def _open(browser: Any, url: str) -> Any:
     page.goto(url)
     page.wait_for_function(
         "() => window.__viserMutable?.nodeRefFromName?.['/map/cells'] !== undefined"
-        " && window.__viserTestpoints?.rendererInfo?.render?.frame > 2", timeout=60_000)
+        " && window.__viserTestpoints?.rendererInfo?.render?.frame > 2",
+        timeout=60_000,
+    )
     notice = page.locator("#webgl-software-rendering button")
     if notice.count():
         notice.first.click()
@@ -100,8 +114,12 @@ def _wait_framed(app: Any, client: Any) -> None:
 
     def framed() -> bool:
         cam = client.camera
-        return bool(cam.image_width > 0 and np.allclose(
-            cam.position, camera_pose(app.ctrl.grid, cam.image_width, cam.image_height, cam.fov)[0], atol=1e-3))
+        return bool(
+            cam.image_width > 0
+            and np.allclose(
+                cam.position, camera_pose(app.ctrl.grid, cam.image_width, cam.image_height, cam.fov)[0], atol=1e-3
+            )
+        )
 
     _wait(framed)
 
@@ -256,6 +274,7 @@ def explain(app: Any, page: Any, out: Path) -> None:
     ctrl.load_bundled("classic_matlab_aco_20x20_G")
     ctrl.set_algorithm("iaca")
     page.get_by_role("tab", name="Plan").click()
+
     def paused_before(iteration: int) -> bool:
         state = ctrl.runner.between_iterations()
         return state is not None and state.next_iteration == iteration
@@ -329,8 +348,9 @@ def classroom(browser: Any, out: Path) -> None:
     from app.web.server import start_app
     from planner.maps.mapfile import load_map
 
-    server, app = start_app(load_map("project_30x30_blocks"), host="127.0.0.1", port=0, sessions="private",
-                            presenter_port=0)
+    server, app = start_app(
+        load_map("project_30x30_blocks"), host="127.0.0.1", port=0, sessions="private", presenter_port=0
+    )
     try:
         assert app.presenter_server is not None
         teacher = _open(browser, f"http://127.0.0.1:{app.presenter_server.get_port()}/")

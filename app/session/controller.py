@@ -39,23 +39,43 @@ from typing import Any
 
 import numpy as np
 
-from app.session.editor import (  # noqa: F401 - the editor's values, under the names the front end imports
-    APP_MAX_SIDE, COLS, DENSITY, MIN_SIDE, OBSTACLE_SEED, PAINT_TOOLS, ROWS, TOOLS, MapEditor, MapState, checked,
-)
 from app.session.choices import SEED, RunChoices, default_params  # noqa: F401 - names the front end imports
+from app.session.editor import (  # noqa: F401 - the editor's values, under the names the front end imports
+    APP_MAX_SIDE,
+    COLS,
+    DENSITY,
+    MIN_SIDE,
+    OBSTACLE_SEED,
+    PAINT_TOOLS,
+    ROWS,
+    TOOLS,
+    MapEditor,
+    MapState,
+    checked,
+)
 from app.session.flight import Flight
 from app.session.maptools import ToolSettings
 from app.session.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, RunView, Status, StreamFactory
+from planner.algorithms.pool import UNBOUNDED, ComputePool
 from planner.algorithms.registry import make_config, make_stream
 from planner.maps.grid import Grid, UnreachableGoal
 from planner.maps.mapfile import MapFile
-from planner.algorithms.pool import UNBOUNDED, ComputePool
 
-__all__ = ["APP_MAX_SIDE", "COMPARE_ALGORITHMS", "CompareEntry", "Controller", "MapState", "Refused", "RunView",
-           "Status", "TOOLS", "View", "default_params"]
+__all__ = [
+    "APP_MAX_SIDE",
+    "COMPARE_ALGORITHMS",
+    "CompareEntry",
+    "Controller",
+    "MapState",
+    "Refused",
+    "RunView",
+    "Status",
+    "TOOLS",
+    "View",
+    "default_params",
+]
 
 log = logging.getLogger("uav-aco.app")
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,8 +103,9 @@ class Controller:
         pool: the server's compute pool, shared by every session (default: unbounded).
     """
 
-    def __init__(self, mapfile: MapFile, stream_factory: StreamFactory = make_stream,
-                 pool: ComputePool = UNBOUNDED) -> None:
+    def __init__(
+        self, mapfile: MapFile, stream_factory: StreamFactory = make_stream, pool: ComputePool = UNBOUNDED
+    ) -> None:
         self._lock = threading.RLock()
         self._listeners: list[Callable[[], None]] = []
         self._event_listeners: list[Callable[[str, str], None]] = []
@@ -138,9 +159,16 @@ class Controller:
         with self._lock:
             e, c = self.editor, self.choices
             return View(
-                map=e.state, run=self.runner.view(), tool=e.tool, algorithm=c.algorithm,
-                params=c.shown_params(), seed=c.seed, speed=self.runner.speed,
-                undo_steps=e.undo_steps, redo_steps=e.redo_steps, tool_settings=e.tool_settings,
+                map=e.state,
+                run=self.runner.view(),
+                tool=e.tool,
+                algorithm=c.algorithm,
+                params=c.shown_params(),
+                seed=c.seed,
+                speed=self.runner.speed,
+                undo_steps=e.undo_steps,
+                redo_steps=e.redo_steps,
+                tool_settings=e.tool_settings,
             )
 
     @property
@@ -182,8 +210,9 @@ class Controller:
     def edit_height(self, cell: tuple[int, int]) -> None:
         self.editor.edit_height(cell)
 
-    def set_tool_settings(self, height_mode: str | None = None, paint_height: int | None = None,
-                          level: int | None = None) -> None:
+    def set_tool_settings(
+        self, height_mode: str | None = None, paint_height: int | None = None, level: int | None = None
+    ) -> None:
         self.editor.set_tool_settings(height_mode, paint_height, level)
 
     def generate_height_map(self, kind: str, rows: int, cols: int, levels: int, seed: int) -> None:
@@ -195,8 +224,9 @@ class Controller:
     def random_obstacles(self, density: float, seed: int) -> bool:
         return self.editor.random_obstacles(density, seed)
 
-    def generate(self, kind: str, rows: int, cols: int, seed: int, method: str = "dfs",
-                 density: float = DENSITY.default) -> None:
+    def generate(
+        self, kind: str, rows: int, cols: int, seed: int, method: str = "dfs", density: float = DENSITY.default
+    ) -> None:
         self.editor.generate(kind, rows, cols, seed, method, density)
 
     def clear_all(self) -> None:
@@ -265,8 +295,13 @@ class Controller:
         """What Fork copies: the map (with its file), the algorithm, its parameters and the seed."""
         with self._lock:
             algorithm, params, seed = self.choices.snapshot()
-            return {"map": self.editor.state, "algorithm": algorithm, "params": params, "seed": seed,
-                    "tool_settings": self.editor.tool_settings}
+            return {
+                "map": self.editor.state,
+                "algorithm": algorithm,
+                "params": params,
+                "seed": seed,
+                "tool_settings": self.editor.tool_settings,
+            }
 
     def fork_from(self, other: Controller) -> None:
         """Become a copy of ``other``'s map, parameters and speed (its run is not copied: press Run)."""
@@ -356,7 +391,3 @@ class Controller:
         """Stop any run and the flight, and wait for their threads."""
         self.flight.close()
         self.runner.close()
-
-
-
-

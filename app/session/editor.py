@@ -30,11 +30,28 @@ from app.session.runs import Refused
 from planner.algorithms.params import ParamError, Spec
 from planner.maps.grid import Grid
 from planner.maps.mapfile import (
-    MAX_FILE_BYTES, MapError, MapFile, bundled_map_names, load_map, movingai_to_mapfile, parse_map_json,
+    MAX_FILE_BYTES,
+    MapError,
+    MapFile,
+    bundled_map_names,
+    load_map,
+    movingai_to_mapfile,
+    parse_map_json,
 )
 
-__all__ = ["APP_MAX_SIDE", "COLS", "DENSITY", "MIN_SIDE", "OBSTACLE_SEED", "PAINT_TOOLS", "ROWS", "TOOLS", "MapEditor",
-           "MapState", "checked"]
+__all__ = [
+    "APP_MAX_SIDE",
+    "COLS",
+    "DENSITY",
+    "MIN_SIDE",
+    "OBSTACLE_SEED",
+    "PAINT_TOOLS",
+    "ROWS",
+    "TOOLS",
+    "MapEditor",
+    "MapState",
+    "checked",
+]
 
 APP_MAX_SIDE = 256
 """Largest number of rows or columns the app edits (uploads and new maps)."""
@@ -92,8 +109,14 @@ class MapEditor:
         announce: called outside the lock with ``(title, body)`` for what every viewer must be told.
     """
 
-    def __init__(self, mapfile: MapFile, lock: threading.RLock, on_replaced: Callable[[Grid], bool],
-                 notify: Callable[[], None], announce: Callable[[str, str], None]) -> None:
+    def __init__(
+        self,
+        mapfile: MapFile,
+        lock: threading.RLock,
+        on_replaced: Callable[[Grid], bool],
+        notify: Callable[[], None],
+        announce: Callable[[str, str], None],
+    ) -> None:
         self._lock = lock
         self._on_replaced = on_replaced
         self._notify = notify
@@ -137,8 +160,9 @@ class MapEditor:
     def adopt(self, m: MapState, tool_settings: ToolSettings) -> None:
         """Caller holds the lock: become a copy of another session's map and tool settings (a fork), undoably."""
         self._history.record(_step(self._state))  # a fork replaces the map: Undo gives this browser's back
-        self._state = MapState(grid=m.grid, name=m.name, version=self._state.version + 1, mapfile=m.mapfile,
-                               edited=m.edited)
+        self._state = MapState(
+            grid=m.grid, name=m.name, version=self._state.version + 1, mapfile=m.mapfile, edited=m.edited
+        )
         self._tool_settings = tool_settings
         self._on_replaced(m.grid)
 
@@ -155,8 +179,7 @@ class MapEditor:
             raise Refused(f"{mapfile.name}: a map needs at least two cells")
         return mapfile.to_grid()
 
-    def edit(self, make: Callable[[Any], Grid | None], name: str | None = None,
-             mapfile: MapFile | None = None) -> None:
+    def edit(self, make: Callable[[Any], Grid | None], name: str | None = None, mapfile: MapFile | None = None) -> None:
         """Apply ``make`` to the current grid under the lock; None from it means no change.
 
         The run is stopped and cleared; if one was going, every listener is told why.
@@ -169,16 +192,24 @@ class MapEditor:
             if grid is None:
                 return
             self._history.record(_step(self._state))
-            self._state = MapState(grid=grid, name=name or self._state.name, version=self._state.version + 1,
-                                 mapfile=mapfile, edited=mapfile is None and name is None)
+            self._state = MapState(
+                grid=grid,
+                name=name or self._state.name,
+                version=self._state.version + 1,
+                mapfile=mapfile,
+                edited=mapfile is None and name is None,
+            )
             stopped = self._on_replaced(grid)
         if stopped:
             self._announce("Run stopped", "run stopped: the map was edited")
         self._notify()
 
     def _cell(self, grid: Grid, cell: tuple[int, int]) -> tuple[int, int]:
-        ok = isinstance(cell, (tuple, list)) and len(cell) == 2 and all(
-            isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell)
+        ok = (
+            isinstance(cell, (tuple, list))
+            and len(cell) == 2
+            and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell)
+        )
         if not ok:
             raise Refused(f"a cell is two whole numbers (row, column), got {str(cell)[:40]}")
         rc = (int(cell[0]), int(cell[1]))
@@ -270,8 +301,9 @@ class MapEditor:
             if step is None:
                 raise Refused(empty)
             grid = step.grid()
-            self._state = MapState(grid=grid, name=step.name, version=self._state.version + 1, mapfile=step.mapfile,
-                                 edited=step.edited)
+            self._state = MapState(
+                grid=grid, name=step.name, version=self._state.version + 1, mapfile=step.mapfile, edited=step.edited
+            )
             stopped = self._on_replaced(grid)
         if stopped:
             self._announce("Run stopped", "run stopped: the map was edited")
@@ -290,14 +322,16 @@ class MapEditor:
         Raises:
             Refused: off the map, or for an edit that would bury S or E (the map stays).
         """
+
         def make(grid: Grid) -> Grid | None:
             s = self._tool_settings  # read under the lock, with the map
             return maptools.edit_height(grid, self._cell(grid, cell), s.height_mode, s.paint_height)
 
         self.edit(make)
 
-    def set_tool_settings(self, height_mode: str | None = None, paint_height: int | None = None,
-                          level: int | None = None) -> None:
+    def set_tool_settings(
+        self, height_mode: str | None = None, paint_height: int | None = None, level: int | None = None
+    ) -> None:
         """Change the Height click, Paint height or Start/goal level (each checked against its spec in
         :mod:`app.session.maptools`, with the map's own ranges: heights 0..levels, levels 0..levels-1)."""
         with self._lock:
@@ -315,8 +349,12 @@ class MapEditor:
     def generate_height_map(self, kind: str, rows: int, cols: int, levels: int, seed: int) -> None:
         """Open a seeded city or terrain (``uav-aco generate KIND --rows --cols --levels --seed`` writes the same)."""
         mapfile = maptools.generated_height_map(
-            checked(maptools.HEIGHT_MAP_KIND, kind), checked(ROWS, rows), checked(COLS, cols),
-            checked(maptools.LEVELS, levels), checked(maptools.HEIGHT_MAP_SEED, seed))
+            checked(maptools.HEIGHT_MAP_KIND, kind),
+            checked(ROWS, rows),
+            checked(COLS, cols),
+            checked(maptools.LEVELS, levels),
+            checked(maptools.HEIGHT_MAP_SEED, seed),
+        )
         self.load_mapfile(mapfile)
 
     def new_blank(self, rows: int, cols: int) -> None:
@@ -340,8 +378,9 @@ class MapEditor:
         self.edit(lambda grid: random_map(grid, density, int(seed)), name=f"random_{density:.2f}_seed{int(seed)}")
         return self.grid.reachable()
 
-    def generate(self, kind: str, rows: int, cols: int, seed: int, method: str = "dfs",
-                 density: float = DENSITY.default) -> None:
+    def generate(
+        self, kind: str, rows: int, cols: int, seed: int, method: str = "dfs", density: float = DENSITY.default
+    ) -> None:
         """Open a generated map (:func:`planner.maps.generate.generate`): a maze (``method`` dfs or division),
         rooms with doors, or random obstacles of ``density`` that keep a path from S to E; with the
         current movement rule (``uav-aco generate KIND --rows --cols --seed [--method] --rule`` makes the same).
@@ -349,8 +388,15 @@ class MapEditor:
         Raises:
             Refused: for a value out of its range, or a map the generator cannot make.
         """
-        args = (checked(GENERATOR, kind), checked(ROWS, rows), checked(COLS, cols), checked(GENERATOR_SEED, seed),
-                checked(MAZE_METHOD, method), checked(DENSITY, density), self.grid.rule.on(1).value)
+        args = (
+            checked(GENERATOR, kind),
+            checked(ROWS, rows),
+            checked(COLS, cols),
+            checked(GENERATOR_SEED, seed),
+            checked(MAZE_METHOD, method),
+            checked(DENSITY, density),
+            self.grid.rule.on(1).value,
+        )
         self.load_mapfile(generated_map(*args))
 
     def clear_all(self) -> None:
@@ -406,8 +452,11 @@ class MapEditor:
         with self._lock:
             state = self._state
         name = state.name if not state.edited or state.name.endswith("_edited") else f"{state.name}_edited"
-        description, source = (state.mapfile.description, state.mapfile.source) if (
-            state.mapfile is not None and not state.edited) else (None, None)
+        description, source = (
+            (state.mapfile.description, state.mapfile.source)
+            if (state.mapfile is not None and not state.edited)
+            else (None, None)
+        )
         mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
         return f"{safe_filename(name)}.json", mf.to_json().encode("utf-8")
 

@@ -35,7 +35,9 @@ def convergence_csv(reports: Sequence[PlanReport]) -> str:
     writer.writerow(CSV_COLUMNS)
     for rep in reports:
         h = rep.result.history
-        for i, (best, it, mean, ok) in enumerate(zip(h["best_so_far"], h["iteration_best"], h["mean"], h["successes"]), 1):
+        for i, (best, it, mean, ok) in enumerate(
+            zip(h["best_so_far"], h["iteration_best"], h["mean"], h["successes"]), 1
+        ):
             writer.writerow((rep.algorithm, rep.seed, i, _cell(best), _cell(it), _cell(mean), int(ok)))
     return out.getvalue()
 

@@ -47,7 +47,7 @@ class FlightPath:
     heights: NDArray[np.float64] | None = None
 
     @classmethod
-    def from_points(cls, points: NDArray[np.floating], rest_z: float, cell_size: float = 1.0) -> "FlightPath":
+    def from_points(cls, points: NDArray[np.floating], rest_z: float, cell_size: float = 1.0) -> FlightPath:
         """Build from ``(k, 2)`` world points, or ``(k, 3)`` ones of a 3-D path; repeated points are dropped.
 
         Raises:
@@ -63,11 +63,16 @@ class FlightPath:
             raise ValueError("a flight path needs at least two distinct points")
         cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
         heights = None if dim == 2 else np.ascontiguousarray(p[:, 2])
-        return cls(points=np.ascontiguousarray(p[:, :2]), cumulative=cum, rest_z=float(rest_z),
-                   ramp=min(1.5 * cell_size, cum[-1] / 3), heights=heights)
+        return cls(
+            points=np.ascontiguousarray(p[:, :2]),
+            cumulative=cum,
+            rest_z=float(rest_z),
+            ramp=min(1.5 * cell_size, cum[-1] / 3),
+            heights=heights,
+        )
 
     @classmethod
-    def on_map(cls, points: NDArray[np.floating], cell_size: float, level_height: float | None = None) -> "FlightPath":
+    def on_map(cls, points: NDArray[np.floating], cell_size: float, level_height: float | None = None) -> FlightPath:
         """The flight of a map's smoothed path: ``(k, 2)`` points on a one-level map (the UAV climbs from its pad to
         the cruise altitude), ``(k, 3)`` on more (it flies the path's own heights, which run through voxel centres
         half a level above the pads of S and E).
@@ -184,11 +189,21 @@ class Flight:
 
     def view(self) -> FlightView:
         with self._lock:
-            return FlightView(self._path, self._source, self._distance, self._playing, self._speed,
-                              self._altitude, self._loop, self._cell, self._version)
+            return FlightView(
+                self._path,
+                self._source,
+                self._distance,
+                self._playing,
+                self._speed,
+                self._altitude,
+                self._loop,
+                self._cell,
+                self._version,
+            )
 
-    def set_path(self, points: NDArray[np.float64] | None, cell_size: float, source: str = "",
-                 level_height: float | None = None) -> None:
+    def set_path(
+        self, points: NDArray[np.float64] | None, cell_size: float, source: str = "", level_height: float | None = None
+    ) -> None:
         """Fly ``points`` (``(k, 2)`` world points, or ``(k, 3)`` on a 3-D map of that ``level_height``)
         from now on; a new path puts the UAV back on the start."""
         with self._lock:

@@ -72,8 +72,19 @@ class MapStep:
         planes = (heights[..., None] >> np.arange(cls.planes(grid.levels))) & 1
         bits = np.packbits(planes.astype(bool).ravel())
         bits.flags.writeable = False
-        return cls(bits, (grid.rows, grid.cols), grid.start, grid.goal, grid.rule, grid.cell_size, name, mapfile,
-                   edited, grid.levels, grid.level_height)
+        return cls(
+            bits,
+            (grid.rows, grid.cols),
+            grid.start,
+            grid.goal,
+            grid.rule,
+            grid.cell_size,
+            name,
+            mapfile,
+            edited,
+            grid.levels,
+            grid.level_height,
+        )
 
     def grid(self) -> Grid:
         """The map's grid, rebuilt."""

@@ -59,11 +59,37 @@ from planner.maps.generate import generate
 from planner.maps.grid import MAX_LEVELS, Cell, Grid, Rule, rule_names
 from planner.maps.mapfile import MapFile
 
-__all__ = ["GENERATOR", "GENERATOR_KINDS", "GENERATOR_SEED", "HEIGHT_MODE", "HEIGHT_MODES", "HEIGHT_MAP_KINDS",
-           "HEIGHT_MAP_KIND", "HEIGHT_MAP_SEED", "LEVEL", "LEVELS", "MAZE_METHOD", "PAINT_HEIGHT", "CameraView",
-           "RectPainter", "ToolSettings", "cells_in_rect", "cleared", "edit_height", "generated_height_map",
-           "generated_map", "landing_cell", "move_endpoint", "paint_columns", "project", "random_map", "screen_rect",
-           "summary", "toggle_column", "with_rule"]
+__all__ = [
+    "GENERATOR",
+    "GENERATOR_KINDS",
+    "GENERATOR_SEED",
+    "HEIGHT_MODE",
+    "HEIGHT_MODES",
+    "HEIGHT_MAP_KINDS",
+    "HEIGHT_MAP_KIND",
+    "HEIGHT_MAP_SEED",
+    "LEVEL",
+    "LEVELS",
+    "MAZE_METHOD",
+    "PAINT_HEIGHT",
+    "CameraView",
+    "RectPainter",
+    "ToolSettings",
+    "cells_in_rect",
+    "cleared",
+    "edit_height",
+    "generated_height_map",
+    "generated_map",
+    "landing_cell",
+    "move_endpoint",
+    "paint_columns",
+    "project",
+    "random_map",
+    "screen_rect",
+    "summary",
+    "toggle_column",
+    "with_rule",
+]
 
 GENERATOR_KINDS = ("maze", "rooms", "random")
 """The 2D generators of :mod:`planner.maps.generate` (its ``GENERATORS_2D``) the Map tab offers."""
@@ -137,8 +163,10 @@ def _check_endpoints(grid: Grid, rc: tuple[int, int], height: int) -> None:
     """Refuse a column height that would put S or E inside the column's building."""
     for name, v in (("start", grid.start), ("goal", grid.goal)):
         if v[:2] == rc and (v[2] if len(v) > 2 else 0) < height:
-            raise Refused(f"the {name} cell cannot be an obstacle: {name} {cell_text(v)} would be inside "
-                          f"{_height_text(grid, height)}; move the {name} first")
+            raise Refused(
+                f"the {name} cell cannot be an obstacle: {name} {cell_text(v)} would be inside "
+                f"{_height_text(grid, height)}; move the {name} first"
+            )
 
 
 def edit_height(grid: Grid, rc: tuple[int, int], mode: str, paint_height: int) -> Grid | None:
@@ -150,8 +178,9 @@ def edit_height(grid: Grid, rc: tuple[int, int], mode: str, paint_height: int) -
     now = column_height(grid, rc)
     if mode == "raise":
         if now >= grid.levels:
-            raise Refused(f"column {list(rc)} is already {_height_text(grid, now)} (height {grid.levels} of "
-                          f"{grid.levels} levels)")
+            raise Refused(
+                f"column {list(rc)} is already {_height_text(grid, now)} (height {grid.levels} of {grid.levels} levels)"
+            )
         new = now + 1
     elif mode == "lower":
         if now == 0:
@@ -204,8 +233,9 @@ def move_endpoint(grid: Grid, rc: tuple[int, int], level: int, which: str) -> Gr
     return grid.replace(start=v) if which == "start" else grid.replace(goal=v)
 
 
-def paint_columns(grid: Grid, cells: Any, fill: bool, paint_height: int,
-                  shape: tuple[int, int] | None = None) -> tuple[Grid, str | None]:
+def paint_columns(
+    grid: Grid, cells: Any, fill: bool, paint_height: int, shape: tuple[int, int] | None = None
+) -> tuple[Grid, str | None]:
     """Give every column of the ``(rows, cols) bool`` mask ``cells`` the Paint height (``fill``: at least 1, so that
     a painted box is an obstacle on one level) or 0, as one edit.
 
@@ -237,12 +267,19 @@ def paint_columns(grid: Grid, cells: Any, fill: bool, paint_height: int,
     notes = []
     if skipped:
         verb = "stay" if len(skipped) > 1 else "stays"
-        notes.append(f"{' and '.join(skipped)} {verb} free (move {'them' if len(skipped) > 1 else 'it'} first "
-                     "to paint there)")
+        notes.append(
+            f"{' and '.join(skipped)} {verb} free (move {'them' if len(skipped) > 1 else 'it'} first to paint there)"
+        )
     if np.array_equal(heights, _heights(grid)):
         if mask.any():
-            notes.append("nothing to change: " + (f"every column in the box is already {_height_text(grid, new)}"
-                                                  if fill else "no obstacle in the box"))
+            notes.append(
+                "nothing to change: "
+                + (
+                    f"every column in the box is already {_height_text(grid, new)}"
+                    if fill
+                    else "no obstacle in the box"
+                )
+            )
         raise Refused("; ".join(notes))
     return grid.replace(heights=heights), ("; ".join(notes) or None)
 
@@ -275,9 +312,15 @@ def generated_height_map(kind: str, rows: int, cols: int, levels: int, seed: int
     if kind not in HEIGHT_MAP_KINDS:
         raise Refused(f"unknown height map kind {str(kind)[:40]!r}; choose one of {', '.join(HEIGHT_MAP_KINDS)}")
     try:
-        return generate(kind, rows=rows, cols=cols, levels=levels, seed=seed, rule=Rule.CORNER,
-                        source=f"uav-aco generate {kind} --rows {rows} --cols {cols} "
-                               f"--levels {levels} --seed {seed} --rule corner")
+        return generate(
+            kind,
+            rows=rows,
+            cols=cols,
+            levels=levels,
+            seed=seed,
+            rule=Rule.CORNER,
+            source=f"uav-aco generate {kind} --rows {rows} --cols {cols} --levels {levels} --seed {seed} --rule corner",
+        )
     except ValueError as exc:
         raise Refused(str(exc)) from None
 
@@ -304,8 +347,9 @@ def generated_map(kind: str, rows: int, cols: int, seed: int, method: str, densi
 
     options: dict[str, Any] = {"density": density} if kind == "random" else {}
     try:
-        return generate(kind, rows=rows, cols=cols, seed=seed, method=method if kind == "maze" else None,
-                        rule=rule, **options)
+        return generate(
+            kind, rows=rows, cols=cols, seed=seed, method=method if kind == "maze" else None, rule=rule, **options
+        )
     except ValueError as exc:
         raise Refused(str(exc)) from None
 
@@ -319,8 +363,15 @@ def random_map(grid: Grid, density: float, seed: int) -> Grid:
     from planner.maps.generate import random_obstacles
 
     try:
-        mf = random_obstacles(grid.rows, grid.cols, density, seed, start=(grid.start[0], grid.start[1]),
-                              goal=(grid.goal[0], grid.goal[1]), rule=grid.rule.on(1))
+        mf = random_obstacles(
+            grid.rows,
+            grid.cols,
+            density,
+            seed,
+            start=(grid.start[0], grid.start[1]),
+            goal=(grid.goal[0], grid.goal[1]),
+            rule=grid.rule.on(1),
+        )
     except ValueError as exc:
         raise Refused(str(exc)) from None
     return grid.replace(heights=mf.to_grid().heights * grid.levels)
@@ -356,8 +407,16 @@ class CameraView:
         except (TypeError, ValueError, AttributeError):
             raise Refused("this browser's camera is not known yet: try again") from None
         norm = float(np.linalg.norm(wxyz))
-        ok = (np.all(np.isfinite(position)) and math.isfinite(norm) and norm > 0 and math.isfinite(fov)
-              and 0 < fov < math.pi and width > 0 and height > 0 and math.isfinite(width / height))
+        ok = (
+            np.all(np.isfinite(position))
+            and math.isfinite(norm)
+            and norm > 0
+            and math.isfinite(fov)
+            and 0 < fov < math.pi
+            and width > 0
+            and height > 0
+            and math.isfinite(width / height)
+        )
         if not ok:
             raise Refused("this browser's camera is not known yet: try again")
         return cls(position, quaternion_matrix(wxyz / norm), fov, width / height)
@@ -366,11 +425,13 @@ class CameraView:
 def quaternion_matrix(wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
     """The ``(3, 3)`` rotation of a unit quaternion ``(w, x, y, z)``."""
     w, x, y, z = (float(v) for v in wxyz)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def project(camera: CameraView, points: NDArray[np.floating]) -> NDArray[np.float64]:
@@ -398,8 +459,11 @@ def screen_rect(a: Any, b: Any) -> tuple[tuple[float, float], tuple[float, float
     """
     corners = []
     for corner in (a, b):
-        ok = (isinstance(corner, (tuple, list)) and len(corner) == 2 and all(
-            isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v)) for v in corner))
+        ok = (
+            isinstance(corner, (tuple, list))
+            and len(corner) == 2
+            and all(isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v)) for v in corner)
+        )
         if not ok:
             raise Refused(f"a box corner is two finite numbers, got {str(corner)[:40]}")
         corners.append((float(corner[0]), float(corner[1])))
@@ -407,8 +471,9 @@ def screen_rect(a: Any, b: Any) -> tuple[tuple[float, float], tuple[float, float
     return (min(u0, u1), min(v0, v1)), (max(u0, u1), max(v0, v1))
 
 
-def cells_in_rect(tops: NDArray[np.floating], camera: CameraView, lo: tuple[float, float],
-                  hi: tuple[float, float]) -> NDArray[np.bool_]:
+def cells_in_rect(
+    tops: NDArray[np.floating], camera: CameraView, lo: tuple[float, float], hi: tuple[float, float]
+) -> NDArray[np.bool_]:
     """``(n,) bool``: which of the ``(n, 3)`` points ``tops`` (the cells' top centres) project into the box ``[lo, hi]``."""
     uv = project(camera, tops)
     with np.errstate(invalid="ignore"):
@@ -435,8 +500,9 @@ class RectPainter:
         self.enabled = False
 
     def _callback(self, event: Any) -> None:
-        self._on_rect(getattr(event, "client", None), getattr(event, "screen_min", None),
-                      getattr(event, "screen_max", None))
+        self._on_rect(
+            getattr(event, "client", None), getattr(event, "screen_min", None), getattr(event, "screen_max", None)
+        )
 
     def enable(self, on: bool) -> None:
         """Register (or remove) the rect-select callback; does nothing if already so."""

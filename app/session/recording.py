@@ -27,9 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.maps.grid import Grid
-from planner.maps.grid import Grid
 from planner.algorithms.stream import Snapshot
+from planner.maps.grid import Grid
 
 MAX_FRAMES = 200
 """Most snapshots a run keeps for its replay (fewer on big maps, see :func:`frame_cap`)."""
@@ -172,7 +171,9 @@ def read_replay(data: bytes) -> Recording:
         meta = msgspec.msgpack.decode(inner[8 : 8 + n])
     except msgspec.DecodeError as exc:
         raise RecordingError(f"not a .viser recording: bad metadata ({exc})") from None
-    if not (isinstance(meta, dict) and {"durationSeconds", "messages", "viserVersion", "binaryBufferLengths"} <= set(meta)):
+    if not (
+        isinstance(meta, dict) and {"durationSeconds", "messages", "viserVersion", "binaryBufferLengths"} <= set(meta)
+    ):
         raise RecordingError("not a .viser recording: the metadata lacks durationSeconds/messages/viserVersion")
     buffers = _buffers(inner, 8 + n, meta["binaryBufferLengths"])
     messages: list[tuple[float, dict[str, Any]]] = []

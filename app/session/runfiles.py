@@ -42,8 +42,10 @@ def save_run(ctrl: Controller) -> tuple[str, bytes]:
     view = ctrl.view()
     reports = finished_reports(view.run)
     if view.run.mode == "compare" and reports:
-        raise Refused("Save run saves a single run, and a Compare is three: choose one algorithm and press Run "
-                      "(Download CSV saves the Compare's curves)")
+        raise Refused(
+            "Save run saves a single run, and a Compare is three: choose one algorithm and press Run "
+            "(Download CSV saves the Compare's curves)"
+        )
     if not reports or reports[0].result.iterations == 0:
         raise Refused(NO_RUN)
     report = reports[0]
@@ -77,10 +79,13 @@ def read_run_upload(filename: str, content: bytes) -> RunFile:
 def opened_message(runfile: RunFile) -> str:
     """What the notification says after Open run."""
     res = runfile.result
-    made = (f"best length {res.best_length:.4f} at iteration {res.found_at}" if res.best_length is not None
-            else "no path")
-    return (f"{runfile.algorithm.upper()} on {runfile.mapfile.name}, seed {runfile.seed}: the file's run gave {made} "
-            f"in {res.iterations} iterations. Press Run to replay it.")
+    made = (
+        f"best length {res.best_length:.4f} at iteration {res.found_at}" if res.best_length is not None else "no path"
+    )
+    return (
+        f"{runfile.algorithm.upper()} on {runfile.mapfile.name}, seed {runfile.seed}: the file's run gave {made} "
+        f"in {res.iterations} iterations. Press Run to replay it."
+    )
 
 
 def convergence_file(ctrl: Controller, kind: str) -> tuple[str, bytes]:
@@ -107,7 +112,9 @@ def convergence_file(ctrl: Controller, kind: str) -> tuple[str, bytes]:
     try:
         return f"{stem}.png", convergence_png(reports, title)
     except ImportError:
-        raise Refused("the PNG chart needs matplotlib: .venv/bin/pip install matplotlib (the CSV needs nothing)") from None
+        raise Refused(
+            "the PNG chart needs matplotlib: .venv/bin/pip install matplotlib (the CSV needs nothing)"
+        ) from None
 
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
@@ -115,5 +122,5 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
 
 def safe_filename(name: str) -> str:
     """A download file name made from user text: letters, digits, ``._+-`` only, at most 80 characters."""
-    cleaned = _UNSAFE.sub("_", name).strip("._") [:80]
+    cleaned = _UNSAFE.sub("_", name).strip("._")[:80]
     return cleaned or "map"

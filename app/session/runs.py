@@ -30,12 +30,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from app.session.recording import ReplayLog
-from planner.algorithms.registry import compared, make_stream
-from planner.maps.grid import Grid
 from planner.algorithms.optimal import OptimalResult
-from planner.pipeline import PlanReport, plan
 from planner.algorithms.pool import UNBOUNDED, ComputePool
+from planner.algorithms.registry import compared, make_stream
 from planner.algorithms.stream import Snapshot, best_found_at
+from planner.maps.grid import Grid
+from planner.pipeline import PlanReport, plan
 
 log = logging.getLogger("uav-aco.app")
 
@@ -145,10 +145,24 @@ class RunView:
 
 
 EMPTY_RUN = RunView(
-    mode=None, algorithm="", status=Status.IDLE, total=0, snapshot=None,
-    best_so_far=frozen(np.zeros(0)), iteration_best=frozen(np.zeros(0)), optimum=math.nan,
-    optimal_path=EMPTY, frontier=None, searching=False, smoothed=NO_POINTS,
-    smoothed_length=math.nan, smoothed_from="", compare=(), queued=0, message="", version=0,
+    mode=None,
+    algorithm="",
+    status=Status.IDLE,
+    total=0,
+    snapshot=None,
+    best_so_far=frozen(np.zeros(0)),
+    iteration_best=frozen(np.zeros(0)),
+    optimum=math.nan,
+    optimal_path=EMPTY,
+    frontier=None,
+    searching=False,
+    smoothed=NO_POINTS,
+    smoothed_length=math.nan,
+    smoothed_from="",
+    compare=(),
+    queued=0,
+    message="",
+    version=0,
 )
 
 
@@ -219,8 +233,9 @@ class Runner:
         stream_factory: builds a planner stream (tests pass a slow or counting one).
     """
 
-    def __init__(self, notify: Callable[[], None], pool: ComputePool = UNBOUNDED,
-                 stream_factory: StreamFactory = make_stream) -> None:
+    def __init__(
+        self, notify: Callable[[], None], pool: ComputePool = UNBOUNDED, stream_factory: StreamFactory = make_stream
+    ) -> None:
         self._lock = threading.RLock()
         self._cond = threading.Condition(self._lock)
         self._start_lock = threading.Lock()
@@ -256,12 +271,24 @@ class Runner:
             if run is None:
                 return dataclasses.replace(EMPTY_RUN, version=self._version)
             return RunView(
-                mode=run.mode, algorithm=run.algorithm, status=run.status, total=run.total, snapshot=run.snapshot,
+                mode=run.mode,
+                algorithm=run.algorithm,
+                status=run.status,
+                total=run.total,
+                snapshot=run.snapshot,
                 best_so_far=frozen(np.array(run.best_so_far, dtype=np.float64)),
                 iteration_best=frozen(np.array(run.iteration_best, dtype=np.float64)),
-                optimum=run.optimum, optimal_path=run.optimal_path, frontier=run.frontier, searching=run.searching,
-                smoothed=run.smoothed, smoothed_length=run.smoothed_length, smoothed_from=run.smoothed_from,
-                compare=tuple(run.compare), queued=run.queued, message=run.message, version=self._version,
+                optimum=run.optimum,
+                optimal_path=run.optimal_path,
+                frontier=run.frontier,
+                searching=run.searching,
+                smoothed=run.smoothed,
+                smoothed_length=run.smoothed_length,
+                smoothed_from=run.smoothed_from,
+                compare=tuple(run.compare),
+                queued=run.queued,
+                message=run.message,
+                version=self._version,
                 reports=tuple(run.reports),
             )
 
@@ -285,11 +312,16 @@ class Runner:
             snap = run.snapshot
             tau = None if snap is None else snap.tau
             key = None if snap is None else snap.run_key
-            return PausedRun(grid=run.grid, algorithm=run.algorithm, config=run.config, seed=run.seed,
-                             next_iteration=1 if snap is None else snap.iteration + 1,
-                             tau=None if tau is None else frozen(np.asarray(tau)),
-                             run_key=None if key is None else int(key),  # type: ignore[call-overload]
-                             version=self._version)
+            return PausedRun(
+                grid=run.grid,
+                algorithm=run.algorithm,
+                config=run.config,
+                seed=run.seed,
+                next_iteration=1 if snap is None else snap.iteration + 1,
+                tau=None if tau is None else frozen(np.asarray(tau)),
+                run_key=None if key is None else int(key),  # type: ignore[call-overload]
+                version=self._version,
+            )
 
     def replay_log(self) -> tuple[RunView, ReplayLog | None]:
         """The current run and the snapshots it kept for a replay (None: no single run), taken together."""
@@ -303,12 +335,20 @@ class Runner:
             self._refuse_if_closed()
             self._stop_and_join()
             with self._lock:
-                run = _Run(mode="single", algorithm=algorithm, total=total, grid=grid, paused=paused, config=config,
-                           seed=int(seed))
+                run = _Run(
+                    mode="single",
+                    algorithm=algorithm,
+                    total=total,
+                    grid=grid,
+                    paused=paused,
+                    config=config,
+                    seed=int(seed),
+                )
                 run.replay = ReplayLog(grid, seed)
                 run.status = Status.PAUSED if paused else Status.RUNNING
-                run.thread = threading.Thread(target=self._work_single, args=(run, config, seed),
-                                              name="planner-run", daemon=True)
+                run.thread = threading.Thread(
+                    target=self._work_single, args=(run, config, seed), name="planner-run", daemon=True
+                )
                 self._install(run)
                 run.thread.start()  # under the lock: wait_idle never sees an installed worker not yet started
         self._notify()
@@ -322,8 +362,9 @@ class Runner:
                 algos = list(configs)
                 run = _Run(mode="compare", algorithm=algos[0], total=0, grid=grid)
                 run.compare = [CompareEntry(a, frozen(np.zeros(0)), EMPTY, False) for a in algos]
-                run.thread = threading.Thread(target=self._work_compare, args=(run, configs, seed),
-                                              name="planner-compare", daemon=True)
+                run.thread = threading.Thread(
+                    target=self._work_compare, args=(run, configs, seed), name="planner-compare", daemon=True
+                )
                 self._install(run)
                 run.thread.start()  # under the lock: wait_idle never sees an installed worker not yet started
         self._notify()
@@ -520,9 +561,17 @@ class Runner:
     def _work_single(self, run: _Run, config: Any, seed: int) -> None:
         try:
             report = plan(
-                run.grid, run.algorithm, config, seed, stop=run.stop, on_snapshot=lambda s: self._record(run, s),
-                before_iteration=lambda: self._before_iteration(run), on_optimum=lambda r: self._on_optimum(run, r),
-                pool=self._pool, on_queue=lambda n: self._on_queue(run, n), stream_factory=self._factory,
+                run.grid,
+                run.algorithm,
+                config,
+                seed,
+                stop=run.stop,
+                on_snapshot=lambda s: self._record(run, s),
+                before_iteration=lambda: self._before_iteration(run),
+                on_optimum=lambda r: self._on_optimum(run, r),
+                pool=self._pool,
+                on_queue=lambda n: self._on_queue(run, n),
+                stream_factory=self._factory,
             )
             self._finish(run, report)
         except Exception as exc:  # noqa: BLE001 - a planner bug must not kill the app; it is shown instead
@@ -566,7 +615,11 @@ class Runner:
         if run.snapshot is None or not math.isfinite(run.snapshot.best_length):
             if run.algorithm == "optimal" or run.snapshot is None:
                 return word
-            hint = "" if run.algorithm not in ("baca", "iaca") else " (stuck ants die: set the parameter stuck to backtrack, or use more ants)"
+            hint = (
+                ""
+                if run.algorithm not in ("baca", "iaca")
+                else " (stuck ants die: set the parameter stuck to backtrack, or use more ants)"
+            )
             return f"{word}: no ant reached the goal{hint}"
         if run.algorithm == "optimal":
             return f"{word}: exact optimum {run.snapshot.best_length:.4f}"
@@ -611,9 +664,17 @@ class Runner:
                     self._notify()
 
                 report = plan(
-                    run.grid, algo, configs[algo], seed, stop=run.stop, on_snapshot=on_snapshot,
-                    optimum=optimum[0] if optimum else None, on_optimum=got_optimum, pool=self._pool,
-                    on_queue=lambda n: self._on_queue(run, n), stream_factory=self._factory,
+                    run.grid,
+                    algo,
+                    configs[algo],
+                    seed,
+                    stop=run.stop,
+                    on_snapshot=on_snapshot,
+                    optimum=optimum[0] if optimum else None,
+                    on_optimum=got_optimum,
+                    pool=self._pool,
+                    on_queue=lambda n: self._on_queue(run, n),
+                    stream_factory=self._factory,
                 )
                 with self._lock:
                     if run is not self._run:
@@ -636,7 +697,11 @@ class Runner:
             done = [e for e in run.compare if e.done and len(e.smoothed_points) >= 2]
             fly = next((e for e in done if e.algorithm == "iaca"), done[-1] if done else None)
             if fly is not None:
-                run.smoothed, run.smoothed_length, run.smoothed_from = fly.smoothed_points, fly.smoothed_length, fly.algorithm
+                run.smoothed, run.smoothed_length, run.smoothed_from = (
+                    fly.smoothed_points,
+                    fly.smoothed_length,
+                    fly.algorithm,
+                )
             if run.status is not Status.STOPPED:
                 run.status, run.message = Status.DONE, "compare finished"
             run.queued = 0
@@ -647,8 +712,14 @@ class Runner:
 def _compare_entry(algo: str, report: PlanReport) -> CompareEntry:
     res = report.result
     return CompareEntry(
-        algorithm=algo, best_so_far=frozen(np.array(res.history["best_so_far"], dtype=np.float64)),
-        best_path=report.best_path, done=True, length=float(report.best_length), time_s=float(res.elapsed_s),
-        cells=int(len(report.best_path)), found_at=int(res.best_found_at),
-        smoothed_length=float(report.smoothed_length), smoothed_points=frozen(np.asarray(report.smoothed_points)),
+        algorithm=algo,
+        best_so_far=frozen(np.array(res.history["best_so_far"], dtype=np.float64)),
+        best_path=report.best_path,
+        done=True,
+        length=float(report.best_length),
+        time_s=float(res.elapsed_s),
+        cells=int(len(report.best_path)),
+        found_at=int(res.best_found_at),
+        smoothed_length=float(report.smoothed_length),
+        smoothed_points=frozen(np.asarray(report.smoothed_points)),
     )

@@ -36,8 +36,9 @@ class ViewCamera:
         chasing: whether the flight camera is on (then a newly reported canvas size does not reframe the map).
     """
 
-    def __init__(self, client: viser.ClientHandle, scene: MapScene, wake: Callable[[], None],
-                 chasing: Callable[[], bool]) -> None:
+    def __init__(
+        self, client: viser.ClientHandle, scene: MapScene, wake: Callable[[], None], chasing: Callable[[], bool]
+    ) -> None:
         self.client = client
         self.scene = scene
         self._wake = wake

@@ -72,8 +72,9 @@ class Drawer:
         budget: the drawing time all drawers share.
     """
 
-    def __init__(self, name: str, draw: Callable[[bool], None], failed: Callable[[Exception], None],
-                 budget: FrameBudget) -> None:
+    def __init__(
+        self, name: str, draw: Callable[[bool], None], failed: Callable[[Exception], None], budget: FrameBudget
+    ) -> None:
         self._draw = draw
         self._failed = failed
         self.budget = budget

@@ -30,17 +30,22 @@ import viser
 from numpy.typing import NDArray
 
 from app.session.controller import Controller, Refused, View
-from app.web.panels import ALGORITHM_LABELS, bind, choice, guarded
 from app.session.maptools import cell_text, landing_cell
 from app.web.framing import DEFAULT_VIEW, frame_pose
+from app.web.panels import ALGORITHM_LABELS, bind, choice, guarded
 from app.web.scene import cell_points, path_segments
-from planner.algorithms.registry import make_config
 from planner.algorithms.explain import (
-    COLONY_ALGORITHMS, Explanation, IterationInputs, explain_iteration, inspect_cell, iteration_inputs,
+    COLONY_ALGORITHMS,
+    Explanation,
+    IterationInputs,
+    explain_iteration,
+    inspect_cell,
+    iteration_inputs,
     run_key_for_seed,
 )
-from planner.maps.grid import UnreachableGoal
 from planner.algorithms.params import Spec
+from planner.algorithms.registry import make_config
+from planner.maps.grid import UnreachableGoal
 
 BEST = "the iteration's best ant"
 BY_NUMBER = "the ant numbered below"
@@ -84,12 +89,22 @@ class ExplainView:
         self._of_paused = False  # explaining a paused run's next iteration (else the next Run's first)
         self._good = {"which": BEST, "ant": ANT.default}
         self._labels: list[viser.LabelHandle] = []
-        self.walk_line = scene.add_line_segments("/explain/walk", np.zeros((1, 2, 3), np.float32),
-                                                 colors=np.array(WALK_RGB, np.uint8), thickness=5.0,
-                                                 thickness_units="screen", visible=False)
-        self.move_line = scene.add_line_segments("/explain/move", np.zeros((1, 2, 3), np.float32),
-                                                 colors=np.array(MOVE_RGB, np.uint8), thickness=8.0,
-                                                 thickness_units="screen", visible=False)
+        self.walk_line = scene.add_line_segments(
+            "/explain/walk",
+            np.zeros((1, 2, 3), np.float32),
+            colors=np.array(WALK_RGB, np.uint8),
+            thickness=5.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self.move_line = scene.add_line_segments(
+            "/explain/move",
+            np.zeros((1, 2, 3), np.float32),
+            colors=np.array(MOVE_RGB, np.uint8),
+            thickness=8.0,
+            thickness_units="screen",
+            visible=False,
+        )
         self.gui_inspect: viser.GuiMarkdownHandle | None = None
         self.gui_table: viser.GuiMarkdownHandle | None = None
 
@@ -101,20 +116,36 @@ class ExplainView:
     def build_panel(self, gui: viser.GuiApi) -> None:
         """The Plan tab's "Explain the next iteration" folder."""
         with gui.add_folder("Explain the next iteration", expand_by_default=False):
-            gui.add_markdown("<small>While a run is paused (or before it starts): one ant of the next iteration, "
-                             "decision by decision, from the run's own random stream.</small>")
+            gui.add_markdown(
+                "<small>While a run is paused (or before it starts): one ant of the next iteration, "
+                "decision by decision, from the run's own random stream.</small>"
+            )
             gui_which = gui.add_dropdown("Explain", ANT_CHOICES, initial_value=BEST)
-            gui_ant = gui.add_number(ANT.label, ANT.default, min=int(ANT.lo), max=int(ANT.hi), step=1,
-                                     hint="1 is the first ant of the iteration")
+            gui_ant = gui.add_number(
+                ANT.label,
+                ANT.default,
+                min=int(ANT.lo),
+                max=int(ANT.hi),
+                step=1,
+                hint="1 is the first ant of the iteration",
+            )
             gui_start = gui.add_button("Explain the next iteration", icon=viser.Icon.SCHOOL)
             gui_steps = gui.add_button_group("Ant", STEP_BUTTONS)
-            gui_zoom = gui.add_button("Zoom to the ant", icon=viser.Icon.ZOOM_IN,
-                                      hint="move this browser's camera close to the ant, so the labels read")
+            gui_zoom = gui.add_button(
+                "Zoom to the ant",
+                icon=viser.Icon.ZOOM_IN,
+                hint="move this browser's camera close to the ant, so the labels read",
+            )
             gui_close = gui.add_button("Close explain mode", icon=viser.Icon.X)
             self.gui_table = gui.add_markdown(IDLE_TEXT)
-        bind(gui_which, choice("Explain", ANT_CHOICES), lambda v: self._good.__setitem__("which", v),
-             lambda: self._good["which"])
+        bind(
+            gui_which,
+            choice("Explain", ANT_CHOICES),
+            lambda v: self._good.__setitem__("which", v),
+            lambda: self._good["which"],
+        )
         bind(gui_ant, ANT, lambda v: self._good.__setitem__("ant", v), lambda: self._good["ant"])
+
         def explain(event: Any) -> None:
             self.start()
 
@@ -124,8 +155,11 @@ class ExplainView:
 
         def press(event: Any) -> None:
             option = event.target.value
-            actions: dict[str, Callable[[], None]] = {"Next step": self.next_step, "Back": self.back,
-                                                      "Finish ant": self.finish}
+            actions: dict[str, Callable[[], None]] = {
+                "Next step": self.next_step,
+                "Back": self.back,
+                "Finish ant": self.finish,
+            }
             if not isinstance(option, str) or option not in actions:
                 raise Refused("unknown explain button")
             actions[option]()
@@ -201,17 +235,21 @@ class ExplainView:
         try:
             if paused is not None:
                 if paused.algorithm not in COLONY_ALGORITHMS:
-                    raise Refused(f"explain mode explains the ant colonies (BACA, IACA), not "
-                                  f"{ALGORITHM_LABELS.get(paused.algorithm, paused.algorithm)}")
+                    raise Refused(
+                        f"explain mode explains the ant colonies (BACA, IACA), not "
+                        f"{ALGORITHM_LABELS.get(paused.algorithm, paused.algorithm)}"
+                    )
                 key = run_key_for_seed(paused.seed) if paused.run_key is None else paused.run_key
                 if paused.next_iteration > int(getattr(paused.config, "iterations", 0)):
                     raise Refused("the run has done its last iteration: there is no next one to explain")
-                inputs = iteration_inputs(paused.grid, paused.algorithm, paused.config, paused.tau, key,
-                                          paused.next_iteration)
+                inputs = iteration_inputs(
+                    paused.grid, paused.algorithm, paused.config, paused.tau, key, paused.next_iteration
+                )
                 return inputs
             if view.run.active:
-                raise Refused("pause the run first (Pause or Step): explain mode explains the next iteration "
-                              "of a paused run")
+                raise Refused(
+                    "pause the run first (Pause or Step): explain mode explains the next iteration of a paused run"
+                )
             if view.algorithm not in COLONY_ALGORITHMS:
                 raise Refused("explain mode explains the ant colonies: choose BACA or IACA")
             grid = view.map.grid
@@ -254,8 +292,11 @@ class ExplainView:
         with self._lock:
             if self._source is not None and self._source != (id(ctrl), view.map.version):
                 self.close()
-            elif self.explanation is not None and not self.stale and \
-                    self._run_mark != (ctrl.runner.runs_started, len(view.run.best_so_far)):
+            elif (
+                self.explanation is not None
+                and not self.stale
+                and self._run_mark != (ctrl.runner.runs_started, len(view.run.best_so_far))
+            ):
                 self.stale = True
                 self._draw()
 
@@ -300,13 +341,19 @@ class ExplainView:
         inputs = iteration_inputs(grid, algo, config, tau, 0, min(max(it, 1), config.iterations))
         xi = inputs.xi if math.isfinite(inputs.xi) else 1.0
         info = inspect_cell(grid, inputs.tau, inputs.eta * xi, cell)
-        what = "an obstacle" if grid.blocked_at(cell) else ("S" if cell == grid.start else "E" if cell == grid.goal else "free")
+        what = (
+            "an obstacle"
+            if grid.blocked_at(cell)
+            else ("S" if cell == grid.start else "E" if cell == grid.goal else "free")
+        )
         heur = "-" if math.isnan(info.heuristic) else f"{info.heuristic:.4g}"
         label = ALGORITHM_LABELS[algo]
-        return (f"**Inspect {cell_text(cell)}** ({what}) · pheromone {info.pheromone:.4g} · heuristic {heur} · "
-                f"distance to E {info.goal_distance:.4f}\n\n<small>{label}; pheromone: the mean tau over the cell's "
-                f"moves, {source}; heuristic: the mean eta over its moves (eq. 5 with xi for IACA, 1/d_jE for "
-                "BACA); distance: straight line to E.</small>")
+        return (
+            f"**Inspect {cell_text(cell)}** ({what}) · pheromone {info.pheromone:.4g} · heuristic {heur} · "
+            f"distance to E {info.goal_distance:.4f}\n\n<small>{label}; pheromone: the mean tau over the cell's "
+            f"moves, {source}; heuristic: the mean eta over its moves (eq. 5 with xi for IACA, 1/d_jE for "
+            "BACA); distance: straight line to E.</small>"
+        )
 
     # ---------------------------------------------------------------- drawing
     def _draw(self) -> None:
@@ -334,7 +381,7 @@ class ExplainView:
                 mark = "» " if c.direction == step.choice else ""  # type: ignore[union-attr]
                 label.text = f"{mark}p {c.p:.3f}\nτ^α {c.tau_alpha:.2g}\nη^β {c.eta_beta:.2g}"
                 label.visible = True
-            for label in self._labels[len(cands):]:
+            for label in self._labels[len(cands) :]:
                 label.visible = False
             if step is not None and step.to is not None and step.kind != "back":
                 seg = path_segments(grid, np.array([step.cell, step.to]), (WALK_Z + 0.02) * r)
@@ -349,9 +396,16 @@ class ExplainView:
         while len(self._labels) <= i:
             # Sized in the scene (a fraction of a cell), so that the labels of neighbouring cells do not overlap.
             r = self.explanation.walk.grid.cell_size if self.explanation is not None else 1.0
-            self._labels.append(self.scene.add_label(f"/explain/candidate_{len(self._labels)}", "",
-                                                     font_size_mode="scene", font_scene_height=LABEL_HEIGHT * r,
-                                                     anchor="center-center", visible=False))
+            self._labels.append(
+                self.scene.add_label(
+                    f"/explain/candidate_{len(self._labels)}",
+                    "",
+                    font_size_mode="scene",
+                    font_scene_height=LABEL_HEIGHT * r,
+                    anchor="center-center",
+                    visible=False,
+                )
+            )
         return self._labels[i]
 
     def scene_atomic(self) -> Any:
@@ -373,8 +427,10 @@ class _Null:
         return None
 
 
-IDLE_TEXT = ("_Pause a run (or before Run) and press **Explain the next iteration**: the chosen ant's every decision, "
-             "with eq. (2)'s probabilities and eq. (6)'s draw._")
+IDLE_TEXT = (
+    "_Pause a run (or before Run) and press **Explain the next iteration**: the chosen ant's every decision, "
+    "with eq. (2)'s probabilities and eq. (6)'s draw._"
+)
 
 
 def _cells(path: NDArray[np.int32]) -> str:
@@ -385,8 +441,10 @@ def _cells(path: NDArray[np.int32]) -> str:
     return " → ".join(cells)
 
 
-TINY_NOTE = ("<small>eta^beta can be tiny (2.9e-21 is a distance to the power 2 beta = 14): only the ratios "
-             "between the candidates matter, since p divides each one's tau^alpha x eta^beta by their sum.</small>")
+TINY_NOTE = (
+    "<small>eta^beta can be tiny (2.9e-21 is a distance to the power 2 beta = 14): only the ratios "
+    "between the candidates matter, since p divides each one's tau^alpha x eta^beta by their sum.</small>"
+)
 """A word for students on the table's tiny numbers."""
 ZOOM_CELLS = 2.5
 """How many cells each way Zoom to the ant shows around the ant (its candidates and their labels)."""
@@ -399,16 +457,23 @@ def explain_markdown(ex: Explanation, cursor: int, stale: bool = False, of_pause
     first iteration of the next Run (with the panel's parameters and seed).
     """
     inp, walk = ex.inputs, ex.walk
-    who = "the iteration's best" if ex.is_best else ("no ant reaches E this iteration" if ex.best < 0 else
-                                                     f"the best is ant {ex.best + 1}")
+    who = (
+        "the iteration's best"
+        if ex.is_best
+        else ("no ant reaches E this iteration" if ex.best < 0 else f"the best is ant {ex.best + 1}")
+    )
     xi = f" · xi^beta {inp.eta_scale:.4g}" if math.isfinite(inp.xi) else ""
-    head = (f"**{ALGORITHM_LABELS[inp.algorithm]}, iteration {inp.iteration} · ant {ex.ant + 1} of {inp.n_ants}** "
-            f"({who})\n\nalpha {inp.alpha:g} · beta {inp.beta:g} · q0 {inp.q0:.4f}{xi}")
+    head = (
+        f"**{ALGORITHM_LABELS[inp.algorithm]}, iteration {inp.iteration} · ant {ex.ant + 1} of {inp.n_ants}** "
+        f"({who})\n\nalpha {inp.alpha:g} · beta {inp.beta:g} · q0 {inp.q0:.4f}{xi}"
+    )
     if not of_paused:
         head = "_The first iteration of the next Run (the panel's parameters and seed)._\n\n" + head
     if stale:
-        head = ("_This iteration has run since (or another run started): press **Explain the next iteration** "
-                "for the next one._\n\n" + head)
+        head = (
+            "_This iteration has run since (or another run started): press **Explain the next iteration** "
+            "for the next one._\n\n" + head
+        )
     so_far = walk.walk_at(cursor)
     if cursor >= walk.n_steps:
         if walk.reached:

@@ -32,10 +32,16 @@ class RunFilesPanel:
 
 def build_export_buttons(gui: viser.GuiApi, ctx: Context) -> ExportButtons:
     """Download CSV and Download PNG chart of the last finished run or Compare."""
-    gui_csv = gui.add_button("Download CSV", icon=viser.Icon.TABLE,
-                             hint="per iteration: best so far, iteration best, mean, ants at E (per algorithm for a Compare)")
-    gui_png = gui.add_button("Download PNG chart", icon=viser.Icon.CHART_LINE,
-                             hint="the convergence chart, drawn like uav-aco bench's figures")
+    gui_csv = gui.add_button(
+        "Download CSV",
+        icon=viser.Icon.TABLE,
+        hint="per iteration: best so far, iteration best, mean, ants at E (per algorithm for a Compare)",
+    )
+    gui_png = gui.add_button(
+        "Download PNG chart",
+        icon=viser.Icon.CHART_LINE,
+        hint="the convergence chart, drawn like uav-aco bench's figures",
+    )
 
     def download(kind: str) -> Any:
         def send(event: Any) -> None:
@@ -52,13 +58,19 @@ def build_export_buttons(gui: viser.GuiApi, ctx: Context) -> ExportButtons:
 def build_run_files_panel(gui: viser.GuiApi, ctx: Context) -> RunFilesPanel:
     """A folder with Save run, Open run and the two convergence downloads."""
     with gui.add_folder("Save, open and export", expand_by_default=False):
-        gui_save = gui.add_button("Save run", icon=viser.Icon.DEVICE_FLOPPY,
-                                  hint="one JSON file: map, rule, algorithm, every parameter, seed and result "
-                                       "(uav-aco plan --run replays it)")
-        gui_open = gui.add_upload_button("Open run", icon=viser.Icon.FOLDER_OPEN,
-                                         hint=f"a run file (Save run, or uav-aco plan --save-run), up to "
-                                              f"{MAX_RUN_BYTES // 1024**2} MiB: restores its map, algorithm, "
-                                              "parameters and seed; Run then replays it")
+        gui_save = gui.add_button(
+            "Save run",
+            icon=viser.Icon.DEVICE_FLOPPY,
+            hint="one JSON file: map, rule, algorithm, every parameter, seed and result "
+            "(uav-aco plan --run replays it)",
+        )
+        gui_open = gui.add_upload_button(
+            "Open run",
+            icon=viser.Icon.FOLDER_OPEN,
+            hint=f"a run file (Save run, or uav-aco plan --save-run), up to "
+            f"{MAX_RUN_BYTES // 1024**2} MiB: restores its map, algorithm, "
+            "parameters and seed; Run then replays it",
+        )
         exports = build_export_buttons(gui, ctx)
 
     def save(event: Any) -> None:

@@ -32,8 +32,14 @@ DEFAULT_VIEW = (1024, 768, math.radians(75))
 """Canvas width, height (px) and vertical field of view assumed before a browser has reported its own."""
 
 
-def frame_pose(box_lo: NDArray[np.float64], box_hi: NDArray[np.float64], width: float, height: float, fov: float,
-               panel_px: float = PANEL_PX) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def frame_pose(
+    box_lo: NDArray[np.float64],
+    box_hi: NDArray[np.float64],
+    width: float,
+    height: float,
+    fov: float,
+    panel_px: float = PANEL_PX,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A camera position and look-at point that show the box ``box_lo..box_hi`` (``(3,)`` world) in the free part.
 
     Args:
@@ -49,8 +55,10 @@ def frame_pose(box_lo: NDArray[np.float64], box_hi: NDArray[np.float64], width: 
     if width - panel_px < 0.4 * width:  # a narrow page: viser docks the panel below the canvas instead
         panel_px = 0.0
     free = width - panel_px
-    corners = np.array([[x, y, z] for x in (box_lo[0], box_hi[0]) for y in (box_lo[1], box_hi[1])
-                        for z in (box_lo[2], box_hi[2])], dtype=np.float64)
+    corners = np.array(
+        [[x, y, z] for x in (box_lo[0], box_hi[0]) for y in (box_lo[1], box_hi[1]) for z in (box_lo[2], box_hi[2])],
+        dtype=np.float64,
+    )
     back = np.array([0.0, -math.cos(ELEVATION), math.sin(ELEVATION)])  # from the look-at point to the camera
     forward = -back
     right = np.array([1.0, 0.0, 0.0])

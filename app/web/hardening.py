@@ -63,8 +63,8 @@ from websockets.asyncio.server import ServerConnection
 from websockets.exceptions import InvalidMessage
 from websockets.http11 import Request, Response
 
-from planner.maps.mapfile import MAX_FILE_BYTES
 from planner.algorithms.params import SAFE_INT
+from planner.maps.mapfile import MAX_FILE_BYTES
 
 log = logging.getLogger("uav-aco.app")
 
@@ -112,8 +112,11 @@ def check_value(current: Any, value: Any) -> tuple[bool, Any]:
             return False, f"text longer than {MAX_TEXT} characters"
         return True, value
     if isinstance(current, tuple):
-        ok = isinstance(value, (list, tuple)) and len(value) == len(current) and all(
-            isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(float(x)) for x in value)
+        ok = (
+            isinstance(value, (list, tuple))
+            and len(value) == len(current)
+            and all(isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(float(x)) for x in value)
+        )
         return (True, value) if ok else (False, "expected a list of numbers")
     return False, "this control takes no value from a browser"
 
@@ -156,10 +159,13 @@ async def _guarded_handle_gui_updates(self: Any, client_id: Any, message: _messa
                 timer.cancel()
             loop = asyncio.get_running_loop()
             _TIMERS[(id(self), client_id, uuid)] = loop.call_later(  # type: ignore[index]
-                SETTLE_S, lambda: loop.create_task(_take(self, client_id, uuid)))
+                SETTLE_S, lambda: loop.create_task(_take(self, client_id, uuid))
+            )
             return
     except Exception:  # noqa: BLE001 - nothing a browser sends may raise on viser's event loop
-        log.warning("dropped a malformed GUI update from client %s", client_id, exc_info=log.isEnabledFor(logging.DEBUG))
+        log.warning(
+            "dropped a malformed GUI update from client %s", client_id, exc_info=log.isEnabledFor(logging.DEBUG)
+        )
         return
     await _check_and_pass(self, client_id, message)
 
@@ -207,16 +213,21 @@ async def _check_and_pass(self: Any, client_id: Any, message: _messages.GuiUpdat
             log.warning("refused a GUI update of %r from client %s: %s", label, client_id, reason)
             client = self._resolve_client(client_id)
             if client is not None:
-                client.add_notification(label, f"refused: {reason}", color="red", auto_close_seconds=8.0,
-                                        with_close_button=True)
+                client.add_notification(
+                    label, f"refused: {reason}", color="red", auto_close_seconds=8.0, with_close_button=True
+                )
                 if not getattr(impl, "is_button", False):
                     # Send the good value back to the browser that sent the bad one (the handle's setter would
                     # skip it: the server's value did not change, but the browser shows what was typed).
-                    impl.gui_api._websock_interface.queue_message(_messages.GuiUpdateMessage(impl.uuid, {"value": impl.value}))
+                    impl.gui_api._websock_interface.queue_message(
+                        _messages.GuiUpdateMessage(impl.uuid, {"value": impl.value})
+                    )
             return
         await _ORIGINAL(self, client_id, _messages.GuiUpdateMessage(message.uuid, {"value": value}))
     except Exception:  # noqa: BLE001 - nothing a browser sends may raise on viser's event loop
-        log.warning("dropped a malformed GUI update from client %s", client_id, exc_info=log.isEnabledFor(logging.DEBUG))
+        log.warning(
+            "dropped a malformed GUI update from client %s", client_id, exc_info=log.isEnabledFor(logging.DEBUG)
+        )
 
 
 def _is_count(value: Any, high: int) -> bool:
@@ -237,8 +248,9 @@ def _guarded_upload_start(self: Any, client_id: Any, message: Any) -> None:
             client = self._resolve_client(client_id)
             if client is not None:
                 _hide_upload_toast(self, message.transfer_uuid)  # its spinner would spin for ever
-                client.add_notification("Upload refused", reason, color="red", auto_close_seconds=8.0,
-                                        with_close_button=True)
+                client.add_notification(
+                    "Upload refused", reason, color="red", auto_close_seconds=8.0, with_close_button=True
+                )
             return
         _ORIGINAL_UPLOAD_START(self, client_id, message)
     except Exception:  # noqa: BLE001 - see _guarded_handle_gui_updates
@@ -251,8 +263,11 @@ def _guarded_upload_part(self: Any, client_id: Any, message: Any) -> None:
         state = self._current_file_upload_states.get(message.transfer_uuid)
         if state is None:
             return
-        if state.get("client_id") != client_id or not isinstance(message.content, bytes) or (
-                state["transferred_bytes"] + len(message.content) > state["total_bytes"]):
+        if (
+            state.get("client_id") != client_id
+            or not isinstance(message.content, bytes)
+            or (state["transferred_bytes"] + len(message.content) > state["total_bytes"])
+        ):
             self._current_file_upload_states.pop(message.transfer_uuid, None)
             log.warning("dropped an upload from client %s: its parts do not match what it declared", client_id)
             return
@@ -299,8 +314,9 @@ def guarded_process_request(inner: ProcessRequest) -> ProcessRequest:
     return process_request
 
 
-async def _guarded_handshake(self: ServerConnection, process_request: ProcessRequest | None = None,
-                             *args: Any, **kwargs: Any) -> None:
+async def _guarded_handshake(
+    self: ServerConnection, process_request: ProcessRequest | None = None, *args: Any, **kwargs: Any
+) -> None:
     wrapped = guarded_process_request(process_request) if process_request is not None else None
     await _ORIGINAL_HANDSHAKE(self, wrapped, *args, **kwargs)
 

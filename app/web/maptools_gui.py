@@ -22,8 +22,15 @@ from app.session.controller import View
 from app.session.maptools import GENERATOR_SEED
 from app.web.widgets import Context, bind, choice, guarded
 
-__all__ = ["GENERATOR_LABELS", "GeneratorPanel", "HistoryPanel", "build_generator_panel", "build_history_panel",
-           "history_markdown", "update_history_panel"]
+__all__ = [
+    "GENERATOR_LABELS",
+    "GeneratorPanel",
+    "HistoryPanel",
+    "build_generator_panel",
+    "build_history_panel",
+    "history_markdown",
+    "update_history_panel",
+]
 
 GENERATOR_LABELS: dict[str, tuple[str, str]] = {
     "Maze (depth-first)": ("maze", "dfs"),
@@ -44,8 +51,12 @@ class HistoryPanel:
 
 def build_history_panel(gui: viser.GuiApi, ctx: Context) -> HistoryPanel:
     """Undo and Redo buttons with a line saying how many steps each has, and their keyboard shortcuts."""
-    gui_undo = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, hint="undo the last map edit (Ctrl+Z)", disabled=True)
-    gui_redo = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, hint="redo (Ctrl+Shift+Z or Ctrl+Y)", disabled=True)
+    gui_undo = gui.add_button(
+        "Undo", icon=viser.Icon.ARROW_BACK_UP, hint="undo the last map edit (Ctrl+Z)", disabled=True
+    )
+    gui_redo = gui.add_button(
+        "Redo", icon=viser.Icon.ARROW_FORWARD_UP, hint="redo (Ctrl+Shift+Z or Ctrl+Y)", disabled=True
+    )
     gui_status = gui.add_markdown(history_markdown(0, 0))
     undo = guarded("Undo", lambda e: ctx.act().undo())
     redo = guarded("Redo", lambda e: ctx.act().redo())
@@ -83,10 +94,15 @@ class GeneratorPanel:
 def build_generator_panel(gui: viser.GuiApi, ctx: Context, sizes: Callable[[], dict[str, Any]]) -> GeneratorPanel:
     """Generator, Generator seed, Generate; ``sizes()`` gives the accepted rows, cols and density fields."""
     labels = tuple(GENERATOR_LABELS)
-    gui_generator = gui.add_dropdown("Map generator", labels, initial_value=labels[0],
-                                     hint="a seeded map of Rows x Columns; the same seed gives the same map")
-    gui_seed = gui.add_number(GENERATOR_SEED.label, GENERATOR_SEED.default, min=int(GENERATOR_SEED.lo),
-                              max=int(GENERATOR_SEED.hi), step=1)
+    gui_generator = gui.add_dropdown(
+        "Map generator",
+        labels,
+        initial_value=labels[0],
+        hint="a seeded map of Rows x Columns; the same seed gives the same map",
+    )
+    gui_seed = gui.add_number(
+        GENERATOR_SEED.label, GENERATOR_SEED.default, min=int(GENERATOR_SEED.lo), max=int(GENERATOR_SEED.hi), step=1
+    )
     gui_generate = gui.add_button("Generate", icon=viser.Icon.WAND, hint="uav-aco generate makes the same map")
     panel = GeneratorPanel(gui_generator, gui_seed, gui_generate, {"label": labels[0], "seed": GENERATOR_SEED.default})
 

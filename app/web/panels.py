@@ -28,20 +28,33 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from app.web.colormap import SCALES, legend_image
 from app.session import maptools
 from app.session.controller import (
-    APP_MAX_SIDE, COLS, COMPARE_ALGORITHMS, DENSITY, OBSTACLE_SEED, ROWS, SEED, TOOLS, Controller, Refused, RunView, Status, View,
+    APP_MAX_SIDE,
+    COLS,
+    COMPARE_ALGORITHMS,
+    DENSITY,
+    OBSTACLE_SEED,
+    ROWS,
+    SEED,
+    TOOLS,
+    Controller,
+    Refused,
+    RunView,
+    Status,
+    View,
 )
 from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
+from app.web.colormap import SCALES, legend_image
 from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions, MapScene
 from app.web.widgets import Context, bind, choice, guarded, md, notify_client, plain  # noqa: F401 - plain: for callers
+from planner.algorithms.params import Spec
+from planner.algorithms.registry import algorithms, get
 from planner.maps.grid import Rule, rule_names
 from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, bundled_map_names
-from planner.algorithms.params import SAFE_INT, Spec
-from planner.algorithms.registry import algorithms, get
 
 log = logging.getLogger("uav-aco.app")
+
 
 def algorithm_labels() -> dict[str, str]:
     """Every registered algorithm's label, by name, in the registry's order (plugins included)."""
@@ -55,10 +68,17 @@ def algorithm_choices(ctrl: Controller) -> dict[str, str]:
     """The algorithm dropdown's options, label -> name: every registered algorithm the session holds parameters for."""
     params = _params_of(ctrl)
     return {label: name for name, label in ALGORITHM_LABELS.items() if name in params}
-TOOL_LABELS = {"obstacle": "Toggle obstacle", "start": "Set start", "goal": "Set goal",
-               "fill": "Paint obstacles (drag a box)", "clear": "Erase obstacles (drag a box)",
-               "inspect": "Inspect a cell (pheromone, heuristic)",
-               "height": "Height (raise, lower or paint a building)"}
+
+
+TOOL_LABELS = {
+    "obstacle": "Toggle obstacle",
+    "start": "Set start",
+    "goal": "Set goal",
+    "fill": "Paint obstacles (drag a box)",
+    "clear": "Erase obstacles (drag a box)",
+    "inspect": "Inspect a cell (pheromone, heuristic)",
+    "height": "Height (raise, lower or paint a building)",
+}
 HEAT_LABELS = {"linear": "normalized per frame (linear)", "log": "log-scaled, normalized per frame"}
 ALL_RULE_NAMES = tuple(r.value for r in Rule)
 """Every Movement rule name (:func:`update_height_panel` offers each map its own: ``4`` on one level, ``6`` on more)."""
@@ -71,7 +91,9 @@ SPEED_MAX = 200
 # The app's own controls, checked like the algorithm parameters.
 SPEED = Spec("speed", "Iterations / s", "int", 25, 1, SPEED_MAX)
 FLY_SPEED = Spec("flight_speed", "Speed (cells / s)", "float", FLIGHT_SPEED[2], FLIGHT_SPEED[0], FLIGHT_SPEED[1], 0.5)
-FLY_ALTITUDE = Spec("altitude", "Altitude (cells)", "float", FLIGHT_ALTITUDE[2], FLIGHT_ALTITUDE[0], FLIGHT_ALTITUDE[1], 0.1)
+FLY_ALTITUDE = Spec(
+    "altitude", "Altitude (cells)", "float", FLIGHT_ALTITUDE[2], FLIGHT_ALTITUDE[0], FLIGHT_ALTITUDE[1], 0.1
+)
 FLAG = Spec("flag", "checkbox", "bool", False)
 
 
@@ -87,8 +109,12 @@ def build_tool_panel(gui: viser.GuiApi, ctx: Context) -> ToolPanel:
     labels = tuple(TOOL_LABELS[t] for t in TOOLS)
     gui_tool = gui.add_dropdown("Click tool", labels, initial_value=labels[0], hint="what a click on a tile does")
     by_label = {v: k for k, v in TOOL_LABELS.items()}
-    bind(gui_tool, choice("Click tool", labels), lambda v: ctx.act().set_tool(by_label[v]),
-         lambda: TOOL_LABELS[ctx.shown().view().tool])
+    bind(
+        gui_tool,
+        choice("Click tool", labels),
+        lambda v: ctx.act().set_tool(by_label[v]),
+        lambda: TOOL_LABELS[ctx.shown().view().tool],
+    )
     gui_status = gui.add_markdown("")
     return ToolPanel(gui_tool, gui_status)
 
@@ -138,8 +164,12 @@ def build_map_panel(gui: viser.GuiApi, ctx: Context) -> MapPanel:
         gui_rows = gui.add_number("Rows", grid.rows, min=int(ROWS.lo), max=int(ROWS.hi), step=1)
         gui_cols = gui.add_number("Columns", grid.cols, min=int(COLS.lo), max=int(COLS.hi), step=1)
         gui_new = gui.add_button("New blank map", hint=f"up to {APP_MAX_SIDE}x{APP_MAX_SIDE}")
-        gui_density = gui.add_slider("Density", min=DENSITY.lo, max=DENSITY.hi, step=DENSITY.step, initial_value=DENSITY.default)
-        gui_random_seed = gui.add_number("Obstacle seed", OBSTACLE_SEED.default, min=int(OBSTACLE_SEED.lo), max=int(OBSTACLE_SEED.hi), step=1)
+        gui_density = gui.add_slider(
+            "Density", min=DENSITY.lo, max=DENSITY.hi, step=DENSITY.step, initial_value=DENSITY.default
+        )
+        gui_random_seed = gui.add_number(
+            "Obstacle seed", OBSTACLE_SEED.default, min=int(OBSTACLE_SEED.lo), max=int(OBSTACLE_SEED.hi), step=1
+        )
         gui_random = gui.add_button("Random obstacles", hint="keeps the size, start and goal")
         gui_clear = gui.add_button("Clear all obstacles")
         from app.web.maptools_gui import build_generator_panel  # the map tools' own module (it imports this one)
@@ -150,17 +180,40 @@ def build_map_panel(gui: viser.GuiApi, ctx: Context) -> MapPanel:
         gui_bundled = gui.add_dropdown("Bundled map", names, initial_value=OTHER_MAP)
         gui_load = gui.add_button("Open bundled map")
         gui_upload = gui.add_upload_button(
-            "Upload map (.json or .map)", icon=viser.Icon.UPLOAD,
+            "Upload map (.json or .map)",
+            icon=viser.Icon.UPLOAD,
             hint=f"our JSON map format or a Moving AI .map, up to {MAX_FILE_BYTES // 1024**2} MiB and {APP_MAX_SIDE} cells a side",
         )
-        gui_download = gui.add_button("Download map (JSON)", icon=viser.Icon.DOWNLOAD,
-                                      hint="the map in the CLI's format: uav-aco plan accepts it")
-    gui_rule = gui.add_dropdown("Movement rule", rule_names(grid.levels), initial_value=grid.rule.value,
-                                hint="corner: the paper's; no-corner-cut: Moving AI's; 4: no diagonals")
-    panel = MapPanel(gui_rows, gui_cols, gui_new, gui_density, gui_random_seed, gui_random, gui_clear,
-                     gui_bundled, gui_load, gui_upload, gui_download, gui_rule)
-    panel.good = {"rows": grid.rows, "cols": grid.cols, "density": DENSITY.default, "seed": OBSTACLE_SEED.default,
-                  "bundled": OTHER_MAP}
+        gui_download = gui.add_button(
+            "Download map (JSON)", icon=viser.Icon.DOWNLOAD, hint="the map in the CLI's format: uav-aco plan accepts it"
+        )
+    gui_rule = gui.add_dropdown(
+        "Movement rule",
+        rule_names(grid.levels),
+        initial_value=grid.rule.value,
+        hint="corner: the paper's; no-corner-cut: Moving AI's; 4: no diagonals",
+    )
+    panel = MapPanel(
+        gui_rows,
+        gui_cols,
+        gui_new,
+        gui_density,
+        gui_random_seed,
+        gui_random,
+        gui_clear,
+        gui_bundled,
+        gui_load,
+        gui_upload,
+        gui_download,
+        gui_rule,
+    )
+    panel.good = {
+        "rows": grid.rows,
+        "cols": grid.cols,
+        "density": DENSITY.default,
+        "seed": OBSTACLE_SEED.default,
+        "bundled": OTHER_MAP,
+    }
     panel.generators = generators
     _wire_map_panel(panel, ctx, names)
     return panel
@@ -185,7 +238,9 @@ def _wire_map_panel(p: MapPanel, ctx: Context, names: tuple[str, ...]) -> None:
 
     def random(event: Any) -> None:
         if not ctx.act().random_obstacles(p.good["density"], p.good["seed"]):
-            notify_client(event.client, "Random obstacles", "the goal cannot be reached on this map: edit it or try another seed")
+            notify_client(
+                event.client, "Random obstacles", "the goal cannot be reached on this map: edit it or try another seed"
+            )
 
     p.gui_random.on_click(guarded("Random obstacles", random))
     p.gui_clear.on_click(guarded("Clear", lambda e: ctx.act().clear_all()))
@@ -211,8 +266,12 @@ def _wire_map_panel(p: MapPanel, ctx: Context, names: tuple[str, ...]) -> None:
         event.client.send_file_download(name, data, save_immediately=True)
 
     p.gui_download.on_click(guarded("Download", download))
-    bind(p.gui_rule, choice("Movement rule", ALL_RULE_NAMES), lambda v: ctx.act().set_rule(v),
-         lambda: ctx.shown().grid.rule.value)
+    bind(
+        p.gui_rule,
+        choice("Movement rule", ALL_RULE_NAMES),
+        lambda v: ctx.act().set_rule(v),
+        lambda: ctx.shown().grid.rule.value,
+    )
 
 
 def update_map_panel(panel: MapPanel, view: View) -> None:
@@ -231,9 +290,11 @@ def update_map_panel(panel: MapPanel, view: View) -> None:
 HEIGHT_LABELS = {"raise": "Raise by one level", "lower": "Lower by one level", "paint": "Set to the Paint height"}
 KIND_LABELS = {"city": "City (blocks and streets)", "terrain": "Terrain (smooth hills)"}
 HEAT_MODES = ("Each column's maximum", "One level")
-HEIGHT_HINT = ("The Click tool **Height** raises or lowers a column by one level, or sets it to the Paint height (the top "
-               "value makes a no-fly column); on a one-level map it adds and removes obstacles. Set start and Set goal "
-               "put S and E at the Start/goal level of the clicked column.")
+HEIGHT_HINT = (
+    "The Click tool **Height** raises or lowers a column by one level, or sets it to the Paint height (the top "
+    "value makes a no-fly column); on a one-level map it adds and removes obstacles. Set start and Set goal "
+    "put S and E at the Start/goal level of the clicked column."
+)
 
 
 @dataclass
@@ -274,15 +335,18 @@ def build_height_panel(gui: viser.GuiApi, ctx: Context, map_panel: MapPanel) -> 
         gui_kind = gui.add_dropdown("3D map kind", labels, initial_value=labels[0])
         gui_levels = gui.add_number("Levels", levels.default, min=int(levels.lo), max=int(levels.hi), step=1)
         gui_seed = gui.add_number("3D seed", seed.default, min=int(seed.lo), max=int(seed.hi), step=1)
-        gui_generate = gui.add_button("Generate 3D map", hint="a seeded city or terrain of the Rows x Columns above "
-                                      "(uav-aco generate city|terrain makes the same)")
+        gui_generate = gui.add_button(
+            "Generate 3D map",
+            hint="a seeded city or terrain of the Rows x Columns above (uav-aco generate city|terrain makes the same)",
+        )
         gui_hint = gui.add_markdown(HEIGHT_HINT)
         modes = tuple(HEIGHT_LABELS.values())
         gui_height_mode = gui.add_dropdown("Height click", modes, initial_value=HEIGHT_LABELS[s.height_mode])
         gui_paint_height = gui.add_slider("Paint height", min=0, max=8, step=1, initial_value=s.paint_height)
         gui_level = gui.add_slider("Start/goal level", min=0, max=7, step=1, initial_value=s.level)
-    panel = HeightPanel(gui_hint, gui_height_mode, gui_paint_height, gui_level, gui_kind, gui_levels, gui_seed,
-                        gui_generate)
+    panel = HeightPanel(
+        gui_hint, gui_height_mode, gui_paint_height, gui_level, gui_kind, gui_levels, gui_seed, gui_generate
+    )
     good: dict[str, Any] = {"kind": labels[0], "levels": levels.default, "seed": seed.default}
 
     def keep(key: str, handle: Any, spec: Spec) -> None:
@@ -300,10 +364,18 @@ def build_height_panel(gui: viser.GuiApi, ctx: Context, map_panel: MapPanel) -> 
     gui_generate.on_click(guarded("Generate 3D map", generate))
     by_mode = {v: k for k, v in HEIGHT_LABELS.items()}
     settings = lambda: ctx.shown().view().tool_settings  # noqa: E731
-    bind(gui_height_mode, choice("Height click", modes), lambda v: ctx.act().set_tool_settings(height_mode=by_mode[v]),
-         lambda: HEIGHT_LABELS[settings().height_mode])
-    bind(gui_paint_height, maptools.PAINT_HEIGHT, lambda v: ctx.act().set_tool_settings(paint_height=v),
-         lambda: settings().paint_height)
+    bind(
+        gui_height_mode,
+        choice("Height click", modes),
+        lambda v: ctx.act().set_tool_settings(height_mode=by_mode[v]),
+        lambda: HEIGHT_LABELS[settings().height_mode],
+    )
+    bind(
+        gui_paint_height,
+        maptools.PAINT_HEIGHT,
+        lambda v: ctx.act().set_tool_settings(paint_height=v),
+        lambda: settings().paint_height,
+    )
     bind(gui_level, maptools.LEVEL, lambda v: ctx.act().set_tool_settings(level=v), lambda: settings().level)
     return panel
 
@@ -312,8 +384,12 @@ def build_level_view_panel(gui: viser.GuiApi, scene: MapScene, redraw: Callable[
     """The 3D view folder of the Plan tab (shown on maps of more levels): *Pheromone shown*, each column's maximum
     over its levels (on the ground) or one level (*Level shown*, on that level's floor); this browser only."""
     with gui.add_folder("3D view", visible=False) as folder:
-        gui_mode = gui.add_dropdown("Pheromone shown", HEAT_MODES, initial_value=HEAT_MODES[0],
-                                    hint="each column's maximum over its levels, on the ground; or one level, on its floor")
+        gui_mode = gui.add_dropdown(
+            "Pheromone shown",
+            HEAT_MODES,
+            initial_value=HEAT_MODES[0],
+            hint="each column's maximum over its levels, on the ground; or one level, on its floor",
+        )
         gui_level = gui.add_slider("Level shown", min=0, max=7, step=1, initial_value=0, visible=False)
     panel = LevelViewPanel(folder, gui_mode, gui_level)
 
@@ -326,10 +402,18 @@ def build_level_view_panel(gui: viser.GuiApi, scene: MapScene, redraw: Callable[
     def level_now() -> int:
         return 0 if scene.heat_level is None else scene.heat_level
 
-    bind(gui_mode, choice("Pheromone shown", HEAT_MODES), lambda v: show(),
-         lambda: HEAT_MODES[0 if scene.heat_level is None else 1])
-    bind(gui_level, Spec("level_shown", "Level shown", "int", 0, 0, 63), lambda v: _level_shown(scene, v, show),
-         level_now)
+    bind(
+        gui_mode,
+        choice("Pheromone shown", HEAT_MODES),
+        lambda v: show(),
+        lambda: HEAT_MODES[0 if scene.heat_level is None else 1],
+    )
+    bind(
+        gui_level,
+        Spec("level_shown", "Level shown", "int", 0, 0, 63),
+        lambda v: _level_shown(scene, v, show),
+        level_now,
+    )
     return panel
 
 
@@ -340,8 +424,9 @@ def _level_shown(scene: MapScene, level: int, show: Callable[[], None]) -> None:
     show()
 
 
-def update_height_panel(panel: HeightPanel, view_panel: LevelViewPanel, map_panel: MapPanel, view: View,
-                        scene: MapScene) -> None:
+def update_height_panel(
+    panel: HeightPanel, view_panel: LevelViewPanel, map_panel: MapPanel, view: View, scene: MapScene
+) -> None:
     """A new map: its rules offered, and the controls of the level axis shown (with the map's ranges) or hidden."""
     grid = view.map.grid
     names = rule_names(grid.levels)
@@ -380,9 +465,15 @@ class AlgorithmPanel:
 def build_algorithm_panel(gui: viser.GuiApi, ctx: Context) -> AlgorithmPanel:
     """The algorithm dropdown: BACA, IACA, GA, Optimal (A*)."""
     by_label = algorithm_choices(ctx.shown())
-    gui_algorithm = gui.add_dropdown("Algorithm", tuple(by_label), initial_value=ALGORITHM_LABELS[ctx.shown().view().algorithm])
-    bind(gui_algorithm, choice("Algorithm", tuple(by_label)), lambda v: ctx.act().set_algorithm(by_label[v]),
-         lambda: ALGORITHM_LABELS[ctx.shown().view().algorithm])
+    gui_algorithm = gui.add_dropdown(
+        "Algorithm", tuple(by_label), initial_value=ALGORITHM_LABELS[ctx.shown().view().algorithm]
+    )
+    bind(
+        gui_algorithm,
+        choice("Algorithm", tuple(by_label)),
+        lambda v: ctx.act().set_algorithm(by_label[v]),
+        lambda: ALGORITHM_LABELS[ctx.shown().view().algorithm],
+    )
     return AlgorithmPanel(gui_algorithm)
 
 
@@ -415,8 +506,9 @@ def build_key_parameters(gui: viser.GuiApi, ctx: Context, panel: ParameterPanel,
         with gui.add_folder(title, visible=algo == view.algorithm, expand_by_default=slider) as folder:
             panel.folders[f"{algo}:{slider}"] = folder
             for s in specs:
-                panel.controls[(algo, s.name)] = _param_control(gui, ctx, algo, s, ctx.shown().params(algo)[s.name],
-                                                                panel.boxes)
+                panel.controls[(algo, s.name)] = _param_control(
+                    gui, ctx, algo, s, ctx.shown().params(algo)[s.name], panel.boxes
+                )
             if bare:
                 gui.add_markdown(alg.gui.note or f"{md(alg.gui.label)} has no parameters.")
 
@@ -424,9 +516,12 @@ def build_key_parameters(gui: viser.GuiApi, ctx: Context, panel: ParameterPanel,
 def build_parameter_panel(gui: viser.GuiApi, ctx: Context) -> ParameterPanel:
     """The seed and Paper defaults (the parameter folders are added by :func:`build_key_parameters`)."""
     view = ctx.shown().view()
-    gui_seed = gui.add_number("Seed", view.seed, min=int(SEED.lo), max=int(SEED.hi), step=1, hint="seed of the run's random generator")
-    gui_defaults = gui.add_button("Paper defaults", icon=viser.Icon.RESTORE,
-                                  hint="back to the values of the paper's Tables 1 and 2")
+    gui_seed = gui.add_number(
+        "Seed", view.seed, min=int(SEED.lo), max=int(SEED.hi), step=1, hint="seed of the run's random generator"
+    )
+    gui_defaults = gui.add_button(
+        "Paper defaults", icon=viser.Icon.RESTORE, hint="back to the values of the paper's Tables 1 and 2"
+    )
     gui_in_force = gui.add_markdown(in_force_markdown(view))
     bind(gui_seed, SEED, lambda v: ctx.act().set_seed(v), lambda: ctx.shown().view().seed)
     gui_defaults.on_click(guarded("Paper defaults", lambda e: ctx.act().reset_params(ctx.act().view().algorithm)))
@@ -462,8 +557,9 @@ SLIDER_TOP = {"ants": 500, "iterations": 1000, "population": 500, "generations":
 """The top of these parameters' sliders (their range in the parameter table goes on, in a number box)."""
 
 
-def _param_control(gui: viser.GuiApi, ctx: Context, algo: str, s: Spec, value: Any,
-                   boxes: dict[tuple[str, str], Any]) -> Any:
+def _param_control(
+    gui: viser.GuiApi, ctx: Context, algo: str, s: Spec, value: Any, boxes: dict[tuple[str, str], Any]
+) -> Any:
     hint = s.help or None
     if s.kind == "choice":
         handle: Any = gui.add_dropdown(s.label, s.choices, initial_value=value, hint=hint)
@@ -471,10 +567,21 @@ def _param_control(gui: viser.GuiApi, ctx: Context, algo: str, s: Spec, value: A
         # A slider over 1..5000 puts the paper's 50 at its far left: a useful range, and a box for the rest.
         top = SLIDER_TOP[s.name]
         handle = gui.add_slider(s.label, min=s.lo, max=top, step=s.step, initial_value=min(value, top), hint=hint)
-        box = gui.add_number(f"{s.label} (any, to {int(s.hi)})", int(value), min=int(s.lo), max=int(s.hi), step=1,
-                             hint=f"the slider stops at {top}; type larger values here")
-        bind(box, s, lambda v: ctx.act().set_param(algo, s.name, v), lambda: ctx.shown().params(algo)[s.name],
-             title=f"{ALGORITHM_LABELS[algo]}: {s.label}")
+        box = gui.add_number(
+            f"{s.label} (any, to {int(s.hi)})",
+            int(value),
+            min=int(s.lo),
+            max=int(s.hi),
+            step=1,
+            hint=f"the slider stops at {top}; type larger values here",
+        )
+        bind(
+            box,
+            s,
+            lambda v: ctx.act().set_param(algo, s.name, v),
+            lambda: ctx.shown().params(algo)[s.name],
+            title=f"{ALGORITHM_LABELS[algo]}: {s.label}",
+        )
         boxes[(algo, s.name)] = box
     elif s.slider:
         handle = gui.add_slider(s.label, min=s.lo, max=s.hi, step=s.step, initial_value=value, hint=hint)
@@ -482,8 +589,13 @@ def _param_control(gui: viser.GuiApi, ctx: Context, algo: str, s: Spec, value: A
         handle = gui.add_number(s.label, int(value), min=int(s.lo), max=int(s.hi), step=max(1, int(s.step)), hint=hint)
     else:
         handle = gui.add_number(s.label, float(value), min=s.lo, max=s.hi, step=s.step, hint=hint)
-    bind(handle, s, lambda v: ctx.act().set_param(algo, s.name, v), lambda: ctx.shown().params(algo)[s.name],
-         title=f"{ALGORITHM_LABELS[algo]}: {s.label}")
+    bind(
+        handle,
+        s,
+        lambda v: ctx.act().set_param(algo, s.name, v),
+        lambda: ctx.shown().params(algo)[s.name],
+        title=f"{ALGORITHM_LABELS[algo]}: {s.label}",
+    )
     return handle
 
 
@@ -522,22 +634,35 @@ class RunPanel:
 
 
 RUN_BUTTONS = ("Run", "Pause", "Step", "Stop")
-LARGE_TEXT = ("font-size:1.45em;line-height:1.3;--mantine-font-size-xs:1.1rem;--mantine-font-size-sm:1.25rem;"
-              "--mantine-font-size-md:1.4rem")
+LARGE_TEXT = (
+    "font-size:1.45em;line-height:1.3;--mantine-font-size-xs:1.1rem;--mantine-font-size-sm:1.25rem;"
+    "--mantine-font-size-md:1.4rem"
+)
 """The projector preset's readout style."""
 
 
 def build_run_panel(gui: viser.GuiApi, ctx: Context) -> RunPanel:
     """Run / Pause / Step / Stop, speed, progress, the live readout and the convergence chart."""
     gui_buttons = gui.add_button_group("Planner", RUN_BUTTONS)
-    gui_speed = gui.add_slider("Iterations / s", min=SPEED.lo, max=SPEED.hi, step=1, initial_value=SPEED.default,
-                               hint=f"how many iterations per second are shown ({SPEED_MAX}: as fast as the planner goes)")
+    gui_speed = gui.add_slider(
+        "Iterations / s",
+        min=SPEED.lo,
+        max=SPEED.hi,
+        step=1,
+        initial_value=SPEED.default,
+        hint=f"how many iterations per second are shown ({SPEED_MAX}: as fast as the planner goes)",
+    )
     gui_progress = gui.add_progress_bar(0.0)
     gui_readout = gui.add_markdown(readout_markdown(ctx.shown().view()))
     gui_chart = gui.add_uplot(
-        data=empty_chart(4), series=CONVERGENCE_SERIES, title="Convergence (path length per iteration)",
-        scales={"x": {"time": False}, "y": {"auto": True}}, aspect=1.5, legend={"show": True, "live": False},
-        axes=CHART_AXES, padding=CHART_PADDING,
+        data=empty_chart(4),
+        series=CONVERGENCE_SERIES,
+        title="Convergence (path length per iteration)",
+        scales={"x": {"time": False}, "y": {"auto": True}},
+        aspect=1.5,
+        legend={"show": True, "live": False},
+        axes=CHART_AXES,
+        padding=CHART_PADDING,
     )
 
     def press(event: Any) -> None:
@@ -555,8 +680,12 @@ def build_run_panel(gui: viser.GuiApi, ctx: Context) -> RunPanel:
             ctrl.stop()
 
     gui_buttons.on_click(guarded("Planner", press))
-    bind(gui_speed, SPEED, lambda v: ctx.act().set_speed(math.inf if v >= SPEED_MAX else float(v)),
-         lambda: _speed_value(ctx.shown().view().speed))
+    bind(
+        gui_speed,
+        SPEED,
+        lambda v: ctx.act().set_speed(math.inf if v >= SPEED_MAX else float(v)),
+        lambda: _speed_value(ctx.shown().view().speed),
+    )
     return RunPanel(gui_buttons, gui_speed, gui_progress, gui_readout, gui_chart)
 
 
@@ -591,9 +720,12 @@ def build_display_panel(gui: viser.GuiApi, on_change: Callable[[], None]) -> Dis
     with gui.add_folder("Display", expand_by_default=False):
         gui_heat = gui.add_checkbox("Pheromone heatmap", True)
         gui_scale = gui.add_dropdown("Heatmap scale", SCALES, initial_value=DEFAULT_SCALE)
-        gui_optimal = gui.add_checkbox("Show optimal path (ghost)", False, hint="an exact optimum by A*, as a dashed line")
-        gui_projector = gui.add_checkbox("Projector preset", False,
-                                         hint="this browser only: larger readout, thicker lines, a bolder legend")
+        gui_optimal = gui.add_checkbox(
+            "Show optimal path (ghost)", False, hint="an exact optimum by A*, as a dashed line"
+        )
+        gui_projector = gui.add_checkbox(
+            "Projector preset", False, hint="this browser only: larger readout, thicker lines, a bolder legend"
+        )
     panel = DisplayPanel(gui_heat, gui_scale, gui_legend, gui_optimal, gui_lines=gui_lines, gui_projector=gui_projector)
     good = {"heat": True, "scale": DEFAULT_SCALE, "optimal": False, "projector": False}
     panel.good = good
@@ -622,21 +754,25 @@ DEFAULT_SCALE = "log"
 
 
 def _hex(rgb: tuple[int, int, int]) -> str:
-    return "#%02x%02x%02x" % rgb
+    return "#{:02x}{:02x}{:02x}".format(*rgb)
 
 
 def _swatch(rgb: tuple[int, int, int], large: bool = False) -> str:
     """A square of the line's colour with a dark border, so a white line's swatch shows on the white panel."""
     size = "1.1em" if large else "0.8em"
-    return (f"<span style='display:inline-block;width:{size};height:{size};background:{_hex(rgb)};"
-            f"border:1px solid #333;vertical-align:-0.1em'></span>")
+    return (
+        f"<span style='display:inline-block;width:{size};height:{size};background:{_hex(rgb)};"
+        f"border:1px solid #333;vertical-align:-0.1em'></span>"
+    )
 
 
 def lines_legend(large: bool) -> str:
     """What each line on the map is (``large``: the projector preset's bolder version)."""
-    text = (f"Lines: {_swatch(BEST_RGB, large)} best so far (thick), {_swatch(ITERATION_RGB, large)} this "
-            f"iteration's best, {_swatch(SMOOTHED_RGB, large)} smoothed path, dashed {_swatch(OPTIMAL_RGB, large)} "
-            "the optimum.")
+    text = (
+        f"Lines: {_swatch(BEST_RGB, large)} best so far (thick), {_swatch(ITERATION_RGB, large)} this "
+        f"iteration's best, {_swatch(SMOOTHED_RGB, large)} smoothed path, dashed {_swatch(OPTIMAL_RGB, large)} "
+        "the optimum."
+    )
     return f"<b>{text}</b>" if large else f"<small>{text}</small>"
 
 
@@ -696,7 +832,9 @@ def chart_data(run: RunView) -> tuple[NDArray[np.float64], ...]:
 
 
 def legend_markdown(scale: str) -> str:
-    return f"Tile colour: pheromone on **viridis**, {HEAT_LABELS.get(scale, md(scale))} (darkest = least on this frame)."
+    return (
+        f"Tile colour: pheromone on **viridis**, {HEAT_LABELS.get(scale, md(scale))} (darkest = least on this frame)."
+    )
 
 
 def _fmt(v: float, digits: int = 4) -> str:
@@ -733,8 +871,10 @@ def readout_markdown(view: View) -> str:
     ]
     if run.algorithm != "optimal":
         who = "individuals" if run.algorithm == "ga" else "ants"
-        rows += [("Best found at", f"iteration {run.best_found_at}" if math.isfinite(best) else "-"),
-                 (f"{who.capitalize()} at E / failed", f"{snap.successes} / {snap.dead}")]
+        rows += [
+            ("Best found at", f"iteration {run.best_found_at}" if math.isfinite(best) else "-"),
+            (f"{who.capitalize()} at E / failed", f"{snap.successes} / {snap.dead}"),
+        ]
     if run.algorithm == "iaca" and math.isfinite(snap.rho):
         rows.append(("rho / q0", f"{_fmt(snap.rho, 3)} / {_fmt(snap.q0, 3)}"))
     elif math.isfinite(snap.rho):
@@ -782,8 +922,11 @@ def update_run_panel(panel: RunPanel, view: View, chart: bool = True) -> None:
 def draw_options(panel: DisplayPanel) -> DrawOptions:
     """The accepted display options (a value a browser sent is used only once :func:`bind` accepted it)."""
     g = panel.good
-    return DrawOptions(heat_scale=g.get("scale", DEFAULT_SCALE), show_heat=bool(g.get("heat", True)),
-                       show_optimal=bool(g.get("optimal", False)))
+    return DrawOptions(
+        heat_scale=g.get("scale", DEFAULT_SCALE),
+        show_heat=bool(g.get("heat", True)),
+        show_optimal=bool(g.get("optimal", False)),
+    )
 
 
 # --------------------------------------------------------------- compare
@@ -803,11 +946,20 @@ COMPARE_SERIES: tuple[Any, ...] = (
 
 def build_compare_panel(gui: viser.GuiApi, ctx: Context) -> ComparePanel:
     """Compare BACA, IACA and GA on this map and seed: curves, paths, the Table 4 columns."""
-    gui.add_markdown("Runs BACA, IACA and GA one after the other with the same seed and the parameters of the Plan tab.")
+    gui.add_markdown(
+        "Runs BACA, IACA and GA one after the other with the same seed and the parameters of the Plan tab."
+    )
     gui_compare = gui.add_button("Compare BACA / IACA / GA", icon=viser.Icon.CHART_LINE)
-    gui_chart = gui.add_uplot(data=empty_chart(len(COMPARE_SERIES)), series=COMPARE_SERIES, title="Best so far",
-                              scales={"x": {"time": False}, "y": {"auto": True}}, aspect=1.6,
-                              legend={"show": True, "live": False}, axes=CHART_AXES, padding=CHART_PADDING)
+    gui_chart = gui.add_uplot(
+        data=empty_chart(len(COMPARE_SERIES)),
+        series=COMPARE_SERIES,
+        title="Best so far",
+        scales={"x": {"time": False}, "y": {"auto": True}},
+        aspect=1.6,
+        legend={"show": True, "live": False},
+        axes=CHART_AXES,
+        padding=CHART_PADDING,
+    )
     gui_table = gui.add_markdown(compare_table_markdown(None))
     gui_compare.on_click(guarded("Compare", lambda e: ctx.act().compare()))
     return ComparePanel(gui_compare, gui_chart, gui_table)
@@ -837,13 +989,15 @@ def paper_compare_row(algorithm: str, map_name: str | None) -> str | None:
     v = {m: paper_value(CLASSIC_20, algorithm, m) for m in ("length", "time", "cells", "iterations")}
     if any(x is None for x in v.values()):
         return None
-    return (f"| _paper {algorithm_label(algorithm)}_ | {v['length']:g} | {v['time']:g} s (MATLAB) | {v['cells']:.0f} | "
-            f"{v['iterations']:.0f} | not printed |")
+    return (
+        f"| _paper {algorithm_label(algorithm)}_ | {v['length']:g} | {v['time']:g} s (MATLAB) | {v['cells']:.0f} | "
+        f"{v['iterations']:.0f} | not printed |"
+    )
 
 
 IACA_NOTE = (
     "<small>**Why IACA ends longer here:** as printed, eqs. (5)-(8) send most ants down one path within a few "
-    "iterations (20 seeds: IACA 38.29, BACA 36.63; \"Ablation of IACA\" in docs/RESULTS.md).</small>"
+    'iterations (20 seeds: IACA 38.29, BACA 36.63; "Ablation of IACA" in docs/RESULTS.md).</small>'
 )
 """One line on the classic 20x20 map, where the paper's IACA is the longest of the three (docs/RESULTS.md)."""
 
@@ -870,20 +1024,27 @@ def compare_table_markdown(run: RunView | None, map_name: str | None = None) -> 
         if not e.done:
             rows.append(f"| {name} | {'running' if len(e.best_so_far) else 'waiting'} | | | | |")
         else:
-            rows.append(f"| {name} | {_fmt(e.length)} | {1000 * e.time_s:.1f} | {e.cells} | {e.found_at or '-'} | "
-                        f"{_fmt(e.smoothed_length)} |")
+            rows.append(
+                f"| {name} | {_fmt(e.length)} | {1000 * e.time_s:.1f} | {e.cells} | {e.found_at or '-'} | "
+                f"{_fmt(e.smoothed_length)} |"
+            )
         paper = paper_compare_row(e.algorithm, map_name)
         if paper:
             rows.append(paper)
     note = ""
     if any(paper_compare_row(e.algorithm, map_name) for e in run.compare):
-        note = (" _paper_ rows: the paper's Table 4, whose times are MATLAB seconds on the authors' laptop (not "
-                f"comparable); its IACA length {paper_value(CLASSIC_20, 'iaca', 'length'):g} is below this map's "
-                f"any-angle bound {CLASSIC_20_ANY_ANGLE}, so it "
-                "is not a path length on this map.")
-    return (head + "\n".join(rows) + f"\n\nOptimum (A\\*): {_fmt(run.optimum)}. Columns of the paper's Table 4: "
-            "path length, planner time, path cells, the iteration the best was first found; plus the smoothed length."
-            + note + ("\n\n" + iaca_note(map_name) if iaca_note(map_name) else ""))
+        note = (
+            " _paper_ rows: the paper's Table 4, whose times are MATLAB seconds on the authors' laptop (not "
+            f"comparable); its IACA length {paper_value(CLASSIC_20, 'iaca', 'length'):g} is below this map's "
+            f"any-angle bound {CLASSIC_20_ANY_ANGLE}, so it "
+            "is not a path length on this map."
+        )
+    return (
+        head + "\n".join(rows) + f"\n\nOptimum (A\\*): {_fmt(run.optimum)}. Columns of the paper's Table 4: "
+        "path length, planner time, path cells, the iteration the best was first found; plus the smoothed length."
+        + note
+        + ("\n\n" + iaca_note(map_name) if iaca_note(map_name) else "")
+    )
 
 
 def update_compare_panel(panel: ComparePanel, run: RunView, map_name: str | None = None) -> None:
@@ -933,22 +1094,38 @@ def flown_run(run: RunView, choice: str) -> RunView:
         return run
     by_label = {ALGORITHM_LABELS.get(e.algorithm, e.algorithm): e for e in done}
     pick = by_label.get(choice) or min(done, key=lambda e: (e.length, e.smoothed_length))
-    return dataclasses.replace(run, smoothed=pick.smoothed_points, smoothed_length=pick.smoothed_length,
-                               smoothed_from=pick.algorithm)
+    return dataclasses.replace(
+        run, smoothed=pick.smoothed_points, smoothed_length=pick.smoothed_length, smoothed_from=pick.algorithm
+    )
 
 
-def build_flight_panel(gui: viser.GuiApi, ctx: Context, on_camera: Callable[[bool], None],
-                       on_path: Callable[[], None] = lambda: None) -> FlightPanel:
+def build_flight_panel(
+    gui: viser.GuiApi, ctx: Context, on_camera: Callable[[bool], None], on_path: Callable[[], None] = lambda: None
+) -> FlightPanel:
     """Fly / Pause / Reset along the smoothed path; after a Compare which path; speed, altitude, loop; this
     browser's follow camera."""
-    gui_path = gui.add_dropdown("Path to fly", FLY_CHOICES, initial_value=BEST_OF_COMPARE, visible=False,
-                                hint="after a Compare: the shortest path of the three, or one algorithm's")
+    gui_path = gui.add_dropdown(
+        "Path to fly",
+        FLY_CHOICES,
+        initial_value=BEST_OF_COMPARE,
+        visible=False,
+        hint="after a Compare: the shortest path of the three, or one algorithm's",
+    )
     gui_buttons = gui.add_button_group("Flight", ("Fly", "Pause", "Reset"))
-    gui_speed = gui.add_slider(FLY_SPEED.label, min=FLY_SPEED.lo, max=FLY_SPEED.hi, step=FLY_SPEED.step, initial_value=FLY_SPEED.default)
-    gui_altitude = gui.add_slider(FLY_ALTITUDE.label, min=FLY_ALTITUDE.lo, max=FLY_ALTITUDE.hi, step=FLY_ALTITUDE.step,
-                                  initial_value=FLY_ALTITUDE.default)
+    gui_speed = gui.add_slider(
+        FLY_SPEED.label, min=FLY_SPEED.lo, max=FLY_SPEED.hi, step=FLY_SPEED.step, initial_value=FLY_SPEED.default
+    )
+    gui_altitude = gui.add_slider(
+        FLY_ALTITUDE.label,
+        min=FLY_ALTITUDE.lo,
+        max=FLY_ALTITUDE.hi,
+        step=FLY_ALTITUDE.step,
+        initial_value=FLY_ALTITUDE.default,
+    )
     gui_loop = gui.add_checkbox("Loop", False)
-    gui_follow = gui.add_checkbox("Follow camera", False, hint="this browser's camera chases the UAV; untick to get the map view back")
+    gui_follow = gui.add_checkbox(
+        "Follow camera", False, hint="this browser's camera chases the UAV; untick to get the map view back"
+    )
     gui_status = gui.add_markdown("_No smoothed path yet: run a planner (Plan tab)._")
     panel = FlightPanel(gui_buttons, gui_speed, gui_altitude, gui_loop, gui_follow, gui_status, gui_path=gui_path)
 
@@ -975,8 +1152,19 @@ def build_flight_panel(gui: viser.GuiApi, ctx: Context, on_camera: Callable[[boo
 
     gui_buttons.on_click(guarded("Flight", press))
     bind(gui_speed, FLY_SPEED, lambda v: ctx.act().flight.set_options(speed=v), lambda: ctx.shown().flight.view().speed)
-    bind(gui_altitude, FLY_ALTITUDE, lambda v: ctx.act().flight.set_options(altitude=v), lambda: ctx.shown().flight.view().altitude)
-    bind(gui_loop, FLAG, lambda v: ctx.act().flight.set_options(loop=v), lambda: ctx.shown().flight.view().loop, title="Loop")
+    bind(
+        gui_altitude,
+        FLY_ALTITUDE,
+        lambda v: ctx.act().flight.set_options(altitude=v),
+        lambda: ctx.shown().flight.view().altitude,
+    )
+    bind(
+        gui_loop,
+        FLAG,
+        lambda v: ctx.act().flight.set_options(loop=v),
+        lambda: ctx.shown().flight.view().loop,
+        title="Loop",
+    )
     bind(gui_follow, FLAG, follow, lambda: panel.follow[0], title="Follow camera")
     return panel
 

@@ -36,10 +36,10 @@ from app.session.controller import Controller, MapState
 from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightPath
 from app.session.recording import ReplayInput
 from app.session.runs import EMPTY_RUN, Refused, RunView, Status, frozen
-from app.web.scene import BEST_RGB, DrawOptions, MapScene, OPTIMAL_RGB, dashed, set_png_image
+from app.web.scene import BEST_RGB, OPTIMAL_RGB, DrawOptions, MapScene, dashed, set_png_image
+from planner.algorithms.stream import Snapshot
 from planner.maps.grid import Grid
 from planner.pipeline import PlanReport
-from planner.algorithms.stream import Snapshot
 
 FLIGHT_FPS = 30.0
 HOLD_S = 3.0
@@ -60,10 +60,15 @@ def replay_input_from_report(grid: Grid, name: str, report: PlanReport, frames: 
     """What a headless :func:`planner.pipeline.plan` run (``uav-aco record``) replays."""
     h = report.result.history
     return ReplayInput(
-        grid=grid, name=name, algorithm=report.algorithm, seed=report.seed,
+        grid=grid,
+        name=name,
+        algorithm=report.algorithm,
+        seed=report.seed,
         total=int(report.parameters.get("iterations", report.parameters.get("generations", 0)) or 0),
-        frames=frames, best_so_far=np.array(h["best_so_far"], dtype=np.float64),
-        iteration_best=np.array(h["iteration_best"], dtype=np.float64), optimum=float(report.optimal_length),
+        frames=frames,
+        best_so_far=np.array(h["best_so_far"], dtype=np.float64),
+        iteration_best=np.array(h["iteration_best"], dtype=np.float64),
+        optimum=float(report.optimal_length),
         optimal_path=np.asarray(report.optimal_path, dtype=np.int32),
         smoothed=np.asarray(report.smoothed_points, dtype=np.float64).reshape(-1, grid.ndim),
     )
@@ -87,9 +92,17 @@ def replay_input_from_session(ctrl: Controller) -> ReplayInput:
     if not frames:
         raise Refused("the run was stopped before its first iteration: there is nothing to record")
     return ReplayInput(
-        grid=log.grid, name=name, algorithm=run.algorithm, seed=log.seed, total=run.total, frames=frames,
-        best_so_far=np.array(run.best_so_far), iteration_best=np.array(run.iteration_best), optimum=run.optimum,
-        optimal_path=np.asarray(run.optimal_path), smoothed=np.asarray(run.smoothed),
+        grid=log.grid,
+        name=name,
+        algorithm=run.algorithm,
+        seed=log.seed,
+        total=run.total,
+        frames=frames,
+        best_so_far=np.array(run.best_so_far),
+        iteration_best=np.array(run.iteration_best),
+        optimum=run.optimum,
+        optimal_path=np.asarray(run.optimal_path),
+        smoothed=np.asarray(run.smoothed),
     )
 
 
@@ -111,8 +124,14 @@ class ChartBoard:
         optimum: the exact optimum (nan: not drawn).
     """
 
-    def __init__(self, scene: viser.SceneApi, grid: Grid, best_so_far: NDArray[np.float64],
-                 iteration_best: NDArray[np.float64], optimum: float) -> None:
+    def __init__(
+        self,
+        scene: viser.SceneApi,
+        grid: Grid,
+        best_so_far: NDArray[np.float64],
+        iteration_best: NDArray[np.float64],
+        optimum: float,
+    ) -> None:
         r = grid.cell_size
         width, height = grid.cols * r, grid.rows * r
         self.x0, self.y0 = width + 4.0 * r, 0.22 * height
@@ -127,45 +146,87 @@ class ChartBoard:
         self.lo, self.hi = lo - pad, hi + pad
         board = np.array([[CHART_BOARD_RGB]], dtype=np.uint8)
         left = width + 1.5 * r
-        image = scene.add_image("/chart/board", board, self.right - left, height, format="png",
-                                position=((left + self.right) / 2, height / 2, 0.005 * r), wxyz=(0.0, 1.0, 0.0, 0.0),
-                                cast_shadow=False, receive_shadow=False)
+        image = scene.add_image(
+            "/chart/board",
+            board,
+            self.right - left,
+            height,
+            format="png",
+            position=((left + self.right) / 2, height / 2, 0.005 * r),
+            wxyz=(0.0, 1.0, 0.0, 0.0),
+            cast_shadow=False,
+            receive_shadow=False,
+        )
         set_png_image(image, board)
         x1, y1 = self.x0 + self.w, self.y0 + self.h
-        axes = np.array([[[self.x0, self.y0, self.z], [x1, self.y0, self.z]],
-                         [[self.x0, self.y0, self.z], [self.x0, y1, self.z]]], dtype=np.float32)
-        scene.add_line_segments("/chart/axes", axes, colors=np.array(CHART_AXIS_RGB, np.uint8), thickness=1.5,
-                                thickness_units="screen")
+        axes = np.array(
+            [[[self.x0, self.y0, self.z], [x1, self.y0, self.z]], [[self.x0, self.y0, self.z], [self.x0, y1, self.z]]],
+            dtype=np.float32,
+        )
+        scene.add_line_segments(
+            "/chart/axes", axes, colors=np.array(CHART_AXIS_RGB, np.uint8), thickness=1.5, thickness_units="screen"
+        )
         for key, value in (("hi", hi), ("lo", lo)):
-            scene.add_label(f"/chart/{key}", f"{value:.2f}", position=(self.x0 - 0.3 * r, self.y(value), self.z),
-                            anchor="center-right")
+            scene.add_label(
+                f"/chart/{key}",
+                f"{value:.2f}",
+                position=(self.x0 - 0.3 * r, self.y(value), self.z),
+                anchor="center-right",
+            )
         n = max(len(best_so_far), 1)
-        scene.add_label("/chart/title", "convergence: path length per iteration", position=(self.x0, y1 + 0.6 * r, self.z),
-                        anchor="bottom-left", font_screen_scale=1.1)
+        scene.add_label(
+            "/chart/title",
+            "convergence: path length per iteration",
+            position=(self.x0, y1 + 0.6 * r, self.z),
+            anchor="bottom-left",
+            font_screen_scale=1.1,
+        )
         scene.add_label("/chart/x0", "1", position=(self.x0, self.y0 - 0.4 * r, self.z), anchor="top-center")
         scene.add_label("/chart/x1", f"iteration {n}", position=(x1, self.y0 - 0.4 * r, self.z), anchor="top-right")
         legend_y = 0.07 * height
         self._legend(scene, "best", BEST_RGB, "best so far", self.x0, legend_y, r)
         self._legend(scene, "iteration", CHART_ITERATION_RGB, "iteration best", self.x0 + 0.4 * self.w, legend_y, r)
         if math.isfinite(optimum):
-            seg = dashed(np.array([[[self.x0, self.y(optimum), self.z], [x1, self.y(optimum), self.z]]], np.float32), 12)
-            scene.add_line_segments("/chart/optimum", seg, colors=np.array(OPTIMAL_RGB, np.uint8), thickness=1.5,
-                                    thickness_units="screen")
-            scene.add_label("/chart/optimum_label", f"optimum {optimum:.2f}", position=(x1, self.y(optimum) + 0.2 * r, self.z),
-                            anchor="bottom-right", font_screen_scale=0.9)
+            seg = dashed(
+                np.array([[[self.x0, self.y(optimum), self.z], [x1, self.y(optimum), self.z]]], np.float32), 12
+            )
+            scene.add_line_segments(
+                "/chart/optimum", seg, colors=np.array(OPTIMAL_RGB, np.uint8), thickness=1.5, thickness_units="screen"
+            )
+            scene.add_label(
+                "/chart/optimum_label",
+                f"optimum {optimum:.2f}",
+                position=(x1, self.y(optimum) + 0.2 * r, self.z),
+                anchor="bottom-right",
+                font_screen_scale=0.9,
+            )
         dummy = np.zeros((1, 2, 3), np.float32)
         self.curves = {
-            "best": scene.add_line_segments("/chart/best", dummy, colors=np.array(BEST_RGB, np.uint8), thickness=3.0,
-                                            thickness_units="screen", visible=False),
-            "iteration": scene.add_line_segments("/chart/iteration", dummy, colors=np.array(CHART_ITERATION_RGB, np.uint8),
-                                                 thickness=1.5, thickness_units="screen", visible=False),
+            "best": scene.add_line_segments(
+                "/chart/best",
+                dummy,
+                colors=np.array(BEST_RGB, np.uint8),
+                thickness=3.0,
+                thickness_units="screen",
+                visible=False,
+            ),
+            "iteration": scene.add_line_segments(
+                "/chart/iteration",
+                dummy,
+                colors=np.array(CHART_ITERATION_RGB, np.uint8),
+                thickness=1.5,
+                thickness_units="screen",
+                visible=False,
+            ),
         }
 
-    def _legend(self, scene: viser.SceneApi, key: str, rgb: tuple[int, int, int], text: str, x: float, y: float,
-                r: float) -> None:
+    def _legend(
+        self, scene: viser.SceneApi, key: str, rgb: tuple[int, int, int], text: str, x: float, y: float, r: float
+    ) -> None:
         seg = np.array([[[x, y, self.z], [x + 1.5 * r, y, self.z]]], dtype=np.float32)
-        scene.add_line_segments(f"/chart/legend_{key}", seg, colors=np.array(rgb, np.uint8), thickness=3.0,
-                                thickness_units="screen")
+        scene.add_line_segments(
+            f"/chart/legend_{key}", seg, colors=np.array(rgb, np.uint8), thickness=3.0, thickness_units="screen"
+        )
         scene.add_label(f"/chart/legend_{key}_label", text, position=(x + 1.8 * r, y, self.z), anchor="center-left")
 
     def y(self, value: float) -> float:
@@ -204,13 +265,31 @@ def _camera(grid: Grid, right: float) -> tuple[NDArray[np.float64], NDArray[np.f
     return centre + np.array([0.0, -math.cos(elevation), math.sin(elevation)]) * distance, centre
 
 
-def _frame_view(inp: ReplayInput, snap: Snapshot | None, status: Status, iterations: int, *,
-                frontier: NDArray[np.int32] | None = None, searching: bool = False, smoothed: bool = False) -> RunView:
+def _frame_view(
+    inp: ReplayInput,
+    snap: Snapshot | None,
+    status: Status,
+    iterations: int,
+    *,
+    frontier: NDArray[np.int32] | None = None,
+    searching: bool = False,
+    smoothed: bool = False,
+) -> RunView:
     return dataclasses.replace(
-        EMPTY_RUN, mode="single", algorithm=inp.algorithm, status=status, total=inp.total, snapshot=snap,
-        best_so_far=frozen(inp.best_so_far[:iterations]), iteration_best=frozen(inp.iteration_best[:iterations]),
-        optimum=inp.optimum, optimal_path=frozen(inp.optimal_path), frontier=frontier, searching=searching,
-        smoothed=frozen(inp.smoothed) if smoothed else EMPTY_RUN.smoothed, smoothed_from=inp.algorithm,
+        EMPTY_RUN,
+        mode="single",
+        algorithm=inp.algorithm,
+        status=status,
+        total=inp.total,
+        snapshot=snap,
+        best_so_far=frozen(inp.best_so_far[:iterations]),
+        iteration_best=frozen(inp.iteration_best[:iterations]),
+        optimum=inp.optimum,
+        optimal_path=frozen(inp.optimal_path),
+        frontier=frontier,
+        searching=searching,
+        smoothed=frozen(inp.smoothed) if smoothed else EMPTY_RUN.smoothed,
+        smoothed_from=inp.algorithm,
     )
 
 
@@ -218,8 +297,11 @@ def _status_text(inp: ReplayInput, snap: Snapshot | None, done: bool) -> str:
     if snap is None:
         return "A* search" if inp.algorithm == "optimal" else "starting"
     best = snap.best_length
-    opt = f" (optimum {inp.optimum:.2f}, gap {(best / inp.optimum - 1) * 100:.1f}%)" if (
-        math.isfinite(inp.optimum) and math.isfinite(best) and inp.optimum > 0) else ""
+    opt = (
+        f" (optimum {inp.optimum:.2f}, gap {(best / inp.optimum - 1) * 100:.1f}%)"
+        if (math.isfinite(inp.optimum) and math.isfinite(best) and inp.optimum > 0)
+        else ""
+    )
     length = f"best {best:.2f}{opt}" if math.isfinite(best) else "no path yet"
     if inp.algorithm == "optimal":
         return f"exact optimum {best:.2f}" if math.isfinite(best) else "no path"
@@ -228,7 +310,7 @@ def _status_text(inp: ReplayInput, snap: Snapshot | None, done: bool) -> str:
     return f"{head}: {length}"
 
 
-def record_replay(inp: ReplayInput, options: DrawOptions = DrawOptions(), hold_s: float = HOLD_S) -> bytes:
+def record_replay(inp: ReplayInput, options: DrawOptions = DrawOptions(), hold_s: float = HOLD_S) -> bytes:  # noqa: B008 - frozen
     """A ``.viser`` recording of the run ``inp``: the map, each frame's paths, heatmap and chart, then the flight.
 
     Returns:
@@ -267,7 +349,11 @@ def _record(server: viser.ViserServer, inp: ReplayInput, options: DrawOptions, h
     scene.configure_environment_map(None)
     ms = MapScene(scene, lambda client, cell: None)
     ms.set_map(MapState(grid=grid, name=inp.name, version=1))
-    chart = None if inp.algorithm == "optimal" else ChartBoard(scene, grid, inp.best_so_far, inp.iteration_best, inp.optimum)
+    chart = (
+        None
+        if inp.algorithm == "optimal"
+        else ChartBoard(scene, grid, inp.best_so_far, inp.iteration_best, inp.optimum)
+    )
     right = chart.right if chart is not None else grid.cols * r
     position, look_at = _camera(grid, right)
     server.initial_camera.position = position
@@ -275,10 +361,16 @@ def _record(server: viser.ViserServer, inp: ReplayInput, options: DrawOptions, h
     # Below the map's south edge (nearest the camera), the title above the point and the status below
     # it, so that they never overlap at any zoom.
     below = (grid.cols * r / 2, -0.8 * r, 0.0)
-    scene.add_label("/replay/title", f"{inp.algorithm.upper()} on {inp.name}, seed {inp.seed}", position=below,
-                    anchor="bottom-center", font_screen_scale=1.3)
-    status = scene.add_label("/replay/status", _status_text(inp, None, False), position=below, anchor="top-center",
-                             font_screen_scale=1.1)
+    scene.add_label(
+        "/replay/title",
+        f"{inp.algorithm.upper()} on {inp.name}, seed {inp.seed}",
+        position=below,
+        anchor="bottom-center",
+        font_screen_scale=1.3,
+    )
+    status = scene.add_label(
+        "/replay/status", _status_text(inp, None, False), position=below, anchor="top-center", font_screen_scale=1.1
+    )
     recorder.insert_sleep(0.6)
 
     def frame(view: RunView, text: str, sleep: float) -> None:
@@ -293,7 +385,11 @@ def _record(server: viser.ViserServer, inp: ReplayInput, options: DrawOptions, h
         expanded = np.asarray(final.expanded, dtype=np.int32)
         for j in range(1, FRONTIER_FRAMES + 1):
             part = frozen(expanded[: max(1, len(expanded) * j // FRONTIER_FRAMES)])
-            frame(_frame_view(inp, None, Status.RUNNING, 0, frontier=part, searching=True), _status_text(inp, None, False), 0.04)
+            frame(
+                _frame_view(inp, None, Status.RUNNING, 0, frontier=part, searching=True),
+                _status_text(inp, None, False),
+                0.04,
+            )
         frame(_frame_view(inp, final, Status.DONE, 1, frontier=frozen(expanded)), _status_text(inp, final, True), 1.0)
     else:
         step = min(0.25, max(0.05, ITERATIONS_S / len(inp.frames)))
@@ -355,9 +451,11 @@ class ReplayServer(http.server.ThreadingHTTPServer):
         import socket
 
         self.address_family = socket.AF_INET6 if ":" in address[0] else socket.AF_INET
-        self.files = {"/": (client_page(), "text/html; charset=utf-8"),
-                      "/index.html": (client_page(), "text/html; charset=utf-8"),
-                      "/" + name: (recording, "application/octet-stream")}
+        self.files = {
+            "/": (client_page(), "text/html; charset=utf-8"),
+            "/index.html": (client_page(), "text/html; charset=utf-8"),
+            "/" + name: (recording, "application/octet-stream"),
+        }
         self.name = name
         super().__init__(address, _Handler)
 
@@ -398,8 +496,9 @@ class _Handler(http.server.BaseHTTPRequestHandler):
         pass
 
 
-def open_replay_server(recording: bytes, name: str, host: str = "127.0.0.1", port: int = 8080,
-                       tries: int = 1000) -> ReplayServer:
+def open_replay_server(
+    recording: bytes, name: str, host: str = "127.0.0.1", port: int = 8080, tries: int = 1000
+) -> ReplayServer:
     """Bind a :class:`ReplayServer` on ``host:port`` (0: any free port); a taken port moves to the next free one up.
 
     Raises:
@@ -420,9 +519,13 @@ def open_replay_server(recording: bytes, name: str, host: str = "127.0.0.1", por
 
 
 # ------------------------------------------------------------------ the app's button
-def build_replay_button(gui: viser.GuiApi, ctx: Any, guarded: Callable[[str, Callable[[Any], None]], Callable[[Any], None]],
-                        options: Callable[[], DrawOptions] = DrawOptions) -> viser.GuiButtonHandle:
-    """"Record replay" (Plan tab): downloads the ``.viser`` file of the session's last finished run.
+def build_replay_button(
+    gui: viser.GuiApi,
+    ctx: Any,
+    guarded: Callable[[str, Callable[[Any], None]], Callable[[Any], None]],
+    options: Callable[[], DrawOptions] = DrawOptions,
+) -> viser.GuiButtonHandle:
+    """ "Record replay" (Plan tab): downloads the ``.viser`` file of the session's last finished run.
 
     Args:
         gui: the browser's GUI.
@@ -430,8 +533,11 @@ def build_replay_button(gui: viser.GuiApi, ctx: Any, guarded: Callable[[str, Cal
         guarded: :func:`app.web.panels.guarded` (refusals become a notification).
         options: this browser's display options (heatmap scale, the optimum's ghost line), drawn into the replay.
     """
-    button = gui.add_button("Record replay", icon=viser.Icon.MOVIE,
-                            hint="download the last finished run as a .viser file: play it with `uav-aco replay FILE`")
+    button = gui.add_button(
+        "Record replay",
+        icon=viser.Icon.MOVIE,
+        hint="download the last finished run as a .viser file: play it with `uav-aco replay FILE`",
+    )
 
     def record(event: Any) -> None:
         inp = replay_input_from_session(ctx.shown())

@@ -46,9 +46,9 @@ import numpy as np
 import viser
 from numpy.typing import NDArray
 
-from app.web.framing import DEFAULT_VIEW, frame_pose
-from app.web.colormap import Scale, cell_image, encode_png, normalize, pixels_per_cell, viridis
 from app.session.controller import MapState, RunView
+from app.web.colormap import Scale, cell_image, encode_png, normalize, pixels_per_cell, viridis
+from app.web.framing import DEFAULT_VIEW, frame_pose
 from app.web.models import goal_marker_mesh, quadrotor_mesh, start_marker_mesh, unit_box
 from planner.algorithms.registry import algorithms
 from planner.algorithms.stream import Snapshot
@@ -182,8 +182,9 @@ def base_colors(grid: Grid) -> NDArray[np.uint8]:
     return np.where((h >= grid.levels)[:, None], full, out).astype(np.uint8)
 
 
-def heat_values(grid: Grid, pheromone: NDArray[np.floating], level: int | None = None
-                ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+def heat_values(
+    grid: Grid, pheromone: NDArray[np.floating], level: int | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """The ``(rows, cols)`` values a heat image shows and the mask of those that count.
 
     Args:
@@ -201,7 +202,9 @@ def heat_values(grid: Grid, pheromone: NDArray[np.floating], level: int | None =
     return tau[:, :, lev], free[:, :, lev]
 
 
-def heat_colors(grid: Grid, pheromone: NDArray[np.floating], scale: Scale, level: int | None = None) -> NDArray[np.uint8]:
+def heat_colors(
+    grid: Grid, pheromone: NDArray[np.floating], scale: Scale, level: int | None = None
+) -> NDArray[np.uint8]:
     """``(rows, cols, 3) uint8``: viridis of :func:`heat_values`, normalized over the cells that count."""
     values, mask = heat_values(grid, pheromone, level)
     colours = viridis(normalize(values, mask, scale))
@@ -308,8 +311,9 @@ def world_to_cell(grid: Grid, x: float, y: float) -> tuple[int, int] | None:
     return (row, col) if grid.in_bounds((row, col)) else None
 
 
-def camera_pose(grid: Grid, width: float = DEFAULT_VIEW[0], height: float = DEFAULT_VIEW[1],
-                fov: float = DEFAULT_VIEW[2]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def camera_pose(
+    grid: Grid, width: float = DEFAULT_VIEW[0], height: float = DEFAULT_VIEW[1], fov: float = DEFAULT_VIEW[2]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A camera position and look-at point that show the whole map, from the south 55 degrees up, left of the
     control panel on a ``width`` x ``height`` canvas (:mod:`app.web.framing`)."""
     r = grid.cell_size
@@ -325,8 +329,12 @@ class MapScene:
         on_cell_click: called with ``(client, (row, col))`` when a tile is clicked.
     """
 
-    def __init__(self, scene: viser.SceneApi, on_cell_click: Callable[[viser.ClientHandle | None, tuple[int, int]], None],
-                 label_scale: float = 1.6) -> None:
+    def __init__(
+        self,
+        scene: viser.SceneApi,
+        on_cell_click: Callable[[viser.ClientHandle | None, tuple[int, int]], None],
+        label_scale: float = 1.6,
+    ) -> None:
         self.scene = scene
         self._on_cell_click = on_cell_click
         self._box = unit_box()
@@ -341,14 +349,25 @@ class MapScene:
         for name, text in (("/map/start/label", "S"), ("/map/goal/label", "E")):
             scene.add_label(name, text, position=(0.0, 0.0, 1.5), anchor="bottom-center", font_screen_scale=label_scale)
         self.uav = scene.add_mesh_trimesh("/uav", quadrotor_mesh(span=1.0))
-        self.heat = scene.add_image("/plan/heat", np.zeros((1, 1, 3), np.uint8), 1.0, 1.0, format="png",
-                                    wxyz=(0.0, 1.0, 0.0, 0.0), cast_shadow=False, receive_shadow=False, visible=False)
+        self.heat = scene.add_image(
+            "/plan/heat",
+            np.zeros((1, 1, 3), np.uint8),
+            1.0,
+            1.0,
+            format="png",
+            wxyz=(0.0, 1.0, 0.0, 0.0),
+            cast_shadow=False,
+            receive_shadow=False,
+            visible=False,
+        )
         self._heat_key: object = None
         # A dark casing under the path lines (as maps draw roads), so they stand out on the brightest
         # heat colours too; the casing is a little wider and a little lower than its line, and added
         # first, so the renderer draws it first.
-        self.casings = {name: self._line(f"/plan/{name}_casing", CASING_RGB, LINE_WIDTH[name] + CASING_EXTRA)
-                        for name in ("iteration", "best", "smoothed")}
+        self.casings = {
+            name: self._line(f"/plan/{name}_casing", CASING_RGB, LINE_WIDTH[name] + CASING_EXTRA)
+            for name in ("iteration", "best", "smoothed")
+        }
         self.lines = {
             "iteration": self._line("/plan/iteration", ITERATION_RGB, LINE_WIDTH["iteration"]),
             "optimal": self._line("/plan/optimal", OPTIMAL_RGB, LINE_WIDTH["optimal"]),
@@ -357,8 +376,9 @@ class MapScene:
             "flight": self._line("/plan/flight", FLIGHT_RGB, LINE_WIDTH["flight"]),
         }
         self._iteration_on_heat = True
-        self.compare_lines = {name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"])
-                              for name, rgb in COMPARE_RGB.items()}
+        self.compare_lines = {
+            name: self._line(f"/compare/{name}", rgb, LINE_WIDTH["compare"]) for name, rgb in COMPARE_RGB.items()
+        }
         scene.on_click()(self._click)
 
     def _click(self, event: Any) -> None:
@@ -373,8 +393,9 @@ class MapScene:
 
     def _line(self, name: str, rgb: tuple[int, int, int], width: float) -> viser.LineSegmentsHandle:
         dummy = np.zeros((1, 2, 3), dtype=np.float32)
-        return self.scene.add_line_segments(name, dummy, colors=np.array(rgb, dtype=np.uint8), thickness=width,
-                                            thickness_units="screen", visible=False)
+        return self.scene.add_line_segments(
+            name, dummy, colors=np.array(rgb, dtype=np.uint8), thickness=width, thickness_units="screen", visible=False
+        )
 
     # ------------------------------------------------------------------ map
     def set_map(self, state: MapState) -> None:
@@ -394,7 +415,9 @@ class MapScene:
         self.grid = grid
         self._map_version = state.version
         self.heat.render_width, self.heat.render_height = grid.cols * grid.cell_size, grid.rows * grid.cell_size
-        self.heat.position = np.array([grid.cols * grid.cell_size / 2, grid.rows * grid.cell_size / 2, heat_z(grid, None)])
+        self.heat.position = np.array(
+            [grid.cols * grid.cell_size / 2, grid.rows * grid.cell_size / 2, heat_z(grid, None)]
+        )
         r = grid.cell_size
         k = marker_scale(grid)
         for handle, cell in ((self.start, grid.start), (self.goal, grid.goal)):
@@ -405,13 +428,22 @@ class MapScene:
         self.rest_uav()
         self.clear_run()
 
-    def _add_cells(self, grid: Grid, positions: NDArray[np.float32], scales: NDArray[np.float32],
-                   colours: NDArray[np.uint8]) -> viser.BatchedMeshHandle:
+    def _add_cells(
+        self, grid: Grid, positions: NDArray[np.float32], scales: NDArray[np.float32], colours: NDArray[np.uint8]
+    ) -> viser.BatchedMeshHandle:
         vertices, faces = self._box
         wxyzs = np.tile(np.array([1.0, 0.0, 0.0, 0.0], dtype=np.float32), (len(positions), 1))
         handle = self.scene.add_batched_meshes_simple(
-            "/map/cells", vertices, faces, batched_wxyzs=wxyzs, batched_positions=positions,
-            batched_scales=scales, batched_colors=colours, lod="off", cast_shadow=False, receive_shadow=False,
+            "/map/cells",
+            vertices,
+            faces,
+            batched_wxyzs=wxyzs,
+            batched_positions=positions,
+            batched_scales=scales,
+            batched_colors=colours,
+            lod="off",
+            cast_shadow=False,
+            receive_shadow=False,
         )
         return handle
 
@@ -444,7 +476,9 @@ class MapScene:
             self._heat_key = key
         self.heat.visible = True
 
-    def _show_line(self, name: str, segments: NDArray[np.float32] | None, handle: viser.LineSegmentsHandle | None = None) -> None:
+    def _show_line(
+        self, name: str, segments: NDArray[np.float32] | None, handle: viser.LineSegmentsHandle | None = None
+    ) -> None:
         casing = self.casings.get(name) if handle is None else None
         handle = handle or self.lines[name]
         if casing is not None:
@@ -488,12 +522,15 @@ class MapScene:
             total = max(total, len(run.frontier))
             frontier = run.frontier
             self._heat_at(heat_z(grid, None))
-            self._set_heat(("frontier", self._map_version, len(frontier)), lambda g: frontier_colors(g, frontier, total))
+            self._set_heat(
+                ("frontier", self._map_version, len(frontier)), lambda g: frontier_colors(g, frontier, total)
+            )
         elif run.mode == "single" and run.snapshot is not None and options.show_heat:
             snap, scale, level = run.snapshot, options.heat_scale, self.heat_level
             self._heat_at(heat_z(grid, level))
-            self._set_heat(("heat", self._map_version, snap, scale, level),
-                           lambda g: heat_colors(g, snap.pheromone, scale, level))
+            self._set_heat(
+                ("heat", self._map_version, snap, scale, level), lambda g: heat_colors(g, snap.pheromone, scale, level)
+            )
         else:
             self._set_heat(None, base_colors)
 
@@ -520,7 +557,9 @@ class MapScene:
             self._show_line("best", None)
             return
         it_path = snap.iteration_best_path if run.active and run.algorithm != "optimal" else None
-        self._show_line("iteration", None if it_path is None else path_segments(self.grid, it_path, LINE_Z["iteration"] * r))
+        self._show_line(
+            "iteration", None if it_path is None else path_segments(self.grid, it_path, LINE_Z["iteration"] * r)
+        )
         self._show_line("best", path_segments(self.grid, snap.best_path, LINE_Z["best"] * r))
 
     def _draw_compare(self, run: RunView, r: float) -> None:

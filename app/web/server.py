@@ -19,22 +19,22 @@ from __future__ import annotations
 
 import logging
 import threading
-import warnings
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
 import viser
 
 from app.session.controller import Controller, Refused
-from app.web.hardening import install_message_guard, quiet_viser
 from app.session.runs import StreamFactory
+from app.web.hardening import install_message_guard, quiet_viser
 from app.web.scene import camera_pose
 from app.web.view import ClientView, FrameBudget
-from planner.algorithms.registry import make_stream
 from planner.algorithms.colony import set_default_threads
-from planner.maps.mapfile import DEFAULT_MAP, MapError, MapFile, load_map
 from planner.algorithms.pool import ComputePool
+from planner.algorithms.registry import make_stream
+from planner.maps.mapfile import DEFAULT_MAP, MapError, MapFile, load_map
 
 log = logging.getLogger("uav-aco.app")
 
@@ -59,9 +59,16 @@ class App:
         drawer: start the views' drawer threads (benchmarks draw themselves).
     """
 
-    def __init__(self, server: viser.ViserServer, mapfile: MapFile, sessions: str = "private",
-                 presenter_server: viser.ViserServer | None = None, pool: ComputePool | None = None,
-                 stream_factory: StreamFactory = make_stream, drawer: bool = True) -> None:
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        mapfile: MapFile,
+        sessions: str = "private",
+        presenter_server: viser.ViserServer | None = None,
+        pool: ComputePool | None = None,
+        stream_factory: StreamFactory = make_stream,
+        drawer: bool = True,
+    ) -> None:
         if sessions not in SESSION_MODES:
             raise ValueError(f"sessions must be one of {', '.join(SESSION_MODES)}, got {sessions!r}")
         install_message_guard()  # idempotent; start_app installs it before the first server exists
@@ -83,7 +90,7 @@ class App:
                 continue
             srv.gui.configure_theme(show_share_button=False)
             # Every new browser opens on the start map: its first camera frames that map already.
-            position, look_at = camera_pose((self.shared.grid if self.shared is not None else mapfile.to_grid()))
+            position, look_at = camera_pose(self.shared.grid if self.shared is not None else mapfile.to_grid())
             srv.initial_camera.position = position
             srv.initial_camera.look_at = look_at
             srv.on_client_connect(self._connected(is_presenter))
@@ -195,9 +202,16 @@ def _warm_up() -> None:
     log.info("planner kernels ready in %.1f s", seconds)
 
 
-def start_app(mapfile: Any, host: str = "127.0.0.1", port: int = 8080, sessions: str = "private",
-              presenter_port: int | None = None, pool: ComputePool | None = None, presenter_host: str = "127.0.0.1",
-              stream_factory: StreamFactory = make_stream) -> tuple[viser.ViserServer, App]:
+def start_app(
+    mapfile: Any,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    sessions: str = "private",
+    presenter_port: int | None = None,
+    pool: ComputePool | None = None,
+    presenter_host: str = "127.0.0.1",
+    stream_factory: StreamFactory = make_stream,
+) -> tuple[viser.ViserServer, App]:
     """Start a server on ``host:port`` (0: any free port) showing ``mapfile``. For tests and tools.
 
     With ``presenter_port`` (0: any free port), a presenter's server is also started on
@@ -212,7 +226,9 @@ def start_app(mapfile: Any, host: str = "127.0.0.1", port: int = 8080, sessions:
     try:
         if presenter_port is not None:
             presenter = viser.ViserServer(host=presenter_host, port=presenter_port, verbose=False)
-        app = App(server, mapfile, sessions=sessions, presenter_server=presenter, pool=pool, stream_factory=stream_factory)
+        app = App(
+            server, mapfile, sessions=sessions, presenter_server=presenter, pool=pool, stream_factory=stream_factory
+        )
     except Exception:
         server.stop()
         if presenter is not None:
@@ -221,8 +237,14 @@ def start_app(mapfile: Any, host: str = "127.0.0.1", port: int = 8080, sessions:
     return server, app
 
 
-def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessions: str = "private",
-          presenter_port: int | None = None, presenter_host: str = "127.0.0.1") -> None:
+def serve(
+    map_ref: str | None,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    sessions: str = "private",
+    presenter_port: int | None = None,
+    presenter_host: str = "127.0.0.1",
+) -> None:
     """``uav-aco serve``: run the app until Ctrl-C.
 
     Args:
@@ -243,8 +265,9 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessio
         raise MapError(str(exc)) from None
     wanted_presenter = port + 1 if presenter_port is None and port != 0 else (presenter_port or 0)
     quiet_viser()  # viser's banner boxes repeat the URLs below; only our lines are printed
-    server, app = start_app(mapfile, host, port, sessions=sessions, presenter_port=wanted_presenter,
-                            presenter_host=presenter_host)
+    server, app = start_app(
+        mapfile, host, port, sessions=sessions, presenter_port=wanted_presenter, presenter_host=presenter_host
+    )
     real_port = server.get_port()
     assert app.presenter_server is not None
     presenter_port_real = app.presenter_server.get_port()
@@ -253,12 +276,18 @@ def serve(map_ref: str | None, host: str = "127.0.0.1", port: int = 8080, sessio
     if real_port != port and port != 0:
         print(f"uav-aco: port {port} was taken, so the app uses {real_port}", flush=True)
     if presenter_host in LOCAL_HOSTS:
-        print(f"uav-aco: presenter: open http://127.0.0.1:{presenter_port_real} on this machine "
-              "(only this machine can reach it)", flush=True)
+        print(
+            f"uav-aco: presenter: open http://127.0.0.1:{presenter_port_real} on this machine "
+            "(only this machine can reach it)",
+            flush=True,
+        )
     else:
-        print(f"uav-aco: presenter: port {presenter_port_real} listens on {presenter_host}: publish it on the host's "
-              f"127.0.0.1 only (docker run -p 127.0.0.1:{presenter_port_real}:{presenter_port_real}), or every "
-              "browser that reaches it can broadcast", flush=True)
+        print(
+            f"uav-aco: presenter: port {presenter_port_real} listens on {presenter_host}: publish it on the host's "
+            f"127.0.0.1 only (docker run -p 127.0.0.1:{presenter_port_real}:{presenter_port_real}), or every "
+            "browser that reaches it can broadcast",
+            flush=True,
+        )
     if host not in LOCAL_HOSTS:
         # The LAN address is not looked up (that would touch the network): students use this machine's address.
         where = "<this machine's network address>" if host in ("", "0.0.0.0", "::") else host

@@ -31,22 +31,50 @@ from typing import TYPE_CHECKING, Any
 import viser
 
 from app.session.controller import PAINT_TOOLS, Controller, Refused, View
-from app.web.files_panel import ExportButtons, RunFilesPanel, build_export_buttons, build_run_files_panel
-from app.web.explain_view import ExplainView
-from app.web.fieldhelp import add_field_help
-from app.web.hardening import forget_client
 from app.session.flight import FlightView
-from app.web.panels import (
-    AlgorithmPanel, ComparePanel, DisplayPanel, FlightPanel, HeightPanel, LevelViewPanel, MapPanel, ParameterPanel,
-    RunPanel, ToolPanel, build_algorithm_panel, build_compare_panel, build_display_panel, build_flight_panel,
-    build_height_panel, build_key_parameters, build_level_view_panel, build_map_panel, build_parameter_panel,
-    build_run_panel, build_tool_panel, draw_options, flown_run, guarded, notify_client, update_compare_panel, update_flight_panel,
-    update_height_panel, update_map_panel, update_plan_panels, update_run_panel, update_tool_panel, update_tool_settings,
-)
-from app.web.map_input import MapInput
 from app.web.camera import ViewCamera
 from app.web.drawer import MAX_FPS, URGENT_S, Drawer, FrameBudget  # noqa: F401 - MAX_FPS, URGENT_S: for callers
+from app.web.explain_view import ExplainView
+from app.web.fieldhelp import add_field_help
+from app.web.files_panel import ExportButtons, RunFilesPanel, build_export_buttons, build_run_files_panel
+from app.web.hardening import forget_client
+from app.web.map_input import MapInput
 from app.web.maptools_gui import HistoryPanel, build_history_panel, update_history_panel
+from app.web.panels import (
+    AlgorithmPanel,
+    ComparePanel,
+    DisplayPanel,
+    FlightPanel,
+    HeightPanel,
+    LevelViewPanel,
+    MapPanel,
+    ParameterPanel,
+    RunPanel,
+    ToolPanel,
+    build_algorithm_panel,
+    build_compare_panel,
+    build_display_panel,
+    build_flight_panel,
+    build_height_panel,
+    build_key_parameters,
+    build_level_view_panel,
+    build_map_panel,
+    build_parameter_panel,
+    build_run_panel,
+    build_tool_panel,
+    draw_options,
+    flown_run,
+    guarded,
+    notify_client,
+    update_compare_panel,
+    update_flight_panel,
+    update_height_panel,
+    update_map_panel,
+    update_plan_panels,
+    update_run_panel,
+    update_tool_panel,
+    update_tool_settings,
+)
 from app.web.replay import build_replay_button
 from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene
 
@@ -55,9 +83,11 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("uav-aco.app")
 
-FOLLOWING_BANNER = ("### Following the presenter\n"
-                    "You see the presenter's map and run, read-only. **Fork** copies them into your own sandbox; "
-                    "**Stop following** takes you back to yours, as you left it.")
+FOLLOWING_BANNER = (
+    "### Following the presenter\n"
+    "You see the presenter's map and run, read-only. **Fork** copies them into your own sandbox; "
+    "**Stop following** takes you back to yours, as you left it."
+)
 
 
 def disable_button_group(handle: viser.GuiButtonGroupHandle, disabled: bool) -> None:
@@ -91,12 +121,20 @@ class ClientView:
         drawer: start the drawer thread (benchmarks call :meth:`draw_frame` themselves instead).
     """
 
-    def __init__(self, app: App, client: viser.ClientHandle, own: Controller, presenter: bool = False,
-                 drawer: bool = True, budget: FrameBudget | None = None) -> None:
+    def __init__(
+        self,
+        app: App,
+        client: viser.ClientHandle,
+        own: Controller,
+        presenter: bool = False,
+        drawer: bool = True,
+        budget: FrameBudget | None = None,
+    ) -> None:
         self.app = app
         self.budget = budget or FrameBudget()
-        self.drawer = Drawer(f"drawer-{client.client_id}", lambda light: self.draw_frame(light=light),
-                             self._frame_failed, self.budget)
+        self.drawer = Drawer(
+            f"drawer-{client.client_id}", lambda light: self.draw_frame(light=light), self._frame_failed, self.budget
+        )
         self.client = client
         self.own = own
         self.presenter = presenter
@@ -126,8 +164,10 @@ class ClientView:
         self.drawer.urgent()  # answer this browser's own action at once
         with self._lock:
             if self._followed is not None:
-                raise Refused("you are following the presenter (read-only): press Fork to get an editable copy, "
-                              "or Stop following to go back to your own map")
+                raise Refused(
+                    "you are following the presenter (read-only): press Fork to get an editable copy, "
+                    "or Stop following to go back to your own map"
+                )
             return self.own
 
     def shown(self) -> Controller:
@@ -199,7 +239,9 @@ class ClientView:
             raise Refused("you are not following anyone")
         self.own.fork_from(followed)
         self.stop_following()
-        notify_client(self.client, "Forked", "the presenter's map and parameters are now in your own sandbox", error=False)
+        notify_client(
+            self.client, "Forked", "the presenter's map and parameters are now in your own sandbox", error=False
+        )
 
     # ---------------------------------------------------------------- gui
     def _build_gui(self) -> None:
@@ -210,16 +252,22 @@ class ClientView:
         self.gui_banner = gui.add_markdown(FOLLOWING_BANNER, visible=False)
         self.gui_fork = gui.add_button("Fork: copy to my sandbox", icon=viser.Icon.COPY, visible=False)
         self.gui_unfollow = gui.add_button("Stop following", icon=viser.Icon.X, visible=False)
-        self.gui_rejoin = gui.add_button("Follow the presenter again", icon=viser.Icon.PRESENTATION, visible=False,
-                                         hint="show the presenter's broadcast again (your own map stays as it is)")
+        self.gui_rejoin = gui.add_button(
+            "Follow the presenter again",
+            icon=viser.Icon.PRESENTATION,
+            visible=False,
+            hint="show the presenter's broadcast again (your own map stays as it is)",
+        )
         self.gui_fork.on_click(guarded("Fork", lambda e: self.fork()))
         self.gui_unfollow.on_click(guarded("Stop following", lambda e: self.stop_following()))
         self.gui_rejoin.on_click(guarded("Follow the presenter", lambda e: self.rejoin()))
         self.gui_broadcast: viser.GuiCheckboxHandle | None = None
         if self.presenter:
             with gui.add_folder("Presenter"):
-                gui.add_markdown("You are the **presenter**. Broadcast makes every other browser follow your map, "
-                                 "run, heatmap, chart and flight, read-only.")
+                gui.add_markdown(
+                    "You are the **presenter**. Broadcast makes every other browser follow your map, "
+                    "run, heatmap, chart and flight, read-only."
+                )
                 self.gui_broadcast = gui.add_checkbox("Broadcast to every browser", False)
                 self.gui_audience = gui.add_markdown("")
             broadcast = self.gui_broadcast
@@ -230,10 +278,15 @@ class ClientView:
                     raise Refused("Broadcast must be on or off")
                 self.app.set_broadcast(self, value)
 
-            broadcast.on_update(guarded("Broadcast", toggle, on_refused=lambda: setattr(broadcast, "value", self.app.broadcaster is self)))
+            broadcast.on_update(
+                guarded(
+                    "Broadcast", toggle, on_refused=lambda: setattr(broadcast, "value", self.app.broadcaster is self)
+                )
+            )
         self.tool_panel: ToolPanel = build_tool_panel(gui, self)
-        self.gui_reset_view = gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED,
-                                             hint="frame the whole map, left of this panel")
+        self.gui_reset_view = gui.add_button(
+            "Reset view", icon=viser.Icon.FOCUS_CENTERED, hint="frame the whole map, left of this panel"
+        )
         self.gui_reset_view.on_click(guarded("Reset view", lambda e: self.reset_view()))
         self.explain.build_inspect(gui)
         tabs = gui.add_tab_group()
@@ -336,15 +389,22 @@ class ClientView:
                 return
             options = draw_options(self.display_panel)
             grid = view.map.grid
-            ctrl.flight.set_path(view.run.smoothed if len(view.run.smoothed) >= 2 else None, grid.cell_size,
-                                 view.run.smoothed_from, level_height=getattr(grid, "level_height", None))
+            ctrl.flight.set_path(
+                view.run.smoothed if len(view.run.smoothed) >= 2 else None,
+                grid.cell_size,
+                view.run.smoothed_from,
+                level_height=getattr(grid, "level_height", None),
+            )
             flight = ctrl.flight.view()
             with self.client.atomic():
                 resized = self._draw_map(view, who)
                 self.explain.sync(view, ctrl)
                 self._draw_settings(view, ctrl, who)
-                if (self._drawn.get("run") != (who, view.run.version) or self._drawn.get("options") != options
-                        or resized):
+                if (
+                    self._drawn.get("run") != (who, view.run.version)
+                    or self._drawn.get("options") != options
+                    or resized
+                ):
                     self.scene.draw_run(view.run, options)
                     update_run_panel(self.run_panel, view)
                     update_compare_panel(self.compare_panel, view.run, None if view.map.edited else view.map.name)
@@ -374,8 +434,16 @@ class ClientView:
         return old is not None and (old.rows, old.cols, old.cell_size) != (grid.rows, grid.cols, grid.cell_size)
 
     def _draw_settings(self, view: View, ctrl: Controller, who: int) -> None:
-        key = (who, view.tool, view.algorithm, view.seed, view.speed, tuple(sorted(view.params.items())), view.map.version,
-               view.tool_settings)
+        key = (
+            who,
+            view.tool,
+            view.algorithm,
+            view.seed,
+            view.speed,
+            tuple(sorted(view.params.items())),
+            view.map.version,
+            view.tool_settings,
+        )
         if self._drawn.get("settings") == key:
             return
         update_tool_panel(self.tool_panel, view)
@@ -409,4 +477,3 @@ class ClientView:
         self.drawer.close()
         self._unsubscribe()
         forget_client(self.client.gui, self.client.client_id)
-

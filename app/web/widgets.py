@@ -79,8 +79,13 @@ def notify_client(client: viser.ClientHandle | None, title: str, body: str, erro
     """A notification for one browser (red for errors, closing itself after a few seconds)."""
     if client is None:
         return
-    client.add_notification(plain(title, 80), plain(body), color="red" if error else "green",
-                            auto_close_seconds=8.0 if error else 4.0, with_close_button=True)
+    client.add_notification(
+        plain(title, 80),
+        plain(body),
+        color="red" if error else "green",
+        auto_close_seconds=8.0 if error else 4.0,
+        with_close_button=True,
+    )
 
 
 class InOrder:
@@ -128,8 +133,9 @@ SETTLE_S = 1.0
 """A refused value typed into a slider's box is reported (and set back) only after this long without a newer one."""
 
 
-def guarded(title: str, action: Callable[[Any], None],
-            on_refused: Callable[[], None] | None = None) -> Callable[[Any], Any]:
+def guarded(
+    title: str, action: Callable[[Any], None], on_refused: Callable[[], None] | None = None
+) -> Callable[[Any], Any]:
     """Wrap a GUI callback: skip programmatic events, report refusals to the browser that acted.
 
     The action runs after every earlier action of the same browser (:class:`InOrder`).
@@ -164,8 +170,9 @@ def _revert(on_refused: Callable[[], None] | None) -> None:
         log.exception("could not set a control back")
 
 
-def bind(handle: Any, spec: Spec, apply: Callable[[Any], None], current: Callable[[], Any],
-         title: str | None = None) -> None:
+def bind(
+    handle: Any, spec: Spec, apply: Callable[[Any], None], current: Callable[[], Any], title: str | None = None
+) -> None:
     """Wire a value control: check the incoming value against ``spec``, then ``apply`` it.
 
     A bad value (or one ``apply`` refuses) is reported naming the control, and
@@ -174,6 +181,7 @@ def bind(handle: Any, spec: Spec, apply: Callable[[Any], None], current: Callabl
 
     name = title or spec.label
     if not isinstance(handle, viser.GuiSliderHandle):
+
         def act(event: Any) -> None:
             apply(spec.check(event.target.value))
 

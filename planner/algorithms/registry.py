@@ -171,7 +171,7 @@ BACA = Algorithm(
     BACAConfig,
     baca,
     specs_for("baca"),
-    GuiInfo("BACA", colony=True, color=(140, 60, 200)),
+    GuiInfo("BACA", colony=True, color=(200, 0, 200)),
     iterations="iterations",
 )
 IACA = Algorithm(

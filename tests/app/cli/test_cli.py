@@ -27,12 +27,29 @@ def run_cli(capsys, *args: str) -> tuple[int, str, str]:
 @pytest.mark.parametrize("algo", ["baca", "iaca", "ga", "optimal"])
 def test_plan_json_has_every_field(capsys, algo: str) -> None:
     extra = [] if algo == "optimal" else ["--iterations", "12"]
-    code, out, _ = run_cli(capsys, "plan", "classic_matlab_aco_20x20_G", "--algorithm", algo, "--seed", "3", "--json", *extra)
+    code, out, _ = run_cli(
+        capsys, "plan", "classic_matlab_aco_20x20_G", "--algorithm", algo, "--seed", "3", "--json", *extra
+    )
     assert code == 0
     d = json.loads(out)
-    assert set(d) >= {"algorithm", "map", "rule", "seed", "parameters", "optimal_length", "best_length", "best_path",
-                      "best_found_at", "iterations", "elapsed_s", "history", "smoothed"}
-    assert d["algorithm"] == algo and d["map"] == "classic_matlab_aco_20x20_G" and d["rule"] == "corner" and d["seed"] == 3
+    assert set(d) >= {
+        "algorithm",
+        "map",
+        "rule",
+        "seed",
+        "parameters",
+        "optimal_length",
+        "best_length",
+        "best_path",
+        "best_found_at",
+        "iterations",
+        "elapsed_s",
+        "history",
+        "smoothed",
+    }
+    assert (
+        d["algorithm"] == algo and d["map"] == "classic_matlab_aco_20x20_G" and d["rule"] == "corner" and d["seed"] == 3
+    )
     assert math.isclose(d["optimal_length"], 34.3848, abs_tol=1e-4)
     grid = load_map("classic_matlab_aco_20x20_G").to_grid()
     path = np.array(d["best_path"])
@@ -50,18 +67,50 @@ def test_plan_json_has_every_field(capsys, algo: str) -> None:
 
 
 def test_plan_same_seed_same_answer(capsys) -> None:
-    outs = [json.loads(run_cli(capsys, "plan", "classic_matlab_ga_20x20", "-a", "iaca", "--seed", "5", "--json",
-                               "--iterations", "20")[1]) for _ in range(2)]
+    outs = [
+        json.loads(
+            run_cli(
+                capsys, "plan", "classic_matlab_ga_20x20", "-a", "iaca", "--seed", "5", "--json", "--iterations", "20"
+            )[1]
+        )
+        for _ in range(2)
+    ]
     for d in outs:
         d.pop("elapsed_s")
     assert outs[0] == outs[1]
 
 
 def test_plan_parameters_reach_the_algorithm(capsys) -> None:
-    _, out, _ = run_cli(capsys, "plan", "classic_matlab_aco_20x20_G", "-a", "iaca", "--json", "--iterations", "3",
-                        "--ants", "7", "--beta", "5", "--rho", "0.4", "--q0", "0.9", "--stuck", "backtrack")
+    _, out, _ = run_cli(
+        capsys,
+        "plan",
+        "classic_matlab_aco_20x20_G",
+        "-a",
+        "iaca",
+        "--json",
+        "--iterations",
+        "3",
+        "--ants",
+        "7",
+        "--beta",
+        "5",
+        "--rho",
+        "0.4",
+        "--q0",
+        "0.9",
+        "--stuck",
+        "backtrack",
+    )
     p = json.loads(out)["parameters"]
-    assert (p["ants"], p["beta"], p["rho_mode"], p["rho0"], p["q0_mode"], p["q0"], p["stuck"]) == (7, 5.0, "fixed", 0.4, "fixed", 0.9, "backtrack")
+    assert (p["ants"], p["beta"], p["rho_mode"], p["rho0"], p["q0_mode"], p["q0"], p["stuck"]) == (
+        7,
+        5.0,
+        "fixed",
+        0.4,
+        "fixed",
+        0.9,
+        "backtrack",
+    )
     assert json.loads(out)["history"]["successes"][0] <= 7
 
 
@@ -72,11 +121,13 @@ def test_plan_human_summary(capsys) -> None:
 
 @pytest.mark.parametrize(
     ("args", "message"),
-    [(["plan", "no_such_map"], "no such map"),
-     (["plan", "classic_matlab_aco_20x20_G", "-a", "baca", "--rho0", "0.5"], "--rho0 does not apply to baca"),
-     (["plan", "classic_matlab_aco_20x20_G", "-a", "baca", "--ants", "0"], "ants"),
-     (["plan", "classic_matlab_aco_20x20_G", "-a", "iaca", "--q0", "often"], "--q0"),
-     (["plan", "classic_matlab_aco_20x20_G", "-a", "ga", "--alpha", "2"], "--alpha does not apply to ga")],
+    [
+        (["plan", "no_such_map"], "no such map"),
+        (["plan", "classic_matlab_aco_20x20_G", "-a", "baca", "--rho0", "0.5"], "--rho0 does not apply to baca"),
+        (["plan", "classic_matlab_aco_20x20_G", "-a", "baca", "--ants", "0"], "ants"),
+        (["plan", "classic_matlab_aco_20x20_G", "-a", "iaca", "--q0", "often"], "--q0"),
+        (["plan", "classic_matlab_aco_20x20_G", "-a", "ga", "--alpha", "2"], "--alpha does not apply to ga"),
+    ],
 )
 def test_plan_user_errors_are_one_line(capsys, args: list[str], message: str) -> None:
     code, _, err = run_cli(capsys, *args)
@@ -98,8 +149,17 @@ def test_bad_map_file_and_unreachable_goal(tmp_path, capsys) -> None:
 
 def test_convert_then_plan(tmp_path, capsys) -> None:
     out = tmp_path / "maze.json"
-    code, _, err = run_cli(capsys, "convert", str(DATA / "maze-32-32-2.map"), "--scen",
-                           str(DATA / "maze-32-32-2-random-1.scen"), "--index", "4", "-o", str(out))
+    code, _, err = run_cli(
+        capsys,
+        "convert",
+        str(DATA / "maze-32-32-2.map"),
+        "--scen",
+        str(DATA / "maze-32-32-2-random-1.scen"),
+        "--index",
+        "4",
+        "-o",
+        str(out),
+    )
     assert code == 0 and out.is_file()
     mf = load_map(out)
     scen = (DATA / "maze-32-32-2-random-1.scen").read_text().splitlines()[5].split("\t")

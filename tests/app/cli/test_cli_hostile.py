@@ -31,9 +31,18 @@ ERROR_PREFIXES = ("uav-aco plan: error: ", "uav-aco: error: ")
 
 
 def small_map(**over: Any) -> dict[str, Any]:
-    d: dict[str, Any] = {"format": "uav-aco-map", "version": 1, "name": "tiny", "rows": 4, "cols": 5, "cell_size": 1.0,
-                         "rule": "corner", "start": [0, 0], "goal": [3, 4],
-                         "grid": ["00000", "01100", "00010", "00000"]}
+    d: dict[str, Any] = {
+        "format": "uav-aco-map",
+        "version": 1,
+        "name": "tiny",
+        "rows": 4,
+        "cols": 5,
+        "cell_size": 1.0,
+        "rule": "corner",
+        "start": [0, 0],
+        "goal": [3, 4],
+        "grid": ["00000", "01100", "00010", "00000"],
+    }
     d.update(over)
     return d
 
@@ -53,7 +62,9 @@ def strict_loads(text: str) -> Any:
     return json.loads(text, parse_constant=_no_constants)
 
 
-def assert_one_line_error(code: int, out: str, err: str, *needles: str, prefixes: tuple[str, ...] = ERROR_PREFIXES) -> None:
+def assert_one_line_error(
+    code: int, out: str, err: str, *needles: str, prefixes: tuple[str, ...] = ERROR_PREFIXES
+) -> None:
     assert code == 2, (code, out, err)
     assert "Traceback" not in out + err
     assert err.count("\n") == 1 and err.endswith("\n"), err
@@ -119,8 +130,10 @@ def test_booleans_are_not_coordinates(tmp_path: Path) -> None:
 
 
 def test_strict_json_output(tmp_path: Path) -> None:
-    assert strict_json({"a": math.inf, "b": [math.nan, np.float64(1.5), np.int64(2)], "c": (1, -math.inf)}) == \
-        '{"a": null, "b": [null, 1.5, 2], "c": [1, null]}'
+    assert (
+        strict_json({"a": math.inf, "b": [math.nan, np.float64(1.5), np.int64(2)], "c": (1, -math.inf)})
+        == '{"a": null, "b": [null, 1.5, 2], "c": [1, null]}'
+    )
     # the largest cell size allowed still gives finite numbers, and a run in which no ant arrives prints null
     path = write(tmp_path, json.dumps(small_map(cell_size=1e6)))
     code, out, _ = run_cli("plan", path, "-a", "iaca", "--iterations", "2", "--ants", "2", "--json")
@@ -195,8 +208,13 @@ def test_scenario_index_out_of_range_and_negative(tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------- serve
 def _serve(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "app.cli.main", "serve", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=REPO)
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli.main", "serve", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=REPO,
+    )
 
 
 def _can_bind(host: str, port: int) -> bool:
@@ -232,8 +250,14 @@ def test_serve_address_that_cannot_be_bound_exits_instead_of_hanging() -> None:
     if _can_bind(host, 0):
         pytest.skip("this machine allows binding non-local addresses (ip_nonlocal_bind)")
     proc = _serve("--host", host, "--port", "0")
-    assert_one_line_error(proc.returncode, proc.stdout, proc.stderr, "--host 192.0.2.1", "not an address of this machine",
-                          prefixes=("uav-aco serve: error: ",))
+    assert_one_line_error(
+        proc.returncode,
+        proc.stdout,
+        proc.stderr,
+        "--host 192.0.2.1",
+        "not an address of this machine",
+        prefixes=("uav-aco serve: error: ",),
+    )
 
 
 def test_serve_last_port_taken_exits_instead_of_hanging() -> None:
@@ -246,14 +270,28 @@ def test_serve_last_port_taken_exits_instead_of_hanging() -> None:
         proc = _serve("--port", "65535")
     finally:
         holder.close()
-    assert_one_line_error(proc.returncode, proc.stdout, proc.stderr, "--port 65535", "taken",
-                          prefixes=("uav-aco serve: error: ",))
+    assert_one_line_error(
+        proc.returncode, proc.stdout, proc.stderr, "--port 65535", "taken", prefixes=("uav-aco serve: error: ",)
+    )
 
 
 # ------------------------------------------------------------------ fuzz
 _DEEP = "@@DEEP@@"
-_MARKUP = ["<script>alert(1)</script>", "</textarea><img src=x onerror=alert(1)>", "{{7*7}}", "${jndi:x}", "'; --",
-           "\n", "\r\n", "\x00", "\u202e", "\ud800", "💥", "%s%n", "A" * 300]
+_MARKUP = [
+    "<script>alert(1)</script>",
+    "</textarea><img src=x onerror=alert(1)>",
+    "{{7*7}}",
+    "${jndi:x}",
+    "'; --",
+    "\n",
+    "\r\n",
+    "\x00",
+    "\u202e",
+    "\ud800",
+    "💥",
+    "%s%n",
+    "A" * 300,
+]
 _hostile_leaf = st.one_of(
     st.booleans(),
     st.none(),
@@ -266,11 +304,25 @@ _hostile_leaf = st.one_of(
     st.integers(1, 5_000).map(lambda d: f"{_DEEP}{d}"),
 )
 _hostile = st.recursive(
-    _hostile_leaf, lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=5), inner, max_size=3),
+    _hostile_leaf,
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=5), inner, max_size=3),
     max_leaves=8,
 )
-_FIELDS = ["format", "version", "name", "rows", "cols", "cell_size", "rule", "start", "goal", "grid", "description",
-           "source", "extra"]
+_FIELDS = [
+    "format",
+    "version",
+    "name",
+    "rows",
+    "cols",
+    "cell_size",
+    "rule",
+    "start",
+    "goal",
+    "grid",
+    "description",
+    "source",
+    "extra",
+]
 
 
 def _dump(obj: Any) -> str:
@@ -278,8 +330,8 @@ def _dump(obj: Any) -> str:
     while _DEEP in text:
         i = text.index(_DEEP)
         j = text.index('"', i)
-        depth = int(text[i + len(_DEEP):j])
-        text = text[: i - 1] + "[" * depth + "]" * depth + text[j + 1:]
+        depth = int(text[i + len(_DEEP) : j])
+        text = text[: i - 1] + "[" * depth + "]" * depth + text[j + 1 :]
     return text
 
 
@@ -333,26 +385,81 @@ def test_fuzz_map_files(text: str, as_json: bool, algorithm: str) -> None:
 
 
 _FLAG_VALUES = st.one_of(
-    st.sampled_from(["-1", "0", "1", "2", "3", "nan", "inf", "-inf", "1e308", "1e-320", "-0", "0.5", "1.0", "abc", "",
-                     "0x10", "1_0", "99999999999999999999", "true", " 2 ", "\n", "dynamic", "goal", "step", "die",
-                     "backtrack", "corner", "no-corner-cut", "--json", "9" * 5000] + _MARKUP[:-4]),
+    st.sampled_from(
+        [
+            "-1",
+            "0",
+            "1",
+            "2",
+            "3",
+            "nan",
+            "inf",
+            "-inf",
+            "1e308",
+            "1e-320",
+            "-0",
+            "0.5",
+            "1.0",
+            "abc",
+            "",
+            "0x10",
+            "1_0",
+            "99999999999999999999",
+            "true",
+            " 2 ",
+            "\n",
+            "dynamic",
+            "goal",
+            "step",
+            "die",
+            "backtrack",
+            "corner",
+            "no-corner-cut",
+            "--json",
+            "9" * 5000,
+        ]
+        + _MARKUP[:-4]
+    ),
     st.text(max_size=8).filter(lambda s: "\x00" not in s),
 )
 _COSTLY = {"--iterations": "2", "--ants": "2", "--population": "4", "--generations": "2"}
-_FLAG_NAMES = ["--seed", "--alpha", "--beta", "--rho", "--rho0", "--q", "--tau0", "--q0", "--heuristic", "--stuck",
-               "--crossover", "--mutation", "--rule", "--algorithm", *_COSTLY]
+_FLAG_NAMES = [
+    "--seed",
+    "--alpha",
+    "--beta",
+    "--rho",
+    "--rho0",
+    "--q",
+    "--tau0",
+    "--q0",
+    "--heuristic",
+    "--stuck",
+    "--crossover",
+    "--mutation",
+    "--rule",
+    "--algorithm",
+    *_COSTLY,
+]
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(algorithm=st.sampled_from(["baca", "iaca", "ga", "optimal"]), as_json=st.booleans(),
-       flags=st.lists(st.tuples(st.sampled_from(_FLAG_NAMES), _FLAG_VALUES), max_size=4))
-def test_fuzz_plan_flags(tmp_path_factory: pytest.TempPathFactory, algorithm: str, as_json: bool,
-                         flags: list[tuple[str, str]]) -> None:
+@given(
+    algorithm=st.sampled_from(["baca", "iaca", "ga", "optimal"]),
+    as_json=st.booleans(),
+    flags=st.lists(st.tuples(st.sampled_from(_FLAG_NAMES), _FLAG_VALUES), max_size=4),
+)
+def test_fuzz_plan_flags(
+    tmp_path_factory: pytest.TempPathFactory, algorithm: str, as_json: bool, flags: list[tuple[str, str]]
+) -> None:
     path = tmp_path_factory.getbasetemp() / "fuzz_flags_map.json"
     if not path.exists():
         path.write_text(json.dumps(small_map()))
-    base = {"baca": ["--iterations", "2", "--ants", "2"], "iaca": ["--iterations", "2", "--ants", "2"],
-            "ga": ["--iterations", "2", "--population", "4"], "optimal": []}[algorithm]
+    base = {
+        "baca": ["--iterations", "2", "--ants", "2"],
+        "iaca": ["--iterations", "2", "--ants", "2"],
+        "ga": ["--iterations", "2", "--population", "4"],
+        "optimal": [],
+    }[algorithm]
     argv = ["plan", str(path), "-a", algorithm, *base, *(["--json"] if as_json else [])]
     for name, value in flags:
         # a run's cost stays tiny: the size flags only get values that are refused or small

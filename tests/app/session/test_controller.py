@@ -16,10 +16,10 @@ from hypothesis import strategies as st
 
 from app.cli.main import main as cli_main
 from app.session.controller import APP_MAX_SIDE, Controller, Refused, Status
-from planner.maps.grid import Grid
-from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, MapFile, load_map, parse_map_json
 from planner.algorithms.optimal import shortest_path
 from planner.algorithms.stream import Snapshot
+from planner.maps.grid import Grid
+from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, MapFile, load_map, parse_map_json
 
 DATA = Path(__file__).resolve().parents[2] / "data"
 
@@ -68,8 +68,18 @@ class FakePlanner:
                     assert self.gate.acquire(timeout=20)
                 with self.lock:
                     self.yielded += 1
-                yield Snapshot(it, path, length + 1.0 / it, path, length, length, 1, 0,
-                               np.zeros((grid.rows, grid.cols), np.float32), elapsed_s=0.001 * it)
+                yield Snapshot(
+                    it,
+                    path,
+                    length + 1.0 / it,
+                    path,
+                    length,
+                    length,
+                    1,
+                    0,
+                    np.zeros((grid.rows, grid.cols), np.float32),
+                    elapsed_s=0.001 * it,
+                )
         finally:
             with self.lock:
                 self.active -= 1
@@ -133,11 +143,25 @@ def test_moving_the_start_onto_itself_changes_nothing(ctrl: Controller) -> None:
         (lambda c: c.set_rule("hex"), "unknown movement rule"),
         (lambda c: c.load_bundled("../../etc/passwd"), "no bundled map"),
     ],
-    ids=["start-obstacle", "goal-obstacle", "start-on-obstacle", "goal-on-obstacle", "start-on-goal",
-         "goal-on-start", "off-map", "negative", "blank-too-small", "blank-too-large", "density",
-         "rule", "bundled-path"],
+    ids=[
+        "start-obstacle",
+        "goal-obstacle",
+        "start-on-obstacle",
+        "goal-on-obstacle",
+        "start-on-goal",
+        "goal-on-start",
+        "off-map",
+        "negative",
+        "blank-too-small",
+        "blank-too-large",
+        "density",
+        "rule",
+        "bundled-path",
+    ],
 )
-def test_refused_edits_leave_the_map_as_it_was(ctrl: Controller, action: Callable[[Controller], None], message: str) -> None:
+def test_refused_edits_leave_the_map_as_it_was(
+    ctrl: Controller, action: Callable[[Controller], None], message: str
+) -> None:
     before = ctrl.view().map
     with pytest.raises(Refused, match=message):
         action(ctrl)
@@ -195,7 +219,11 @@ def test_concurrent_edits_from_many_threads_are_all_applied() -> None:
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(["obstacle", "start", "goal"]), st.integers(0, 5), st.integers(0, 7)), max_size=25))
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(["obstacle", "start", "goal"]), st.integers(0, 5), st.integers(0, 7)), max_size=25
+    )
+)
 def test_any_click_sequence_keeps_a_valid_map(clicks: list[tuple[str, int, int]]) -> None:
     c = Controller(small_map())
     for tool, r, col in clicks:
@@ -251,14 +279,20 @@ def test_good_uploads_open(ctrl: Controller) -> None:
     assert ctrl.view().map.name == "arena" and g.rule.value == "no-corner-cut" and g.rows > 20
 
 
-def test_download_round_trips_and_the_cli_plans_it(ctrl: Controller, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_download_round_trips_and_the_cli_plans_it(
+    ctrl: Controller, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     ctrl.toggle_obstacle((4, 1))
     ctrl.set_goal((5, 6))
     name, data = ctrl.download()
     assert name == "small_edited.json"  # an edited map is not saved under the opened map's name
     back = parse_map_json(data).to_grid()
     g = ctrl.grid
-    assert np.array_equal(back.occupancy, g.occupancy) and (back.start, back.goal, back.rule) == (g.start, g.goal, g.rule)
+    assert np.array_equal(back.occupancy, g.occupancy) and (back.start, back.goal, back.rule) == (
+        g.start,
+        g.goal,
+        g.rule,
+    )
     path = tmp_path / name
     path.write_bytes(data)
     assert cli_main(["plan", str(path), "--algorithm", "optimal", "--json"]) == 0
@@ -418,6 +452,7 @@ def test_real_optimal_run_shows_its_search_growing_then_the_optimum() -> None:
     c = Controller(small_map())
     c.set_algorithm("optimal")
     sizes: list[int] = []
+
     def heard() -> None:
         frontier = c.view().run.frontier
         sizes.append(0 if frontier is None else len(frontier))
@@ -454,7 +489,9 @@ def test_a_colony_that_never_reaches_the_goal_says_what_to_try() -> None:
     def no_ant_arrives(name: str, grid: Grid, config: object, rng: np.random.Generator) -> Iterator[Snapshot]:
         empty = np.zeros((0, 2), np.int32)
         for it in range(1, 4):
-            yield Snapshot(it, empty, math.inf, empty, math.inf, math.nan, 0, 50, np.zeros((grid.rows, grid.cols), np.float32))
+            yield Snapshot(
+                it, empty, math.inf, empty, math.inf, math.nan, 0, 50, np.zeros((grid.rows, grid.cols), np.float32)
+            )
 
     c = Controller(small_map(), stream_factory=no_ant_arrives)
     c.set_speed(math.inf)

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from app.session.controller import Controller, Refused, Status
+from planner.algorithms.params import SAFE_INT
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile, load_map
-from planner.algorithms.params import SAFE_INT
 from planner.runfile import parse_run_json
 
 
@@ -112,12 +112,15 @@ def _good_file(c: Controller) -> dict[str, object]:
     return json.loads(c.save_run()[1])
 
 
-@pytest.mark.parametrize("edit, expected", [
-    (lambda d: d.update(seed=SAFE_INT + 1), "seed must be"),
-    (lambda d: d["params"].update(alpha=-1), "params: alpha"),
-    (lambda d: d.update(format="uav-aco-map"), "this is a map file"),
-    (lambda d: d["map"].update(rows=300, grid=["0" * d["map"]["cols"]] * 300), "larger than the app's limit"),
-])
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda d: d.update(seed=SAFE_INT + 1), "seed must be"),
+        (lambda d: d["params"].update(alpha=-1), "params: alpha"),
+        (lambda d: d.update(format="uav-aco-map"), "this is a map file"),
+        (lambda d: d["map"].update(rows=300, grid=["0" * d["map"]["cols"]] * 300), "larger than the app's limit"),
+    ],
+)
 def test_a_bad_run_file_is_refused_and_changes_nothing(ctrl: Controller, edit, expected: str) -> None:
     d = _good_file(ctrl)
     ctrl.set_algorithm("ga")
@@ -167,7 +170,9 @@ def test_the_csv_of_a_run_is_its_history(ctrl: Controller) -> None:
         return [float(r[name]) if r[name] else math.nan for r in rows]
 
     np.testing.assert_array_equal(col("best_so_far"), np.where(np.isinf(h["best_so_far"]), np.nan, h["best_so_far"]))
-    np.testing.assert_array_equal(col("iteration_best"), np.where(np.isinf(h["iteration_best"]), np.nan, h["iteration_best"]))
+    np.testing.assert_array_equal(
+        col("iteration_best"), np.where(np.isinf(h["iteration_best"]), np.nan, h["iteration_best"])
+    )
     np.testing.assert_array_equal(col("mean"), h["mean"])
     assert [int(r["successes"]) for r in rows] == h["successes"]
 

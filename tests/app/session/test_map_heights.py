@@ -68,13 +68,18 @@ def test_a_lower_click_takes_one_level_off_and_a_paint_click_sets_the_paint_heig
     assert ctrl.view().map.version == version
 
 
-@pytest.mark.parametrize("mode, cell, words", [
-    ("raise", (4, 4), "already a no-fly zone"),
-    ("lower", (0, 3), "no building to lower"),
-    ("raise", (0, 0), "start [0, 0, 0] would be inside"),
-    ("raise", (5, 7), "goal [5, 7, 1] would be inside"),
-])
-def test_a_height_click_that_is_refused_leaves_the_map(ctrl: Controller, mode: str, cell: tuple[int, int], words: str) -> None:
+@pytest.mark.parametrize(
+    "mode, cell, words",
+    [
+        ("raise", (4, 4), "already a no-fly zone"),
+        ("lower", (0, 3), "no building to lower"),
+        ("raise", (0, 0), "start [0, 0, 0] would be inside"),
+        ("raise", (5, 7), "goal [5, 7, 1] would be inside"),
+    ],
+)
+def test_a_height_click_that_is_refused_leaves_the_map(
+    ctrl: Controller, mode: str, cell: tuple[int, int], words: str
+) -> None:
     ctrl.set_tool("height")
     ctrl.set_tool_settings(height_mode=mode)
     before = ctrl.view().map
@@ -138,13 +143,17 @@ def test_start_and_goal_are_set_at_the_chosen_level(ctrl: Controller) -> None:
     assert voxel(ctrl).goal == (0, 6, 0)
 
 
-@pytest.mark.parametrize("level, cell, words", [
-    (1, (2, 5), "cannot be on an obstacle: column [2, 5] is a building 3 levels high: choose a level of 3 or more"),
-    (4, (4, 4), "no-fly zone"),
-    (0, (5, 7), "cannot be on an obstacle"),
-])
-def test_start_inside_a_building_is_refused_and_nothing_changes(ctrl: Controller, level: int, cell: tuple[int, int],
-                                                                 words: str) -> None:
+@pytest.mark.parametrize(
+    "level, cell, words",
+    [
+        (1, (2, 5), "cannot be on an obstacle: column [2, 5] is a building 3 levels high: choose a level of 3 or more"),
+        (4, (4, 4), "no-fly zone"),
+        (0, (5, 7), "cannot be on an obstacle"),
+    ],
+)
+def test_start_inside_a_building_is_refused_and_nothing_changes(
+    ctrl: Controller, level: int, cell: tuple[int, int], words: str
+) -> None:
     ctrl.set_tool_settings(level=level)
     before = ctrl.view().map
     with pytest.raises(Refused, match=words.replace("[", r"\[").replace("]", r"\]")):
@@ -186,7 +195,13 @@ def test_download_writes_a_version_2_file_that_opens_back_identically(ctrl: Cont
     assert mf.version == 2 and mf.version == 2 and name == "heights_edited.json"
     g, back = voxel(ctrl), mf.to_grid()
     assert np.array_equal(back.heights, g.heights) and back.heights[3, 3] == 1
-    assert (back.levels, back.start, back.goal, back.rule.value, back.level_height) == (5, (0, 3, 2), (5, 7, 1), "no-corner-cut", 0.5)
+    assert (back.levels, back.start, back.goal, back.rule.value, back.level_height) == (
+        5,
+        (0, 3, 2),
+        (5, 7, 1),
+        "no-corner-cut",
+        0.5,
+    )
     other = Controller(MapFile.from_grid(Grid(np.zeros((4, 4), bool), (0, 0), (3, 3)), name="flat"))
     try:
         other.upload(name, data)
@@ -225,7 +240,10 @@ def test_the_app_generates_the_same_city_as_the_cli(ctrl: Controller, tmp_path: 
     from app.cli.main import main as cli_main
 
     out = Path(str(tmp_path)) / "city.json"
-    assert cli_main(["generate", "city", "--rows", "20", "--cols", "24", "--levels", "6", "--seed", "7", "-o", str(out)]) == 0
+    assert (
+        cli_main(["generate", "city", "--rows", "20", "--cols", "24", "--levels", "6", "--seed", "7", "-o", str(out)])
+        == 0
+    )
     ctrl.generate_height_map("city", 20, 24, 6, 7)
     assert ctrl.download()[1].decode() == out.read_text()
     # Random obstacles on a map of many levels: no-fly columns, with S and E kept and a path between them.
@@ -233,7 +251,11 @@ def test_the_app_generates_the_same_city_as_the_cli(ctrl: Controller, tmp_path: 
     assert ctrl.random_obstacles(0.3, 1)
     after = voxel(ctrl)
     h = np.minimum(after.heights, after.levels)
-    assert set(np.unique(h).tolist()) == {0, 6} and (after.start, after.goal, after.levels) == (before.start, before.goal, 6)
+    assert set(np.unique(h).tolist()) == {0, 6} and (after.start, after.goal, after.levels) == (
+        before.start,
+        before.goal,
+        6,
+    )
 
 
 # ----------------------------------------------------------------- flight

@@ -15,7 +15,7 @@ from app.session.history import MapHistory, MapStep
 from app.session.maptools import CameraView, cells_in_rect, paint_columns, project, screen_rect
 from planner.maps.generate import generate
 from planner.maps.grid import Grid
-from planner.maps.mapfile import DEFAULT_MAP, MapFile, load_map
+from planner.maps.mapfile import DEFAULT_MAP, MapFile
 
 
 def small_map(rows: int = 6, cols: int = 8) -> MapFile:
@@ -35,8 +35,17 @@ def state(c: Controller) -> tuple[object, ...]:
     """Everything about the map that undo must give back exactly."""
     m = c.view().map
     g = m.grid
-    return (g.occupancy.tobytes(), g.occupancy.shape, g.start, g.goal, g.rule, g.cell_size, m.name, m.edited,
-            id(m.mapfile))
+    return (
+        g.occupancy.tobytes(),
+        g.occupancy.shape,
+        g.start,
+        g.goal,
+        g.rule,
+        g.cell_size,
+        m.name,
+        m.edited,
+        id(m.mapfile),
+    )
 
 
 def box(rows: int, cols: int, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
@@ -132,15 +141,19 @@ def test_the_history_keeps_the_latest_hundred_steps() -> None:
     c.close()
 
 
-@pytest.mark.parametrize("refused", [
-    lambda c: c.toggle_obstacle((0, 0)),
-    lambda c: c.set_start((2, 3)),
-    lambda c: c.new_blank(1, 5),
-    lambda c: c.paint(box(6, 8, 1, 4, 3, 4), fill=True),  # already obstacles
-    lambda c: c.paint(np.zeros((6, 8), bool), fill=True),
-    lambda c: c.generate("labyrinth", 11, 11, 1),
-    lambda c: c.upload("x.json", b"{"),
-], ids=["toggle-start", "start-on-obstacle", "blank-too-small", "paint-nothing", "paint-empty", "generator", "upload"])
+@pytest.mark.parametrize(
+    "refused",
+    [
+        lambda c: c.toggle_obstacle((0, 0)),
+        lambda c: c.set_start((2, 3)),
+        lambda c: c.new_blank(1, 5),
+        lambda c: c.paint(box(6, 8, 1, 4, 3, 4), fill=True),  # already obstacles
+        lambda c: c.paint(np.zeros((6, 8), bool), fill=True),
+        lambda c: c.generate("labyrinth", 11, 11, 1),
+        lambda c: c.upload("x.json", b"{"),
+    ],
+    ids=["toggle-start", "start-on-obstacle", "blank-too-small", "paint-nothing", "paint-empty", "generator", "upload"],
+)
 def test_a_refused_edit_records_nothing(ctrl: Controller, refused: Callable[[Controller], object]) -> None:
     ctrl.toggle_obstacle((4, 4))
     before, steps = state(ctrl), ctrl.view().undo_steps
@@ -214,13 +227,18 @@ def test_erase_clears_a_box_and_a_paint_tool_click_paints_one_cell(ctrl: Control
         ctrl.apply_tool((5, 7))
 
 
-@pytest.mark.parametrize("mask, shape, message", [
-    (np.ones((6, 7), bool), None, "6x8 bool mask"),
-    (np.ones((6, 8), np.int64), None, "6x8 bool mask"),
-    ([[True] * 8] * 6, None, "6x8 bool mask"),
-    (np.ones((6, 8), bool), (6, 9), "map changed"),
-])
-def test_bad_paint_masks_are_refused(ctrl: Controller, mask: object, shape: tuple[int, int] | None, message: str) -> None:
+@pytest.mark.parametrize(
+    "mask, shape, message",
+    [
+        (np.ones((6, 7), bool), None, "6x8 bool mask"),
+        (np.ones((6, 8), np.int64), None, "6x8 bool mask"),
+        ([[True] * 8] * 6, None, "6x8 bool mask"),
+        (np.ones((6, 8), bool), (6, 9), "map changed"),
+    ],
+)
+def test_bad_paint_masks_are_refused(
+    ctrl: Controller, mask: object, shape: tuple[int, int] | None, message: str
+) -> None:
     before = state(ctrl)
     with pytest.raises(Refused, match=message):
         ctrl.paint(mask, fill=True, shape=shape)  # type: ignore[arg-type]
@@ -251,12 +269,15 @@ def test_generators_open_the_maps_planner_generate_makes(ctrl: Controller) -> No
     assert not np.array_equal(ctrl.grid.occupancy, other)
 
 
-@pytest.mark.parametrize("args, message", [
-    (("maze", 41, 41, 3, "prim"), "method"),
-    (("maze", 41, 300, 3, "dfs"), "cols"),
-    (("maze", 41, 41, -1, "dfs"), "generator_seed"),
-    (("city", 41, 41, 3, "dfs"), "generator"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("maze", 41, 41, 3, "prim"), "method"),
+        (("maze", 41, 300, 3, "dfs"), "cols"),
+        (("maze", 41, 41, -1, "dfs"), "generator_seed"),
+        (("city", 41, 41, 3, "dfs"), "generator"),
+    ],
+)
 def test_bad_generator_values_are_refused(ctrl: Controller, args: tuple[object, ...], message: str) -> None:
     before = state(ctrl)
     with pytest.raises(Refused, match=message):
@@ -276,8 +297,9 @@ def test_random_obstacles_always_keep_a_path_from_s_to_e() -> None:
 # ---------------------------------------------------- rectangle -> cells
 def top_down(x: float, y: float, height: float, fov: float, aspect: float) -> CameraView:
     """A camera at (x, y, height) looking straight down: image x = world +x, image y (down) = world -y."""
-    cam = SimpleNamespace(position=(x, y, height), wxyz=(0.0, 1.0, 0.0, 0.0), fov=fov, image_width=800 * aspect,
-                          image_height=800)
+    cam = SimpleNamespace(
+        position=(x, y, height), wxyz=(0.0, 1.0, 0.0, 0.0), fov=fov, image_width=800 * aspect, image_height=800
+    )
     return CameraView.of(cam)
 
 
@@ -339,7 +361,12 @@ def _wxyz(rot: np.ndarray) -> tuple[float, float, float, float]:
     """A unit quaternion of a rotation matrix (its trace is positive for the camera above)."""
     w = math.sqrt(max(1e-12, 1 + np.trace(rot))) / 2
     if w > 0.1:
-        return (w, (rot[2, 1] - rot[1, 2]) / (4 * w), (rot[0, 2] - rot[2, 0]) / (4 * w), (rot[1, 0] - rot[0, 1]) / (4 * w))
+        return (
+            w,
+            (rot[2, 1] - rot[1, 2]) / (4 * w),
+            (rot[0, 2] - rot[2, 0]) / (4 * w),
+            (rot[1, 0] - rot[0, 1]) / (4 * w),
+        )
     x = math.sqrt(max(1e-12, 1 + rot[0, 0] - rot[1, 1] - rot[2, 2])) / 2
     return ((rot[2, 1] - rot[1, 2]) / (4 * x), x, (rot[0, 1] + rot[1, 0]) / (4 * x), (rot[0, 2] + rot[2, 0]) / (4 * x))
 
@@ -350,10 +377,17 @@ def test_points_behind_the_camera_are_never_selected() -> None:
     assert cells_in_rect(pts, camera, (0.0, 0.0), (1.0, 1.0)).tolist() == [True, False]
 
 
-@pytest.mark.parametrize("a, b", [
-    ((0.1,), (0.2, 0.3)), ((0.1, float("nan")), (0.2, 0.3)), ((True, 0.1), (0.2, 0.3)), ("ab", (0.2, 0.3)),
-    (None, (0.2, 0.3)), ((0.1, float("inf")), (0.2, 0.3)),
-])
+@pytest.mark.parametrize(
+    "a, b",
+    [
+        ((0.1,), (0.2, 0.3)),
+        ((0.1, float("nan")), (0.2, 0.3)),
+        ((True, 0.1), (0.2, 0.3)),
+        ("ab", (0.2, 0.3)),
+        (None, (0.2, 0.3)),
+        ((0.1, float("inf")), (0.2, 0.3)),
+    ],
+)
 def test_bad_box_corners_are_refused(a: object, b: object) -> None:
     with pytest.raises(Refused, match="box corner"):
         screen_rect(a, b)
@@ -363,12 +397,15 @@ def test_box_corners_are_ordered() -> None:
     assert screen_rect((0.8, 0.1), [0.2, 0.6]) == ((0.2, 0.1), (0.8, 0.6))
 
 
-@pytest.mark.parametrize("camera", [
-    SimpleNamespace(position=(0, 0, 1), wxyz=(1, 0, 0, 0), fov=1.0, image_width=0, image_height=0),
-    SimpleNamespace(position=(0, 0, float("nan")), wxyz=(1, 0, 0, 0), fov=1.0, image_width=10, image_height=10),
-    SimpleNamespace(position=(0, 0, 1), wxyz=(0, 0, 0, 0), fov=1.0, image_width=10, image_height=10),
-    SimpleNamespace(position=(0, 0), wxyz=(1, 0, 0, 0), fov=1.0, image_width=10, image_height=10),
-])
+@pytest.mark.parametrize(
+    "camera",
+    [
+        SimpleNamespace(position=(0, 0, 1), wxyz=(1, 0, 0, 0), fov=1.0, image_width=0, image_height=0),
+        SimpleNamespace(position=(0, 0, float("nan")), wxyz=(1, 0, 0, 0), fov=1.0, image_width=10, image_height=10),
+        SimpleNamespace(position=(0, 0, 1), wxyz=(0, 0, 0, 0), fov=1.0, image_width=10, image_height=10),
+        SimpleNamespace(position=(0, 0), wxyz=(1, 0, 0, 0), fov=1.0, image_width=10, image_height=10),
+    ],
+)
 def test_an_unknown_camera_is_refused(camera: object) -> None:
     with pytest.raises(Refused, match="camera"):
         CameraView.of(camera)
@@ -377,7 +414,8 @@ def test_an_unknown_camera_is_refused(camera: object) -> None:
 # ------------------------------------------- the gesture through the server
 @pytest.mark.filterwarnings("ignore:.*does not match annotation:UserWarning")  # viser on the 3-number corner
 def test_rect_select_messages_paint_through_the_reported_camera_and_bad_ones_change_nothing(
-        caplog: pytest.LogCaptureFixture) -> None:
+    caplog: pytest.LogCaptureFixture,
+) -> None:
     """A simulated browser (viser's protocol, as a modified client could speak it) looks straight down on
     the map and sends rect-select gestures: bad corners are refused with a notification and change
     nothing; a box paints exactly the cells under it, worked out here from the field of view alone."""
@@ -412,15 +450,35 @@ def test_rect_select_messages_paint_through_the_reported_camera_and_bad_ones_cha
         before = state(ctrl)
         caplog.set_level(logging.WARNING)
         # (A corner that is not a number never reaches the app: viser's deserializer drops that connection.)
-        for corners in ([[math.nan, 0.0], [1.0, 1.0]], [[0.1, 0.1], [math.inf, 0.2]], [[0.1, 0.1, 0.1], [0.2, 0.2]],
-                        [[0.0, 0.0], [0.01, 0.01]]):
-            client.send_raw({"type": "ScenePointerMessage", "event_type": "rect-select", "ray_origin": None,
-                             "ray_direction": None, "screen_pos": corners, "modifier": None})
+        for corners in (
+            [[math.nan, 0.0], [1.0, 1.0]],
+            [[0.1, 0.1], [math.inf, 0.2]],
+            [[0.1, 0.1, 0.1], [0.2, 0.2]],
+            [[0.0, 0.0], [0.01, 0.01]],
+        ):
+            client.send_raw(
+                {
+                    "type": "ScenePointerMessage",
+                    "event_type": "rect-select",
+                    "ray_origin": None,
+                    "ray_direction": None,
+                    "screen_pos": corners,
+                    "modifier": None,
+                }
+            )
         until(lambda: sum("Paint refused" in n["title"] for n in client.notifications) >= 4)
         assert state(ctrl) == before
         lo, hi = (0.47, 0.44), (0.56, 0.58)
-        client.send_raw({"type": "ScenePointerMessage", "event_type": "rect-select", "ray_origin": None,
-                         "ray_direction": None, "screen_pos": [list(lo), list(hi)], "modifier": None})
+        client.send_raw(
+            {
+                "type": "ScenePointerMessage",
+                "event_type": "rect-select",
+                "ray_origin": None,
+                "ray_direction": None,
+                "screen_pos": [list(lo), list(hi)],
+                "modifier": None,
+            }
+        )
         until(lambda: state(ctrl) != before)
         rows, cols = 6, 8
         h, w = client.image_size

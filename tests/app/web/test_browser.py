@@ -23,16 +23,26 @@ from planner.maps.mapfile import MapFile, parse_map_json
 
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-gl=angle",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
 ]
 VIEWPORT = {"width": 960, "height": 640}
 
 pytestmark = [
     pytest.mark.browser,
     pytest.mark.xdist_group("browser"),
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian's Chromium at /usr/bin/chromium (apt-get install chromium)"),
+    pytest.mark.skipif(
+        not CHROMIUM.exists(), reason="needs Debian's Chromium at /usr/bin/chromium (apt-get install chromium)"
+    ),
 ]
 
 sync_api = pytest.importorskip("playwright.sync_api", reason="needs the playwright Python package")
@@ -109,8 +119,15 @@ class Page:
 
         def framed() -> bool:  # framed for the canvas size it reported (app/web/framing.py)
             cam = self.client.camera
-            return bool(cam.update_timestamp > 0 and cam.image_width > 0 and np.allclose(
-                cam.position, camera_pose(self.view.shown().grid, cam.image_width, cam.image_height, cam.fov)[0], atol=1e-3))
+            return bool(
+                cam.update_timestamp > 0
+                and cam.image_width > 0
+                and np.allclose(
+                    cam.position,
+                    camera_pose(self.view.shown().grid, cam.image_width, cam.image_height, cam.fov)[0],
+                    atol=1e-3,
+                )
+            )
 
         wait_for(framed, what="the client's camera, framing the map")
         notice = self.page.locator("#webgl-software-rendering button")
@@ -127,7 +144,9 @@ class Page:
     def wait_frames(self, n: int = 3) -> None:
         """Wait until the renderer has drawn ``n`` more frames (so the latest scene is on screen)."""
         start = self.frame()
-        self.page.wait_for_function(f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + n}", timeout=60_000)
+        self.page.wait_for_function(
+            f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + n}", timeout=60_000
+        )
 
     @property
     def ctrl(self) -> Any:
@@ -296,7 +315,9 @@ def test_the_download_equals_the_map_the_server_holds(app: Any, open_page: Calla
     p.ctrl.set_rule("no-corner-cut")
     got = p.download_map()
     assert got == parse_map_json(p.ctrl.download()[1])
-    assert got.to_grid().rule.value == "no-corner-cut" and np.array_equal(got.to_grid().occupancy, p.ctrl.grid.occupancy)
+    assert got.to_grid().rule.value == "no-corner-cut" and np.array_equal(
+        got.to_grid().occupancy, p.ctrl.grid.occupancy
+    )
 
 
 def test_a_malformed_upload_shows_an_error_and_leaves_the_map(app: Any, open_page: Callable[..., Page]) -> None:
@@ -304,7 +325,9 @@ def test_a_malformed_upload_shows_an_error_and_leaves_the_map(app: Any, open_pag
     before = p.ctrl.view().map
     p.tab("Map")
     p.file_input("Upload map").set_input_files(
-        files=[{"name": "broken.json", "mimeType": "application/json", "buffer": b'{"format": "uav-aco-map", "rows": 8,'}]
+        files=[
+            {"name": "broken.json", "mimeType": "application/json", "buffer": b'{"format": "uav-aco-map", "rows": 8,'}
+        ]
     )
     p.page.get_by_text("Upload refused").wait_for(timeout=30_000)
     p.page.get_by_text("not valid JSON", exact=False).first.wait_for(timeout=30_000)
@@ -316,7 +339,8 @@ def camera_of(p: Page) -> tuple[float, ...]:
 
 
 def test_private_sessions_an_edit_and_a_run_in_one_browser_change_nothing_in_another(
-        app: Any, open_page: Callable[..., Page]) -> None:
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     a, b, c = open_page(), open_page(), open_page()
     assert len({id(x.ctrl) for x in (a, b, c)}) == 3  # three sandboxes
     cell = (6, 3)
@@ -339,7 +363,8 @@ def test_private_sessions_an_edit_and_a_run_in_one_browser_change_nothing_in_ano
 
 
 def test_a_student_cannot_become_presenter_and_the_presenter_port_is_local_only(
-        app: Any, open_page: Callable[..., Page]) -> None:
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     student = open_page()
     assert student.page.get_by_text("Broadcast to every browser").count() == 0
     assert not student.view.presenter and student.view.gui_broadcast is None
@@ -360,7 +385,8 @@ def test_a_student_cannot_become_presenter_and_the_presenter_port_is_local_only(
 
 
 def test_broadcast_reaches_every_browser_mid_run_fork_copies_and_the_end_restores(
-        app: Any, open_page: Callable[..., Page]) -> None:
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     teacher = open_page(presenter=True)
     b, c = open_page(), open_page()
     c.ctrl.toggle_obstacle((6, 2))  # C's own edit, to be found again after the broadcast
@@ -402,7 +428,8 @@ def test_broadcast_reaches_every_browser_mid_run_fork_copies_and_the_end_restore
 
 
 def test_shared_session_an_edit_shows_everywhere_and_tells_why_a_run_stopped(
-        shared_app: Any, open_shared_page: Callable[..., Page]) -> None:
+    shared_app: Any, open_shared_page: Callable[..., Page]
+) -> None:
     first, second = open_shared_page(), open_shared_page()
     assert first.ctrl is second.ctrl is shared_app.ctrl
     cell = (6, 3)
@@ -418,7 +445,8 @@ def test_shared_session_an_edit_shows_everywhere_and_tells_why_a_run_stopped(
 
 
 def test_a_browser_that_joins_a_shared_session_mid_run_sees_the_current_state(
-        shared_app: Any, open_shared_page: Callable[..., Page]) -> None:
+    shared_app: Any, open_shared_page: Callable[..., Page]
+) -> None:
     ctrl = shared_app.ctrl
     ctrl.set_speed(4.0)
     ctrl.set_param("iaca", "iterations", 60)
@@ -439,20 +467,26 @@ HOSTILE_TEXT = '<img src="http://203.0.113.9/x.png" onerror="window.__pwned=1">[
 
 
 def test_map_text_is_shown_as_text_and_the_page_requests_nothing(
-        shared_app: Any, open_shared_page: Callable[..., Page]) -> None:
+    shared_app: Any, open_shared_page: Callable[..., Page]
+) -> None:
     a, b = open_shared_page(), open_shared_page()
     occ = np.zeros((6, 7), dtype=bool)
     mf = MapFile.from_grid(Grid(occ, (0, 0), (5, 6)), name=HOSTILE_TEXT, description=HOSTILE_TEXT, source=HOSTILE_TEXT)
     a.tab("Map")
     a.file_input("Upload map").set_input_files(
-        files=[{"name": '<b onmouseover="x">m</b>.json', "mimeType": "application/json", "buffer": mf.to_json().encode()}])
+        files=[
+            {"name": '<b onmouseover="x">m</b>.json', "mimeType": "application/json", "buffer": mf.to_json().encode()}
+        ]
+    )
     wait_for(lambda: shared_app.ctrl.grid.rows == 6, what="the hostile map opened")
     b.page.get_by_text("6x7").first.wait_for(timeout=30_000)
     b.wait_frames()
     shown = b.page.locator("body").inner_text().replace("\u2060", "")
     assert '<img src="http://203.0.113.9/x.png"' in shown  # shown as text
     assert b.page.evaluate("() => window.__pwned === undefined")
-    assert b.page.locator("img[src*='203.0.113.9']").count() == 0 and b.page.locator("a[href*='203.0.113.9']").count() == 0
+    assert (
+        b.page.locator("img[src*='203.0.113.9']").count() == 0 and b.page.locator("a[href*='203.0.113.9']").count() == 0
+    )
     for p in (a, b):
         outside = [u for u in p.requests if not u.startswith((p.url, "blob:", "data:"))]
         assert outside == []

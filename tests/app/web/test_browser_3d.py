@@ -14,15 +14,15 @@ from typing import Any
 
 import numpy as np
 import pytest
+from test_browser import Page, _pages, app, browser, open_page, pytestmark, start, wait_for  # noqa: F401  fixtures and marks
+from test_browser_explain import paused_before, shown_probabilities
+from test_browser_replay import open_playback
 
 from app.cli.main import main
 from app.session.recording import read_replay, scene_at
 from app.web.scene import LINE_Z
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile, load_map
-from test_browser import Page, _pages, app, browser, open_page, pytestmark, start, wait_for  # noqa: F401  fixtures and marks
-from test_browser_explain import paused_before, shown_probabilities
-from test_browser_replay import open_playback
 
 HEIGHT_TOOL = "Height (raise, lower or paint a building)"
 VOXEL = re.compile(r"\[(\d+), (\d+), (\d+)\]")
@@ -53,14 +53,19 @@ def heights(p: Page) -> np.ndarray:
 
 
 def test_an_uploaded_3d_map_loads_and_a_height_click_raises_one_column_by_one_level(
-        app: Any, open_page: Callable[..., Page]) -> None:
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     p = open_page()  # the 2-D tiny map first
     p.tab("Map")
     data = wall_map().to_json().encode()
-    p.file_input("Upload map").set_input_files(files=[{"name": "wall3d.json", "mimeType": "application/json", "buffer": data}])
+    p.file_input("Upload map").set_input_files(
+        files=[{"name": "wall3d.json", "mimeType": "application/json", "buffer": data}]
+    )
     wait_for(lambda: p.ctrl.grid.ndim == 3, what="the 3-D map in the server's session")
     p.page.get_by_text("8x10x4", exact=False).first.wait_for(timeout=30_000)
-    p.page.wait_for_function("() => window.__viserMutable.nodeRefFromName['/map/cells']?.visible !== false", timeout=30_000)
+    p.page.wait_for_function(
+        "() => window.__viserMutable.nodeRefFromName['/map/cells']?.visible !== false", timeout=30_000
+    )
     p.choose("Click tool", HEIGHT_TOOL)
     wait_for(lambda: p.ctrl.view().tool == "height", what="the Height tool")
     p.wait_frames(3)  # the raised wall is on screen (the click aims at the drawn box tops)
@@ -88,8 +93,11 @@ def test_run_draws_a_path_that_climbs_and_fly_moves_the_uav_in_z(app3d: Any, ope
     run = p.ctrl.view().run
     level0 = 0.5  # world z of a level-0 voxel centre (level height 1)
     assert run.snapshot is not None and run.snapshot.best_path[:, 2].max() >= 2  # over the wall, level 2 or more
-    p.page.wait_for_function("() => window.__viserMutable.nodeRefFromName['/plan/best']?.visible === true"
-                             " && window.__viserMutable.nodeRefFromName['/plan/smoothed']?.visible === true", timeout=30_000)
+    p.page.wait_for_function(
+        "() => window.__viserMutable.nodeRefFromName['/plan/best']?.visible === true"
+        " && window.__viserMutable.nodeRefFromName['/plan/smoothed']?.visible === true",
+        timeout=30_000,
+    )
     drawn = np.asarray(p.view.scene.lines["best"].points)  # what this browser was sent
     assert drawn.shape[1:] == (2, 3) and drawn[..., 2].max() > level0 + 2.0 and drawn[..., 2].min() < level0 + 0.5
     curve = np.asarray(p.view.scene.lines["smoothed"].points)
@@ -113,7 +121,9 @@ def test_run_draws_a_path_that_climbs_and_fly_moves_the_uav_in_z(app3d: Any, ope
 
 
 # ------------------------------------------------------------ explain and inspect
-def test_explain_mode_on_a_3d_map_shows_eq2_and_the_ants_real_walk(app3d: Any, open_page3d: Callable[..., Page]) -> None:
+def test_explain_mode_on_a_3d_map_shows_eq2_and_the_ants_real_walk(
+    app3d: Any, open_page3d: Callable[..., Page]
+) -> None:
     p = open_page3d()
     p.ctrl.set_algorithm("iaca")
     p.ctrl.set_param("iaca", "ants", 20)
@@ -132,12 +142,16 @@ def test_explain_mode_on_a_3d_map_shows_eq2_and_the_ants_real_walk(app3d: Any, o
         assert len(probs) >= 1 and math.isclose(sum(probs), 1.0, abs_tol=len(probs) * 5e-5)  # 4 decimals each
         np.testing.assert_allclose(probs, [c.p for c in step.candidates], atol=5e-5)
         assert all(len(c.cell) == 3 for c in step.candidates)
-        p.page.get_by_text(f"at [{step.cell[0]}, {step.cell[1]}, {step.cell[2]}]", exact=False).first.wait_for(timeout=30_000)
+        p.page.get_by_text(f"at [{step.cell[0]}, {step.cell[1]}, {step.cell[2]}]", exact=False).first.wait_for(
+            timeout=30_000
+        )
         before = p.view.explain.cursor
         p.page.get_by_role("button", name="Next step").click()
         wait_for(lambda: p.view.explain.cursor == before + 1, what="the next step")
-    on_scene = "() => window.__viserMutable.nodeRefFromName['/explain/walk']?.visible === true" \
-               " && window.__viserMutable.nodeRefFromName['/explain/candidate_0'] !== undefined"
+    on_scene = (
+        "() => window.__viserMutable.nodeRefFromName['/explain/walk']?.visible === true"
+        " && window.__viserMutable.nodeRefFromName['/explain/candidate_0'] !== undefined"
+    )
     p.page.wait_for_function(on_scene, timeout=30_000)
     drawn = np.asarray(p.view.explain.walk_line.points)  # the walk so far, through voxel centres
     assert drawn.shape[1:] == (2, 3) and drawn[..., 2].min() >= 0.5
@@ -154,7 +168,8 @@ def test_explain_mode_on_a_3d_map_shows_eq2_and_the_ants_real_walk(app3d: Any, o
 
 
 def test_the_inspect_tool_on_a_3d_map_shows_the_numbers_of_the_voxel_a_click_lands_on(
-        app3d: Any, open_page3d: Callable[..., Page]) -> None:
+    app3d: Any, open_page3d: Callable[..., Page]
+) -> None:
     p = open_page3d()
     before = p.ctrl.grid
     p.choose("Click tool", "Inspect a cell (pheromone, heuristic)")
@@ -180,11 +195,15 @@ def test_uav_aco_record_on_the_bundled_city_writes_a_replay_that_plays(browser: 
     grid = load_map("city_32x32x8").to_grid()
     assert end["/plan/best"].visible and len(best) >= 2
     assert best[..., 2].max() > 1.0 + LINE_Z["best"]  # the path flies over the city, above level 0
-    assert main(["record", "city_32x32x8", "--algorithm", "iaca", "--seed", "1", "-o", str(tmp_path / "city.html")]) == 0
+    assert (
+        main(["record", "city_32x32x8", "--algorithm", "iaca", "--seed", "1", "-o", str(tmp_path / "city.html")]) == 0
+    )
     context, page, requests = open_playback(browser, (tmp_path / "city.html").as_uri())
     try:
         page.wait_for_function(FINAL_3D_JS, arg=[best.reshape(-1, 3).tolist()], timeout=120_000, polling=100)
-        cells = page.evaluate("() => window.__viserSceneTree.getState()['/map/cells'].message.props.batched_positions.length")
+        cells = page.evaluate(
+            "() => window.__viserSceneTree.getState()['/map/cells'].message.props.batched_positions.length"
+        )
         assert cells == 3 * grid.rows * grid.cols  # one box per column
         assert not [r for r in requests if r.startswith("http")], requests
     finally:

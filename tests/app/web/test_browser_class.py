@@ -27,7 +27,9 @@ def box_of(p: Page, label: str) -> Any:
     """The text box of a number field, or of a slider (its label points at a container holding the box)."""
     target = p.page.locator(f"label:text-is({label!r})").first.get_attribute("for")
     found = p.page.locator(f"[id='{target}']")
-    return found if found.evaluate("e => e.tagName") == "INPUT" else found.locator("xpath=..").locator("input[inputmode]")
+    return (
+        found if found.evaluate("e => e.tagName") == "INPUT" else found.locator("xpath=..").locator("input[inputmode]")
+    )
 
 
 def refusals(p: Page) -> list[str]:
@@ -58,7 +60,9 @@ def test_rho0_and_the_seed_typed_key_by_key_are_the_values_used(app: Any, open_p
     rho0, seed = box_of(p, "rho(0)"), box_of(p, "Seed")
     type_into(p, rho0, "0.5")
     type_into(p, seed, "12345")
-    wait_for(lambda: p.ctrl.params("iaca")["rho0"] == 0.5 and p.ctrl.view().seed == 12345, what="rho(0) and the seed taken")
+    wait_for(
+        lambda: p.ctrl.params("iaca")["rho0"] == 0.5 and p.ctrl.view().seed == 12345, what="rho(0) and the seed taken"
+    )
     assert rho0.input_value() == "0.5" and seed.input_value() == "12345"
     p.page.get_by_text("seed 12345", exact=False).first.wait_for(timeout=30_000)  # the line of values in force
     p.ctrl.set_param("iaca", "iterations", 3)
@@ -70,7 +74,8 @@ def test_rho0_and_the_seed_typed_key_by_key_are_the_values_used(app: Any, open_p
 
 
 def test_a_refused_value_is_explained_once_and_the_field_shows_the_value_in_force(
-        app: Any, open_page: Callable[..., Page]) -> None:
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     p = open_page()
     p.tab("Map")
     rows = box_of(p, "Rows")
@@ -101,14 +106,16 @@ def map_app(request: Any) -> Iterator[Any]:
 
 def panel_left(p: Page) -> float:
     """The left edge of viser's floating control panel on the page (the widest ancestor of Reset view under 420 px)."""
-    return float(p.page.get_by_role("button", name="Reset view").evaluate("""(b) => {
+    return float(
+        p.page.get_by_role("button", name="Reset view").evaluate("""(b) => {
         let left = b.getBoundingClientRect().left;
         for (let e = b.parentElement; e; e = e.parentElement) {
             const r = e.getBoundingClientRect();
             if (r.width < 420 && r.width > 200) left = r.left;
         }
         return left;
-    }"""))
+    }""")
+    )
 
 
 def marker_xy(p: Page, which: str) -> tuple[float, float]:
@@ -123,8 +130,7 @@ def marker_xy(p: Page, which: str) -> tuple[float, float]:
     return screen_xy(p.client.camera, (x, y, z), p.viewport)
 
 
-def test_at_1024x768_the_fresh_view_and_reset_view_show_s_and_e_left_of_the_panel(
-        browser: Any, map_app: Any) -> None:
+def test_at_1024x768_the_fresh_view_and_reset_view_show_s_and_e_left_of_the_panel(browser: Any, map_app: Any) -> None:
     p = Page(browser, map_app, viewport=PROJECTOR)
     try:
         edge = panel_left(p)
@@ -151,7 +157,8 @@ def planner_buttons_disabled(p: Page) -> bool:
 
 
 def test_the_presenters_count_follows_forks_and_stops_and_a_student_can_follow_again(
-        app: Any, open_page: Callable[..., Page]) -> None:
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     teacher = open_page(presenter=True)
     a, b, c = open_page(), open_page(), open_page()
     teacher.page.get_by_text("Broadcast to every browser").click()
@@ -166,8 +173,10 @@ def test_the_presenters_count_follows_forks_and_stops_and_a_student_can_follow_a
     for p in (a, b):
         wait_for(lambda: not planner_buttons_disabled(p), what="the planner buttons enabled again")
         p.page.get_by_role("button", name="Follow the presenter again").wait_for(timeout=30_000)
-    assert c.page.get_by_role("button", name="Follow the presenter again").count() == 0 or not c.page.get_by_role(
-        "button", name="Follow the presenter again").is_visible()
+    assert (
+        c.page.get_by_role("button", name="Follow the presenter again").count() == 0
+        or not c.page.get_by_role("button", name="Follow the presenter again").is_visible()
+    )
     b.page.get_by_role("button", name="Follow the presenter again").click()
     wait_for(lambda: b.view.following, what="B following again")
     teacher.page.get_by_text("broadcasting to 2 browser(s)").wait_for(timeout=30_000)
@@ -183,7 +192,9 @@ def test_a_refused_upload_shows_only_the_apps_red_toast(app: Any, open_page: Cal
     p = open_page()
     p.tab("Map")
     p.file_input("Upload map").set_input_files(
-        files=[{"name": "broken.json", "mimeType": "application/json", "buffer": b'{"format": "uav-aco-map", "rows": 8,'}]
+        files=[
+            {"name": "broken.json", "mimeType": "application/json", "buffer": b'{"format": "uav-aco-map", "rows": 8,'}
+        ]
     )
     p.page.get_by_text("Upload refused").wait_for(timeout=30_000)
     p.wait_frames()
@@ -205,8 +216,10 @@ def test_on_a_3d_map_explain_after_step_explains_the_paused_run(browser: Any, ci
         p.ctrl.set_param("iaca", "iterations", 20)
         p.tab("Plan")
         p.page.get_by_role("button", name="Step", exact=True).click()
-        wait_for(lambda: (s := p.ctrl.runner.between_iterations()) is not None and s.next_iteration == 2,
-                 what="the run paused before iteration 2")
+        wait_for(
+            lambda: (s := p.ctrl.runner.between_iterations()) is not None and s.next_iteration == 2,
+            what="the run paused before iteration 2",
+        )
         p.page.get_by_text("paused", exact=False).first.wait_for(timeout=30_000)  # what the readout says
         p.page.get_by_text("Explain the next iteration", exact=True).first.click()  # open the folder
         p.page.get_by_role("button", name="Explain the next iteration").click()
@@ -225,7 +238,8 @@ def default_app() -> Iterator[Any]:
 
 
 def test_compare_on_the_default_map_says_why_iaca_ends_longer_and_fly_takes_the_best(
-        browser: Any, default_app: Any) -> None:
+    browser: Any, default_app: Any
+) -> None:
     p = Page(browser, default_app)
     try:
         for algo in ("baca", "iaca", "ga"):
@@ -254,8 +268,10 @@ def test_legend_and_controls_say_what_they_do(app: Any, open_page: Callable[...,
     p.tab("Plan")
     # the legend is not in the collapsed Display folder, and names obstacles as they render
     p.page.get_by_text("light grey raised boxes are obstacles", exact=False).first.wait_for(timeout=30_000)
-    assert p.page.get_by_text("Pheromone heatmap", exact=True).count() == 0 or not p.page.get_by_text(
-        "Pheromone heatmap", exact=True).first.is_visible()  # the folder is still collapsed
+    assert (
+        p.page.get_by_text("Pheromone heatmap", exact=True).count() == 0
+        or not p.page.get_by_text("Pheromone heatmap", exact=True).first.is_visible()
+    )  # the folder is still collapsed
     swatch = p.page.locator("span[style*='border: 1px solid']").first
     assert swatch.evaluate("e => getComputedStyle(e).borderTopStyle") == "solid"  # the white swatch has an edge
     # q0 (fixed) only while q0 is fixed
@@ -302,8 +318,10 @@ def test_zoom_to_the_ant_frames_it_and_its_candidates_and_follows_it(app: Any, o
         ex, cursor = p.view.explain.explanation, p.view.explain.cursor
         step = ex.walk.step(cursor)
         ant = cell_points(grid, np.array([step.cell]), 0.0)[0]
-        wait_for(lambda: abs(screen_xy(p.client.camera, ant, p.viewport)[0] - edge / 2) < 0.2 * edge,
-                 what=f"the camera on the ant at step {k + 1}")
+        wait_for(
+            lambda: abs(screen_xy(p.client.camera, ant, p.viewport)[0] - edge / 2) < 0.2 * edge,
+            what=f"the camera on the ant at step {k + 1}",
+        )
         for c in step.candidates:  # every candidate shows, left of the panel
             u, v = screen_xy(p.client.camera, cell_points(grid, np.array([c.cell]), 0.0)[0], p.viewport)
             assert 0 < u < edge and 0 < v < p.viewport["height"]

@@ -37,7 +37,9 @@ def shown_walk(p: Page) -> np.ndarray:
     return np.array([(int(r), int(c)) for r, c in CELL.findall(text)], dtype=np.int32)
 
 
-def test_explain_mode_on_a_paused_iaca_run_shows_eq2_and_the_real_walk(app: Any, open_page: Callable[..., Page]) -> None:
+def test_explain_mode_on_a_paused_iaca_run_shows_eq2_and_the_real_walk(
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     p = open_page()
     p.ctrl.set_algorithm("iaca")
     p.ctrl.set_param("iaca", "ants", 10)
@@ -59,8 +61,10 @@ def test_explain_mode_on_a_paused_iaca_run_shows_eq2_and_the_real_walk(app: Any,
         before = p.view.explain.cursor
         p.page.get_by_role("button", name="Next step").click()
         wait_for(lambda: p.view.explain.cursor == before + 1, what="the next step")
-    on_scene = "() => window.__viserMutable.nodeRefFromName['/explain/walk']?.visible === true" \
-               " && window.__viserMutable.nodeRefFromName['/explain/candidate_0'] !== undefined"
+    on_scene = (
+        "() => window.__viserMutable.nodeRefFromName['/explain/walk']?.visible === true"
+        " && window.__viserMutable.nodeRefFromName['/explain/candidate_0'] !== undefined"
+    )
     p.page.wait_for_function(on_scene, timeout=30_000)
     p.page.get_by_role("button", name="Finish ant").click()
     p.page.get_by_text("Finished", exact=False).first.wait_for(timeout=30_000)

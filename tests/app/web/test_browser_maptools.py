@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from test_browser import VIEWPORT, Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401  (fixtures and marks)
 
 from planner.maps.mapfile import parse_map_json
-from test_browser import VIEWPORT, Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401  (fixtures and marks)
 
 
 def expected_cells(p: Page, lo: tuple[float, float], hi: tuple[float, float]) -> np.ndarray:
@@ -35,7 +35,9 @@ def drag(p: Page, a: tuple[float, float], b: tuple[float, float]) -> None:
     p.page.mouse.up()
 
 
-def box_around(p: Page, first: tuple[int, int], last: tuple[int, int]) -> tuple[tuple[float, float], tuple[float, float]]:
+def box_around(
+    p: Page, first: tuple[int, int], last: tuple[int, int]
+) -> tuple[tuple[float, float], tuple[float, float]]:
     """A page-pixel box from a little outside the top centre of ``first`` to a little outside that of ``last``."""
     u0, v0 = p.screen_xy(first)
     u1, v1 = p.screen_xy(last)
@@ -45,7 +47,8 @@ def box_around(p: Page, first: tuple[int, int], last: tuple[int, int]) -> tuple[
 
 
 def test_a_dragged_box_paints_exactly_the_cells_inside_it_and_undo_redo_work(
-        app: Any, open_page: Callable[..., Page]) -> None:
+    app: Any, open_page: Callable[..., Page]
+) -> None:
     p = open_page()
     p.choose("Click tool", "Paint obstacles (drag a box)")
     wait_for(lambda: p.ctrl.view().tool == "fill" and p.view.painter.enabled, what="the paint tool")

@@ -19,13 +19,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from test_browser import VIEWPORT, Page, app, browser, open_page, pytestmark, tiny_map, wait_for  # noqa: F401
 
 from app.cli.main import main
 from app.session.recording import read_replay, scene_at
 from planner.algorithms.registry import make_config
 from planner.maps.grid import Grid
 from planner.pipeline import plan
-from test_browser import VIEWPORT, Page, app, browser, open_page, pytestmark, tiny_map, wait_for  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[3]
 SETTINGS = {"ants": 10, "iterations": 15}
@@ -70,8 +70,13 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, list
 @pytest.fixture
 def replay_server(recorded: tuple[Path, Path, list[list[float]]]) -> Iterator[tuple[str, subprocess.Popen[str]]]:
     """``uav-aco replay run.viser --port 0``, as a user starts it; yields its printed URL."""
-    proc = subprocess.Popen([str(Path(sys.executable).with_name("uav-aco")), "replay", str(recorded[0]), "--port", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.Popen(
+        [str(Path(sys.executable).with_name("uav-aco")), "replay", str(recorded[0]), "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()
@@ -103,13 +108,18 @@ def wait_final_best(page: Any, xy: list[list[float]]) -> None:
 
 
 def test_uav_aco_replay_plays_the_recording_and_shows_the_final_best_path(
-        browser: Any, recorded: tuple[Path, Path, list[list[float]]], replay_server: tuple[str, Any]) -> None:
+    browser: Any, recorded: tuple[Path, Path, list[list[float]]], replay_server: tuple[str, Any]
+) -> None:
     url, proc = replay_server
     context, page, requests = open_playback(browser, url)
     try:
-        page.wait_for_function("() => window.__viserSceneTree?.getState?.()?.['/map/cells'] !== undefined", timeout=60_000)
+        page.wait_for_function(
+            "() => window.__viserSceneTree?.getState?.()?.['/map/cells'] !== undefined", timeout=60_000
+        )
         wait_final_best(page, recorded[2])
-        cells = page.evaluate("() => window.__viserSceneTree.getState()['/map/cells'].message.props.batched_positions.length")
+        cells = page.evaluate(
+            "() => window.__viserSceneTree.getState()['/map/cells'].message.props.batched_positions.length"
+        )
         grid = tiny_map().to_grid()
         assert cells == 3 * grid.n_cells
         # The playback is the client alone: it fetched the page and the file from 127.0.0.1, and nothing else.
@@ -123,7 +133,9 @@ def test_uav_aco_replay_plays_the_recording_and_shows_the_final_best_path(
     assert proc.returncode == 0 and "stopping" in out and "Traceback" not in err
 
 
-def test_the_self_contained_page_plays_from_a_file(browser: Any, recorded: tuple[Path, Path, list[list[float]]]) -> None:
+def test_the_self_contained_page_plays_from_a_file(
+    browser: Any, recorded: tuple[Path, Path, list[list[float]]]
+) -> None:
     context, page, requests = open_playback(browser, recorded[1].as_uri())
     try:
         wait_final_best(page, recorded[2])

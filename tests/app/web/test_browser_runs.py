@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from test_browser import Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401  (fixtures and marks)
 
 from planner.runfile import parse_run_json
-from test_browser import Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401  (fixtures and marks)
 
 FOLDER = "Save, open and export"
 
@@ -33,7 +33,9 @@ def reload(p: Page) -> None:
     p.page.reload()
     p.page.wait_for_function(
         "() => window.__viserMutable?.nodeRefFromName?.['/map/cells'] !== undefined"
-        " && window.__viserTestpoints?.rendererInfo?.render?.frame > 2", timeout=60_000)
+        " && window.__viserTestpoints?.rendererInfo?.render?.frame > 2",
+        timeout=60_000,
+    )
     wait_for(lambda: any(cid > old for cid in server.get_clients()), what="the reloaded client")
     p.client = server.get_clients()[max(server.get_clients())]
     wait_for(lambda: (False, p.client.client_id) in p.app.views, what="the reloaded client's view")
@@ -72,7 +74,9 @@ def test_save_run_reload_open_run_and_run_again_gives_the_same_stream(app: Any, 
     p.page.get_by_text(FOLDER).click()
     with p.page.expect_file_chooser(timeout=30_000) as chooser:
         p.page.get_by_role("button", name="Open run").click()
-    chooser.value.set_files(files=[{"name": "saved.run.json", "mimeType": "application/json", "buffer": saved.to_json().encode()}])
+    chooser.value.set_files(
+        files=[{"name": "saved.run.json", "mimeType": "application/json", "buffer": saved.to_json().encode()}]
+    )
     p.page.get_by_text("Run opened").wait_for(timeout=30_000)
     assert fresh.view().seed == 8 and fresh.params("iaca")["beta"] == 5.5 and fresh.grid.occupancy[6, 3]
     p.page.get_by_text("S [7, 0]").first.wait_for(timeout=30_000)  # the panel shows the opened map

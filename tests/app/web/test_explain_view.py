@@ -161,8 +161,8 @@ def test_inspect_shows_pheromone_heuristic_and_distance(session: tuple[Controlle
 
 
 def test_the_markdown_names_the_draw() -> None:
-    from planner.algorithms.registry import make_config
     from planner.algorithms.explain import explain_iteration, iteration_inputs
+    from planner.algorithms.registry import make_config
     from planner.maps.mapfile import load_map
 
     grid = load_map("classic_matlab_aco_20x20_G").to_grid()
@@ -174,7 +174,9 @@ def test_the_markdown_names_the_draw() -> None:
     assert "Walk: " in explain_markdown(ex, ex.walk.n_steps)
 
 
-def test_once_the_explained_iteration_has_run_the_walk_stays_marked_as_past(session: tuple[Controller, ExplainView]) -> None:
+def test_once_the_explained_iteration_has_run_the_walk_stays_marked_as_past(
+    session: tuple[Controller, ExplainView],
+) -> None:
     ctrl, ev = session
     ex = ev.start()  # before any run: the next Run's first iteration
     assert ev.gui_table is not None and "first iteration of the next Run" in ev.gui_table.content

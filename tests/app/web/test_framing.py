@@ -10,8 +10,9 @@ import pytest
 from app.web.framing import PANEL_PX, frame_pose
 
 
-def project(position: np.ndarray, look_at: np.ndarray, points: np.ndarray, width: int, height: int,
-            fov: float) -> np.ndarray:
+def project(
+    position: np.ndarray, look_at: np.ndarray, points: np.ndarray, width: int, height: int, fov: float
+) -> np.ndarray:
     """Pixels of ``points`` for a z-up pinhole camera at ``position`` looking at ``look_at`` (as viser's client)."""
     forward = (look_at - position) / np.linalg.norm(look_at - position)
     right = np.cross(forward, [0.0, 0.0, 1.0])

@@ -22,12 +22,24 @@ from hypothesis import strategies as st
 from app.session.controller import Controller, Refused
 from app.web.panels import md
 from benchmarks.wsclient import SimClient
+from planner.algorithms.params import PARAMS, SAFE_INT
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile
-from planner.algorithms.params import PARAMS, SAFE_INT
 
-BAD_VALUES: list[Any] = [math.nan, math.inf, -math.inf, "text", 1e30, -1e30, 123456789012345678901234567890.0, None,
-                         [1, 2], {"a": 1}, True, "Dijkstra"]
+BAD_VALUES: list[Any] = [
+    math.nan,
+    math.inf,
+    -math.inf,
+    "text",
+    1e30,
+    -1e30,
+    123456789012345678901234567890.0,
+    None,
+    [1, 2],
+    {"a": 1},
+    True,
+    "Dijkstra",
+]
 
 
 def small() -> MapFile:
@@ -60,17 +72,42 @@ def connect(server: Any, app: Any, presenter: bool = False) -> tuple[SimClient, 
 
 
 def test_crafted_gui_messages_for_every_control_change_nothing_and_log_no_traceback(
-        served: Any, caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture[str]) -> None:
+    served: Any, caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture[str]
+) -> None:
     server, app = served
     evil, view = connect(server, app)
     own = view.own
-    before_map, before_params, before_seed = own.view().map, {a: own.params(a) for a in ("baca", "iaca", "ga")}, own.view().seed
+    before_map, before_params, before_seed = (
+        own.view().map,
+        {a: own.params(a) for a in ("baca", "iaca", "ga")},
+        own.view().seed,
+    )
     caplog.set_level(logging.WARNING)
-    controls = [c for c in evil.controls() if c.type not in ("GuiFolderMessage", "GuiTabGroupMessage", "GuiMarkdownMessage",
-                                                              "GuiImageMessage", "GuiUplotMessage", "GuiProgressBarMessage")]
+    controls = [
+        c
+        for c in evil.controls()
+        if c.type
+        not in (
+            "GuiFolderMessage",
+            "GuiTabGroupMessage",
+            "GuiMarkdownMessage",
+            "GuiImageMessage",
+            "GuiUplotMessage",
+            "GuiProgressBarMessage",
+        )
+    ]
     assert len(controls) > 40  # every control of the panel is attacked
-    skip = {"Random obstacles", "New blank map", "Clear all obstacles", "Open bundled map", "Paper defaults",
-            "Download map (JSON)", "Compare BACA / IACA / GA", "Generate", "Generate 3D map"}  # buttons: a click is their only value
+    skip = {
+        "Random obstacles",
+        "New blank map",
+        "Clear all obstacles",
+        "Open bundled map",
+        "Paper defaults",
+        "Download map (JSON)",
+        "Compare BACA / IACA / GA",
+        "Generate",
+        "Generate 3D map",
+    }  # buttons: a click is their only value
     for c in controls:
         if c.label in skip:
             continue
@@ -118,7 +155,7 @@ def test_a_student_sending_the_presenters_broadcast_uuid_changes_nothing(served:
 
 
 def test_markup_in_user_text_is_escaped() -> None:
-    text = '<img src=x onerror=alert(1)> [a](http://e.x) ![i](y) **b** `c` # h | t'
+    text = "<img src=x onerror=alert(1)> [a](http://e.x) ![i](y) **b** `c` # h | t"
     out = md(text)
     for ch in "<>[]()*`|!":
         assert ch not in out
@@ -127,9 +164,17 @@ def test_markup_in_user_text_is_escaped() -> None:
 
 
 # ------------------------------------------------------------ session API
-CALLS = st.sampled_from(["param", "seed", "blank", "random", "toggle", "start_goal", "rule", "tool", "algorithm", "speed"])
-ANY = st.one_of(st.integers(-2**70, 2**70), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12),
-                st.booleans(), st.none(), st.sampled_from([0, 1, 2, 5, 50, 0.5, 0.3]))
+CALLS = st.sampled_from(
+    ["param", "seed", "blank", "random", "toggle", "start_goal", "rule", "tool", "algorithm", "speed"]
+)
+ANY = st.one_of(
+    st.integers(-(2**70), 2**70),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=12),
+    st.booleans(),
+    st.none(),
+    st.sampled_from([0, 1, 2, 5, 50, 0.5, 0.3]),
+)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -204,14 +249,20 @@ def test_a_refused_value_is_sent_back_to_the_browser_that_typed_it(served: Any) 
     seed = client.find("Seed")
     since = time.perf_counter()
     client.send_update(seed.uuid, {"value": 1e20})  # a 21-digit number typed into Seed
-    client.wait_for(lambda c: any(m.data.get("uuid") == seed.uuid and m.data.get("updates", {}).get("value") == 0
-                                  for m in c.messages("GuiUpdateMessage", since=since)), timeout=10)
+    client.wait_for(
+        lambda c: any(
+            m.data.get("uuid") == seed.uuid and m.data.get("updates", {}).get("value") == 0
+            for m in c.messages("GuiUpdateMessage", since=since)
+        ),
+        timeout=10,
+    )
     assert view.own.view().seed == 0
     client.close()
 
 
 def test_a_frame_that_fails_stops_that_browsers_run_once_and_no_one_elses(
-        served: Any, caplog: pytest.LogCaptureFixture) -> None:
+    served: Any, caplog: pytest.LogCaptureFixture
+) -> None:
     from app.session.runs import Status
 
     server, app = served
@@ -256,20 +307,38 @@ def test_uploads_that_could_not_be_a_map_are_refused_before_they_fill_memory(ser
         assert time.monotonic() < deadline
         time.sleep(0.02)
     client.upload(label, "big.json", b" " * (4 * 1024 * 1024 + 1), wait=None)  # over the 4 MiB limit: refused at once
-    client.wait_for(lambda c: any(n["title"] == "Upload refused" and "MiB" in n["body"] for n in c.notifications), timeout=10)
+    client.wait_for(
+        lambda c: any(n["title"] == "Upload refused" and "MiB" in n["body"] for n in c.notifications), timeout=10
+    )
     api = view.client.gui
     assert not api._current_file_upload_states  # noqa: SLF001 - nothing was buffered
     # A start that declares 10 bytes, then a 1 MiB part: the transfer is dropped, not buffered.
     control = client.find(label)
     transfer = str(uuid.uuid4())
-    client.send_raw({"type": "FileTransferStartUpload", "source_component_uuid": control.uuid, "transfer_uuid": transfer,
-                     "filename": "x.json", "mime_type": "", "size_bytes": 10, "part_count": 2})
+    client.send_raw(
+        {
+            "type": "FileTransferStartUpload",
+            "source_component_uuid": control.uuid,
+            "transfer_uuid": transfer,
+            "filename": "x.json",
+            "mime_type": "",
+            "size_bytes": 10,
+            "part_count": 2,
+        }
+    )
     deadline = time.monotonic() + 10
     while transfer not in api._current_file_upload_states:  # noqa: SLF001 - the declared upload was accepted
         assert time.monotonic() < deadline
         time.sleep(0.01)
-    client.send_raw({"type": "FileTransferPart", "source_component_uuid": control.uuid, "transfer_uuid": transfer,
-                     "part_index": 0, "content": b"x" * (1024 * 1024)})
+    client.send_raw(
+        {
+            "type": "FileTransferPart",
+            "source_component_uuid": control.uuid,
+            "transfer_uuid": transfer,
+            "part_index": 0,
+            "content": b"x" * (1024 * 1024),
+        }
+    )
     deadline = time.monotonic() + 10
     while transfer in api._current_file_upload_states:  # noqa: SLF001
         assert time.monotonic() < deadline

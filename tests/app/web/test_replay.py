@@ -16,12 +16,12 @@ import viser
 from app.cli.main import main
 from app.session.controller import Controller, Refused
 from app.session.recording import RecordingError, ReplayLog, read_replay, scene_at
-from app.web.replay import embedded_html, record_replay, replay_input_from_report, replay_input_from_session
+from app.web.replay import record_replay, replay_input_from_report, replay_input_from_session
 from planner.algorithms.registry import make_config
+from planner.algorithms.stream import Snapshot
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile
 from planner.pipeline import plan
-from planner.algorithms.stream import Snapshot
 
 
 def small_grid() -> Grid:
@@ -82,8 +82,11 @@ def test_every_kept_iteration_is_drawn_in_order(recorded) -> None:
     rec = read_replay(data)
     frames = log.frames()
     assert [s.iteration for s in frames] == list(range(1, report.result.iterations + 1))  # 12 < cap: all kept
-    sent = [path_points(m["updates"]["points"]) for _, m in rec.messages
-            if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/plan/best" and "points" in m["updates"]]
+    sent = [
+        path_points(m["updates"]["points"])
+        for _, m in rec.messages
+        if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/plan/best" and "points" in m["updates"]
+    ]
     expected: list[np.ndarray] = []
     for snap in frames:  # viser sends a value only when it changes
         if len(snap.best_path) >= 2:
@@ -91,12 +94,18 @@ def test_every_kept_iteration_is_drawn_in_order(recorded) -> None:
             if not expected or expected[-1].shape != pts.shape or not np.allclose(expected[-1], pts):
                 expected.append(pts)
     assert len(sent) == len(expected) and all(np.allclose(a, b, atol=1e-5) for a, b in zip(sent, expected))
-    texts = [m["updates"]["text"] for _, m in rec.messages
-             if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/replay/status"]
+    texts = [
+        m["updates"]["text"]
+        for _, m in rec.messages
+        if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/replay/status"
+    ]
     shown = [int(x) for t in texts for x in re.findall(r"^iteration (\d+)/", t)]
     assert shown == [s.iteration for s in frames]
-    heats = [m for _, m in rec.messages if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/plan/heat"
-             and "_data" in m["updates"]]
+    heats = [
+        m
+        for _, m in rec.messages
+        if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/plan/heat" and "_data" in m["updates"]
+    ]
     assert len(heats) >= 2  # the heatmap changes from iteration to iteration
     chart = scene_at(rec)["/chart/best"]
     finite = np.isfinite(report.result.history["best_so_far"])
@@ -117,9 +126,17 @@ def test_the_uav_flies_the_smoothed_path_and_ends_over_the_goal(recorded) -> Non
 
 
 def snapshot(i: int) -> Snapshot:
-    return Snapshot(iteration=i, iteration_best_path=np.zeros((0, 2), np.int32), iteration_best_length=math.inf,
-                    best_path=np.zeros((0, 2), np.int32), best_length=math.inf, mean_length=math.nan, successes=0,
-                    dead=0, pheromone=np.zeros((2, 2), np.float32))
+    return Snapshot(
+        iteration=i,
+        iteration_best_path=np.zeros((0, 2), np.int32),
+        iteration_best_length=math.inf,
+        best_path=np.zeros((0, 2), np.int32),
+        best_length=math.inf,
+        mean_length=math.nan,
+        successes=0,
+        dead=0,
+        pheromone=np.zeros((2, 2), np.float32),
+    )
 
 
 @pytest.mark.parametrize("n", [1, 9, 10, 11, 57, 1000])
@@ -176,8 +193,9 @@ def test_record_replay_takes_the_sessions_last_finished_run_and_refuses_otherwis
         assert inp.seed == 5 and inp.algorithm == "iaca" and [s.iteration for s in inp.frames] == list(range(1, 7))
         assert inp.frames[-1] is run.snapshot and np.array_equal(inp.best_so_far, run.best_so_far)
         end = scene_at(read_replay(record_replay(inp)))
-        assert np.allclose(path_points(end["/plan/best"].props["points"]), centres(ctrl.grid, run.snapshot.best_path),
-                           atol=1e-5)
+        assert np.allclose(
+            path_points(end["/plan/best"].props["points"]), centres(ctrl.grid, run.snapshot.best_path), atol=1e-5
+        )
         ctrl.compare()
         assert ctrl.wait_idle(60)
         with pytest.raises(Refused, match="not a Compare"):
@@ -191,8 +209,11 @@ def test_an_optimal_run_replays_its_search_then_its_path() -> None:
     log = ReplayLog(grid, 0)
     report = plan(grid, "optimal", make_config("optimal"), 0, on_snapshot=log.add)
     rec = read_replay(record_replay(replay_input_from_report(grid, "small", report, log.frames())))
-    heats = [t for t, m in rec.messages if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/plan/heat"
-             and "_data" in m["updates"]]
+    heats = [
+        t
+        for t, m in rec.messages
+        if m["type"] == "SceneNodeUpdateMessage" and m["name"] == "/plan/heat" and "_data" in m["updates"]
+    ]
     assert len(heats) >= 10  # the closed set grows over many frames
     end = scene_at(rec)
     assert np.allclose(path_points(end["/plan/best"].props["points"]), centres(grid, report.best_path), atol=1e-5)
@@ -211,8 +232,9 @@ def test_record_writes_the_run_that_plan_reports(tmp_path: Path, capsys) -> None
 
     grid = load_map("classic_matlab_aco_20x20_G").to_grid()
     end = scene_at(read_replay(out.read_bytes()))
-    assert np.allclose(path_points(end["/plan/best"].props["points"]), centres(grid, np.array(reported["best_path"])),
-                       atol=1e-5)
+    assert np.allclose(
+        path_points(end["/plan/best"].props["points"]), centres(grid, np.array(reported["best_path"])), atol=1e-5
+    )
     assert f"best {reported['best_length']:.2f}" in end["/replay/status"].props["text"]
 
 
@@ -231,15 +253,21 @@ def test_replay_export_writes_the_client_and_the_file(tmp_path: Path, recorded) 
     site = tmp_path / "site"
     assert main(["replay", str(rec), "--export", str(site)]) == 0
     assert (site / "lesson 1.viser").read_bytes() == recorded[3]
-    assert (site / "index.html").read_bytes() == (Path(viser.__file__).parent / "client" / "build" / "index.html").read_bytes()
+    assert (site / "index.html").read_bytes() == (
+        Path(viser.__file__).parent / "client" / "build" / "index.html"
+    ).read_bytes()
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["record", "-o", "run.txt"], "must end in .viser or .html"),
-    (["replay", "nothing-here.viser"], "no such file"),
-])
-def test_bad_command_lines_get_one_line_and_status_2(argv: list[str], message: str, tmp_path: Path, capsys,
-                                                   monkeypatch) -> None:
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["record", "-o", "run.txt"], "must end in .viser or .html"),
+        (["replay", "nothing-here.viser"], "no such file"),
+    ],
+)
+def test_bad_command_lines_get_one_line_and_status_2(
+    argv: list[str], message: str, tmp_path: Path, capsys, monkeypatch
+) -> None:
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     err = capsys.readouterr().err

@@ -9,14 +9,25 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.web.colormap import VIRIDIS_LUT, cell_image, legend_image, normalize, pixels_per_cell, viridis
 from app.session.controller import Controller
 from app.session.flight import FlightPath, yaw_wxyz
+from app.web.colormap import VIRIDIS_LUT, cell_image, legend_image, normalize, pixels_per_cell, viridis
 from app.web.models import quadrotor_mesh, unit_box
 from app.web.panels import chart_data, compare_table_markdown, readout_markdown
 from app.web.scene import (
-    OBSTACLE_HEIGHT, TILE_HEIGHT, base_colors, camera_pose, dashed, frontier_colors, heat_colors, heat_values,
-    instance_transforms, path_segments, polyline_segments, ray_pick, world_to_cell,
+    OBSTACLE_HEIGHT,
+    TILE_HEIGHT,
+    base_colors,
+    camera_pose,
+    dashed,
+    frontier_colors,
+    heat_colors,
+    heat_values,
+    instance_transforms,
+    path_segments,
+    polyline_segments,
+    ray_pick,
+    world_to_cell,
 )
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile
@@ -26,8 +37,12 @@ def test_viridis_lut_matches_matplotlib() -> None:
     mpl = pytest.importorskip("matplotlib")
     ref = np.round(mpl.colormaps["viridis"](np.linspace(0, 1, 256))[:, :3] * 255)
     assert np.abs(VIRIDIS_LUT.astype(int) - ref).max() <= 3
-    assert viridis(np.array([0.0, 1.0, np.nan, 7.0])).tolist() == [VIRIDIS_LUT[0].tolist(), VIRIDIS_LUT[255].tolist(),
-                                                                   VIRIDIS_LUT[0].tolist(), VIRIDIS_LUT[255].tolist()]
+    assert viridis(np.array([0.0, 1.0, np.nan, 7.0])).tolist() == [
+        VIRIDIS_LUT[0].tolist(),
+        VIRIDIS_LUT[255].tolist(),
+        VIRIDIS_LUT[0].tolist(),
+        VIRIDIS_LUT[255].tolist(),
+    ]
 
 
 def test_normalize_linear_and_log_per_frame() -> None:
@@ -248,7 +263,7 @@ def test_path_colours_stand_out_on_every_viridis_colour_and_from_each_other() ->
         assert closest > 30, (name, closest)  # CIE76: ~2.3 is just noticeable; 30 is clearly another colour
     names = list(lines)
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             assert np.linalg.norm(lab(np.array(lines[a])) - lab(np.array(lines[b]))) > 40, (a, b)
     assert np.linalg.norm(lab(np.array(OPTIMAL_RGB)) - lab(np.array(ITERATION_RGB))) > 40  # the dashed optimum
     from app.web.scene import COMPARE_RGB, FREE_RGB, ITERATION_PLAIN_RGB
@@ -257,7 +272,7 @@ def test_path_colours_stand_out_on_every_viridis_colour_and_from_each_other() ->
     for rgb in (*COMPARE_RGB.values(), ITERATION_PLAIN_RGB, BEST_RGB, SMOOTHED_RGB):  # on the plain tiles
         assert np.linalg.norm(lab(np.array(rgb)) - plain) > 30, rgb
     cmp = [lab(np.array(c)) for c in COMPARE_RGB.values()]
-    assert min(np.linalg.norm(a - b) for i, a in enumerate(cmp) for b in cmp[i + 1:]) > 40
+    assert min(np.linalg.norm(a - b) for i, a in enumerate(cmp) for b in cmp[i + 1 :]) > 40
 
 
 def test_the_frame_budget_spreads_frames_once_the_room_is_busy() -> None:
@@ -318,9 +333,15 @@ def test_on_a_finished_run_the_best_path_lies_above_the_smoothed_paths_casing() 
         c.start()
         assert c.wait_idle(60)
         scene.draw_run(c.view().run, DrawOptions())
-        z = {name: float(np.asarray(h.points)[..., 2].max()) for name, h in
-             (("best", scene.lines["best"]), ("smoothed", scene.lines["smoothed"]),
-              ("best_casing", scene.casings["best"]), ("smoothed_casing", scene.casings["smoothed"]))}
+        z = {
+            name: float(np.asarray(h.points)[..., 2].max())
+            for name, h in (
+                ("best", scene.lines["best"]),
+                ("smoothed", scene.lines["smoothed"]),
+                ("best_casing", scene.casings["best"]),
+                ("smoothed_casing", scene.casings["smoothed"]),
+            )
+        }
         assert scene.lines["smoothed"].visible and scene.casings["smoothed"].visible
         assert z["best_casing"] < z["smoothed_casing"] < z["best"] < z["smoothed"], z
     finally:
@@ -435,7 +456,9 @@ def test_the_scene_draws_a_single_run_a_compare_and_a_search_on_a_3d_map() -> No
         run = c.view().run
         assert run.frontier is not None and len(run.frontier) > 0
         scene.draw_run(run, DrawOptions())
-        assert np.asarray(scene.lines["best"].points)[..., 2].max() > 2.5 and scene.heat.position[2] == pytest.approx(0.06)
+        assert np.asarray(scene.lines["best"].points)[..., 2].max() > 2.5 and scene.heat.position[2] == pytest.approx(
+            0.06
+        )
     finally:
         c.close()
         server.stop()
