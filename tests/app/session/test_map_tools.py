@@ -444,6 +444,11 @@ def test_rect_select_messages_paint_through_the_reported_camera_and_bad_ones_cha
                 assert time.monotonic() < end, "condition not reached in time"
                 time.sleep(0.02)
 
+        # The first camera message carries the canvas size: the server frames the map once for it (app/web/camera.py);
+        # then this browser's own camera stands.
+        until(lambda: view.camera._sized and not view.camera._reframe)
+        until(lambda: not np.allclose(view.client.camera.position, (4.0, 3.0, height), atol=1e-6))
+        client.send_camera(position=(4.0, 3.0, height), look_at=(4.0, 3.0, 0.0), up=(0.0, 1.0, 0.0), fov=fov)
         until(lambda: np.allclose(view.client.camera.position, (4.0, 3.0, height), atol=1e-6))
         ctrl.set_tool("fill")
         until(lambda: view.painter.enabled)
