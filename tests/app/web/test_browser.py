@@ -303,7 +303,7 @@ def test_a_run_shows_a_path_and_a_growing_convergence_chart(app: Any, open_page:
     p.page.get_by_role("button", name="Run", exact=True).click()
     early_n, early = chart_points(p, at_least=3)
     late_n, late = chart_points(p, at_least=12)
-    assert late_n > early_n and late > early >= 0  # the best-so-far curve grows to the right
+    assert late_n > early_n and late >= early >= 0  # more points; the x axis may rescale to the data, so reach may stay
     visible = p.page.evaluate("() => window.__viserMutable.nodeRefFromName['/plan/best']?.visible === true")
     assert visible and red_pixels(p.page.screenshot()) > red_before + 50  # the red best path is on the map
     p.ctrl.stop()
@@ -449,7 +449,7 @@ def test_a_browser_that_joins_a_shared_session_mid_run_sees_the_current_state(
 ) -> None:
     ctrl = shared_app.ctrl
     ctrl.set_speed(4.0)
-    ctrl.set_param("iaca", "iterations", 60)
+    ctrl.set_param("iaca", "iterations", 400)  # 100 s at 4 it/s: still running when a slow page opens
     ctrl.toggle_obstacle((6, 4))  # an edit made before the newcomer arrives
     ctrl.start()
     wait_for(lambda: len(ctrl.view().run.best_so_far) >= 4, what="a few iterations of the run")
