@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from app.session.recording import ReplayLog
 from planner.algorithms.optimal import OptimalResult
 from planner.algorithms.pool import UNBOUNDED, ComputePool
-from planner.algorithms.registry import compared, make_stream
+from planner.algorithms.registry import compared, get, make_stream
 from planner.algorithms.stream import Snapshot, best_found_at
 from planner.maps.grid import Grid
 from planner.pipeline import PlanReport, plan
@@ -617,7 +617,7 @@ class Runner:
                 return word
             hint = (
                 ""
-                if run.algorithm not in ("baca", "iaca")
+                if not get(run.algorithm).gui.colony
                 else " (stuck ants die: set the parameter stuck to backtrack, or use more ants)"
             )
             return f"{word}: no ant reached the goal{hint}"

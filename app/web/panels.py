@@ -533,7 +533,7 @@ def in_force_markdown(view: View) -> str:
     shown = [f"seed {view.seed}"]
     for s in get(view.algorithm).specs:
         value = view.params.get(s.name)
-        if value is None or (s.name == "q0" and view.params.get("q0_mode", "dynamic") == "dynamic"):
+        if value is None or (s.name == "q0" and view.params.get("q0_mode", "fixed") == "dynamic"):
             continue
         shown.append(f"{md(s.label, 30)} {md(_short(value), 20)}")
     return f"<small>Next run: {algorithm_label(view.algorithm)} · {' · '.join(shown)}</small>"
@@ -618,7 +618,7 @@ def update_plan_panels(algorithm: AlgorithmPanel, parameters: ParameterPanel, vi
             value = min(value, handle.max)
         handle.value = value
         if name == "q0":  # "q0 (fixed)" only while q0 is fixed: the dynamic q0 of eq. (7) is in the readout
-            handle.visible = params.get(algo, {}).get("q0_mode") == "fixed"
+            handle.visible = params.get(algo, {}).get("q0_mode", "fixed") == "fixed"
 
 
 # ------------------------------------------------------------------- run
@@ -875,7 +875,7 @@ def readout_markdown(view: View) -> str:
             ("Best found at", f"iteration {run.best_found_at}" if math.isfinite(best) else "-"),
             (f"{who.capitalize()} at E / failed", f"{snap.successes} / {snap.dead}"),
         ]
-    if run.algorithm == "iaca" and math.isfinite(snap.rho):
+    if math.isfinite(snap.rho) and math.isfinite(snap.q0) and snap.q0 > 0:
         rows.append(("rho / q0", f"{_fmt(snap.rho, 3)} / {_fmt(snap.q0, 3)}"))
     elif math.isfinite(snap.rho):
         rows.append(("rho", _fmt(snap.rho, 3)))

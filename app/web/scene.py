@@ -81,7 +81,13 @@ OPTIMAL_RGB = (20, 20, 20)
 SMOOTHED_RGB = (255, 140, 0)
 COMPARE_RGB = {a.name: a.gui.color for a in algorithms() if a.gui.compare}
 """Compare draws on the plain tiles (no heatmap)."""
-COMPARE_OFFSET = {"baca": (-0.14, 0.14), "iaca": (0.0, 0.0), "ga": (0.14, -0.14)}
+COMPARE_OFFSET = {
+    "baca": (-0.14, 0.14),
+    "iaca": (0.0, 0.0),
+    "ga": (0.14, -0.14),
+    "acs": (-0.14, -0.14),
+    "mmas": (0.14, 0.14),
+}
 """Compare paths are shifted a little (cells), so paths that share cells stay visible side by side."""
 FLIGHT_RGB = (255, 200, 120)
 

@@ -214,6 +214,8 @@ def walk_colony(
     ant_steps: NDArray[np.int64],
     dir_class: NDArray[np.int64],
     class_len: NDArray[np.float64],
+    local_xi: float = 0.0,
+    local_tau0: float = 0.0,
 ) -> int:
     """Walk ants of one iteration (eqs. 2 and 6). Returns the number of ants that reached E.
 
@@ -234,6 +236,9 @@ def walk_colony(
         visited, marked: ``(n_cells,)`` scratch arrays (all False / any).
         ant_steps: ``(n_ants,) int64`` out: moves each ant made, steps back included.
         dir_class, class_len: the length class of each direction and the length of each class (grid.MoveTables).
+        local_xi, local_tau0: Ant Colony System's local update (:mod:`planner.algorithms.acs`): after every
+            move, ``tau <- (1 - local_xi) tau + local_xi local_tau0`` on it, both ways; the ants then walk one
+            after another, each on the pheromone the ones before it left. 0 (the default): no local update.
     """
     weights = np.empty(neighbors.shape[1])
     counts = np.zeros(class_len.shape[0], dtype=np.int64)
@@ -258,6 +263,11 @@ def walk_colony(
                 n -= 1  # step back; the dead end stays visited, so it is never entered again
             else:
                 choice = _choose_move(weights, total, best_k, n_cand, q0, state)
+                if local_xi > 0.0:
+                    nxt = neighbors[cur, choice]
+                    back = neighbors.shape[1] - 1 - choice
+                    tau[cur, choice] = (1.0 - local_xi) * tau[cur, choice] + local_xi * local_tau0
+                    tau[nxt, back] = (1.0 - local_xi) * tau[nxt, back] + local_xi * local_tau0
                 cur = neighbors[cur, choice]
                 visited[cur] = True
                 marked[n_marked] = cur
@@ -403,6 +413,60 @@ def _per_move(grid: Grid, values: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(grid.tables.neighbors >= 0, values, 0.0)
 
 
+@dataclass(frozen=True, eq=False)
+class Walks:
+    """The ants of one iteration, as the kernel left them (cell indices; lengths in cells).
+
+    Attributes:
+        paths, dirs, path_lens, lengths: see :func:`walk_colony`.
+        best: the iteration's best ant (the first shortest), or -1 if no ant reached E.
+    """
+
+    paths: NDArray[np.int32]
+    dirs: NDArray[np.int8]
+    path_lens: NDArray[np.int32]
+    lengths: NDArray[np.float64]
+    best: int
+
+
+class PheromoneRule:
+    """How a colony's pheromone starts and changes: the ant system of eq. (4) (BACA and IACA).
+
+    One object per run (:attr:`ColonySetup.rule` makes it), so a rule may keep state between iterations
+    (the best-so-far path of ACS, the trail limits of MMAS). The loop of :func:`colony_stream` sets every
+    legal move to :attr:`tau0`, then each iteration walks the ants with :attr:`local` (the local update of
+    :func:`walk_colony`; only where :attr:`parallel` is false, since it makes each ant depend on the ones
+    before it) and calls :meth:`update`.
+    """
+
+    parallel = True
+    """The ants of an iteration are independent, so they may walk on several threads."""
+
+    def __init__(self, grid: Grid, setup: ColonySetup) -> None:
+        self.tau0 = float(setup.tau0)
+        self.q = float(setup.q)
+
+    @property
+    def local(self) -> tuple[float, float]:
+        """``(local_xi, local_tau0)`` of :func:`walk_colony` (none: ``(0, 0)``)."""
+        return (0.0, 0.0)
+
+    def update(
+        self,
+        it: int,
+        sch: Schedule,
+        tau: NDArray[np.float64],
+        walks: Walks,
+        walker: _Walker,
+        inv_moves: NDArray[np.float64],
+        cell_out: NDArray[np.float32],
+    ) -> None:
+        """Eq. (4) on ``tau`` after iteration ``it``, then the per-cell pheromone map into ``cell_out``."""
+        walker.update(
+            tau, float(sch.rho), self.q, walks.paths, walks.dirs, walks.path_lens, walks.lengths, inv_moves, cell_out
+        )
+
+
 @dataclass(frozen=True)
 class ColonySetup:
     """Everything the shared loop needs that the algorithm module decides."""
@@ -416,6 +480,55 @@ class ColonySetup:
     stuck: str
     eta: NDArray[np.float64]
     schedule: Callable[[int], Schedule]
+    rule: Callable[[Grid, ColonySetup], PheromoneRule] = PheromoneRule
+    """Makes the run's :class:`PheromoneRule` (default: eq. 4's ant system)."""
+
+
+@numba.njit(cache=True, nogil=True)
+def _deposit_path(
+    tau: NDArray[np.float64], path: NDArray[np.int32], dirs: NDArray[np.int8], n: int, keep: float, add: float
+) -> None:
+    """``tau <- keep tau + add`` on each move of a path of ``n`` cells, both ways (a best-only update)."""
+    last = tau.shape[1] - 1
+    for i in range(1, n):
+        k = dirs[i]
+        prev = path[i - 1]
+        nxt = path[i]
+        tau[prev, k] = keep * tau[prev, k] + add
+        tau[nxt, last - k] = keep * tau[nxt, last - k] + add
+
+
+def greedy_walk(grid: Grid, eta: NDArray[np.float64], beta: float) -> tuple[float, int]:
+    """(length in cells, moves) of the greedy walk from S: always the move of largest ``eta**beta``, stepping
+    back from dead ends, so it reaches E whenever E can be reached. It is the grid's analogue of the
+    nearest-neighbour tour that ACS and MMAS scale their initial pheromone by (``L_nn``)."""
+    nbr = grid.tables.neighbors
+    paths = np.zeros((1, grid.n_free), dtype=np.int32)
+    dirs = np.zeros((1, grid.n_free), dtype=np.int8)
+    lens = np.zeros(1, dtype=np.int32)
+    lengths = np.zeros(1)
+    walk_colony(
+        nbr,
+        np.where(nbr >= 0, 1.0, 0.0),
+        eta**beta,
+        1.0,
+        1.0,
+        1.0,  # q0 = 1: always the best move (the one number drawn per step decides nothing)
+        grid.start_index,
+        grid.goal_index,
+        True,
+        np.zeros(1, dtype=np.uint64),
+        paths,
+        dirs,
+        lens,
+        lengths,
+        np.zeros(grid.n_cells, dtype=np.bool_),
+        np.zeros(grid.n_cells, dtype=np.int32),
+        np.zeros(1, dtype=np.int64),
+        grid.tables.dir_class,
+        grid.tables.class_len,
+    )
+    return float(lengths[0]), max(1, int(lens[0]) - 1)
 
 
 def colony_stream(
@@ -581,7 +694,7 @@ class _Walker:
         path_lens: NDArray[np.int32],
         lengths: NDArray[np.float64],
         ant_steps: NDArray[np.int64],
-        tail: tuple[NDArray[np.int64], NDArray[np.float64]],
+        tail: tuple[object, ...],
     ) -> int:
         kernel: Any = walk_colony
         if self.pool is None or not self.parallel:
@@ -656,7 +769,11 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     lengths = np.zeros(setup.n_ants, dtype=np.float64)
     ant_steps = np.zeros(setup.n_ants, dtype=np.int64)
     inv_moves = legal_move_weights(nbr)
-    walker = _Walker(grid, setup.n_ants, threads)
+    rule = setup.rule(grid, setup)
+    if rule.tau0 != setup.tau0:
+        tau = np.where(nbr >= 0, rule.tau0, 0.0)
+    walker = _Walker(grid, setup.n_ants, threads if rule.parallel else 1)
+    tail = (tables.dir_class, tables.class_len, *rule.local)
     tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
     tau_view.flags.writeable = False
     key = run_key(rng)
@@ -679,11 +796,11 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
             setup.stuck == "backtrack",
         )
         seeds = ant_seeds(key, it, setup.n_ants)
-        ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, (tables.dir_class, tables.class_len))
-        cell_map = np.empty(grid.n_cells, dtype=np.float32)
-        walker.update(tau, float(sch.rho), float(setup.q), paths, dirs, path_lens, lengths, inv_moves, cell_map)
-        it_path, it_len, mean = no_path, math.inf, math.nan
+        ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, tail)
         a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
+        cell_map = np.empty(grid.n_cells, dtype=np.float32)
+        rule.update(it, sch, tau, Walks(paths, dirs, path_lens, lengths, a), walker, inv_moves, cell_map)
+        it_path, it_len, mean = no_path, math.inf, math.nan
         if ok:
             it_len = float(lengths[a]) * r
             it_path = _path_cells(paths[a], int(path_lens[a]), grid.cols, grid.levels, grid.ndim)

@@ -29,13 +29,23 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.algorithms.acs import ACSConfig, acs_setup
 from planner.algorithms.baca import BACAConfig, baca_setup
 from planner.algorithms.colony import ColonySetup, ant_seeds, run_key, walk_colony
 from planner.algorithms.iaca import IACAConfig, iaca_setup
+from planner.algorithms.mmas import MMASConfig, mmas_setup
 from planner.algorithms.registry import AlgorithmConfig
 from planner.maps.grid import Grid
 
-COLONY_ALGORITHMS = ("baca", "iaca")
+SETUPS: dict[str, tuple[type[Any], Any]] = {
+    "baca": (BACAConfig, baca_setup),
+    "iaca": (IACAConfig, iaca_setup),
+    "acs": (ACSConfig, acs_setup),
+    "mmas": (MMASConfig, mmas_setup),
+}
+"""The colonies explain mode explains: name -> (config class, the function that gives its ColonySetup)."""
+
+COLONY_ALGORITHMS = tuple(SETUPS)
 
 _MASK = (1 << 64) - 1
 _GOLDEN = 0x9E3779B97F4A7C15
@@ -394,17 +404,16 @@ def _ro(a: NDArray[Any]) -> NDArray[Any]:
 
 # ------------------------------------------------------------ a run's next iteration
 def colony_setup(grid: Grid, algorithm: str, config: AlgorithmConfig) -> ColonySetup:
-    """The :class:`~planner.algorithms.colony.ColonySetup` a BACA or IACA run of ``config`` uses on ``grid``.
+    """The :class:`~planner.algorithms.colony.ColonySetup` a colony run of ``config`` uses on ``grid``.
 
     Raises:
         ValueError: for another algorithm, or a bad parameter.
     """
     config.validate()
-    if algorithm == "baca" and isinstance(config, BACAConfig):
-        return baca_setup(grid, config)
-    if algorithm == "iaca" and isinstance(config, IACAConfig):
-        return iaca_setup(grid, config)
-    raise ValueError(f"explain mode explains the ant colonies (BACA, IACA), not {algorithm!r}")
+    if algorithm in SETUPS and isinstance(config, SETUPS[algorithm][0]):
+        setup: ColonySetup = SETUPS[algorithm][1](grid, config)
+        return setup
+    raise ValueError(f"explain mode explains the ant colonies ({', '.join(COLONY_ALGORITHMS)}), not {algorithm!r}")
 
 
 def run_key_for_seed(seed: int) -> int:
@@ -432,6 +441,8 @@ class IterationInputs:
         eta: ``(n_cells, K) float64`` the heuristic per move (without xi).
         eta_pow: ``(n_cells, K) float64`` ``eta**beta``.
         seeds: ``(n_ants,) uint64`` the ants' stream seeds.
+        local_xi, local_tau0: ACS's local update (0, 0 elsewhere): each ant walks on the pheromone the
+            ants before it left, so ant ``a`` is explained on ``tau`` after ants ``0..a-1``.
     """
 
     grid: Grid
@@ -449,6 +460,8 @@ class IterationInputs:
     eta: NDArray[np.float64]
     eta_pow: NDArray[np.float64]
     seeds: NDArray[np.uint64]
+    local_xi: float = 0.0
+    local_tau0: float = 0.0
 
 
 def iteration_inputs(
@@ -468,8 +481,9 @@ def iteration_inputs(
     if not (isinstance(iteration, int) and 1 <= iteration <= setup.iterations):
         raise ValueError(f"iteration must be 1..{setup.iterations}, got {iteration!r}")
     nbr = grid.tables.neighbors
+    rule = setup.rule(grid, setup)
     if tau is None:
-        tau_c = np.where(nbr >= 0, setup.tau0, 0.0)
+        tau_c = np.where(nbr >= 0, rule.tau0, 0.0)
     else:
         tau_c = np.array(tau, dtype=np.float64, copy=True)
         if tau_c.shape != nbr.shape:
@@ -494,6 +508,8 @@ def iteration_inputs(
         eta=_ro(np.array(setup.eta, copy=True)),
         eta_pow=_ro(eta_pow),
         seeds=_ro(seeds),
+        local_xi=float(rule.local[0]),
+        local_tau0=float(rule.local[1]),
     )
 
 
@@ -512,10 +528,17 @@ class KernelWalks:
     best: int
 
 
-def kernel_walks(inputs: IterationInputs) -> KernelWalks:
-    """Walk every ant of the iteration with :func:`planner.algorithms.colony.walk_colony` (it reads ``tau`` only)."""
-    grid, n = inputs.grid, inputs.n_ants
+def kernel_walks(inputs: IterationInputs, n_ants: int | None = None) -> KernelWalks:
+    """Walk the first ``n_ants`` ants (default: all) of the iteration with
+    :func:`planner.algorithms.colony.walk_colony`, on a copy of ``tau`` (ACS's local updates change the copy)."""
+    return _kernel_walks(inputs, inputs.n_ants if n_ants is None else n_ants)[0]
+
+
+def _kernel_walks(inputs: IterationInputs, n: int) -> tuple[KernelWalks, NDArray[np.float64]]:
+    """:func:`kernel_walks` and the pheromone after those ants."""
+    grid = inputs.grid
     t = grid.tables
+    tau = np.array(inputs.tau)
     paths = np.zeros((n, grid.n_free), dtype=np.int32)
     dirs = np.zeros((n, grid.n_free), dtype=np.int8)
     lens = np.zeros(n, dtype=np.int32)
@@ -523,7 +546,7 @@ def kernel_walks(inputs: IterationInputs) -> KernelWalks:
     # Writable copies of the arrays the colony passes writable, so the kernel's compiled signature is reused.
     walk_colony(
         t.neighbors,
-        np.array(inputs.tau),
+        tau,
         np.array(inputs.eta_pow),
         inputs.alpha,
         inputs.eta_scale,
@@ -531,7 +554,7 @@ def kernel_walks(inputs: IterationInputs) -> KernelWalks:
         grid.start_index,
         grid.goal_index,
         inputs.backtrack,
-        np.array(inputs.seeds),
+        np.array(inputs.seeds[:n]),
         paths,
         dirs,
         lens,
@@ -541,13 +564,16 @@ def kernel_walks(inputs: IterationInputs) -> KernelWalks:
         np.zeros(n, np.int64),
         t.dir_class,
         t.class_len,
+        inputs.local_xi,
+        inputs.local_tau0,
     )
     best = int(np.argmin(lengths)) if np.isfinite(lengths).any() else -1
-    return KernelWalks(
+    walks = KernelWalks(
         paths=tuple(_ro(grid.cells(paths[a, : lens[a]])) for a in range(n)),
         lengths=_ro(lengths * grid.cell_size),
         best=best,
     )
+    return walks, tau
 
 
 @dataclass(frozen=True, eq=False)
@@ -583,9 +609,10 @@ def explain_iteration(inputs: IterationInputs, ant: int | str = "best") -> Expla
         a = int(ant)
     else:
         raise ValueError(f"ant must be 'best' or 0..{inputs.n_ants - 1}, got {ant!r}")
+    tau = inputs.tau if inputs.local_xi == 0.0 or a == 0 else _kernel_walks(inputs, a)[1]
     walk = explain_ant(
         inputs.grid,
-        inputs.tau,
+        tau,
         inputs.eta_pow,
         inputs.alpha,
         inputs.eta_scale,

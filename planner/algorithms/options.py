@@ -117,13 +117,19 @@ def _aliases(registered: tuple[Algorithm[AlgorithmConfig], ...]) -> tuple[Option
         ),
         Option(
             "rho",
-            "BACA's rho (default 0.3); for IACA a fixed rho instead of eq. (8)",
+            "BACA's rho (default 0.3), ACS's (0.1) and MMAS's (0.02); for IACA a fixed rho instead of eq. (8)",
             "float",
             algorithms=rho,
             spec=spec("rho"),
             alias=True,
         ),
-        Option("q0", "IACA: 'dynamic' (eq. 7, default) or a fixed number in [0, 1]", "text", algorithms=q0, alias=True),
+        Option(
+            "q0",
+            "IACA: 'dynamic' (eq. 7, default) or a fixed number in [0, 1]; ACS: a number in [0, 1] (default 0.9)",
+            "text",
+            algorithms=q0,
+            alias=True,
+        ),
     )
 
 
@@ -150,7 +156,10 @@ def options() -> tuple[Option, ...]:
         )
         choices = tuple(dict.fromkeys(c for _, s in takers for c in s.choices))
         who = tuple(a for a, _ in takers)
-        out.append(Option(name, f"{_who(who)}: {first.help}", first.kind, choices, who, first if agree else None))
+        text = f"{_who(who)}: {first.help}"
+        if len({repr(s.default) for _, s in takers}) > 1:  # ACS and MMAS have the literature's own defaults
+            text += f" (default: {', '.join(f'{a} {s.default}' for a, s in takers)})"
+        out.append(Option(name, text, first.kind, choices, who, first if agree else None))
     return tuple(out)
 
 

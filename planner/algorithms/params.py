@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, Literal
 
 Kind = Literal["int", "float", "choice", "bool"]
@@ -120,6 +120,9 @@ def _show(value: Any) -> str:
 
 
 COLONY = ("baca", "iaca")
+SYSTEMS = ("acs", "mmas")
+"""The field's strong ant systems beside the paper's (:mod:`planner.algorithms.acs`, :mod:`planner.algorithms.mmas`)."""
+ANTS = COLONY + SYSTEMS
 
 PARAMS: tuple[Spec, ...] = (
     Spec(
@@ -130,7 +133,7 @@ PARAMS: tuple[Spec, ...] = (
         1,
         5000,
         1,
-        algorithms=COLONY,
+        algorithms=ANTS,
         slider=True,
         help="ants per iteration, m (Table 1: 50)",
     ),
@@ -142,7 +145,7 @@ PARAMS: tuple[Spec, ...] = (
         1,
         10_000,
         1,
-        algorithms=COLONY,
+        algorithms=ANTS,
         slider=True,
         help="iterations of the colony (Table 1: 100)",
     ),
@@ -154,7 +157,7 @@ PARAMS: tuple[Spec, ...] = (
         0.0,
         50.0,
         0.1,
-        algorithms=COLONY,
+        algorithms=ANTS,
         slider=True,
         help="pheromone exponent of eq. (2) (Table 1: 1)",
     ),
@@ -166,7 +169,7 @@ PARAMS: tuple[Spec, ...] = (
         0.0,
         50.0,
         0.1,
-        algorithms=COLONY,
+        algorithms=ANTS,
         slider=True,
         help="heuristic exponent of eq. (2) (Table 1: 7)",
     ),
@@ -178,7 +181,7 @@ PARAMS: tuple[Spec, ...] = (
         0.01,
         0.99,
         0.01,
-        algorithms=("baca",),
+        algorithms=("baca", "acs", "mmas"),
         slider=True,
         help="BACA's evaporation factor (the classic code's 0.3; the paper gives none)",
     ),
@@ -220,7 +223,7 @@ PARAMS: tuple[Spec, ...] = (
         0.0,
         1.0,
         0.01,
-        algorithms=("iaca",),
+        algorithms=("iaca", "acs"),
         slider=True,
         help="IACA: pseudo-random threshold of eq. (6) when q0 mode is fixed",
     ),
@@ -252,7 +255,7 @@ PARAMS: tuple[Spec, ...] = (
         "choice",
         "goal",
         choices=("goal", "step"),
-        algorithms=("baca",),
+        algorithms=("baca", "acs", "mmas"),
         help="BACA: goal = 1/d_jE (the classic code); step = 1/d_ij (eq. 3 as printed)",
     ),
     Spec(
@@ -270,8 +273,54 @@ PARAMS: tuple[Spec, ...] = (
         "choice",
         "die",
         choices=("die", "backtrack"),
-        algorithms=COLONY,
+        algorithms=ANTS,
         help="an ant with no free unvisited neighbour dies, or backtracks",
+    ),
+    Spec(
+        "xi_local",
+        "xi (local update)",
+        "float",
+        0.1,
+        0.0,
+        1.0,
+        0.01,
+        algorithms=("acs",),
+        slider=True,
+        help="ACS: local update tau <- (1 - xi) tau + xi tau0 after every move (Dorigo and Gambardella 1997: 0.1)",
+    ),
+    Spec(
+        "p_best",
+        "p_best",
+        "float",
+        0.05,
+        0.001,
+        0.999,
+        0.001,
+        algorithms=("mmas",),
+        slider=True,
+        help="MMAS: chance a converged colony builds the best path again, which sets tau_min (Stuetzle and Hoos 2000: 0.05)",
+    ),
+    Spec(
+        "gb_every",
+        "best-so-far every",
+        "int",
+        25,
+        1,
+        10_000,
+        1,
+        algorithms=("mmas",),
+        help="MMAS: every this many iterations the restart-best ant deposits instead of the iteration-best (ACOTSP: 25)",
+    ),
+    Spec(
+        "restart_after",
+        "restart after",
+        "int",
+        250,
+        0,
+        10_000,
+        1,
+        algorithms=("mmas",),
+        help="MMAS: reset every trail to tau_max once the trails have converged and this many iterations found no better path (ACOTSP: 250; 0: never)",
     ),
     Spec(
         "population",
@@ -360,6 +409,25 @@ PARAMS: tuple[Spec, ...] = (
 
 BY_NAME: Mapping[str, Spec] = {s.name: s for s in PARAMS}
 
+OVERRIDES: Mapping[tuple[str, str], Mapping[str, Any]] = {
+    ("acs", "ants"): {"default": 10, "help": "ants per iteration, m (ACS: Dorigo and Gambardella 1997: 10)"},
+    ("acs", "beta"): {"default": 2.0, "help": "heuristic exponent beta (ACS: 2)"},
+    ("acs", "rho"): {
+        "default": 0.1,
+        "help": "ACS: global update tau <- (1 - rho) tau + rho / L_best on the best-so-far path only (0.1)",
+    },
+    ("acs", "q0"): {"default": 0.9, "label": "q0", "help": "ACS: chance of taking the best move, eq. (6) (0.9)"},
+    ("mmas", "ants"): {"default": 25, "help": "ants per iteration, m (MMAS: ACOTSP's 25)"},
+    ("mmas", "beta"): {"default": 2.0, "help": "heuristic exponent beta (MMAS: 2)"},
+    ("mmas", "rho"): {
+        "default": 0.02,
+        "help": "MMAS: evaporation of every trail; tau_max = 1 / (rho L_best) (Stuetzle and Hoos 2000: 0.02)",
+    },
+}
+"""Where an algorithm's value of a shared parameter differs from the table's: (algorithm, name) -> the fields
+of its :class:`Spec` that differ (a default, a label, a help line). Ranges are never overridden, so a flag
+means one thing for every algorithm."""
+
 
 def spec(name: str) -> Spec:
     """The spec of parameter ``name`` (KeyError if there is none)."""
@@ -367,12 +435,18 @@ def spec(name: str) -> Spec:
 
 
 def specs_for(algorithm: str) -> tuple[Spec, ...]:
-    """The parameters ``algorithm`` takes, in :data:`PARAMS` order."""
-    return tuple(s for s in PARAMS if algorithm in s.algorithms)
+    """The parameters ``algorithm`` takes, in :data:`PARAMS` order, with its :data:`OVERRIDES`."""
+    return tuple(
+        replace(s, **OVERRIDES[(algorithm, s.name)]) if (algorithm, s.name) in OVERRIDES else s
+        for s in PARAMS
+        if algorithm in s.algorithms
+    )
 
 
-def default(name: str) -> Any:
-    """Default of parameter ``name``, for the configs' field defaults."""
+def default(name: str, algorithm: str | None = None) -> Any:
+    """Default of parameter ``name`` (``algorithm``'s own where :data:`OVERRIDES` has one), for the configs' fields."""
+    if algorithm is not None and "default" in OVERRIDES.get((algorithm, name), {}):
+        return OVERRIDES[(algorithm, name)]["default"]
     return BY_NAME[name].default
 
 

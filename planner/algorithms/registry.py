@@ -8,7 +8,8 @@ The command line, the experiments, the run files and the app all list and build
 algorithms through :func:`algorithms`, :func:`get`, :func:`make_config` and
 :func:`make_stream`, so one registered here appears in every one of them.
 
-The built-ins (BACA, IACA, GA and the exact optimum) are registered below. A
+The built-ins (the paper's BACA, IACA and GA, the field's ACS and MMAS, and the exact optimum) are
+registered below. A
 third-party package adds one through the entry-point group
 :data:`ENTRY_POINT_GROUP` (``uav_aco.algorithms``): each entry point loads to an
 :class:`Algorithm`. Entry points are read on first use, not at import; a plugin
@@ -29,9 +30,11 @@ from typing import Generic, Protocol, TypeVar, cast
 
 import numpy as np
 
+from planner.algorithms.acs import ACSConfig, acs
 from planner.algorithms.baca import BACAConfig, baca
 from planner.algorithms.ga import GAConfig, ga
 from planner.algorithms.iaca import IACAConfig, iaca
+from planner.algorithms.mmas import MMASConfig, mmas
 from planner.algorithms.optimal import optimal_stream
 from planner.algorithms.params import Spec, specs_for
 from planner.algorithms.stream import Snapshot
@@ -193,6 +196,34 @@ GA = Algorithm(
     iterations="generations",
     unit="generation",
 )
+ACS = Algorithm(
+    "acs",
+    "Ant Colony System (ACS, Dorigo and Gambardella 1997): local update, best-so-far deposit",
+    ACSConfig,
+    acs,
+    specs_for("acs"),
+    GuiInfo(
+        "ACS",
+        colony=True,
+        color=(0, 170, 200),
+        note="Ant Colony System (Dorigo and Gambardella 1997), the field's strong baseline: not in the paper.",
+    ),
+    iterations="iterations",
+)
+MMAS = Algorithm(
+    "mmas",
+    "MAX-MIN Ant System (MMAS, Stuetzle and Hoos 2000): trail limits, one ant deposits, restarts",
+    MMASConfig,
+    mmas,
+    specs_for("mmas"),
+    GuiInfo(
+        "MMAS",
+        colony=True,
+        color=(130, 70, 10),
+        note="MAX-MIN Ant System (Stuetzle and Hoos 2000), the field's strong baseline: not in the paper.",
+    ),
+    iterations="iterations",
+)
 OPTIMAL = Algorithm(
     "optimal",
     "the exact optimum (A*), the reference of every figure",
@@ -205,7 +236,7 @@ OPTIMAL = Algorithm(
     contender=False,
 )
 
-BUILTINS: tuple[Algorithm[AlgorithmConfig], ...] = (BACA, IACA, GA, OPTIMAL)
+BUILTINS: tuple[Algorithm[AlgorithmConfig], ...] = (BACA, IACA, GA, ACS, MMAS, OPTIMAL)
 """The built-in algorithms, in the order every list shows them (plugins follow, by name)."""
 
 BUILTIN_NAMES: tuple[str, ...] = tuple(a.name for a in BUILTINS)

@@ -69,6 +69,7 @@ TESTS: dict[str, list[str]] = {
     "planner/algorithms/colony.py": [
         "tests/planner/algorithms/test_colony_equations.py",
         "tests/planner/algorithms/test_colony.py",
+        "tests/planner/algorithms/test_acs_mmas.py",
     ],
     "planner/algorithms/baca.py": [
         "tests/planner/algorithms/test_colony_equations.py",
@@ -88,10 +89,140 @@ TESTS: dict[str, list[str]] = {
         "tests/planner/maps/test_voxel.py",
     ],
     "planner/algorithms/ga.py": ["tests/planner/algorithms/test_ga_rules.py", "tests/planner/algorithms/test_ga.py"],
+    "planner/algorithms/acs.py": ["tests/planner/algorithms/test_acs_mmas.py"],
+    "planner/algorithms/mmas.py": ["tests/planner/algorithms/test_acs_mmas.py"],
 }
 
 M = Mutant
 MUTANTS: list[Mutant] = [
+    # ------------------------------------------------------------ ACS (Dorigo and Gambardella 1997)
+    M(
+        "acs-local-dropped-tau0",
+        "planner/algorithms/colony.py",
+        "tau[cur, choice] = (1.0 - local_xi) * tau[cur, choice] + local_xi * local_tau0",
+        "tau[cur, choice] = (1.0 - local_xi) * tau[cur, choice]",
+        "ACS local update: the xi tau0 term dropped (pure evaporation of the move)",
+    ),
+    M(
+        "acs-local-one-way",
+        "planner/algorithms/colony.py",
+        "tau[nxt, back] = (1.0 - local_xi) * tau[nxt, back] + local_xi * local_tau0",
+        "pass",
+        "ACS local update on the move only, not on its reverse",
+    ),
+    M(
+        "acs-iteration-best",
+        "planner/algorithms/acs.py",
+        "if a >= 0 and walks.lengths[a] < self.best_len:",
+        "if a >= 0:",
+        "ACS global update by the iteration-best ant instead of the best-so-far",
+    ),
+    M(
+        "acs-global-evaporates-all",
+        "planner/algorithms/acs.py",
+        "_deposit_path(tau, self.best, self.best_dirs, self.best.shape[0], 1.0 - self.rho, self.rho / self.best_len)",
+        "tau *= 1.0 - self.rho\n            _deposit_path(tau, self.best, self.best_dirs, self.best.shape[0], 1.0, self.rho / self.best_len)",
+        "ACS global update evaporates every move, not only the best path's",
+    ),
+    M(
+        "acs-global-deposit-no-rho",
+        "planner/algorithms/acs.py",
+        "self.rho / self.best_len)",
+        "1.0 / self.best_len)",
+        "ACS global update deposits 1 / L instead of rho / L",
+    ),
+    M(
+        "acs-tau0-no-n",
+        "planner/algorithms/acs.py",
+        "self.tau0 = 1.0 / (n * l_nn)",
+        "self.tau0 = 1.0 / l_nn",
+        "ACS tau0 = 1 / L_nn instead of 1 / (n L_nn)",
+    ),
+    # ------------------------------------------------------------ MMAS (Stuetzle and Hoos 2000)
+    M(
+        "mmas-tau-max-no-rho",
+        "planner/algorithms/mmas.py",
+        "tau_max = 1.0 / (rho * length)",
+        "tau_max = 1.0 / length",
+        "MMAS tau_max = 1 / L_best instead of 1 / (rho L_best)",
+    ),
+    M(
+        "mmas-tau-min-avg",
+        "planner/algorithms/mmas.py",
+        "(max(avg - 1.0, 1.0) * p_dec)",
+        "(max(avg, 1.0) * p_dec)",
+        "MMAS tau_min with avg instead of (avg - 1) (eq. 11)",
+    ),
+    M(
+        "mmas-no-lower-limit",
+        "planner/algorithms/mmas.py",
+        "if v < lo:",
+        "if False:",
+        "MMAS evaporation without the lower trail limit",
+    ),
+    M(
+        "mmas-no-upper-limit",
+        "planner/algorithms/mmas.py",
+        "if v > hi:",
+        "if False:",
+        "MMAS evaporation without the upper trail limit",
+    ),
+    M(
+        "mmas-no-deposit-cap",
+        "planner/algorithms/mmas.py",
+        "_cap_path(tau, path, dirs, n, self.tau_max)",
+        "pass",
+        "MMAS deposit not capped at tau_max",
+    ),
+    M(
+        "mmas-deposit-amount",
+        "planner/algorithms/mmas.py",
+        "_deposit_path(tau, path, dirs, n, 1.0, 1.0 / length)",
+        "_deposit_path(tau, path, dirs, n, 1.0, 1.0)",
+        "MMAS deposit 1 instead of 1 / L",
+    ),
+    M(
+        "mmas-init-tau-min",
+        "planner/algorithms/mmas.py",
+        "self.tau0 = self.tau_max",
+        "self.tau0 = self.tau_min",
+        "MMAS trails start at tau_min instead of tau_max",
+    ),
+    M(
+        "mmas-never-restart-best",
+        "planner/algorithms/mmas.py",
+        "if a >= 0 and it % cfg.gb_every != 0:",
+        "if a >= 0:",
+        "MMAS: the restart-best ant never deposits (iteration-best always)",
+    ),
+    M(
+        "mmas-restart-keeps-trails",
+        "planner/algorithms/mmas.py",
+        "tau[self.neighbors >= 0] = self.tau_max",
+        "pass",
+        "MMAS restart does not reset the trails to tau_max",
+    ),
+    M(
+        "mmas-restart-ignores-convergence",
+        "planner/algorithms/mmas.py",
+        "and branching(tau, self.neighbors, self.restart, LAMBDA) < CONVERGED",
+        "and True",
+        "MMAS restarts on staleness alone, converged or not",
+    ),
+    M(
+        "mmas-restart-off-by-one",
+        "planner/algorithms/mmas.py",
+        "it - self.restart_found > cfg.restart_after",
+        "it - self.restart_found >= cfg.restart_after",
+        "MMAS restarts one iteration early",
+    ),
+    M(
+        "mmas-branching-not-halved",
+        "planner/algorithms/mmas.py",
+        "return total / (2.0 * cells.shape[0])",
+        "return total / cells.shape[0]",
+        "MMAS lambda-branching not halved (both directions of a move counted as two branches)",
+    ),
     # ------------------------------------------------------------ eq. (5), planner/algorithms/iaca.py
     M(
         "eq5-dij-one",

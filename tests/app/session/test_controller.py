@@ -469,15 +469,23 @@ def test_real_optimal_run_shows_its_search_growing_then_the_optimum() -> None:
     c.close()
 
 
-def test_real_compare_fills_the_table_for_the_three_algorithms() -> None:
+def test_real_compare_fills_the_table_for_every_compared_algorithm() -> None:
     c = Controller(load_map(DEFAULT_MAP))
-    for algo, key in (("baca", "iterations"), ("iaca", "iterations"), ("ga", "generations")):
+    for algo, key in (
+        ("baca", "iterations"),
+        ("iaca", "iterations"),
+        ("ga", "generations"),
+        ("acs", "iterations"),
+        ("mmas", "iterations"),
+    ):
         c.set_param(algo, key, 5)
+    for algo in ("acs", "mmas"):
+        c.set_param(algo, "stuck", "backtrack")  # 25 ants of MMAS's beta = 2 may all die in 5 iterations
     c.set_seed(3)
     c.compare()
     assert c.wait_idle(60)
     run = c.view().run
-    assert run.status is Status.DONE and [e.algorithm for e in run.compare] == ["baca", "iaca", "ga"]
+    assert run.status is Status.DONE and [e.algorithm for e in run.compare] == ["baca", "iaca", "ga", "acs", "mmas"]
     for e in run.compare:
         assert e.done and len(e.best_so_far) == 5 and e.length >= run.optimum - 1e-9
         assert e.cells == len(e.best_path) and 1 <= e.found_at <= 5
@@ -517,13 +525,19 @@ def test_single_runs_and_compare_go_through_the_one_engine(monkeypatch: pytest.M
     monkeypatch.setattr(app.session.runs, "plan", counting)
     c = Controller(small_map())
     c.set_speed(math.inf)
-    for algo, key in (("baca", "iterations"), ("iaca", "iterations"), ("ga", "generations")):
+    for algo, key in (
+        ("baca", "iterations"),
+        ("iaca", "iterations"),
+        ("ga", "generations"),
+        ("acs", "iterations"),
+        ("mmas", "iterations"),
+    ):
         c.set_param(algo, key, 3)
     c.start()
     assert c.wait_idle(30)
     c.compare()
     assert c.wait_idle(60)
-    assert calls == ["iaca", "baca", "iaca", "ga"]
+    assert calls == ["iaca", "baca", "iaca", "ga", "acs", "mmas"]
     c.close()
 
 

@@ -68,11 +68,11 @@ def _points(*values: str) -> list[metadata.EntryPoint]:
 
 
 def test_the_builtins_in_their_order() -> None:
-    assert registry.BUILTIN_NAMES == ("baca", "iaca", "ga", "optimal")
-    assert registry.names()[:4] == registry.BUILTIN_NAMES
+    assert registry.BUILTIN_NAMES == ("baca", "iaca", "ga", "acs", "mmas", "optimal")
+    assert registry.names()[:6] == registry.BUILTIN_NAMES
     assert registry.contenders()[:3] == ("baca", "iaca", "ga") and "optimal" not in registry.contenders()
     assert registry.compared()[:3] == ("baca", "iaca", "ga") and "optimal" not in registry.compared()
-    for name in ("baca", "iaca", "ga"):
+    for name in ("baca", "iaca", "ga", "acs", "mmas"):
         alg = registry.get(name)
         assert alg.specs == specs_for(name)
         assert alg.sliders == tuple(s.name for s in specs_for(name) if s.slider)
@@ -81,10 +81,12 @@ def test_the_builtins_in_their_order() -> None:
         "iterations",
         "iterations",
         "generations",
+        "iterations",
+        "iterations",
         None,
     ]
-    assert [registry.get(n).gui.colony for n in registry.BUILTIN_NAMES] == [True, True, False, False]
-    with pytest.raises(registry.UnknownAlgorithm, match="choose one of: baca, iaca, ga, optimal"):
+    assert [registry.get(n).gui.colony for n in registry.BUILTIN_NAMES] == [True, True, False, True, True, False]
+    with pytest.raises(registry.UnknownAlgorithm, match="choose one of: baca, iaca, ga, acs, mmas, optimal"):
         registry.get("aco")
 
 
@@ -165,9 +167,12 @@ def test_options_keep_the_flag_table_of_the_builtins() -> None:
         s.name for s in PARAMS if s.name not in ("iterations", "rho", "q0")
     ]
     by_name = {o.name: o for o in options()}
-    assert by_name["iterations"].algorithms == ("baca", "iaca", "ga")
-    assert by_name["rho"].algorithms == ("baca", "iaca") and by_name["q0"].algorithms == ("iaca",)
-    assert by_name["ants"].help.startswith("baca and iaca: ")
+    assert by_name["iterations"].algorithms == ("baca", "iaca", "ga", "acs", "mmas")
+    assert by_name["rho"].algorithms == ("baca", "iaca", "acs", "mmas") and by_name["q0"].algorithms == ("iaca", "acs")
+    assert by_name["ants"].help.startswith("baca, iaca, acs and mmas: ")
+    assert by_name["ants"].help.endswith("(default: baca 50, iaca 50, acs 10, mmas 25)")
+    assert config_from_options("acs", {"rho": 0.2, "q0": "0.7"}).as_dict()["q0"] == 0.7
+    assert config_from_options("mmas", {"rho": 0.2}).as_dict()["rho"] == 0.2
     assert config_from_options("ga", {"iterations": 7}).as_dict()["generations"] == 7
     iaca = config_from_options("iaca", {"rho": 0.4, "q0": "0.3"}).as_dict()
     assert (iaca["rho_mode"], iaca["rho0"], iaca["q0_mode"], iaca["q0"]) == ("fixed", 0.4, "fixed", 0.3)
