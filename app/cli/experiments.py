@@ -13,7 +13,7 @@ from typing import Any
 
 from app.cli.common import CLIError
 from app.cli.plan import algorithm_help
-from planner.algorithms.registry import contenders
+from planner.algorithms.registry import contenders, get
 from planner.maps.mapfile import DEFAULT_MAP
 
 DEFAULT_BENCH_MAPS = (DEFAULT_MAP, "project_30x30_blocks")
@@ -57,7 +57,7 @@ def _add_bench(sub: Any) -> None:
         help=f"comma-separated: {','.join(contenders())} (default baca,iaca,ga); with --functions: ACO_R variants "
         "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all)",
     )
-    p.add_argument("--runs", type=int, default=20, help="runs per map and algorithm (default 20)")
+    p.add_argument("--runs", type=int, default=None, help="runs per map and algorithm (default 20; 10 with --scale)")
     p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
     p.add_argument(
         "--iterations",
@@ -82,6 +82,23 @@ def _add_bench(sub: Any) -> None:
         action="store_true",
         help="ablation of IACA on the maps: eq. (5), eqs. (6)-(7) and eq. (8) each on or off "
         "(off: BACA's heuristic 1/d_jE, q0 = 0, fixed rho = 0.3), beside BACA",
+    )
+    mode.add_argument(
+        "--scale",
+        action="store_true",
+        help="gap to the exact optimum from 32x32 to 256x256 and on the 3-D maps, per colony (default "
+        "baca,iaca,ga,acs,mmas,acs_ls; 10 runs unless --runs): scale.md, scale_runs.csv, scale.png",
+    )
+    mode.add_argument(
+        "--scale-ablation",
+        action="store_true",
+        help="ACS+LS with each of its parts off, on the scale maps of 128x128 and more: scale_ablation.md",
+    )
+    p.add_argument(
+        "--movingai",
+        type=Path,
+        default=Path("tests/data/movingai"),
+        help="folder of the Moving AI maps and scenarios for --scale (default tests/data/movingai)",
     )
     p.add_argument("--dim", type=int, default=30, help="dimension of the test functions (default 30)")
     p.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder (default bench_out)")
@@ -200,8 +217,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from planner.experiments.acor import VARIANTS
     from planner.experiments.bench import PATH_ALGORITHMS, run_bench, run_functions
 
+    if args.runs is None:
+        args.runs = 10 if args.scale or args.scale_ablation else 20
     _check_counts(args)
     opts = dict(workers=args.workers, dask=args.dask, progress=not args.no_progress)
+    if args.scale or args.scale_ablation:
+        return _bench_scale(args, opts)
     if args.maps is None:
         from planner.experiments.bench3d import BUNDLED_3D_MAPS
 
@@ -248,6 +269,34 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(gain)
             files = [*files, args.out / "gain_3d.md"]
     print("wrote " + ", ".join(str(f) for f in files), file=sys.stderr)
+    return 0
+
+
+def _bench_scale(args: argparse.Namespace, opts: dict[str, Any]) -> int:
+    from planner.experiments.scale import ABLATION, SCALE_ALGORITHMS, run_scale, scale_maps
+
+    if args.functions or args.three_d or args.ablation:
+        raise CLIError("--scale and --scale-ablation run their own maps and variants")
+    runs = args.runs
+    if args.maps is not None:
+        maps = _load_maps(args.maps, args.rule)
+    else:
+        maps = scale_maps(args.movingai)
+        if not any(m.rows >= 128 for m in maps):
+            raise CLIError(f"{args.movingai}: no Moving AI maps found there (give --movingai DIR)")
+    if args.scale_ablation:
+        if args.algorithms is not None:
+            raise CLIError("--algorithms does not apply to --scale-ablation (it runs the variants of ACS+LS)")
+        maps = [m for m in maps if m.rows * m.cols >= 128 * 128]
+        variants = [(label, alg, dict(over)) for label, alg, over in ABLATION]
+        stem = "scale_ablation"
+    else:
+        algorithms = _split(args.algorithms or ",".join(SCALE_ALGORITHMS), contenders())
+        variants = [(get(a).gui.label, a, {}) for a in algorithms]
+        stem = "scale"
+    so = run_scale(maps, variants, runs, args.seed, args.out, stem=stem, **opts)
+    print(so.table)
+    print("wrote " + ", ".join(str(f) for f in so.files), file=sys.stderr)
     return 0
 
 

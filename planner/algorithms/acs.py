@@ -21,6 +21,11 @@ reference code's choices where the paper leaves one open (T. Stuetzle's ACOTSP):
   a path as a tour's ``n`` is.
 * ``m`` = 10 ants, ``beta`` = 2 (the paper's values for the TSP).
 
+``acs_ls`` (:class:`ACSLSConfig`) is the same colony with two defaults changed, the best colony we found on
+256x256 maps (docs/RESULTS.md, "Colonies at scale", with its ablation): stuck ants step back instead of
+dying, and the iteration-best ant's path is shortened along straight grid lines before the global update
+(:mod:`planner.algorithms.localsearch`; the path stays a grid path, so its gap compares with the grid optimum).
+
 On a grid: the heuristic is ``heuristic`` (``goal``: ``1 / d_jE`` as BACA's; ``step``: eq. 3 as printed), and a
 stuck ant dies or steps back (``stuck``), as in BACA.
 """
@@ -67,6 +72,7 @@ class ACSConfig:
     heuristic: str = default("heuristic", "acs")
     stuck: str = default("stuck", "acs")
     xi_local: float = default("xi_local", "acs")
+    local_search: str = default("local_search", "acs")
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad parameter."""
@@ -74,6 +80,15 @@ class ACSConfig:
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class ACSLSConfig(ACSConfig):
+    """ACS+LS, the best colony we found (docs/RESULTS.md, "Colonies at scale"): ACS whose stuck ants step back
+    and whose iteration-best path is shortened by :func:`planner.algorithms.localsearch.shortcut`."""
+
+    stuck: str = default("stuck", "acs_ls")
+    local_search: str = default("local_search", "acs_ls")
 
 
 def heuristic_eta(grid: Grid, heuristic: str) -> NDArray[np.float64]:
@@ -136,6 +151,7 @@ def acs_setup(grid: Grid, config: ACSConfig) -> ColonySetup:
         eta=heuristic_eta(grid, config.heuristic),
         schedule=lambda it: fixed,
         rule=lambda g, s: ACSRule(g, s, rho, xi_local),
+        local_search=config.local_search,
     )
 
 

@@ -38,6 +38,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.algorithms.localsearch import WINDOW, shortcut_all
 from planner.algorithms.stream import Snapshot, empty_path
 from planner.maps.grid import Grid
 
@@ -482,6 +483,9 @@ class ColonySetup:
     schedule: Callable[[int], Schedule]
     rule: Callable[[Grid, ColonySetup], PheromoneRule] = PheromoneRule
     """Makes the run's :class:`PheromoneRule` (default: eq. 4's ant system)."""
+    local_search: str = "none"
+    """``best``: shorten the iteration-best ant's path by :func:`planner.algorithms.localsearch.shortcut` before
+    the update; ``all``: every ant's; ``none``."""
 
 
 @numba.njit(cache=True, nogil=True)
@@ -774,6 +778,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
         tau = np.where(nbr >= 0, rule.tau0, 0.0)
     walker = _Walker(grid, setup.n_ants, threads if rule.parallel else 1)
     tail = (tables.dir_class, tables.class_len, *rule.local)
+    scratch_pos = np.full(grid.n_cells, -1, dtype=np.int32)
     tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
     tau_view.flags.writeable = False
     key = run_key(rng)
@@ -798,6 +803,11 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
         seeds = ant_seeds(key, it, setup.n_ants)
         ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, tail)
         a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
+        if setup.local_search != "none" and ok:
+            lo, hi = (a, a + 1) if setup.local_search == "best" else (0, setup.n_ants)
+            shortcut_all(paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi], nbr, grid.cols, grid.levels,
+                         grid.ndim, grid.rule.face_only, tables.dir_class, tables.class_len, WINDOW, scratch_pos)  # fmt: skip
+            a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
         cell_map = np.empty(grid.n_cells, dtype=np.float32)
         rule.update(it, sch, tau, Walks(paths, dirs, path_lens, lengths, a), walker, inv_moves, cell_map)
         it_path, it_len, mean = no_path, math.inf, math.nan

@@ -41,6 +41,7 @@ SETUPS: dict[str, tuple[type[Any], Any]] = {
     "baca": (BACAConfig, baca_setup),
     "iaca": (IACAConfig, iaca_setup),
     "acs": (ACSConfig, acs_setup),
+    "acs_ls": (ACSConfig, acs_setup),
     "mmas": (MMASConfig, mmas_setup),
 }
 """The colonies explain mode explains: name -> (config class, the function that gives its ColonySetup)."""

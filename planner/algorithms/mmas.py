@@ -80,6 +80,7 @@ class MMASConfig:
     p_best: float = default("p_best", "mmas")
     gb_every: int = default("gb_every", "mmas")
     restart_after: int = default("restart_after", "mmas")
+    local_search: str = default("local_search", "mmas")
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad parameter."""
@@ -227,6 +228,7 @@ def mmas_setup(grid: Grid, config: MMASConfig) -> ColonySetup:
         eta=heuristic_eta(grid, config.heuristic),
         schedule=lambda it: fixed,
         rule=lambda g, s: MMASRule(g, s, config),
+        local_search=config.local_search,
     )
 
 

@@ -120,7 +120,9 @@ def _show(value: Any) -> str:
 
 
 COLONY = ("baca", "iaca")
-SYSTEMS = ("acs", "mmas")
+ACS = ("acs", "acs_ls")
+"""Ant Colony System and its variant with local search (:mod:`planner.algorithms.acs`)."""
+SYSTEMS = (*ACS, "mmas")
 """The field's strong ant systems beside the paper's (:mod:`planner.algorithms.acs`, :mod:`planner.algorithms.mmas`)."""
 ANTS = COLONY + SYSTEMS
 
@@ -181,7 +183,7 @@ PARAMS: tuple[Spec, ...] = (
         0.01,
         0.99,
         0.01,
-        algorithms=("baca", "acs", "mmas"),
+        algorithms=("baca", *SYSTEMS),
         slider=True,
         help="BACA's evaporation factor (the classic code's 0.3; the paper gives none)",
     ),
@@ -223,7 +225,7 @@ PARAMS: tuple[Spec, ...] = (
         0.0,
         1.0,
         0.01,
-        algorithms=("iaca", "acs"),
+        algorithms=("iaca", *ACS),
         slider=True,
         help="IACA: pseudo-random threshold of eq. (6) when q0 mode is fixed",
     ),
@@ -255,7 +257,7 @@ PARAMS: tuple[Spec, ...] = (
         "choice",
         "goal",
         choices=("goal", "step"),
-        algorithms=("baca", "acs", "mmas"),
+        algorithms=("baca", *SYSTEMS),
         help="BACA: goal = 1/d_jE (the classic code); step = 1/d_ij (eq. 3 as printed)",
     ),
     Spec(
@@ -284,7 +286,7 @@ PARAMS: tuple[Spec, ...] = (
         0.0,
         1.0,
         0.01,
-        algorithms=("acs",),
+        algorithms=ACS,
         slider=True,
         help="ACS: local update tau <- (1 - xi) tau + xi tau0 after every move (Dorigo and Gambardella 1997: 0.1)",
     ),
@@ -321,6 +323,15 @@ PARAMS: tuple[Spec, ...] = (
         1,
         algorithms=("mmas",),
         help="MMAS: reset every trail to tau_max once the trails have converged and this many iterations found no better path (ACOTSP: 250; 0: never)",
+    ),
+    Spec(
+        "local_search",
+        "local search",
+        "choice",
+        "none",
+        choices=("none", "best", "all"),
+        algorithms=SYSTEMS,
+        help="shorten the iteration-best ant's path (best) or every ant's (all) along straight grid lines before the update (still a grid path)",
     ),
     Spec(
         "population",
@@ -409,14 +420,20 @@ PARAMS: tuple[Spec, ...] = (
 
 BY_NAME: Mapping[str, Spec] = {s.name: s for s in PARAMS}
 
-OVERRIDES: Mapping[tuple[str, str], Mapping[str, Any]] = {
-    ("acs", "ants"): {"default": 10, "help": "ants per iteration, m (ACS: Dorigo and Gambardella 1997: 10)"},
-    ("acs", "beta"): {"default": 2.0, "help": "heuristic exponent beta (ACS: 2)"},
-    ("acs", "rho"): {
+_ACS_OVERRIDES: dict[str, dict[str, Any]] = {
+    "ants": {"default": 10, "help": "ants per iteration, m (ACS: Dorigo and Gambardella 1997: 10)"},
+    "beta": {"default": 2.0, "help": "heuristic exponent beta (ACS: 2)"},
+    "rho": {
         "default": 0.1,
         "help": "ACS: global update tau <- (1 - rho) tau + rho / L_best on the best-so-far path only (0.1)",
     },
-    ("acs", "q0"): {"default": 0.9, "label": "q0", "help": "ACS: chance of taking the best move, eq. (6) (0.9)"},
+    "q0": {"default": 0.9, "label": "q0", "help": "ACS: chance of taking the best move, eq. (6) (0.9)"},
+}
+OVERRIDES: Mapping[tuple[str, str], Mapping[str, Any]] = {
+    **{("acs", k): v for k, v in _ACS_OVERRIDES.items()},
+    **{("acs_ls", k): v for k, v in _ACS_OVERRIDES.items()},
+    ("acs_ls", "stuck"): {"default": "backtrack"},
+    ("acs_ls", "local_search"): {"default": "best"},
     ("mmas", "ants"): {"default": 25, "help": "ants per iteration, m (MMAS: ACOTSP's 25)"},
     ("mmas", "beta"): {"default": 2.0, "help": "heuristic exponent beta (MMAS: 2)"},
     ("mmas", "rho"): {

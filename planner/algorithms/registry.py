@@ -30,7 +30,7 @@ from typing import Generic, Protocol, TypeVar, cast
 
 import numpy as np
 
-from planner.algorithms.acs import ACSConfig, acs
+from planner.algorithms.acs import ACSConfig, ACSLSConfig, acs
 from planner.algorithms.baca import BACAConfig, baca
 from planner.algorithms.ga import GAConfig, ga
 from planner.algorithms.iaca import IACAConfig, iaca
@@ -210,6 +210,22 @@ ACS = Algorithm(
     ),
     iterations="iterations",
 )
+ACS_LS = Algorithm(
+    "acs_ls",
+    "ACS with backtracking ants and a grid-path local search: the best colony we found at scale",
+    ACSLSConfig,
+    acs,
+    specs_for("acs_ls"),
+    GuiInfo(
+        "ACS+LS",
+        colony=True,
+        compare=False,
+        color=(0, 110, 90),
+        note="ACS whose stuck ants step back and whose iteration-best path is shortened along straight grid "
+        "lines: the best colony we found on 256x256 maps (docs/RESULTS.md). Not in the paper.",
+    ),
+    iterations="iterations",
+)
 MMAS = Algorithm(
     "mmas",
     "MAX-MIN Ant System (MMAS, Stuetzle and Hoos 2000): trail limits, one ant deposits, restarts",
@@ -236,7 +252,7 @@ OPTIMAL = Algorithm(
     contender=False,
 )
 
-BUILTINS: tuple[Algorithm[AlgorithmConfig], ...] = (BACA, IACA, GA, ACS, MMAS, OPTIMAL)
+BUILTINS: tuple[Algorithm[AlgorithmConfig], ...] = (BACA, IACA, GA, ACS, MMAS, ACS_LS, OPTIMAL)
 """The built-in algorithms, in the order every list shows them (plugins follow, by name)."""
 
 BUILTIN_NAMES: tuple[str, ...] = tuple(a.name for a in BUILTINS)

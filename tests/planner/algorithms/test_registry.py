@@ -68,11 +68,12 @@ def _points(*values: str) -> list[metadata.EntryPoint]:
 
 
 def test_the_builtins_in_their_order() -> None:
-    assert registry.BUILTIN_NAMES == ("baca", "iaca", "ga", "acs", "mmas", "optimal")
-    assert registry.names()[:6] == registry.BUILTIN_NAMES
+    assert registry.BUILTIN_NAMES == ("baca", "iaca", "ga", "acs", "mmas", "acs_ls", "optimal")
+    assert registry.names()[:7] == registry.BUILTIN_NAMES
     assert registry.contenders()[:3] == ("baca", "iaca", "ga") and "optimal" not in registry.contenders()
     assert registry.compared()[:3] == ("baca", "iaca", "ga") and "optimal" not in registry.compared()
-    for name in ("baca", "iaca", "ga", "acs", "mmas"):
+    assert "acs_ls" not in registry.compared()  # the Compare tab keeps the paper's three and the field's two
+    for name in ("baca", "iaca", "ga", "acs", "mmas", "acs_ls"):
         alg = registry.get(name)
         assert alg.specs == specs_for(name)
         assert alg.sliders == tuple(s.name for s in specs_for(name) if s.slider)
@@ -83,10 +84,16 @@ def test_the_builtins_in_their_order() -> None:
         "generations",
         "iterations",
         "iterations",
+        "iterations",
         None,
     ]
-    assert [registry.get(n).gui.colony for n in registry.BUILTIN_NAMES] == [True, True, False, True, True, False]
-    with pytest.raises(registry.UnknownAlgorithm, match="choose one of: baca, iaca, ga, acs, mmas, optimal"):
+    assert [registry.get(n).gui.colony for n in registry.BUILTIN_NAMES] == [True, True, False, True, True, True, False]
+    assert registry.make_config("acs_ls").as_dict() == {
+        **registry.make_config("acs").as_dict(),
+        "stuck": "backtrack",
+        "local_search": "best",
+    }
+    with pytest.raises(registry.UnknownAlgorithm, match="choose one of: baca, iaca, ga, acs, mmas, acs_ls, optimal"):
         registry.get("aco")
 
 
@@ -167,10 +174,11 @@ def test_options_keep_the_flag_table_of_the_builtins() -> None:
         s.name for s in PARAMS if s.name not in ("iterations", "rho", "q0")
     ]
     by_name = {o.name: o for o in options()}
-    assert by_name["iterations"].algorithms == ("baca", "iaca", "ga", "acs", "mmas")
-    assert by_name["rho"].algorithms == ("baca", "iaca", "acs", "mmas") and by_name["q0"].algorithms == ("iaca", "acs")
-    assert by_name["ants"].help.startswith("baca, iaca, acs and mmas: ")
-    assert by_name["ants"].help.endswith("(default: baca 50, iaca 50, acs 10, mmas 25)")
+    assert by_name["iterations"].algorithms == ("baca", "iaca", "ga", "acs", "mmas", "acs_ls")
+    assert by_name["rho"].algorithms == ("baca", "iaca", "acs", "mmas", "acs_ls")
+    assert by_name["q0"].algorithms == ("iaca", "acs", "acs_ls")
+    assert by_name["ants"].help.startswith("baca, iaca, acs, mmas and acs_ls: ")
+    assert by_name["ants"].help.endswith("(default: baca 50, iaca 50, acs 10, mmas 25, acs_ls 10)")
     assert config_from_options("acs", {"rho": 0.2, "q0": "0.7"}).as_dict()["q0"] == 0.7
     assert config_from_options("mmas", {"rho": 0.2}).as_dict()["rho"] == 0.2
     assert config_from_options("ga", {"iterations": 7}).as_dict()["generations"] == 7
