@@ -253,6 +253,16 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
     elif args.command == "bench":
         out = cwd / args.out
         ablation = getattr(args, "ablation", False)
+        if args.scale:
+            from planner.experiments.scale import SCALE_ALGORITHMS
+
+            assert {"scale.md", "scale_runs.csv", "scale.png"} <= {p.name for p in out.iterdir()}
+            rows = list(csv.DictReader((out / "scale_runs.csv").open()))
+            algorithms = args.algorithms.split(",") if args.algorithms else list(SCALE_ALGORITHMS)
+            assert len(rows) == args.runs * len(args.maps) * len(algorithms)
+            assert all(float(r["best_length"]) >= float(r["optimal_length"]) - 1e-9 for r in rows)
+            assert "| map | size | variant | mean gap |" in proc.stdout
+            return
         names = (
             {"functions.csv", "table3.md", "functions.png"}
             if args.functions

@@ -137,6 +137,12 @@ def _add_results(sub: Any) -> None:
     p.add_argument("--docs", type=Path, default=Path("docs"), help="docs folder (default docs)")
     p.add_argument("--runs", type=int, default=20, help="runs per map/function and algorithm (default 20)")
     p.add_argument("--sweep-runs", type=int, default=10, help="runs per sweep combination (default 10)")
+    p.add_argument(
+        "--scale-runs",
+        type=int,
+        default=10,
+        help="runs per map and colony of the scale benchmark and its ablation (default 10; 0 leaves them out)",
+    )
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument("--iterations", type=int, help="override the grid iterations (default: the paper's 100/300)")
     p.add_argument("--function-iterations", type=int, default=3000, help="ACO_R iterations for Table 3 (default 3000)")
@@ -190,6 +196,8 @@ def _check_counts(args: argparse.Namespace) -> None:
             raise CLIError(f"--{name.replace('_', '-')} must be at least 1, got {value}")
     if getattr(args, "seed", 0) < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
+    if getattr(args, "scale_runs", 0) < 0:
+        raise CLIError(f"--scale-runs must be >= 0, got {args.scale_runs}")
 
 
 def _split(text: str, allowed: tuple[str, ...], aliases: dict[str, str] | None = None) -> list[str]:
@@ -348,6 +356,7 @@ def cmd_results(args: argparse.Namespace) -> int:
         seed=args.seed,
         iterations=args.iterations,
         function_iterations=args.function_iterations,
+        scale_runs=args.scale_runs,
         workers=args.workers,
         dask=args.dask,
         progress=not args.no_progress,

@@ -20,11 +20,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from planner.algorithms.registry import get
 from planner.experiments.ablation import AblationOutput, ablation_markdown, run_ablation
 from planner.experiments.bench import TABLE3_ANALOGUE, BenchOutput, FunctionsOutput, run_bench, run_functions
 from planner.experiments.discussion import discussion
 from planner.experiments.paper import CLASSIC_20, MAP_30, RHO0, TABLE1, TABLE2, paper_change, printed_tables_markdown
 from planner.experiments.runner import MapSpec
+from planner.experiments.scale import ABLATION, SCALE_ALGORITHMS, run_scale, scale_maps, scale_section
 from planner.experiments.sweep import SweepOutput, run_sweep, sweep_markdown
 
 SWEEPS: dict[str, dict[str, list[Any]]] = {
@@ -47,6 +49,9 @@ class ResultsSetup:
     workers: int | None = None
     dask: Any = None
     progress: bool = True
+    scale_runs: int = 10
+    """Runs per map and variant of the scale benchmark and its ablation (0: leave them out)."""
+    movingai: Path = Path("tests/data/movingai")
 
 
 def machine_lines(setup: ResultsSetup) -> list[str]:
@@ -96,6 +101,9 @@ def _commands(setup: ResultsSetup, docs: Path) -> dict[str, str]:
         "functions": f"uav-aco bench --functions --algorithms {','.join(FUNCTION_VARIANTS)} --runs {setup.runs} "
         f"--seed {setup.seed} --iterations {setup.function_iterations} --out {out / 'functions'}",
         **sweeps,
+        "scale": f"uav-aco bench --scale --runs {setup.scale_runs} --seed {setup.seed} --out {out / 'scale'}",
+        "scale ablation": f"uav-aco bench --scale-ablation --runs {setup.scale_runs} --seed {setup.seed} "
+        f"--out {out / 'scale'}",
     }
 
 
@@ -103,7 +111,7 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
     """Run the three steps and write ``docs/RESULTS.md``. Returns its path and the seconds it all took."""
     t_start = time.perf_counter()
     out = docs / "results"
-    for sub in ("bench", "ablation", "functions", *SWEEPS):
+    for sub in ("bench", "ablation", "functions", *SWEEPS, "scale"):
         shutil.rmtree(out / sub, ignore_errors=True)
     opts = dict(workers=setup.workers, dask=setup.dask, progress=setup.progress)
     maps = [MapSpec.load(CLASSIC_20), MapSpec.load(MAP_30)]
@@ -133,6 +141,30 @@ def generate_results(docs: Path, setup: ResultsSetup) -> tuple[Path, float]:
         t = time.perf_counter()
         sweeps[name] = run_sweep(maps[0], "iaca", grid, setup.sweep_runs, setup.seed, out / name, fixed=fixed, **opts)
         times[name] = time.perf_counter() - t
+    if setup.scale_runs:
+        t = time.perf_counter()
+        scale_maps_ = scale_maps(setup.movingai)
+        run_scale(
+            scale_maps_,
+            [(get(a).gui.label, a, {}) for a in SCALE_ALGORITHMS],
+            setup.scale_runs,
+            setup.seed,
+            out / "scale",
+            **opts,
+        )
+        times["scale"] = time.perf_counter() - t
+        t = time.perf_counter()
+        big = [m for m in scale_maps_ if m.rows * m.cols >= 128 * 128]
+        run_scale(
+            big,
+            [(a, b, dict(c)) for a, b, c in ABLATION],
+            setup.scale_runs,
+            setup.seed,
+            out / "scale",
+            stem="scale_ablation",
+            **opts,
+        )
+        times["scale ablation"] = time.perf_counter() - t
     t = time.perf_counter()
     refs = reference_lengths(maps)
     times["references"] = time.perf_counter() - t
@@ -227,7 +259,7 @@ def render(
         "Do not edit by hand: rerun `make results`. Every number below comes from that run.",
         "## Machine\n\n" + "\n".join(machine_lines(setup)),
         "## Commands\n\nEach step is one command of its own (outputs in `docs/results/`):\n\n"
-        + "\n".join(f"- {name} ({_mmss(times[name])}): `{cmd}`" for name, cmd in cmds.items())
+        + "\n".join(f"- {name} ({_mmss(times[name])}): `{cmd}`" for name, cmd in cmds.items() if name in times)
         + f"\n- reference lengths (A*, smoothing, any-angle): {_mmss(times['references'])}",
         "Per-run seeds are derived from `--seed` with `numpy.random.SeedSequence`: run *i* has the same seed on "
         "every map, algorithm and parameter set, and its `seed` column in `runs.csv` repeats it exactly with "
@@ -267,6 +299,7 @@ def render(
         "averages over the swept parameter it does not show. The second sweep holds q0 fixed (`0`: plain roulette, "
         "as BACA) or dynamic (eq. 7) and varies rho(0) of eq. (8).",
         *(sweep_section(name, so, opt20["grid"]) for name, so in sweeps.items()),
+        scale_section(docs / "results" / "scale"),
         "## Discussion",
         discussion(bench, funcs, sweeps, refs, ablation),
     ]

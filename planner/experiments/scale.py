@@ -178,7 +178,8 @@ def _mean(values: Sequence[float]) -> float:
 
 
 def scale_table(records: Sequence[ScaleRecord], labels: Sequence[str]) -> str:
-    """The markdown table: one row per map and variant."""
+    """The markdown table: one row per map and variant (the mean gap over the runs that found a path; the worst
+    over all, "no path" if one found none)."""
     head = (
         "| map | size | variant | mean gap | worst gap | found | time to 5% (s) | it. to 5% | reached 5% "
         "| time to 1% (s) | it. to 1% | reached 1% | time (s) |\n"
@@ -192,14 +193,9 @@ def scale_table(records: Sequence[ScaleRecord], labels: Sequence[str]) -> str:
             if not rs:
                 continue
             gaps = [r.gap for r in rs]
-            cells = [
-                m,
-                rs[0].size,
-                label,
-                _fmt_gap(_mean(gaps)),
-                _fmt_gap(max(gaps)),
-                f"{sum(r.found for r in rs)}/{len(rs)}",
-            ]
+            found = [g for g in gaps if math.isfinite(g)]
+            mean = _fmt_gap(_mean(found)) if found else "no path"
+            cells = [m, rs[0].size, label, mean, _fmt_gap(max(gaps)), f"{len(found)}/{len(rs)}"]
             for k in range(len(TARGETS)):
                 got = [r for r in rs if r.iterations_to[k] > 0]
                 t = _mean([r.time_to[k] for r in got])
@@ -229,6 +225,23 @@ def write_scale_csv(path: Path, records: Sequence[ScaleRecord]) -> None:
             )  # fmt: skip
 
 
+def read_scale_csv(path: Path) -> list[ScaleRecord]:
+    """The records of a ``scale_runs.csv`` (to redraw its table and figure without rerunning)."""
+    out = []
+    with path.open(newline="") as f:
+        for r in csv.DictReader(f):
+            out.append(
+                ScaleRecord(
+                    map=r["map"], size=r["size"], free_cells=int(r["free_cells"]), algorithm=r["algorithm"],
+                    label=r["variant"], seed_index=int(r["seed_index"]), optimal_length=float(r["optimal_length"]),
+                    best_length=float(r["best_length"]), iterations=int(r["iterations"]), time_s=float(r["time_s"]),
+                    time_to=(float(r["time_to_5pct"]), float(r["time_to_1pct"])),
+                    iterations_to=(int(r["iterations_to_5pct"]), int(r["iterations_to_1pct"])),
+                )
+            )  # fmt: skip
+    return out
+
+
 def plot_scale(path: Path, records: Sequence[ScaleRecord], labels: Sequence[str]) -> None:
     """Mean gap (capped for runs without a path) against the number of free cells, one line per variant."""
     import matplotlib
@@ -239,17 +252,22 @@ def plot_scale(path: Path, records: Sequence[ScaleRecord], labels: Sequence[str]
     cap = 3.0
     fig, ax = plt.subplots(figsize=(8, 4.8))
     maps = list(dict.fromkeys(r.map for r in records))
-    for label in labels:
+    markers = "os^vDPX*"
+    for i, label in enumerate(labels):
         pts = []
         for m in maps:
             rs = [r for r in records if r.map == m and r.label == label]
             if rs:
                 pts.append((rs[0].free_cells, min(cap, _mean([min(cap, r.gap) for r in rs]))))
         if pts:
-            pts.sort()
-            ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], "o-", label=label, alpha=0.85)
+            shift = 1.0 + 0.025 * (i - (len(labels) - 1) / 2)  # side by side where maps have the same size
+            ax.plot(
+                [p[0] * shift for p in pts], [100 * p[1] for p in pts], markers[i % len(markers)], ls="none",
+                label=label, alpha=0.85,
+            )  # fmt: skip
     ax.set_xscale("log")
     ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_ylim(-0.3, 100 * cap * 1.3)
     ax.axhline(5.0, color="grey", lw=0.8, ls="--")
     ax.set_xlabel("free cells of the map (log)")
     ax.set_ylabel(f"mean gap to the optimum, % (no path counted as {100 * cap:.0f}%)")
@@ -304,3 +322,112 @@ ABLATION: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("heuristic 1/d_ij", "acs_ls", {"heuristic": "step"}),
 )
 """The ablation of ACS+LS: each part switched off (or changed) alone."""
+
+
+def _by(records: Sequence[ScaleRecord], label: str, map_name: str) -> list[ScaleRecord]:
+    return [r for r in records if r.label == label and r.map == map_name]
+
+
+def _gap_text(rs: Sequence[ScaleRecord]) -> str:
+    found = [r.gap for r in rs if r.found]
+    if not found:
+        return "no path"
+    text = f"{100 * float(np.mean(found)):+.1f}%"
+    return text if len(found) == len(rs) else f"{text} ({len(found)}/{len(rs)} found)"
+
+
+def scale_discussion(records: Sequence[ScaleRecord], ablation: Sequence[ScaleRecord]) -> str:
+    """What the scale benchmark says, every number from ``records`` and ``ablation``."""
+    big = [m for m in dict.fromkeys(r.map for r in records) if r_size(records, m) >= 256 * 256]
+    maps = list(dict.fromkeys(r.map for r in records))
+
+    def line(label: str, names: Sequence[str]) -> str:
+        return ", ".join(f"{m} {_gap_text(_by(records, label, m))}" for m in names)
+
+    dead = [m for m in maps if not any(r.found for r in _by(records, "IACA", m))]
+    both = [m for m in maps if all(r.found for r in _by(records, "IACA", m) + _by(records, "ACS", m))]
+    acs_better = [
+        m
+        for m in both
+        if np.mean([r.gap for r in _by(records, "ACS", m)]) < np.mean([r.gap for r in _by(records, "IACA", m)])
+    ]
+    ls_within = [
+        m
+        for m in maps
+        if all(r.found for r in _by(records, "ACS+LS", m))
+        and np.mean([r.gap for r in _by(records, "ACS+LS", m)]) <= 0.05
+    ]
+    ls_time = max((float(np.mean([r.time_s for r in _by(records, "ACS+LS", m)])) for m in big), default=math.nan)
+    parts = [
+        f"**256x256 maps.** ACS+LS: {line('ACS+LS', big)} (mean over 10 runs; its slowest map took "
+        f"{ls_time:.1f} s of planner time per run on average, on one thread). IACA: {line('IACA', big)}. "
+        f"ACS: {line('ACS', big)}. GA: {line('GA', big)}. MMAS: {line('MMAS', big)}.",
+        f"**Where IACA stands.** IACA found no path in any run on {', '.join(dead) or 'no map'}: its ants die in "
+        "dead ends (the paper's ants have no way back), and the wider the map the likelier a dead end on the way. "
+        f"On the {len(both)} maps where IACA and ACS both always found a path, ACS ended shorter on "
+        f"{len(acs_better)} ({', '.join(acs_better)}). IACA's dynamic q0 of eq. (7) falls from 0.68 to 0.25, so "
+        "three moves in four are drawn by roulette late in the run, and every ant that reaches E deposits, long "
+        "paths included; ACS exploits nine moves in ten (q0 = 0.9) and lets only the best-so-far path deposit, "
+        "while its local update keeps the ants of an iteration from all taking that path. On small open maps the "
+        "two are alike (IACA is fast to converge there: its eq. (5) heuristic pulls toward E).",
+        "**MMAS at its literature defaults** is far off within 100 iterations: with rho = 0.02 a trail needs "
+        "about 1 / rho = 50 iterations to forget, its trails start at tau_max (uniform exploration, by design), and "
+        "with beta = 2 its roulette walks are close to random walks that die in dead ends on the larger maps. "
+        "MMAS was designed for thousands of iterations and for use with a local search; the figures here are "
+        "what its defaults give in the budget the paper's algorithms get.",
+        f"**ACS+LS** ended within 5% of the optimum on average on {len(ls_within)} of the {len(maps)} maps; "
+        "not on "
+        + ", ".join(f"{m} ({_gap_text(_by(records, 'ACS+LS', m))})" for m in maps if m not in ls_within)
+        + ". The local search can only straighten a path; a path on the wrong side of a block stays there, "
+        "which is what remains on the maps above.",
+    ]
+    if ablation:
+        labels = list(dict.fromkeys(r.label for r in ablation))
+        amaps = list(dict.fromkeys(r.map for r in ablation))
+        rows = ["| variant | " + " | ".join(amaps) + " | mean time (s) |", "|---|" + "---:|" * (len(amaps) + 1)]
+        for label in labels:
+            rs = [r for r in ablation if r.label == label]
+            rows.append(
+                f"| {label} | "
+                + " | ".join(_gap_text([r for r in rs if r.map == m]) for m in amaps)
+                + f" | {float(np.mean([r.time_s for r in rs])):.2f} |"
+            )
+        parts.append(
+            "**Ablation of ACS+LS** (`uav-aco bench --scale-ablation`: the maps of 128x128 and more, 10 runs each; "
+            "mean gap, and how many runs found a path where some did not):\n\n" + "\n".join(rows)
+        )
+    return "\n\n".join(parts)
+
+
+def r_size(records: Sequence[ScaleRecord], map_name: str) -> int:
+    """Rows times columns of a map of the records (from its size text)."""
+    size = next(r.size for r in records if r.map == map_name)
+    rows, cols = size.split("x")[:2]
+    return int(rows) * int(cols)
+
+
+def scale_section(folder: Path) -> str:
+    """The "Colonies at scale" section of docs/RESULTS.md from ``folder``'s ``scale_runs.csv`` (and
+    ``scale_ablation_runs.csv``, if there); empty if the scale benchmark has not been run there."""
+    runs = folder / "scale_runs.csv"
+    if not runs.is_file():
+        return ""
+    records = read_scale_csv(runs)
+    abl_path = folder / "scale_ablation_runs.csv"
+    ablation = read_scale_csv(abl_path) if abl_path.is_file() else []
+    labels = list(dict.fromkeys(r.label for r in records))
+    return "\n\n".join(
+        [
+            "## Colonies at scale: the paper's against ACS, MMAS and ACS+LS (not in the paper)",
+            "Each colony with its own defaults (100 iterations; BACA, IACA and GA the paper's Tables 1 and 2, ACS "
+            "and MMAS the literature's, ACS+LS = ACS with backtracking ants and the grid-path local search on the "
+            "iteration-best ant) on Moving AI maps (each with its scenario's longest problem, rule `no-corner-cut`), "
+            "generated one-level cities and the bundled 3-D maps. Gap: (best - optimum) / optimum, the optimum exact "
+            "(A*). Times are planner time in seconds on this machine, with two runs at a time on its two cores; "
+            "runs that never got within a target are left out of its time and iteration means.",
+            scale_table(records, labels),
+            "![gap against map size](results/scale/scale.png)\n\n*Mean gap per map against its number of free cells; "
+            "a variant that found no path in some run is drawn at 300%.*",
+            scale_discussion(records, ablation),
+        ]
+    )

@@ -121,6 +121,8 @@ def test_results_regenerates_the_report(tmp_path):
             "3",
             "--function-iterations",
             "3",
+            "--scale-runs",
+            "0",  # the scale benchmark's section is drawn from its files (tests/planner/experiments/test_scale.py)
             "--workers",
             "1",
             "--no-progress",
