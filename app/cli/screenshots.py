@@ -221,7 +221,7 @@ def run_heatmap(app: Any, page: Any, out: Path) -> None:
 def compare(app: Any, page: Any, out: Path) -> None:
     """BACA, IACA and GA on the same map and seed: three paths, one chart, the Table 4 columns."""
     page.get_by_role("tab", name="Compare").click()
-    page.get_by_role("button", name="Compare BACA / IACA / GA").click()
+    page.get_by_role("button", name="Compare BACA / IACA / GA / ACS / MMAS").click()
     _wait(lambda: app.ctrl.view().run.status.value == "done")
     page.get_by_text("Optimum (A*):", exact=False).wait_for(timeout=30_000)
     _settle(page)

@@ -49,7 +49,7 @@ from app.web.colormap import SCALES, legend_image
 from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions, MapScene
 from app.web.widgets import Context, bind, choice, guarded, md, notify_client, plain  # noqa: F401 - plain: for callers
 from planner.algorithms.params import Spec
-from planner.algorithms.registry import algorithms, get
+from planner.algorithms.registry import algorithms, compared, get
 from planner.maps.grid import Rule, rule_names
 from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, bundled_map_names
 
@@ -944,12 +944,18 @@ COMPARE_SERIES: tuple[Any, ...] = (
 )
 
 
+def compare_label() -> str:
+    """The Compare button: ``Compare BACA / IACA / GA / ACS / MMAS`` (the registry's compared algorithms)."""
+    return "Compare " + " / ".join(ALGORITHM_LABELS[a] for a in compared() if a in ALGORITHM_LABELS)
+
+
 def build_compare_panel(gui: viser.GuiApi, ctx: Context) -> ComparePanel:
-    """Compare BACA, IACA and GA on this map and seed: curves, paths, the Table 4 columns."""
+    """Compare the compared algorithms (BACA, IACA, GA, ACS, MMAS and any plugin that asks) on this map and seed:
+    curves, paths, the Table 4 columns."""
     gui.add_markdown(
         "Runs BACA, IACA and GA one after the other with the same seed and the parameters of the Plan tab."
     )
-    gui_compare = gui.add_button("Compare BACA / IACA / GA", icon=viser.Icon.CHART_LINE)
+    gui_compare = gui.add_button(compare_label(), icon=viser.Icon.CHART_LINE)
     gui_chart = gui.add_uplot(
         data=empty_chart(len(COMPARE_SERIES)),
         series=COMPARE_SERIES,

@@ -199,3 +199,30 @@ def test_zoom_needs_an_explanation() -> None:
     ev = ExplainView(Ctx(None), viser.ViserServer(host="127.0.0.1", port=0, verbose=False).scene)  # type: ignore[arg-type]
     with pytest.raises(Refused):
         ev.zoom()
+
+
+@pytest.mark.parametrize("algorithm", ["acs", "mmas", "acs_ls"])
+def test_explain_mode_explains_the_fields_colonies_too(session: tuple[Controller, ExplainView], algorithm: str) -> None:
+    # ACS's ants walk one after another, each on the pheromone its predecessors' local updates left: the
+    # explained ant 3 and the explained best ant are still the walks the run then takes.
+    ctrl, ev = session
+    ctrl.set_algorithm(algorithm)
+    ctrl.set_param(algorithm, "ants", 12)
+    ctrl.set_param(algorithm, "iterations", 10)
+    ctrl.step()
+    paused_at(ctrl, 1)
+    for it in (2, 3):
+        ex = ev.start()
+        by_number = ev.start(BY_NUMBER, 3)
+        assert ex.inputs.algorithm == algorithm and ex.inputs.iteration == it
+        assert (ex.inputs.local_xi > 0) == algorithm.startswith("acs")
+        ev.finish()
+        ctrl.step()
+        paused_at(ctrl, it)
+        snap = ctrl.view().run.snapshot
+        assert snap is not None and snap.iteration == it
+        if ex.best >= 0 and algorithm == "acs_ls":  # the run then shortens the walk by its local search
+            assert snap.iteration_best_length <= ex.walk.length + 1e-9
+        elif ex.best >= 0:
+            assert np.array_equal(ex.walk.path, snap.iteration_best_path)
+        assert by_number.ant == 2  # the panel numbers ants from 1

@@ -104,7 +104,7 @@ def test_crafted_gui_messages_for_every_control_change_nothing_and_log_no_traceb
         "Open bundled map",
         "Paper defaults",
         "Download map (JSON)",
-        "Compare BACA / IACA / GA",
+        "Compare BACA / IACA / GA / ACS / MMAS",
         "Generate",
         "Generate 3D map",
     }  # buttons: a click is their only value
