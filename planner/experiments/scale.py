@@ -374,12 +374,14 @@ def scale_discussion(records: Sequence[ScaleRecord], ablation: Sequence[ScaleRec
         "about 1 / rho = 50 iterations to forget, its trails start at tau_max (uniform exploration, by design), and "
         "with beta = 2 its roulette walks are close to random walks that die in dead ends on the larger maps. "
         "MMAS was designed for thousands of iterations and for use with a local search; the figures here are "
-        "what its defaults give in the budget the paper's algorithms get.",
+        "what its defaults give in the budget the paper's algorithms get (docs/EXPERIMENTS.md has it after 1000 "
+        "iterations on the classic map).",
         f"**ACS+LS** ended within 5% of the optimum on average on {len(ls_within)} of the {len(maps)} maps; "
         "not on "
         + ", ".join(f"{m} ({_gap_text(_by(records, 'ACS+LS', m))})" for m in maps if m not in ls_within)
-        + ". The local search can only straighten a path; a path on the wrong side of a block stays there, "
-        "which is what remains on the maps above.",
+        + ". The local search only replaces stretches of a path by straight grid lines: it cannot move a path "
+        "to the other side of a block, and where every run ends at the same gap that is the likely reason "
+        "(not checked path by path).",
     ]
     if ablation:
         labels = list(dict.fromkeys(r.label for r in ablation))

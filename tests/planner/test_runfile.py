@@ -34,6 +34,9 @@ SMALL = {
     "baca": {"ants": 8, "iterations": 12},
     "iaca": {"ants": 8, "iterations": 12},
     "ga": {"population": 12, "generations": 8},
+    "acs": {"ants": 8, "iterations": 12},
+    "mmas": {"ants": 8, "iterations": 12},
+    "acs_ls": {"ants": 8, "iterations": 12},
     "optimal": {},
 }
 
@@ -61,7 +64,7 @@ def as_dict(rf: RunFile) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------- round trip
-@pytest.mark.parametrize("algorithm", ["baca", "iaca", "ga", "optimal"])
+@pytest.mark.parametrize("algorithm", ["baca", "iaca", "ga", "acs", "mmas", "acs_ls", "optimal"])
 def test_a_run_file_round_trips_and_holds_the_run(algorithm: str) -> None:
     mf, config, report = run_of(algorithm)
     rf = make_run_file(mf, algorithm, config.as_dict(), 3, report)
@@ -88,7 +91,7 @@ def test_the_file_records_the_versions() -> None:
 
 
 # ---------------------------------------------------------------- replay
-@pytest.mark.parametrize("algorithm", ["baca", "iaca", "ga", "optimal"])
+@pytest.mark.parametrize("algorithm", ["baca", "iaca", "ga", "acs", "mmas", "acs_ls", "optimal"])
 def test_replay_reproduces_the_run(algorithm: str) -> None:
     rf = run_file(algorithm, seed=11)
     report, differences = replay(parse_run_json(rf.to_json()))
