@@ -953,7 +953,8 @@ def build_compare_panel(gui: viser.GuiApi, ctx: Context) -> ComparePanel:
     """Compare the compared algorithms (BACA, IACA, GA, ACS, MMAS and any plugin that asks) on this map and seed:
     curves, paths, the Table 4 columns."""
     gui.add_markdown(
-        "Runs BACA, IACA and GA one after the other with the same seed and the parameters of the Plan tab."
+        "Runs the paper's BACA, IACA and GA, and the field's ACS and MMAS (not in the paper), one after the other "
+        "with the same seed and the parameters of the Plan tab."
     )
     gui_compare = gui.add_button(compare_label(), icon=viser.Icon.CHART_LINE)
     gui_chart = gui.add_uplot(
