@@ -394,9 +394,22 @@ def scale_discussion(records: Sequence[ScaleRecord], ablation: Sequence[ScaleRec
                 + " | ".join(_gap_text([r for r in rs if r.map == m]) for m in amaps)
                 + f" | {float(np.mean([r.time_s for r in rs])):.2f} |"
             )
+        base = [r for r in ablation if r.label == labels[0]]
+
+        def mean_gap(rs: Sequence[ScaleRecord]) -> float:
+            return float(np.mean([min(r.gap, 3.0) for r in rs]))
+
+        worse = sorted(
+            ((mean_gap([r for r in ablation if r.label == lab]) - mean_gap(base), lab) for lab in labels[1:]),
+            reverse=True,
+        )
         parts.append(
             "**Ablation of ACS+LS** (`uav-aco bench --scale-ablation`: the maps of 128x128 and more, 10 runs each; "
-            "mean gap, and how many runs found a path where some did not):\n\n" + "\n".join(rows)
+            "mean gap, and how many runs found a path where some did not):\n\n"
+            + "\n".join(rows)
+            + "\n\nOver these maps (a run without a path counted as +300%), the changes that cost most, in order: "
+            + "; ".join(f"{lab} {100 * d:+.1f} points" for d, lab in worse)
+            + ". A negative figure is a change that helped (at its own cost in time, in the last column)."
         )
     return "\n\n".join(parts)
 
