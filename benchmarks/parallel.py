@@ -65,9 +65,21 @@ def run_once(grid: Any, threads: int, iterations: int = 100, ants: int = 50) -> 
     return wall, snap.elapsed_s, steps
 
 
-KERNELS = ("walk_colony", "_evaporate", "_deposit", "_cell_map", "ant_seeds", "_iteration_summary", "_path_cells")
-"""The compiled kernels of an iteration: the walk (eqs. 2, 6), eq. (4), the per-cell pheromone map, the ants' seeds,
-the iteration's best ant and mean, its path as cells."""
+KERNELS = (
+    "_walk_iteration",
+    "walk_colony",
+    "_update_serial",
+    "_evaporate",
+    "_deposit",
+    "_cell_map",
+    "ant_seeds",
+    "_iteration_summary",
+    "_path_cells",
+)
+"""The compiled kernels of an iteration: the walk (eqs. 2, 6; on one thread ``_walk_iteration``, which also makes the
+ants' seeds and the summary), eq. (4) (on one thread ``_update_serial``, with the per-cell map), the per-cell
+pheromone map, the ants' seeds, the iteration's best ant and mean, its path as cells. A kernel called from another
+compiled one is not seen here: its time counts in its caller's."""
 
 
 def kernel_share(grid: Any, repeats: int) -> tuple[float, float]:

@@ -6,7 +6,8 @@ optimum, mean best_found_at, mean time per run and ant-steps per second; then
 IACA against the PyPI package ``lddya`` 6.0.3 on the same map in the same run;
 then the cold-cache compile time of the kernels; smoothing and A* speed
 (``benchmarks.smoothing``, ``benchmarks.astar``); the colony's speed in 2-D and
-3-D on one thread and on every core (``benchmarks.parallel``); ``bench --3d``
+3-D on one thread and on every core (``benchmarks.parallel``); BACA and IACA against
+a minimal compiled ant walk (``benchmarks.walk_limit``); ``bench --3d``
 on the bundled 3-D maps; then the app's per-frame server cost
 (``benchmarks.frames``) and the many-browser benchmarks.
 
@@ -177,6 +178,9 @@ def main(argv: list[str] | None = None) -> int:
     from benchmarks import parallel
 
     parallel.main([])
+    from benchmarks import walk_limit
+
+    walk_limit.main(["--repeats", "3"])
     bench_3d(args.seeds_3d)
     if not args.skip_frames:
         try:

@@ -121,9 +121,11 @@ def _move_weights(
     alpha: float,
     eta_scale: float,
     weights: NDArray[np.float64],
+    track_best: bool,
 ) -> tuple[float, int, int]:
     """Eq. (2)'s numerators ``tau**alpha * eta**beta`` of the allowed moves from ``cur`` into ``weights``
-    (-1 where a move is not allowed). Returns (their total, the best move, the number allowed)."""
+    (-1 where a move is not allowed). Returns (their total, the best move or -1 unless ``track_best``, the number
+    allowed)."""
     total = 0.0
     best_k = -1
     best_w = -1.0
@@ -138,10 +140,26 @@ def _move_weights(
         weights[k] = w
         total += w
         n_cand += 1
+        if not track_best:
+            continue
         if w > best_w:
             best_w = w
             best_k = k
     return total, best_k, n_cand
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _best_move(best_k: int, weights: NDArray[np.float64]) -> int:
+    """Eq. (6)'s best move: ``best_k`` if :func:`_move_weights` tracked it, else the first allowed direction of largest
+    weight (-1 if none), found now."""
+    if best_k >= 0:
+        return best_k
+    top = -1.0
+    for k in range(weights.shape[0]):
+        if weights[k] >= 0.0 and weights[k] > top:
+            top = weights[k]
+            best_k = k
+    return best_k
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -153,11 +171,11 @@ def _choose_move(
     Draws: one number ``q`` (only when ``q0 > 0``), then one for the roulette (only when ``q >= q0``).
     """
     if q0 > 0.0 and _uniform(state) < q0:
-        return best_k
+        return _best_move(best_k, weights)
     if total > 0.0:
         r = _uniform(state) * total
         acc = 0.0
-        choice = best_k
+        choice = -1
         for k in range(weights.shape[0]):
             if weights[k] >= 0.0:
                 acc += weights[k]
@@ -172,7 +190,7 @@ def _choose_move(
             if pick == 0:
                 return k
             pick -= 1
-    return best_k
+    return _best_move(best_k, weights)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -242,6 +260,9 @@ def walk_colony(
             after another, each on the pheromone the ones before it left. 0 (the default): no local update.
     """
     weights = np.empty(neighbors.shape[1])
+    # Eq. (6)'s best move is tracked while the weights are made where that is cheaper than finding it again when an
+    # ant exploits (8 moves), and found again only then on 26 moves; with q0 = 0 it is never needed.
+    track_best = q0 > 0.0 and neighbors.shape[1] <= 8
     counts = np.zeros(class_len.shape[0], dtype=np.int64)
     state = np.empty(1, dtype=np.uint64)
     succeeded = 0
@@ -256,7 +277,9 @@ def walk_colony(
         n = 1
         moves = 0
         while cur != goal:
-            total, best_k, n_cand = _move_weights(cur, neighbors, visited, tau, eta_pow, alpha, eta_scale, weights)
+            total, best_k, n_cand = _move_weights(
+                cur, neighbors, visited, tau, eta_pow, alpha, eta_scale, weights, track_best
+            )
             if n_cand == 0:
                 if not backtrack or n == 1:
                     n = 0  # the ant dies
@@ -613,6 +636,59 @@ def _path_cells(path: NDArray[np.int32], n: int, cols: int, levels: int, ndim: i
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def _walk_iteration(
+    neighbors: NDArray[np.int32],
+    tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64],
+    alpha: float,
+    eta_scale: float,
+    q0: float,
+    start: int,
+    goal: int,
+    backtrack: bool,
+    key: np.uint64,
+    iteration: int,
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+    visited: NDArray[np.bool_],
+    marked: NDArray[np.int32],
+    ant_steps: NDArray[np.int64],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    local_xi: float,
+    local_tau0: float,
+) -> tuple[int, int, float, int]:
+    """One iteration's ants on one thread, in one call: their seeds (:func:`ant_seeds`), their walk
+    (:func:`walk_colony`) and its summary (:func:`_iteration_summary`). Returns (ants at E, best ant, mean, moves)."""
+    seeds = ant_seeds(key, iteration, paths.shape[0])
+    ok = walk_colony(neighbors, tau, eta_pow, alpha, eta_scale, q0, start, goal, backtrack, seeds, paths, dirs,
+                     path_lens, lengths, visited, marked, ant_steps, dir_class, class_len, local_xi, local_tau0)  # fmt: skip
+    best, mean, steps = _iteration_summary(lengths, ant_steps)
+    return ok, best, mean, steps
+
+
+@numba.njit(cache=True, nogil=True)
+def _update_serial(
+    tau: NDArray[np.float64],
+    keep: float,
+    sums: NDArray[np.float64],
+    q: float,
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+    inv_moves: NDArray[np.float64],
+    cell_out: NDArray[np.float32],
+) -> None:
+    """Eq. (4) on one thread, in one call: evaporation (``keep = 1 - rho``), the deposit, the per-cell map."""
+    _evaporate(tau, keep, sums, 0, tau.shape[0])
+    _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
+    _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
+
+
 PARALLEL_MIN_S = 0.001
 """An iteration's work is split over threads only once walking its ants takes longer than this (seconds) on
 one thread: below it, handing work to another thread costs more than it saves (a 20x20 map takes ~0.1 ms,
@@ -692,24 +768,31 @@ class _Walker:
     def walk(
         self,
         args: tuple[object, ...],
-        seeds: NDArray[np.uint64],
+        key: np.uint64,
+        it: int,
         paths: NDArray[np.int32],
         dirs: NDArray[np.int8],
         path_lens: NDArray[np.int32],
         lengths: NDArray[np.float64],
         ant_steps: NDArray[np.int64],
         tail: tuple[object, ...],
-    ) -> int:
-        kernel: Any = walk_colony
+    ) -> tuple[int, int, float, int]:
+        """The ants of iteration ``it`` of the run ``key``: (ants at E, the best ant or -1, the mean length of
+        those at E, the moves of all), as :func:`_walk_iteration`."""
         if self.pool is None or not self.parallel:
+            run: Any = _walk_iteration
             t = time.perf_counter()
             visited, marked = self.scratch[0]
-            ok = int(kernel(*args, seeds, paths, dirs, path_lens, lengths, visited, marked, ant_steps, *tail))
+            out: tuple[int, int, float, int] = run(
+                *args, key, it, paths, dirs, path_lens, lengths, visited, marked, ant_steps, *tail
+            )
             if self.parallel is None:
                 self._probe.append(time.perf_counter() - t)
                 if self.pool is None or len(self._probe) >= PARALLEL_PROBE:
                     self.parallel = self.pool is not None and min(self._probe) > PARALLEL_MIN_S
-            return ok
+            return out
+        kernel: Any = walk_colony
+        seeds = ant_seeds(key, it, self.n_ants)
 
         def chunk(i: int, t: int) -> int:
             visited, marked = self.scratch[t]
@@ -729,7 +812,9 @@ class _Walker:
                 )
             )
 
-        return self._share(len(self.chunks), chunk)
+        ok = self._share(len(self.chunks), chunk)
+        best, mean, steps = _iteration_summary(lengths, ant_steps)
+        return ok, best, mean, steps
 
     def update(
         self,
@@ -746,9 +831,7 @@ class _Walker:
         """Eq. (4) on ``tau``, then the per-cell pheromone map into ``cell_out`` (one pass over ``tau``)."""
         sums = self.sums
         if self.pool is None or not self.parallel:
-            _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])
-            _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
-            _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
+            _update_serial(tau, 1.0 - rho, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out)
             return
 
         def evaporate(i: int, t: int) -> int:
@@ -785,6 +868,9 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     r = grid.cell_size
     no_path = empty_path(grid.ndim)
     best_path, best_len = no_path, math.inf
+    # What every iteration reads of the map and the setup, looked up once (properties are Python calls).
+    n_cells, shape, cols, levels, ndim = grid.n_cells, grid.shape, grid.cols, grid.levels, grid.ndim
+    alpha, start, goal, backtrack = float(setup.alpha), grid.start_index, grid.goal_index, setup.stuck == "backtrack"
     busy = time.perf_counter() - t_start  # planner time only: not while the consumer holds a snapshot
     for it in range(1, setup.iterations + 1):
         t_it = time.perf_counter()
@@ -793,32 +879,30 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
             nbr,
             tau,
             eta_pow,
-            float(setup.alpha),
+            alpha,
             float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0,
             float(sch.q0),
-            grid.start_index,
-            grid.goal_index,
-            setup.stuck == "backtrack",
+            start,
+            goal,
+            backtrack,
         )
-        seeds = ant_seeds(key, it, setup.n_ants)
-        ok = walker.walk(args, seeds, paths, dirs, path_lens, lengths, ant_steps, tail)
-        a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
+        ok, a, mean_cells, steps = walker.walk(args, key, it, paths, dirs, path_lens, lengths, ant_steps, tail)
         if setup.local_search != "none" and ok:
             lo, hi = (a, a + 1) if setup.local_search == "best" else (0, setup.n_ants)
             shortcut_all(paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi], nbr, grid.cols, grid.levels,
                          grid.ndim, grid.rule.face_only, tables.dir_class, tables.class_len, WINDOW, scratch_pos)  # fmt: skip
             a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
-        cell_map = np.empty(grid.n_cells, dtype=np.float32)
+        cell_map = np.empty(n_cells, dtype=np.float32)
         rule.update(it, sch, tau, Walks(paths, dirs, path_lens, lengths, a), walker, inv_moves, cell_map)
         it_path, it_len, mean = no_path, math.inf, math.nan
         if ok:
             it_len = float(lengths[a]) * r
-            it_path = _path_cells(paths[a], int(path_lens[a]), grid.cols, grid.levels, grid.ndim)
+            it_path = _path_cells(paths[a], int(path_lens[a]), cols, levels, ndim)
             it_path.flags.writeable = False
             mean = mean_cells * r
             if it_len < best_len - 1e-12:
                 best_len, best_path = it_len, it_path
-        pheromone = cell_map.reshape(grid.shape)
+        pheromone = cell_map.reshape(shape)
         pheromone.flags.writeable = False
         busy += time.perf_counter() - t_it
         yield Snapshot(

@@ -452,15 +452,15 @@ MUTANTS: list[Mutant] = [
     M(
         "eq4-evaporate-rho",
         "planner/algorithms/colony.py",
-        "            _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])\n            _deposit",
-        "            _evaporate(tau, rho, sums, 0, tau.shape[0])\n            _deposit",
+        "_update_serial(tau, 1.0 - rho, sums,",
+        "_update_serial(tau, rho, sums,",
         "eq. (4): tau <- rho tau (rho used as the persistence)",
     ),
     M(
         "eq4-evaporate-after",
         "planner/algorithms/colony.py",
-        "            _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])\n            _deposit(tau, sums, q, paths, dirs, path_lens, lengths)\n",
-        "            _deposit(tau, sums, q, paths, dirs, path_lens, lengths)\n            _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])\n",
+        "    _evaporate(tau, keep, sums, 0, tau.shape[0])\n    _deposit(tau, sums, q, paths, dirs, path_lens, lengths)\n",
+        "    _deposit(tau, sums, q, paths, dirs, path_lens, lengths)\n    _evaporate(tau, keep, sums, 0, tau.shape[0])\n",
         "eq. (4): evaporation applied after the deposit (the new deposit evaporates too)",
     ),
     M(

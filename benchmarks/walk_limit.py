@@ -1,0 +1,226 @@
+"""The colony against the machine's limit: our BACA and IACA beside a minimal compiled ant walk, back to back.
+
+The minimal walk (:func:`minimal_run`) is the tightest single-threaded ant colony we could write: one numba
+call runs the whole run, each ant picks among the 8 neighbours by roulette on ``tau * eta**beta`` (alpha = 1)
+with a visited mask, dies when stuck, and after each iteration the pheromone evaporates and every ant that
+reached E deposits ``Q / L`` on each of its moves, both ways. It runs on the same map
+(``classic_matlab_aco_20x20_G``), with the same ants (50) and the same run (100 iterations, BACA's parameters:
+beta 7, rho 0.3, Q 1, tau0 8, eta = 1 / d_jE with 100 at E). Each repeat runs it, then our BACA and our IACA
+(1 thread), one after the other, and reports ant-steps per second (the ants' moves over the planner's time,
+:attr:`Snapshot.elapsed_s`) and the ratio of the minimal walk's to ours in that repeat.
+
+Then, with IACA as :mod:`benchmarks.parallel` runs it (50 ants x 100 iterations): our 3-D ant-steps per second
+(26 candidates) on ``city_32x32x8`` and ``city_64x64x16`` on 1 thread, and the speed-up of 2 threads on
+``city_64x64x16`` (1 and 2 threads back to back in each repeat).
+
+Every figure is printed as min..max over ``--repeats`` runs (the machine is shared and noisy), with the best.
+
+Usage: ``.venv/bin/python -m benchmarks.walk_limit [--repeats N]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from benchmarks.parallel import run_once
+from planner.algorithms.baca import baca
+from planner.algorithms.iaca import iaca
+from planner.algorithms.registry import make_config
+from planner.maps.mapfile import load_map
+
+MAP = "classic_matlab_aco_20x20_G"
+ANTS, ITERATIONS = 50, 100
+BETA, RHO, Q, TAU0, GOAL_ETA = 7.0, 0.3, 1.0, 8.0, 100.0
+
+
+@numba.njit(cache=True, nogil=True)
+def minimal_run(
+    neighbors: NDArray[np.int32],
+    step: NDArray[np.float64],
+    eta_cell: NDArray[np.float64],
+    start: int,
+    goal: int,
+    n_ants: int,
+    iterations: int,
+    beta: float,
+    rho: float,
+    q: float,
+    tau0: float,
+    seed: np.uint64,
+) -> tuple[int, float]:
+    """A whole run of the minimal colony: (ant-steps, best length in cells)."""
+    n, k_dirs = neighbors.shape
+    tau = np.zeros((n, k_dirs))
+    eta_pow = np.zeros((n, k_dirs))
+    for c in range(n):
+        for k in range(k_dirs):
+            nb = neighbors[c, k]
+            if nb >= 0:
+                tau[c, k] = tau0
+                eta_pow[c, k] = eta_cell[nb] ** beta
+    visited = np.zeros(n, dtype=np.bool_)
+    paths = np.empty((n_ants, n), dtype=np.int32)
+    dirs = np.empty((n_ants, n), dtype=np.int8)
+    lens = np.zeros(n_ants, dtype=np.int32)
+    lengths = np.zeros(n_ants)
+    w = np.empty(k_dirs)
+    state = seed
+    steps = 0
+    best = np.inf
+    keep = 1.0 - rho
+    for _ in range(iterations):
+        for a in range(n_ants):
+            cur = start
+            visited[cur] = True
+            paths[a, 0] = cur
+            m = 1
+            length = 0.0
+            while cur != goal:
+                total = 0.0
+                for k in range(k_dirs):
+                    nb = neighbors[cur, k]
+                    if nb >= 0 and not visited[nb]:
+                        x = tau[cur, k] * eta_pow[cur, k]
+                        w[k] = x
+                        total += x
+                    else:
+                        w[k] = 0.0
+                if total <= 0.0:
+                    break  # stuck: the ant dies
+                state += np.uint64(0x9E3779B97F4A7C15)  # SplitMix64, as ours
+                z = state
+                z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+                z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+                z = z ^ (z >> np.uint64(31))
+                r = float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0) * total
+                acc = 0.0
+                choice = -1
+                for k in range(k_dirs):
+                    if w[k] > 0.0:
+                        acc += w[k]
+                        choice = k
+                        if acc > r:
+                            break
+                length += step[cur, choice]
+                cur = neighbors[cur, choice]
+                visited[cur] = True
+                paths[a, m] = cur
+                dirs[a, m] = choice
+                m += 1
+                steps += 1
+            for i in range(m):
+                visited[paths[a, i]] = False
+            if cur != goal:
+                m = 0
+            lens[a] = m
+            lengths[a] = length if m > 0 else np.inf
+            if m > 0 and length < best:
+                best = length
+        for c in range(n):
+            for k in range(k_dirs):
+                tau[c, k] *= keep
+        for a in range(n_ants):
+            m = lens[a]
+            if m < 2:
+                continue
+            dep = q / lengths[a]
+            for i in range(1, m):
+                k = dirs[a, i]
+                tau[paths[a, i - 1], k] += dep
+                tau[paths[a, i], k_dirs - 1 - k] += dep
+    return steps, best
+
+
+def minimal_once(grid: Any, seed: int) -> tuple[float, int]:
+    """(seconds, ant-steps) of one run of the minimal walk (its tables built inside the timed call)."""
+    d = grid.goal_distance
+    eta_cell = np.divide(1.0, d, out=np.full_like(d, GOAL_ETA), where=d > 0)
+    t = grid.tables
+    t0 = time.perf_counter()
+    steps, _ = minimal_run(
+        t.neighbors, t.step, eta_cell, grid.start_index, grid.goal_index, ANTS, ITERATIONS, BETA, RHO, Q, TAU0,
+        np.uint64(seed),
+    )  # fmt: skip
+    return time.perf_counter() - t0, int(steps)
+
+
+def ours_once(algorithm: str, grid: Any, seed: int, threads: int = 1) -> tuple[float, int]:
+    """(planner seconds, ant-steps) of one run of our BACA or IACA."""
+    fn = baca if algorithm == "baca" else iaca
+    config = make_config(algorithm, ants=ANTS, iterations=ITERATIONS)
+    steps, snap = 0, None
+    for snap in fn(grid, config, np.random.default_rng(seed), threads=threads):  # type: ignore[arg-type]
+        steps += snap.ant_steps
+    assert snap is not None
+    return snap.elapsed_s, steps
+
+
+def span(values: list[float], fmt: str = "{:,.0f}", best: str = "max") -> str:
+    lo, hi = min(values), max(values)
+    b = hi if best == "max" else lo
+    return f"{fmt.format(lo)}..{fmt.format(hi)} (best {fmt.format(b)})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--skip-3d", action="store_true", help="only the 2-D comparison")
+    args = p.parse_args(argv)
+    grid = load_map(MAP).to_grid()
+    minimal_once(grid, 0)  # load the kernels
+    ours_once("baca", grid, 0)
+    ours_once("iaca", grid, 0)
+    rates: dict[str, list[float]] = {"minimal": [], "baca": [], "iaca": []}
+    times: dict[str, list[float]] = {"minimal": [], "baca": [], "iaca": []}
+    ratios: dict[str, list[float]] = {"baca": [], "iaca": []}
+    for rep in range(args.repeats):
+        s, n = minimal_once(grid, rep + 1)
+        rates["minimal"].append(n / s)
+        times["minimal"].append(s)
+        for alg in ("baca", "iaca"):
+            s2, n2 = ours_once(alg, grid, rep + 1)
+            rates[alg].append(n2 / s2)
+            times[alg].append(s2)
+            ratios[alg].append((n / s) / (n2 / s2))
+    print(f"\n## The walk's limit: {MAP}, {ANTS} ants x {ITERATIONS} iterations, 1 thread, {args.repeats} repeats")
+    print(f"{'walk':<34}{'ant-steps/s':>40}{'ms/run':>32}{'limit / ours':>28}")
+    labels = {"minimal": "minimal compiled walk", "baca": "our BACA", "iaca": "our IACA"}
+    for key, label in labels.items():
+        ratio = span(ratios[key], "{:.2f}x", best="min") if key in ratios else ""
+        ms = span([t * 1000 for t in times[key]], "{:.2f}", best="min")
+        print(f"{label:<34}{span(rates[key]):>40}{ms:>32}{ratio:>28}")
+    print("(ratio: the minimal walk's ant-steps/s over ours, in the same repeat; goal: within 1.3x)")
+    if args.skip_3d:
+        return 0
+    print(f"\n## 3-D (26 candidates): IACA {ANTS} ants x {ITERATIONS} iterations, ant-steps/s, {args.repeats} repeats")
+    big = None
+    for name in ("city_32x32x8", "city_64x64x16"):
+        g = load_map(name).to_grid()
+        run_once(g, 1, iterations=2)
+        one: list[float] = []
+        two: list[float] = []
+        speedup: list[float] = []
+        for _ in range(args.repeats):
+            _, b1, n1 = run_once(g, 1)
+            one.append(n1 / b1)
+            if name == "city_64x64x16":
+                _, b2, n2 = run_once(g, 2)
+                two.append(n2 / b2)
+                speedup.append(b1 / b2)
+                big = (one, two, speedup)
+        print(f"{name:<20} 1 thread  {span(one)}")
+    assert big is not None
+    print(f"{'city_64x64x16':<20} 2 threads {span(big[1])}")
+    print(f"{'city_64x64x16':<20} speed-up of 2 threads over 1: {span(big[2], '{:.2f}x')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
