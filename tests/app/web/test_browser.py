@@ -37,13 +37,15 @@ FLAGS = [
 ]
 VIEWPORT = {"width": 960, "height": 640}
 
-pytestmark = [
+BROWSER_MARKS = [
     pytest.mark.browser,
-    pytest.mark.xdist_group("browser"),
     pytest.mark.skipif(
         not CHROMIUM.exists(), reason="needs Debian's Chromium at /usr/bin/chromium (apt-get install chromium)"
     ),
 ]
+"""The marks of every browser test module. Each module adds an xdist group of its own: its tests share one
+Chromium (the module-scoped ``browser`` fixture) on one worker, while the other worker runs another module."""
+pytestmark = [*BROWSER_MARKS, pytest.mark.xdist_group("browser")]
 
 sync_api = pytest.importorskip("playwright.sync_api", reason="needs the playwright Python package")
 
@@ -92,6 +94,21 @@ def shared_app() -> Iterator[Any]:
     yield from start("shared")
 
 
+# viser draws on demand: an idle page draws one frame a second (its heartbeat). Asking for frames while waiting
+# (viser's own requestRender, what its message handler calls for a new scene) draws the same scene without
+# waiting a second for each frame.
+FRAMES_JS = """([start, n]) => {
+    window.__viserMutable?.requestRender?.();
+    return (window.__viserTestpoints?.rendererInfo?.render?.frame ?? -1) >= start + n;
+}"""
+
+
+def wait_frames(page: Any, n: int = 3) -> None:
+    """Wait until the page's renderer has drawn ``n`` more frames (so the latest scene is on screen)."""
+    start = int(page.evaluate("() => window.__viserTestpoints.rendererInfo.render.frame"))
+    page.wait_for_function(FRAMES_JS, arg=[start, n], timeout=60_000)
+
+
 class Page:
     """One browser tab on the app, with the viser client it became and the view the server made for it."""
 
@@ -131,8 +148,8 @@ class Page:
 
         wait_for(framed, what="the client's camera, framing the map")
         notice = self.page.locator("#webgl-software-rendering button")
-        if notice.count():
-            notice.first.click()
+        if notice.count():  # closed by its button's own click handler (a busy page may animate it for long)
+            notice.first.evaluate("(b) => b.click()")
         self.wait_frames(3)  # the latest scene (the grid came after the panel) is on screen
 
     def close(self) -> None:
@@ -143,10 +160,7 @@ class Page:
 
     def wait_frames(self, n: int = 3) -> None:
         """Wait until the renderer has drawn ``n`` more frames (so the latest scene is on screen)."""
-        start = self.frame()
-        self.page.wait_for_function(
-            f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + n}", timeout=60_000
-        )
+        wait_frames(self.page, n)
 
     @property
     def ctrl(self) -> Any:
@@ -253,7 +267,10 @@ def chart_points(p: Page, at_least: int) -> tuple[int, int]:
     return int(box["n"]), red_extent(p.page.screenshot(clip=clip))
 
 
-def test_page_loads_and_the_grid_renders(app: Any, open_page: Callable[[], Page]) -> None:
+def test_page_loads_the_grid_renders_and_a_click_on_a_free_cell_makes_it_an_obstacle(
+    app: Any, open_page: Callable[[], Page]
+) -> None:
+    """One page (each page load costs seconds of software WebGL): the grid as loaded, then a click on it."""
     p = open_page()
     assert p.page.get_by_text("tiny", exact=False).first.is_visible()
     # A fresh browser may take a few frames (software WebGL) to draw the grid after its node exists:
@@ -264,10 +281,7 @@ def test_page_loads_and_the_grid_renders(app: Any, open_page: Callable[[], Page]
     outside = [u for u in p.requests if not u.startswith((p.url, "blob:", "data:"))]
     assert outside == []  # the app makes no outside requests
 
-
-def test_a_click_on_a_free_cell_makes_it_an_obstacle(app: Any, open_page: Callable[[], Page]) -> None:
-    p = open_page()
-    cell = (6, 2)
+    cell = (6, 2)  # a click on a free cell makes it an obstacle
     assert not p.ctrl.grid.occupancy[cell]
     before = p.pixel(cell)
     p.click_cell(cell)
@@ -309,7 +323,11 @@ def test_a_run_shows_a_path_and_a_growing_convergence_chart(app: Any, open_page:
     p.ctrl.stop()
 
 
-def test_the_download_equals_the_map_the_server_holds(app: Any, open_page: Callable[..., Page]) -> None:
+def test_the_download_equals_the_map_the_server_holds_and_a_malformed_upload_leaves_it(
+    app: Any, open_page: Callable[..., Page]
+) -> None:
+    """One page: the downloaded map is the server's; a malformed upload shows the app's error (only its red
+    toast, not viser's own upload notices) and leaves the map."""
     p = open_page()
     p.ctrl.random_obstacles(0.2, seed=5)
     p.ctrl.set_rule("no-corner-cut")
@@ -319,9 +337,6 @@ def test_the_download_equals_the_map_the_server_holds(app: Any, open_page: Calla
         got.to_grid().occupancy, p.ctrl.grid.occupancy
     )
 
-
-def test_a_malformed_upload_shows_an_error_and_leaves_the_map(app: Any, open_page: Callable[..., Page]) -> None:
-    p = open_page()
     before = p.ctrl.view().map
     p.tab("Map")
     p.file_input("Upload map").set_input_files(
@@ -332,6 +347,9 @@ def test_a_malformed_upload_shows_an_error_and_leaves_the_map(app: Any, open_pag
     p.page.get_by_text("Upload refused").wait_for(timeout=30_000)
     p.page.get_by_text("not valid JSON", exact=False).first.wait_for(timeout=30_000)
     assert p.ctrl.view().map is before
+    p.wait_frames()
+    assert p.page.get_by_text("File uploaded successfully").count() == 0
+    assert p.page.get_by_text("Uploading broken.json").count() == 0
 
 
 def camera_of(p: Page) -> tuple[float, ...]:
@@ -362,16 +380,9 @@ def test_private_sessions_an_edit_and_a_run_in_one_browser_change_nothing_in_ano
     a.ctrl.stop()
 
 
-def test_a_student_cannot_become_presenter_and_the_presenter_port_is_local_only(
-    app: Any, open_page: Callable[..., Page]
-) -> None:
-    student = open_page()
-    assert student.page.get_by_text("Broadcast to every browser").count() == 0
-    assert not student.view.presenter and student.view.gui_broadcast is None
-    with pytest.raises(Refused):
-        app.set_broadcast(student.view, True)
-    assert app.broadcaster is None
-    # The presenter's server listens on 127.0.0.1 only (a classroom reaches the students' port, never this one).
+def test_the_presenter_port_is_local_only() -> None:
+    """The presenter's server listens on 127.0.0.1 only (a classroom reaches the students' port, never this one).
+    That a student cannot become presenter is checked on a student's page in the broadcast test below."""
     from app.web.server import start_app
 
     server, other = start_app(tiny_map(), host="0.0.0.0", port=0, presenter_port=0)
@@ -389,6 +400,12 @@ def test_broadcast_reaches_every_browser_mid_run_fork_copies_and_the_end_restore
 ) -> None:
     teacher = open_page(presenter=True)
     b, c = open_page(), open_page()
+    # A student cannot become presenter: no broadcast control on its page, and the app refuses it.
+    assert b.page.get_by_text("Broadcast to every browser").count() == 0
+    assert not b.view.presenter and b.view.gui_broadcast is None
+    with pytest.raises(Refused):
+        app.set_broadcast(b.view, True)
+    assert app.broadcaster is None
     c.ctrl.toggle_obstacle((6, 2))  # C's own edit, to be found again after the broadcast
     c_map = c.ctrl.view().map
     own_view = np.array([2.0, -6.0, 9.0])  # C looks at its map from its own angle
@@ -427,9 +444,11 @@ def test_broadcast_reaches_every_browser_mid_run_fork_copies_and_the_end_restore
     teacher.ctrl.stop()
 
 
-def test_shared_session_an_edit_shows_everywhere_and_tells_why_a_run_stopped(
+def test_shared_session_an_edit_shows_everywhere_and_tells_why_a_run_stopped_and_map_text_is_shown_as_text(
     shared_app: Any, open_shared_page: Callable[..., Page]
 ) -> None:
+    """Two pages on one shared session (each page load costs seconds of software WebGL): an edit in one shows
+    in the other; then a map whose texts are hostile HTML, uploaded in one, shows as text in the other."""
     first, second = open_shared_page(), open_shared_page()
     assert first.ctrl is second.ctrl is shared_app.ctrl
     cell = (6, 3)
@@ -442,6 +461,7 @@ def test_shared_session_an_edit_shows_everywhere_and_tells_why_a_run_stopped(
     second.page.get_by_text("run stopped: the map was edited").wait_for(timeout=30_000)
     second.wait_frames()
     assert second.pixel(cell).mean() < before.mean() - 25
+    check_map_text_is_shown_as_text(shared_app, first, second)
 
 
 def test_a_browser_that_joins_a_shared_session_mid_run_sees_the_current_state(
@@ -466,10 +486,9 @@ def test_a_browser_that_joins_a_shared_session_mid_run_sees_the_current_state(
 HOSTILE_TEXT = '<img src="http://203.0.113.9/x.png" onerror="window.__pwned=1">[link](http://203.0.113.9/) ![i](http://203.0.113.9/i.png) **b**'
 
 
-def test_map_text_is_shown_as_text_and_the_page_requests_nothing(
-    shared_app: Any, open_shared_page: Callable[..., Page]
-) -> None:
-    a, b = open_shared_page(), open_shared_page()
+def check_map_text_is_shown_as_text(shared_app: Any, a: Page, b: Page) -> None:
+    """A map uploaded in ``a`` whose name, description and source are hostile HTML shows in ``b`` as text, and
+    neither page requests anything outside the app."""
     occ = np.zeros((6, 7), dtype=bool)
     mf = MapFile.from_grid(Grid(occ, (0, 0), (5, 6)), name=HOSTILE_TEXT, description=HOSTILE_TEXT, source=HOSTILE_TEXT)
     a.tab("Map")

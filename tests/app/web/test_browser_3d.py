@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_browser import Page, _pages, app, browser, open_page, pytestmark, start, wait_for  # noqa: F401  fixtures and marks
+from test_browser import BROWSER_MARKS, Page, _pages, app, browser, open_page, start, wait_for  # noqa: F401  fixtures and marks
 from test_browser_explain import paused_before, shown_probabilities
 from test_browser_replay import open_playback
 
@@ -23,6 +23,8 @@ from app.session.recording import read_replay, scene_at
 from app.web.scene import LINE_Z
 from planner.maps.grid import Grid
 from planner.maps.mapfile import MapFile, load_map
+
+pytestmark = [*BROWSER_MARKS, pytest.mark.xdist_group("browser-3d")]
 
 HEIGHT_TOOL = "Height (raise, lower or paint a building)"
 VOXEL = re.compile(r"\[(\d+), (\d+), (\d+)\]")
@@ -82,7 +84,11 @@ def test_an_uploaded_3d_map_loads_and_a_height_click_raises_one_column_by_one_le
     assert np.array_equal(got.to_grid().heights, heights(p)) and got.to_grid().heights[3, 5] == 3
 
 
-def test_run_draws_a_path_that_climbs_and_fly_moves_the_uav_in_z(app3d: Any, open_page3d: Callable[..., Page]) -> None:
+def test_run_draws_a_path_that_climbs_record_replay_records_it_and_fly_moves_the_uav_in_z(
+    app3d: Any, open_page3d: Callable[..., Page]
+) -> None:
+    """One page (each page load costs seconds of software WebGL): a run over the wall, the app's Record replay
+    of that 3-D run, then Fly."""
     p = open_page3d()
     p.ctrl.set_param("iaca", "iterations", 8)
     p.ctrl.set_param("iaca", "ants", 20)
@@ -102,29 +108,36 @@ def test_run_draws_a_path_that_climbs_and_fly_moves_the_uav_in_z(app3d: Any, ope
     assert drawn.shape[1:] == (2, 3) and drawn[..., 2].max() > level0 + 2.0 and drawn[..., 2].min() < level0 + 0.5
     curve = np.asarray(p.view.scene.lines["smoothed"].points)
     assert curve[..., 2].max() > level0 + 1.5
+    check_record_replay_in_the_app_records_a_3d_run(p)
     p.ctrl.flight.set_options(speed=8.0)
     p.tab("Fly")
     p.page.get_by_text("Flies the smoothed path of", exact=False).wait_for(timeout=30_000)
     z_js = "() => window.__viserMutable.nodeRefFromName['/uav'].position.z"
     rest = float(p.page.evaluate(z_js))
+    # The highest z the browser's UAV node takes, sampled in the page every few ms (a poll from here, one round
+    # trip per sample, can miss the short climb on a busy machine).
+    p.page.evaluate("""() => {
+        window.__uavTop = -Infinity;
+        setInterval(() => {
+            const n = window.__viserMutable.nodeRefFromName['/uav'];
+            if (n) window.__uavTop = Math.max(window.__uavTop, n.position.z);
+        }, 5);
+    }""")
     p.page.get_by_role("button", name="Fly", exact=True).click()
-    seen = [rest]
-
-    def climbed() -> bool:
-        seen.append(float(p.page.evaluate(z_js)))  # the UAV as the browser draws it
-        return max(seen) > rest + 1.5
-
-    wait_for(climbed, timeout=60, what="the UAV climbing over the wall")
+    p.page.wait_for_function(f"() => window.__uavTop > {rest + 1.5}", timeout=60_000)  # climbing over the wall
     wait_for(lambda: p.ctrl.flight.view().state == "arrived", timeout=60, what="the flight's end")
     p.wait_frames(3)
     assert abs(float(p.page.evaluate(z_js)) - rest) < 0.5  # down again at E, on level 0 like S
 
 
 # ------------------------------------------------------------ explain and inspect
-def test_explain_mode_on_a_3d_map_shows_eq2_and_the_ants_real_walk(
+def test_inspect_on_a_3d_map_shows_the_voxel_a_click_lands_on_and_explain_mode_shows_eq2_and_the_ants_real_walk(
     app3d: Any, open_page3d: Callable[..., Page]
 ) -> None:
+    """One page (each page load costs seconds of software WebGL): the Inspect tool on the fresh 3-D map, then
+    explain mode on a paused run."""
     p = open_page3d()
+    check_the_inspect_tool_on_a_3d_map_shows_the_numbers_of_the_voxel_a_click_lands_on(p)
     p.ctrl.set_algorithm("iaca")
     p.ctrl.set_param("iaca", "ants", 20)
     p.ctrl.set_param("iaca", "iterations", 20)
@@ -167,10 +180,8 @@ def test_explain_mode_on_a_3d_map_shows_eq2_and_the_ants_real_walk(
     assert np.array_equal(walk, snap.iteration_best_path)  # the walk shown is the one the best ant really took
 
 
-def test_the_inspect_tool_on_a_3d_map_shows_the_numbers_of_the_voxel_a_click_lands_on(
-    app3d: Any, open_page3d: Callable[..., Page]
-) -> None:
-    p = open_page3d()
+def check_the_inspect_tool_on_a_3d_map_shows_the_numbers_of_the_voxel_a_click_lands_on(p: Page) -> None:
+    """Inspect on the fresh 3-D map (pheromone still tau0 = 8): a click shows the voxel's numbers, edits nothing."""
     before = p.ctrl.grid
     p.choose("Click tool", "Inspect a cell (pheromone, heuristic)")
     wait_for(lambda: p.ctrl.view().tool == "inspect", what="the inspect tool")
@@ -224,15 +235,10 @@ FINAL_3D_JS = """
 """
 
 
-def test_record_replay_in_the_app_records_a_3d_run(app3d: Any, open_page3d: Callable[..., Page]) -> None:
-    p = open_page3d()
+def check_record_replay_in_the_app_records_a_3d_run(p: Page) -> None:
+    """Record replay after a finished IACA run on the wall map (Plan tab open): the replay ends on its best path
+    and holds the UAV's 3-D flight."""
     ctrl = p.ctrl
-    for name, value in (("ants", 10), ("iterations", 6)):
-        ctrl.set_param("iaca", name, value)
-    ctrl.set_speed(math.inf)
-    p.tab("Plan")
-    p.page.get_by_role("button", name="Run", exact=True).click()
-    wait_for(lambda: ctrl.view().run.mode == "single", what="the run")
     assert ctrl.wait_idle(60)
     run = ctrl.view().run
     assert run.snapshot is not None and len(run.snapshot.best_path) >= 2

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from planner.maps.mapfile import DEFAULT_MAP, load_map
-from tests.app.web.test_browser import Page, app, browser, open_page, pytestmark, start, wait_for  # noqa: F401 - fixtures
+from tests.app.web.test_browser import BROWSER_MARKS, Page, app, browser, open_page, start, wait_for  # noqa: F401 - fixtures
+
+pytestmark = [*BROWSER_MARKS, pytest.mark.xdist_group("browser-class")]
 
 KEY_DELAY_MS = 150
 """A person's pause between keys: longer than a message's round trip, shorter than the field's settle time."""
@@ -38,7 +40,11 @@ def refusals(p: Page) -> list[str]:
     return [t for t in texts if "refused" in t or "must be" in t]
 
 
-def test_rows_and_columns_typed_key_by_key_make_that_map(app: Any, open_page: Callable[..., Page]) -> None:
+def test_rows_and_columns_typed_key_by_key_make_that_map_and_a_refused_value_is_explained_once(
+    app: Any, open_page: Callable[..., Page]
+) -> None:
+    """One page (each page load costs seconds of software WebGL): rows and columns typed make that map; then a
+    refused value is explained once and the field shows the value in force."""
     p = open_page()
     p.tab("Map")
     rows, cols = box_of(p, "Rows"), box_of(p, "Columns")
@@ -51,8 +57,17 @@ def test_rows_and_columns_typed_key_by_key_make_that_map(app: Any, open_page: Ca
     assert rows.input_value() == "12" and cols.input_value() == "16"
     assert refusals(p) == []
 
+    type_into(p, rows, "1")  # below 2: refused once the person stops typing
+    p.page.get_by_text("rows must be in", exact=False).first.wait_for(timeout=30_000)
+    wait_for(lambda: rows.input_value() == "12", what="the field set back to the value in force")
+    assert len([t for t in refusals(p) if "rows" in t]) == 1
 
-def test_rho0_and_the_seed_typed_key_by_key_are_the_values_used(app: Any, open_page: Callable[..., Page]) -> None:
+
+def test_rho0_and_the_seed_typed_key_by_key_are_the_values_used_and_letters_get_a_message(
+    app: Any, open_page: Callable[..., Page]
+) -> None:
+    """One page: rho(0) and the seed typed are the values a run uses; then letters typed in the seed field get a
+    message and change nothing."""
     p = open_page()
     p.tab("Plan")
     p.choose("Algorithm", "IACA")
@@ -72,23 +87,6 @@ def test_rho0_and_the_seed_typed_key_by_key_are_the_values_used(app: Any, open_p
     assert run.algorithm == "iaca" and p.ctrl.view().seed == 12345 and p.ctrl.params("iaca")["rho0"] == 0.5
     assert refusals(p) == []
 
-
-def test_a_refused_value_is_explained_once_and_the_field_shows_the_value_in_force(
-    app: Any, open_page: Callable[..., Page]
-) -> None:
-    p = open_page()
-    p.tab("Map")
-    rows = box_of(p, "Rows")
-    type_into(p, rows, "1")  # below 2: refused once the person stops typing
-    p.page.get_by_text("rows must be in", exact=False).first.wait_for(timeout=30_000)
-    wait_for(lambda: rows.input_value() == "8", what="the field set back to the value in force")
-    assert len([t for t in refusals(p) if "rows" in t]) == 1
-
-
-def test_letters_in_a_number_field_get_a_message(app: Any, open_page: Callable[..., Page]) -> None:
-    p = open_page()
-    p.tab("Plan")
-    seed = box_of(p, "Seed")
     before = p.ctrl.view().seed
     type_into(p, seed, "abc")
     p.page.get_by_text("numbers only", exact=False).first.wait_for(timeout=30_000)
@@ -187,19 +185,7 @@ def test_the_presenters_count_follows_forks_and_stops_and_a_student_can_follow_a
     teacher.page.get_by_text("broadcasting to 1 browser(s)").wait_for(timeout=30_000)
 
 
-# ------------------------------------------------------------------ uploads
-def test_a_refused_upload_shows_only_the_apps_red_toast(app: Any, open_page: Callable[..., Page]) -> None:
-    p = open_page()
-    p.tab("Map")
-    p.file_input("Upload map").set_input_files(
-        files=[
-            {"name": "broken.json", "mimeType": "application/json", "buffer": b'{"format": "uav-aco-map", "rows": 8,'}
-        ]
-    )
-    p.page.get_by_text("Upload refused").wait_for(timeout=30_000)
-    p.wait_frames()
-    assert p.page.get_by_text("File uploaded successfully").count() == 0
-    assert p.page.get_by_text("Uploading broken.json").count() == 0
+# A refused upload shows only the app's red toast: checked in test_browser.py's malformed-upload test (one page).
 
 
 # ------------------------------------------------------------------ explain on a 3D map

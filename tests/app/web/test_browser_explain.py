@@ -8,8 +8,11 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import pytest
 
-from tests.app.web.test_browser import Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401 - fixtures
+from tests.app.web.test_browser import BROWSER_MARKS, Page, app, browser, open_page, wait_for  # noqa: F401 - fixtures
+
+pytestmark = [*BROWSER_MARKS, pytest.mark.xdist_group("browser-explain")]
 
 CELL = re.compile(r"\[(\d+), (\d+)\]")
 
@@ -37,10 +40,13 @@ def shown_walk(p: Page) -> np.ndarray:
     return np.array([(int(r), int(c)) for r, c in CELL.findall(text)], dtype=np.int32)
 
 
-def test_explain_mode_on_a_paused_iaca_run_shows_eq2_and_the_real_walk(
+def test_the_inspect_tool_changes_nothing_and_explain_mode_on_a_paused_iaca_run_shows_eq2_and_the_real_walk(
     app: Any, open_page: Callable[..., Page]
 ) -> None:
+    """One page (each page load costs seconds of software WebGL): the Inspect tool on the fresh map, then
+    explain mode on a paused run."""
     p = open_page()
+    check_the_inspect_tool_shows_a_cells_numbers_and_changes_nothing(p)
     p.ctrl.set_algorithm("iaca")
     p.ctrl.set_param("iaca", "ants", 10)
     p.ctrl.set_param("iaca", "iterations", 20)
@@ -77,8 +83,8 @@ def test_explain_mode_on_a_paused_iaca_run_shows_eq2_and_the_real_walk(
     assert np.array_equal(walk, snap.iteration_best_path)  # the walk shown is the one the best ant really took
 
 
-def test_the_inspect_tool_shows_a_cells_numbers_and_changes_nothing(app: Any, open_page: Callable[..., Page]) -> None:
-    p = open_page()
+def check_the_inspect_tool_shows_a_cells_numbers_and_changes_nothing(p: Page) -> None:
+    """Inspect on a fresh map (pheromone still tau0 = 8): a click shows the cell's numbers and edits nothing."""
     before = p.ctrl.grid
     p.choose("Click tool", "Inspect a cell (pheromone, heuristic)")
     wait_for(lambda: p.ctrl.view().tool == "inspect", what="the inspect tool")

@@ -8,9 +8,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from test_browser import VIEWPORT, Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401  (fixtures and marks)
+import pytest
+from test_browser import BROWSER_MARKS, VIEWPORT, Page, app, browser, open_page, wait_for  # noqa: F401  (fixtures and marks)
 
 from planner.maps.mapfile import parse_map_json
+
+pytestmark = [*BROWSER_MARKS, pytest.mark.xdist_group("browser-maptools")]
 
 
 def expected_cells(p: Page, lo: tuple[float, float], hi: tuple[float, float]) -> np.ndarray:
@@ -46,9 +49,11 @@ def box_around(
     return lo, hi
 
 
-def test_a_dragged_box_paints_exactly_the_cells_inside_it_and_undo_redo_work(
+def test_a_dragged_box_paints_exactly_the_cells_inside_it_undo_redo_work_and_a_box_over_the_start_keeps_it_free(
     app: Any, open_page: Callable[..., Page]
 ) -> None:
+    """One page (each page load costs seconds of software WebGL): paint, erase, undo and redo, then a box
+    over the start."""
     p = open_page()
     p.choose("Click tool", "Paint obstacles (drag a box)")
     wait_for(lambda: p.ctrl.view().tool == "fill" and p.view.painter.enabled, what="the paint tool")
@@ -91,9 +96,7 @@ def test_a_dragged_box_paints_exactly_the_cells_inside_it_and_undo_redo_work(
     p.page.keyboard.press("Control+y")
     wait_for(lambda: np.array_equal(p.ctrl.grid.occupancy, painted & ~inside), what="Ctrl+Y")
 
-
-def test_a_box_over_the_start_keeps_it_free_and_says_so(app: Any, open_page: Callable[..., Page]) -> None:
-    p = open_page()
+    # A box over the start keeps it free and says so.
     p.choose("Click tool", "Paint obstacles (drag a box)")
     wait_for(lambda: p.view.painter.enabled, what="the paint tool")
     p.wait_frames(3)

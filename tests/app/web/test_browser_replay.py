@@ -19,13 +19,25 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_browser import VIEWPORT, Page, app, browser, open_page, pytestmark, tiny_map, wait_for  # noqa: F401
+from test_browser import (  # noqa: F401
+    BROWSER_MARKS,
+    VIEWPORT,
+    Page,
+    app,
+    browser,
+    open_page,
+    tiny_map,
+    wait_for,
+    wait_frames,
+)
 
 from app.cli.main import main
 from app.session.recording import read_replay, scene_at
 from planner.algorithms.registry import make_config
 from planner.maps.grid import Grid
 from planner.pipeline import plan
+
+pytestmark = [*BROWSER_MARKS, pytest.mark.xdist_group("browser-replay")]
 
 ROOT = Path(__file__).resolve().parents[3]
 SETTINGS = {"ants": 10, "iterations": 15}
@@ -103,8 +115,7 @@ def open_playback(browser: Any, url: str) -> tuple[Any, Any, list[str]]:
 
 def wait_final_best(page: Any, xy: list[list[float]]) -> None:
     page.wait_for_function(FINAL_BEST_JS, arg=[xy, True], timeout=90_000, polling=50)
-    start = int(page.evaluate("() => window.__viserTestpoints.rendererInfo.render.frame"))
-    page.wait_for_function(f"() => window.__viserTestpoints.rendererInfo.render.frame >= {start + 2}", timeout=30_000)
+    wait_frames(page, 2)
 
 
 def test_uav_aco_replay_plays_the_recording_and_shows_the_final_best_path(

@@ -13,9 +13,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from test_browser import Page, app, browser, open_page, pytestmark, wait_for  # noqa: F401  (fixtures and marks)
+import pytest
+from test_browser import BROWSER_MARKS, Page, app, browser, open_page, wait_for  # noqa: F401  (fixtures and marks)
 
 from planner.runfile import parse_run_json
+
+pytestmark = [*BROWSER_MARKS, pytest.mark.xdist_group("browser-runs")]
 
 FOLDER = "Save, open and export"
 
@@ -42,7 +45,7 @@ def reload(p: Page) -> None:
     p.view = p.app.views[(False, p.client.client_id)]
     notice = p.page.locator("#webgl-software-rendering button")
     if notice.count():
-        notice.first.click()
+        notice.first.evaluate("(b) => b.click()")
 
 
 def test_save_run_reload_open_run_and_run_again_gives_the_same_stream(app: Any, open_page: Callable[..., Page]) -> None:
