@@ -62,7 +62,7 @@ def _cli(target: Path, *args: str) -> subprocess.CompletedProcess[str]:
 def test_plan_help_lists_greedy_and_its_flag(target: Path) -> None:
     done = _cli(target, "plan", "--help")
     assert done.returncode == 0, done.stderr
-    assert "{baca,iaca,ga,acs,mmas,optimal,greedy}" in done.stdout
+    assert "{baca,iaca,ga,acs,mmas,acs_ls,optimal,greedy}" in done.stdout
     assert "greedy, greedy best-first descent" in " ".join(done.stdout.split())
     assert "--max-steps" in done.stdout and done.stderr == ""
 
@@ -108,7 +108,7 @@ def test_sweep_and_bench_take_greedy(target: Path) -> None:
     sweep = _cli(target, "sweep", "--help")
     assert sweep.returncode == 0 and "greedy" in sweep.stdout and "--max-steps" in sweep.stdout
     bench = _cli(target, "bench", "--help")
-    assert bench.returncode == 0 and "baca,iaca,ga,acs,mmas,greedy" in " ".join(bench.stdout.split())
+    assert bench.returncode == 0 and "baca,iaca,ga,acs,mmas,acs_ls,greedy" in " ".join(bench.stdout.split())
 
 
 def test_the_apps_dropdown_sliders_and_compare_list_greedy(target: Path) -> None:
@@ -143,6 +143,7 @@ def test_the_apps_dropdown_sliders_and_compare_list_greedy(target: Path) -> None
         "GA": "ga",
         "ACS": "acs",
         "MMAS": "mmas",
+        "ACS+LS": "acs_ls",
         "Optimal (A*)": "optimal",
         "Greedy": "greedy",
     }

@@ -259,7 +259,7 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             assert {"scale.md", "scale_runs.csv", "scale.png"} <= {p.name for p in out.iterdir()}
             rows = list(csv.DictReader((out / "scale_runs.csv").open()))
             algorithms = args.algorithms.split(",") if args.algorithms else list(SCALE_ALGORITHMS)
-            assert len(rows) == args.runs * len(args.maps) * len(algorithms)
+            assert len(rows) == (10 if args.runs is None else args.runs) * len(args.maps) * len(algorithms)
             assert all(float(r["best_length"]) >= float(r["optimal_length"]) - 1e-9 for r in rows)
             assert "| map | size | variant | mean gap |" in proc.stdout
             return
@@ -282,7 +282,8 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
         if not (args.functions or ablation):
             rows = bench_rows(out / "runs.csv")
             algorithms = len(args.algorithms.split(",")) if args.algorithms else 3
-            assert len(rows) == args.runs * len(args.maps) * algorithms
+            runs = 20 if args.runs is None else args.runs  # bench's default (10 with --scale)
+            assert len(rows) == runs * len(args.maps) * algorithms
             if args.dask:
                 earlier = RECORDED.get(bench_key(args))
                 if earlier is not None:
