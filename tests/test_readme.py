@@ -432,17 +432,7 @@ def test_readme_has_commands() -> None:
     assert len(COMMANDS) >= 10 and {kind(c) for c in COMMANDS} >= {"run", "server", "make-dry", "dask"}
 
 
-def _grouped(commands: list[str]) -> list[Any]:
-    """The experiments' commands (``bench``, ``sweep``) in an xdist group of their own, so that they run beside
-    the others (each group has its own scratch folder; ``bench --dask`` compares with ``bench`` in the same one)."""
-    out = []
-    for i, c in enumerate(commands):
-        bench = re.search(r"uav-aco (bench|sweep)\b", c) is not None
-        out.append(pytest.param(c, id=f"{i:02d}", marks=[pytest.mark.xdist_group("readme-bench")] if bench else []))
-    return out
-
-
-@pytest.mark.parametrize("command", _grouped(COMMANDS))
+@pytest.mark.parametrize("command", COMMANDS, ids=[f"{i:02d}" for i in range(len(COMMANDS))])
 def test_readme_command(command: str, scratch: Path) -> None:
     k = kind(command)
     if k.startswith("docker") and not engine_answers():
