@@ -395,7 +395,11 @@ def test_two_runs_never_overlap_even_when_started_from_many_threads() -> None:
     for t in threads:
         t.join()
     assert c.wait_idle(30)
-    assert fake.calls >= 6 and fake.peak == 1 and fake.active == 0
+    # Every run may have been stopped by a later edit before its first iteration (peak 0 under load); one more
+    # run after the storm makes sure a stream did run, and never beside another.
+    c.start()
+    assert c.wait_idle(30)
+    assert fake.calls >= 7 and fake.peak == 1 and fake.active == 0
     c.close()
 
 
