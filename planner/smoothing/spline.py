@@ -151,6 +151,17 @@ def smooth_path(grid: Grid, path: NDArray[np.int32], samples_per_cell: int = 10)
     return _result(_to_world(grid, pts), mult, clear)
 
 
+def control_multiplicities(grid: Grid, path: NDArray[np.integer], samples_per_cell: int = 10) -> NDArray[np.int64]:
+    """``(n,) int64``: how many times :func:`smooth_path` repeats each control point of ``path`` (3 at the two
+    ends and wherever the curve had to be pulled onto a point to stay clear of obstacles, else 1)."""
+    cells = np.asarray(path)
+    if len(cells) < 2:
+        return np.full(len(cells), 3, dtype=np.int64)
+    ctrl = _to_cell_units(grid, grid.world(cells))
+    mult, _ = _refine(_occ_units(grid), ctrl, int(samples_per_cell))
+    return mult
+
+
 def _result(world: NDArray[np.float64], mult: NDArray[np.int64], clear: bool) -> SmoothResult:
     """The :class:`SmoothResult` of the curve sampled at ``world`` from control points of multiplicities ``mult``."""
     world.flags.writeable = False
