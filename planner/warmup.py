@@ -71,10 +71,22 @@ def warm_up(names: Collection[str] | None = None) -> float:
                 run(algorithm.stream(grid, config, np.random.default_rng(0)), world=World(grid, wall))
         smooth_path(grid, shortest_path(grid).path)
         shortest_lengths(grid, np.array([grid.start]), np.array([grid.goal]))
+    if names is None or "swarm_aco" in names:
+        _warm_swarm(flat, tall)
     if names is None:
         _warm_threads(flat)
         _warm_helpers()
     return time.perf_counter() - t0
+
+
+def _warm_swarm(*grids: object) -> None:
+    """The swarm colony's space-time walk (``swarm_aco``), on a map of one level and one of two."""
+    from planner.swarm import Agent, Swarm, solve
+
+    for grid in grids:
+        g = grid  # a Grid: the annotation above keeps this module's imports lazy
+        agents = (Agent("a", g.start, g.goal), Agent("b", g.goal, g.start))  # type: ignore[attr-defined]
+        solve(Swarm(g, agents, 0.5), "aco", np.random.default_rng(0), 5.0, ants=2, iterations=2)  # type: ignore[arg-type]
 
 
 def _warm_threads(grid: Grid) -> None:

@@ -10,6 +10,7 @@ from app.cli.common import USER_ERRORS, CLIError, OneLineParser, host_type, port
 from app.cli.generate import add_generate_parser
 from app.cli.plan import add_convert_parser, add_plan_parser
 from app.cli.replay import add_replay_parsers
+from app.cli.swarm import add_swarm_parser
 
 __all__ = ["PORT_TRIES", "build_parser", "check_can_listen", "host_type", "main", "port_type"]
 
@@ -126,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_convert_parser(sub)
     add_generate_parser(sub)
     add_replay_parsers(sub)
+    add_swarm_parser(sub)
     try:
         from app.cli.experiments import add_experiment_parsers
     except ImportError:  # the experiments package is optional during development

@@ -54,6 +54,7 @@ from pydantic import (
 
 from planner.maps.changes import ChangeRefused, Event, parse_events
 from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Grid, Rule, rule_names
+from planner.swarm.problem import MAX_AGENTS, Agent, SwarmError, check_agents
 
 MAX_SIDE = 1024
 """Largest number of rows or columns a map may have."""
@@ -113,6 +114,7 @@ class MapFile(BaseModel):
     description: StrictStr | None = None
     source: StrictStr | None = None
     events: list[Any] | None = None
+    agents: list[Any] | None = None
 
     @field_validator("name")
     @classmethod
@@ -165,7 +167,24 @@ class MapFile(BaseModel):
                 self._events = parse_events(self.events, self.to_grid(), MAX_EVENT_ITERATION)
             except ChangeRefused as exc:
                 raise ValueError(str(exc)) from None
+        if self.agents is not None:
+            self._agents = parse_agents(self.agents, self.to_grid())
         return self
+
+    _agents: tuple[Agent, ...] = PrivateAttr(default=())
+
+    @property
+    def swarm_agents(self) -> tuple[Agent, ...]:
+        """The map's ``"agents"`` (a swarm's UAVs, :mod:`planner.swarm`), checked; empty when it has none."""
+        return self._agents
+
+    def with_agents(self, agents: Sequence[Agent]) -> MapFile:
+        """This map with ``agents`` as its ``"agents"`` (none: the key left out)."""
+        data = self.model_dump(exclude_none=True)
+        data.pop("agents", None)
+        if agents:
+            data["agents"] = [a.as_dict() for a in agents]
+        return MapFile.model_validate(data)
 
     _events: tuple[Event, ...] = PrivateAttr(default=())
 
@@ -293,6 +312,40 @@ class MapFile(BaseModel):
         rows = ",\n  ".join(json.dumps(row, separators=(",", ":")) for row in heights)
         lines.append(f' "heights": [\n  {rows}\n ]')
         return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+def parse_agents(raw: list[Any], grid: Grid) -> tuple[Agent, ...]:
+    """The ``"agents"`` of a map file: ``[{"name", "start", "goal"}, ...]``, each checked on ``grid``
+    (:func:`planner.swarm.problem.check_agents`); ValueError naming the agent and field otherwise."""
+    if len(raw) > MAX_AGENTS:
+        raise ValueError(f"agents: {len(raw)} agents, over the limit of {MAX_AGENTS}")
+    want = "[row, col]" if grid.ndim == 2 else "[row, col, level]"
+    out = []
+    for i, item in enumerate(raw):
+        if not isinstance(item, dict):
+            raise ValueError(f"agents[{i}] must be an object with name, start and goal")
+        extra = set(item) - {"name", "start", "goal"}
+        if extra:
+            raise ValueError(f"agents[{i}]: unknown field {sorted(extra)[0][:40]!r} (fields: name, start, goal)")
+        name = item.get("name", f"uav{i + 1}")
+        if not isinstance(name, str):
+            raise ValueError(f"agents[{i}].name must be a string")
+        cells = []
+        for what in ("start", "goal"):
+            v = item.get(what)
+            if not (
+                isinstance(v, list)
+                and len(v) == grid.ndim
+                and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+            ):
+                raise ValueError(f"agents[{i}].{what} must be {want} (integers)")
+            cells.append(tuple(v))
+        out.append(Agent(name, cells[0], cells[1]))
+    try:
+        check_agents(grid, out)
+    except SwarmError as exc:
+        raise ValueError(str(exc)) from None
+    return tuple(out)
 
 
 def _shown(value: Any, limit: int = 40) -> str:
@@ -492,6 +545,37 @@ def parse_scenario_line(
     """
     start, goal, opt, _, _ = _scenario_problem(text, index, label)
     return start, goal, opt
+
+
+def scenario_agents(text: str, k: int, grid: Grid, label: str = "scenario") -> tuple[Agent, ...]:
+    """The first ``k`` problems of a Moving AI ``.scen`` as a swarm's agents (the MAPF benchmark's rule: the
+    first K lines are K agents), checked against ``grid`` (its size, free cells, reachability).
+
+    Raises:
+        MapError: naming the file, its line and the field, or ``--agents`` when the file has fewer problems.
+    """
+    shown = _display(label)
+    n = sum(
+        1 for i, ln in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n")) if i > 0 and ln.strip()
+    )
+    if not 1 <= k <= n:
+        raise MapError(f"--agents {k}: {shown} has {n} problems (agents), so K must be from 1 to {n}")
+    agents = []
+    for i in range(k):
+        start, goal, _, size, lineno = _scenario_problem(text, i, label)
+        if size != (grid.cols, grid.rows):
+            raise MapError(
+                f"{shown}: line {lineno}: the scenario is for a {size[0]}x{size[1]} map but the map is "
+                f"{grid.cols}x{grid.rows} (width x height)"
+            )
+        if grid.ndim != 2:
+            raise MapError(f"{shown}: a Moving AI scenario is for a map of one level")
+        agents.append(Agent(f"a{i + 1}", start, goal))
+    try:
+        check_agents(grid, agents)
+    except SwarmError as exc:
+        raise MapError(f"{shown}: {exc}") from None
+    return tuple(agents)
 
 
 def first_free_corners(occ: np.ndarray) -> tuple[tuple[int, int], tuple[int, int]]:

@@ -126,7 +126,9 @@ def _step_problem(grid: Grid, a: tuple[int, ...], b: tuple[int, ...]) -> str | N
     return None
 
 
-def _path_problem(grid: Grid, name: str, start: tuple[int, ...], goal: tuple[int, ...], path: list[tuple[int, ...]]) -> str | None:
+def _path_problem(
+    grid: Grid, name: str, start: tuple[int, ...], goal: tuple[int, ...], path: list[tuple[int, ...]]
+) -> str | None:
     if not path:
         return f"{name}: the path is empty"
     if tuple(path[0]) != tuple(start):

@@ -239,12 +239,28 @@ def swarm_aco(
                 f_min = int(rows.max()) + 1 if len(rows) else 0
             horizon = max(t_last + 1, 0) + 2 * int(dist[i][starts[i]]) + 8
             if f_min < 0:
-                paths, moves, costs = np.zeros((0, horizon + 1), np.int32), np.zeros((0, horizon), np.int32), np.zeros(0, np.int32)
+                paths, moves, costs = (
+                    np.zeros((0, horizon + 1), np.int32),
+                    np.zeros((0, horizon), np.int32),
+                    np.zeros(0, np.int32),
+                )
             else:
                 uniforms = rng.random((config.ants, horizon, 2))
                 paths, moves, costs = walk_space_time(
-                    model.succ, dist[i], tau[i], dense, perm, starts[i], goals[i], f_min, horizon,
-                    config.alpha, config.beta, q0, xi, uniforms,
+                    model.succ,
+                    dist[i],
+                    tau[i],
+                    dense,
+                    perm,
+                    starts[i],
+                    goals[i],
+                    f_min,
+                    horizon,
+                    config.alpha,
+                    config.beta,
+                    q0,
+                    xi,
+                    uniforms,
                 )
                 walked += config.ants
             ok = np.flatnonzero(costs >= 0)
@@ -283,12 +299,20 @@ def swarm_aco(
         return
     missing = sum(p is None for p in held)
     yield _final(
-        swarm, it, "aco", None, clock, walked, walked,
+        swarm,
+        it,
+        "aco",
+        None,
+        clock,
+        walked,
+        walked,
         f"not solved in the limit ({missing} of {n} UAVs without a path after {it} iterations, {clock.elapsed:.1f} s)",
     )
 
 
-def _drop_conflicting(model: MoveModel, held: list[list[int] | None], res: _Reservations, later: list[int], i: int) -> None:
+def _drop_conflicting(
+    model: MoveModel, held: list[list[int] | None], res: _Reservations, later: list[int], i: int
+) -> None:
     """Take the paths from the UAVs in ``later`` that conflict with UAV ``i``'s new path."""
     keep = [j for j in range(len(held)) if held[j] is not None]
     paths = [held[j] for j in keep]

@@ -58,7 +58,9 @@ class SwarmFlight:
             "closest": {"agents": [names[a], names[b]], "t": round(t, 4)} if a >= 0 else None,
             "plan_min_separation": round(self.plan_min_separation, 6),
             "collision_free": list(self.collision_free),
-            "samples_per_step": int(round((len(self.times) - 1) / max(self.times[-1], 1e-12))) if len(self.times) > 1 else 0,
+            "samples_per_step": int(round((len(self.times) - 1) / max(self.times[-1], 1e-12)))
+            if len(self.times) > 1
+            else 0,
         }
 
 
@@ -99,7 +101,9 @@ def smooth_swarm(swarm: Swarm, paths: Sequence[NDArray[np.integer]], samples_per
     return SwarmFlight(times, pos, d, (a, b, float(times[k]) if k >= 0 else float("nan")), free, plan)
 
 
-def _curve_on_clock(grid: Grid, cells: NDArray[np.int64], ctrl: NDArray[np.float64], times: NDArray[np.float64]) -> NDArray[np.float64]:
+def _curve_on_clock(
+    grid: Grid, cells: NDArray[np.int64], ctrl: NDArray[np.float64], times: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """One UAV's refined B-spline evaluated at clock ``times`` (see the module docstring)."""
     mult = control_multiplicities(grid, cells)
     q = np.repeat(ctrl, mult, axis=0)

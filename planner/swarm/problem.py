@@ -279,7 +279,9 @@ class MoveModel:
         return k
 
 
-def random_agents(grid: Grid, k: int, rng: np.random.Generator, separation: float, downwash: float = 1.0) -> list[Agent]:
+def random_agents(
+    grid: Grid, k: int, rng: np.random.Generator, separation: float, downwash: float = 1.0
+) -> list[Agent]:
     """``k`` agents on distinct free cells, each goal in its start's component, all starts (and all goals)
     at least ``separation`` apart at rest.
 

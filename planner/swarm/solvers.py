@@ -152,16 +152,16 @@ def _result(
     )
 
 
-def _snapshot(swarm: Swarm, step: int, paths: list[list[int] | None], conflict: MoveConflict | None, nodes: int, expanded: int) -> SwarmSnapshot:
+def _snapshot(
+    swarm: Swarm, step: int, paths: list[list[int] | None], conflict: MoveConflict | None, nodes: int, expanded: int
+) -> SwarmSnapshot:
     where = None
     if conflict is not None:
         g = swarm.grid
         mid = (g.cells(np.array([conflict.cell_a, conflict.cell_b])).astype(np.float64)).mean(axis=0)
         where = (conflict.t, conflict.a, conflict.b, mid)
     soc = sum(cost_of(p) for p in paths if p) if all(paths) else -1
-    return SwarmSnapshot(
-        step, tuple(cells_of(swarm, p or []) for p in paths), where, nodes, expanded, soc
-    )
+    return SwarmSnapshot(step, tuple(cells_of(swarm, p or []) for p in paths), where, nodes, expanded, soc)
 
 
 # --------------------------------------------------------------------------- prioritized
@@ -178,9 +178,16 @@ def prioritized(
     order = sorted(range(n), key=lambda i: (-dist[i], i))
     expanded = 0
     step = 0
-    for attempt in range(1, config.restarts + 1):
-        if attempt > 1:
+    tried: set[tuple[int, ...]] = set()
+    every = math.factorial(n) if n <= 8 else None
+    attempt = 0
+    while attempt < config.restarts and (every is None or len(tried) < every):
+        if attempt > 0:
             order = [int(i) for i in rng.permutation(n)]
+            if tuple(order) in tried:
+                continue
+        tried.add(tuple(order))
+        attempt += 1
         blocks = Blocks()
         paths: list[list[int] | None] = [None] * n
         failed = None
@@ -203,13 +210,28 @@ def prioritized(
         if clock.out():
             break
     yield _final(
-        swarm, step, "prioritized", None, clock, expanded, attempt,
-        f"not solved in the limit ({attempt} orders tried, {clock.elapsed:.1f} s)",
+        swarm,
+        step,
+        "prioritized",
+        None,
+        clock,
+        expanded,
+        attempt,
+        f"not solved in the limit ({attempt} orders tried, {clock.elapsed:.1f} s)"
+        if every is None or attempt < every
+        else f"no order works (all {attempt} tried)",
     )
 
 
 def _final(
-    swarm: Swarm, step: int, solver: str, paths: list[list[int]] | None, clock: _Clock, expanded: int, nodes: int, message: str
+    swarm: Swarm,
+    step: int,
+    solver: str,
+    paths: list[list[int]] | None,
+    clock: _Clock,
+    expanded: int,
+    nodes: int,
+    message: str,
 ) -> SwarmSnapshot:
     result = _result(swarm, solver, paths, clock, expanded, nodes, message)
     shown: list[list[int] | None] = list(paths) if paths is not None else [None] * swarm.size
@@ -227,7 +249,9 @@ class _Node:
     conflicts: list[MoveConflict] = field(compare=False)
 
 
-def cbs(swarm: Swarm, config: CBSConfig, rng: np.random.Generator, time_limit_s: float = 30.0) -> Iterator[SwarmSnapshot]:
+def cbs(
+    swarm: Swarm, config: CBSConfig, rng: np.random.Generator, time_limit_s: float = 30.0
+) -> Iterator[SwarmSnapshot]:
     """Conflict-Based Search with ICBS's conflict priorities (see the module docstring)."""
     del rng  # CBS is deterministic
     config.validate()
@@ -262,7 +286,10 @@ def cbs(swarm: Swarm, config: CBSConfig, rng: np.random.Generator, time_limit_s:
         yield _snapshot(swarm, step, list(node.paths), conflict, generated, expanded)
         if clock.out() or generated >= config.max_nodes:
             break
-        for agent, cell, move in ((conflict.a, conflict.cell_a, conflict.move_a), (conflict.b, conflict.cell_b, conflict.move_b)):
+        for agent, cell, move in (
+            (conflict.a, conflict.cell_a, conflict.move_a),
+            (conflict.b, conflict.cell_b, conflict.move_b),
+        ):
             child_blocks = list(node.blocks)
             mine = node.blocks[agent].copy()
             mine.add(conflict.t, cell, move, model.wait)
@@ -282,9 +309,13 @@ def cbs(swarm: Swarm, config: CBSConfig, rng: np.random.Generator, time_limit_s:
             conflicts = sorted(kept + _unique(fresh), key=lambda c: (c.t, c.a, c.b))
             generated += 1
             soc = sum(len(p) - 1 for p in child_paths)
-            heapq.heappush(open_, _Node((soc, len(conflicts), generated), child_paths, child_moves, child_blocks, conflicts))
-    why = "the tree is exhausted (no plan exists)" if not open_ and generated < config.max_nodes and not clock.out() else (
-        f"not solved in the limit ({generated} nodes, {clock.elapsed:.1f} s)"
+            heapq.heappush(
+                open_, _Node((soc, len(conflicts), generated), child_paths, child_moves, child_blocks, conflicts)
+            )
+    why = (
+        "the tree is exhausted (no plan exists)"
+        if not open_ and generated < config.max_nodes and not clock.out()
+        else (f"not solved in the limit ({generated} nodes, {clock.elapsed:.1f} s)")
     )
     yield _final(swarm, step, "cbs", None, clock, expanded, generated, why)
 
@@ -300,7 +331,11 @@ def _unique(conflicts: list[MoveConflict]) -> list[MoveConflict]:
 
 
 def _choose(
-    model: MoveModel, node: _Node, starts: list[int], goals: list[int], mdds: dict[tuple[int, int], list[set[tuple[int, int]]]]
+    model: MoveModel,
+    node: _Node,
+    starts: list[int],
+    goals: list[int],
+    mdds: dict[tuple[int, int], list[set[tuple[int, int]]]],
 ) -> MoveConflict:
     """The conflict to split on: the first cardinal one, else the first semi-cardinal, else the first."""
     semi = None

@@ -101,10 +101,101 @@ TESTS: dict[str, list[str]] = {
     "planner/maps/changes.py": ["tests/planner/test_world.py"],
     "planner/replan.py": ["tests/planner/test_replan.py"],
     "planner/algorithms/mmas.py": ["tests/planner/algorithms/test_acs_mmas.py"],
+    "planner/swarm/checker.py": ["tests/planner/swarm/test_checker.py", "tests/planner/swarm/test_solvers.py"],
+    "planner/swarm/problem.py": ["tests/planner/swarm/test_solvers.py"],
+    "planner/swarm/search.py": ["tests/planner/swarm/test_solvers.py"],
+    "planner/swarm/solvers.py": ["tests/planner/swarm/test_solvers.py"],
+    "planner/swarm/conflicts.py": ["tests/planner/swarm/test_solvers.py"],
+    "planner/swarm/colony.py": ["tests/planner/swarm/test_solvers.py"],
 }
 
 M = Mutant
 MUTANTS: list[Mutant] = [
+    # ------------------------------------------------------------ a swarm (issue 17)
+    M(
+        "swarm-checker-at-separation",
+        "planner/swarm/checker.py",
+        "np.nonzero(dist < separation)",
+        "np.nonzero(dist <= separation)",
+        "the checker counts two UAVs exactly the separation apart as a conflict",
+    ),
+    M(
+        "swarm-checker-no-downwash",
+        "planner/swarm/checker.py",
+        "(c[:, 2] + 0.5) * grid.level_height / downwash",
+        "(c[:, 2] + 0.5) * grid.level_height",
+        "the checker ignores the downwash factor",
+    ),
+    M(
+        "swarm-checker-endpoints-only",
+        "planner/swarm/checker.py",
+        "        tau = np.clip(tau, 0.0, 1.0)",
+        "        tau = np.round(np.clip(tau, 0.0, 1.0))",
+        "the checker measures distances at the step's ends only (misses swaps and crossing diagonals)",
+    ),
+    M(
+        "swarm-checker-cost-path-length",
+        "planner/swarm/checker.py",
+        "        while cost > 0 and p[cost - 1] == p[-1]:\n            cost -= 1\n        costs.append(cost)",
+        "        costs.append(cost)",
+        "a UAV's cost counts its trailing waits at the goal",
+    ),
+    M(
+        "swarm-checker-corner-cut",
+        "planner/swarm/checker.py",
+        '    if rule == "no-corner-cut":',
+        '    if rule == "no-corner-cut-off":',
+        "the checker lets no-corner-cut moves cut corners",
+    ),
+    M(
+        "swarm-table-relative-velocity",
+        "planner/swarm/problem.py",
+        "dv = (self.moves[ib] - self.moves[ia]) * self.scale",
+        "dv = (self.moves[ib] + self.moves[ia]) * self.scale",
+        "the conflict table adds the two velocities instead of subtracting them",
+    ),
+    M(
+        "swarm-table-ends-only",
+        "planner/swarm/problem.py",
+        "tau = np.clip(-(w @ dv) / vv, 0.0, 1.0) if vv > 0 else np.zeros(len(w))",
+        "tau = np.zeros(len(w))",
+        "the conflict table tests the steps' start positions only (misses swaps)",
+    ),
+    M(
+        "swarm-final-too-early",
+        "planner/swarm/search.py",
+        "        return self.wait_latest.get(goal, -1) + 1",
+        "        return self.wait_latest.get(goal, -1)",
+        "a UAV may finish at its goal at a time waiting there is forbidden",
+    ),
+    M(
+        "swarm-parked-not-reserved",
+        "planner/swarm/search.py",
+        "        return t_from is not None and t >= t_from",
+        "        return False",
+        "a UAV parked at its goal is no obstacle to the UAVs planned after it",
+    ),
+    M(
+        "swarm-cbs-constrains-one-side",
+        "planner/swarm/solvers.py",
+        "        for agent, cell, move in ((conflict.a, conflict.cell_a, conflict.move_a), (conflict.b, conflict.cell_b, conflict.move_b)):",
+        "        for agent, cell, move in ((conflict.a, conflict.cell_a, conflict.move_a),):",
+        "CBS splits a conflict into one child only (the other UAV is never constrained)",
+    ),
+    M(
+        "swarm-cbs-parked-conflicts-missed",
+        "planner/swarm/conflicts.py",
+        "                        if b != a and t >= t_end and not both_parked and (b > a or not only_after):",
+        "                        if False:",
+        "CBS does not see conflicts with a UAV parked at its goal",
+    ),
+    M(
+        "swarm-aco-wait-into-reserved",
+        "planner/swarm/colony.py",
+        "                if q >= 0 and not (t < t_dense and dense[t, cell, m]) and t < perm_from[cell, m]:",
+        "                if q >= 0 and t < perm_from[cell, m]:",
+        "the swarm's ants ignore the others' timed reservations",
+    ),
     # ------------------------------------------------------------ a world in motion (issue 16)
     M(
         "change-new-move-no-tau0",
