@@ -229,6 +229,23 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             assert "best length" in proc.stdout
             if args.algorithm == "optimal":
                 assert "gap 0.00%" in proc.stdout
+    elif args.command == "swarm":
+        from planner.swarm import check_plan
+
+        target = redirect_target(command)
+        if args.json:
+            d = json.loads((cwd / target).read_text() if target else proc.stdout)
+            k = args.agents or 4
+            assert d["solver"] == args.solver and d["solved"] and len(d["agents"]) == len(d["paths"]) == k, d
+            ref = args.map if not (cwd / args.map).is_file() else str(cwd / args.map)
+            grid = load_map(ref).to_grid(d["rule"])
+            starts, goals = [a["start"] for a in d["agents"]], [a["goal"] for a in d["agents"]]
+            check = check_plan(grid, starts, goals, d["paths"], d["separation"], d["downwash"])
+            assert check.ok and check.sum_of_costs == d["sum_of_costs"], check
+        else:
+            first = proc.stdout.splitlines()[0]
+            assert first.startswith(f"{args.solver} on ") and f"{args.agents or 4} agents" in first, first
+            assert "  solved " in proc.stdout and "min separation" in proc.stdout, proc.stdout
     elif args.command == "convert":
         from planner.algorithms.optimal import shortest_path
 
