@@ -39,8 +39,8 @@ def warm_up(names: Collection[str] | None = None) -> float:
 
     Args:
         names: only these algorithms (a command that runs one loads only what it needs: about 0.3 s from the
-            cache, where all of them take about 1 s); None: every registered one, the threaded walk and the
-            helpers, as at install.
+            cache, where all of them take about 1 s), ``"swarm"`` for the swarm's kernels; None: every
+            registered one, the swarm's, the threaded walk and the helpers, as at install.
     """
     from planner.algorithms import registry
     from planner.algorithms.optimal import shortest_lengths, shortest_path
@@ -71,22 +71,22 @@ def warm_up(names: Collection[str] | None = None) -> float:
                 run(algorithm.stream(grid, config, np.random.default_rng(0)), world=World(grid, wall))
         smooth_path(grid, shortest_path(grid).path)
         shortest_lengths(grid, np.array([grid.start]), np.array([grid.goal]))
-    if names is None or "swarm_aco" in names:
-        _warm_swarm(flat, tall)
+    if names is None or "swarm" in names:
+        _warm_swarm((flat, tall))
     if names is None:
         _warm_threads(flat)
         _warm_helpers()
     return time.perf_counter() - t0
 
 
-def _warm_swarm(*grids: object) -> None:
-    """The swarm colony's space-time walk (``swarm_aco``), on a map of one level and one of two."""
-    from planner.swarm import Agent, Swarm, solve
+def _warm_swarm(grids: tuple[Grid, ...]) -> None:
+    """The swarm's kernels: the colony's space-time walk and the checker, on a map of one level and one of two."""
+    from planner.swarm import Agent, Swarm, check_plan, solve
 
-    for grid in grids:
-        g = grid  # a Grid: the annotation above keeps this module's imports lazy
-        agents = (Agent("a", g.start, g.goal), Agent("b", g.goal, g.start))  # type: ignore[attr-defined]
-        solve(Swarm(g, agents, 0.5), "aco", np.random.default_rng(0), 5.0, ants=2, iterations=2)  # type: ignore[arg-type]
+    for g in grids:
+        agents = (Agent("a", g.start, g.goal), Agent("b", g.goal, g.start))
+        result = solve(Swarm(g, agents, 0.5), "aco", np.random.default_rng(0), 5.0, ants=2, iterations=2)
+        check_plan(g, [a.start for a in agents], [a.goal for a in agents], [p.tolist() for p in result.paths], 0.5)
 
 
 def _warm_threads(grid: Grid) -> None:

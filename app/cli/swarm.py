@@ -131,8 +131,7 @@ def cmd_swarm(args: argparse.Namespace) -> int:
             )
         )
     swarm = Swarm(grid, agents, separation, args.downwash)
-    if args.solver == "aco":
-        warm_up(["swarm_aco"])
+    warm_up(["swarm"])  # load the compiled kernels first, so elapsed_s is the solver's own time
     result = solve(swarm, args.solver, np.random.default_rng(args.seed), args.time_limit)
     names = [a.name for a in agents]
     out: dict[str, Any] = {

@@ -52,9 +52,9 @@ from pydantic import (
     model_validator,
 )
 
+from planner.maps.agents import MAX_AGENTS, Agent, SwarmError, check_agents
 from planner.maps.changes import ChangeRefused, Event, parse_events
 from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Grid, Rule, rule_names
-from planner.swarm.problem import MAX_AGENTS, Agent, SwarmError, check_agents
 
 MAX_SIDE = 1024
 """Largest number of rows or columns a map may have."""

@@ -24,6 +24,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -126,9 +127,55 @@ def _step_problem(grid: Grid, a: tuple[int, ...], b: tuple[int, ...]) -> str | N
     return None
 
 
+def _free_all(grid: Grid, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """``(n,) bool``: :func:`_free` of every row of ``cells`` ``(n, ndim)``, vectorized."""
+    shape = np.array((grid.rows, grid.cols) + ((grid.levels,) if grid.ndim == 3 else ()))
+    inside: NDArray[np.bool_] = np.all((cells >= 0) & (cells < shape), axis=1)
+    c: NDArray[np.int64] = np.where(inside[:, None], cells, 0)
+    level: NDArray[np.int64] = c[:, 2] if grid.ndim == 3 else np.zeros(len(c), dtype=np.int64)
+    heights: NDArray[np.int64] = np.asarray(grid.heights, dtype=np.int64)
+    return inside & (level >= heights[c[:, 0], c[:, 1]])
+
+
+def _all_legal(grid: Grid, path: NDArray[np.int64]) -> bool:
+    """Whether every cell of ``path`` ``(n, ndim)`` is free and every step legal (the rules of :func:`_step_problem`,
+    vectorized over the steps; :func:`_path_problem` words what is wrong)."""
+    if not _free_all(grid, path).all():
+        return False
+    a, d = path[:-1], np.diff(path, axis=0)
+    if len(d) == 0:
+        return True
+    if np.abs(d).max() > 1:
+        return False
+    moved = (d != 0).sum(axis=1)
+    rule = grid.rule.value
+    if rule in ("4", "6"):
+        return bool((moved <= 1).all())
+    if rule == "no-corner-cut":
+        for mask in itertools.product((0, 1), repeat=grid.ndim):
+            if not _free_all(grid, a + d * np.array(mask)).all():
+                return False
+        return True
+    if rule == "no-squeeze":
+        ok = np.zeros(len(d), dtype=bool)
+        for order in itertools.permutations(range(grid.ndim)):
+            q = a.copy()
+            this = np.ones(len(d), dtype=bool)
+            for axis in order[:-1]:
+                q[:, axis] += d[:, axis]
+                this &= _free_all(grid, q)
+            ok |= this
+        return bool(ok.all())
+    return True
+
+
 def _path_problem(
     grid: Grid, name: str, start: tuple[int, ...], goal: tuple[int, ...], path: list[tuple[int, ...]]
 ) -> str | None:
+    cells = np.array(path, dtype=np.int64) if path else np.zeros((0, grid.ndim), dtype=np.int64)
+    if cells.ndim == 2 and cells.shape[1] == grid.ndim and len(cells):
+        if tuple(path[0]) == tuple(start) and tuple(path[-1]) == tuple(goal) and _all_legal(grid, cells):
+            return None
     if not path:
         return f"{name}: the path is empty"
     if tuple(path[0]) != tuple(start):
@@ -189,26 +236,56 @@ def check_plan(
 def pairwise_conflicts(pos: NDArray[np.float64], separation: float) -> tuple[list[Conflict], float]:
     """Conflicts and the least distance of UAVs at ``pos`` ``(n, T, ndim)`` (scaled world positions at
     ``t = 0 .. T-1``), each flying straight at constant velocity between consecutive positions."""
-    n, horizon, _ = pos.shape
-    out: list[Conflict] = []
-    least = math.inf
-    if horizon == 1:  # nobody moves: distances at rest
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    if pos.shape[1] == 1:  # nobody moves: distances at rest
         pos = np.concatenate([pos, pos], axis=1)
-    for a in range(n - 1):
-        w0 = pos[a + 1 :, :-1] - pos[a, :-1]  # (m, T-1, d) the others relative to a at each step's start
-        dv = (pos[a + 1 :, 1:] - pos[a + 1 :, :-1]) - (pos[a, 1:] - pos[a, :-1])
-        vv = (dv * dv).sum(axis=2)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            tau = np.where(vv > 0, -(w0 * dv).sum(axis=2) / np.where(vv > 0, vv, 1.0), 0.0)
-        tau = np.clip(tau, 0.0, 1.0)
-        rel = w0 + tau[..., None] * dv
-        dist = np.sqrt((rel * rel).sum(axis=2))
-        if dist.size:
-            least = min(least, float(dist.min()))
-        for j, t in zip(*np.nonzero(dist < separation)):
-            out.append(Conflict(a, a + 1 + int(j), int(t), float(dist[j, t])))
+    least, rows, dists = _pair_steps(pos, float(separation))
+    out = [Conflict(int(a), int(b), int(t), float(d)) for (a, b, t), d in zip(rows, dists)]
     out.sort(key=lambda c: (c.t, c.a, c.b))
-    return out, least
+    return out, float(least)
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair_steps(pos: NDArray[np.float64], separation: float) -> tuple[float, NDArray[np.int64], NDArray[np.float64]]:
+    """For every pair ``a < b`` and step ``t``: the least distance of the two straight flights, in closed form
+    (the relative position ``w + tau v`` at ``tau = -w.v / v.v`` clipped to [0, 1]). Returns the least of all
+    and the ``(a, b, t)`` rows and distances of those below ``separation``."""
+    n, horizon, dims = pos.shape
+    least = np.inf
+    found = 0
+    rows = np.empty((16, 3), dtype=np.int64)
+    dists = np.empty(16)
+    for a in range(n - 1):
+        for b in range(a + 1, n):
+            for t in range(horizon - 1):
+                wv = 0.0
+                vv = 0.0
+                for k in range(dims):
+                    w = pos[b, t, k] - pos[a, t, k]
+                    v = (pos[b, t + 1, k] - pos[b, t, k]) - (pos[a, t + 1, k] - pos[a, t, k])
+                    wv += w * v
+                    vv += v * v
+                tau = 0.0
+                if vv > 0.0:
+                    tau = -wv / vv
+                tau = min(max(tau, 0.0), 1.0)
+                d2 = 0.0
+                for k in range(dims):
+                    w = pos[b, t, k] - pos[a, t, k]
+                    v = (pos[b, t + 1, k] - pos[b, t, k]) - (pos[a, t + 1, k] - pos[a, t, k])
+                    r = w + tau * v
+                    d2 += r * r
+                d = np.sqrt(d2)
+                if d < least:
+                    least = d
+                if d < separation:
+                    if found == len(dists):
+                        rows = np.concatenate((rows, np.empty_like(rows)))
+                        dists = np.concatenate((dists, np.empty_like(dists)))
+                    rows[found, 0], rows[found, 1], rows[found, 2] = a, b, t
+                    dists[found] = d
+                    found += 1
+    return least, rows[:found], dists[:found]
 
 
 def sampled_separation(samples: NDArray[np.float64], downwash: float = 1.0) -> tuple[float, int, int, int]:

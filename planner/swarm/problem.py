@@ -22,40 +22,20 @@ between their start cells, so :class:`MoveModel` tabulates, for every move ``ib`
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from planner.maps.agents import MAX_AGENTS, Agent, Cell, SwarmError, check_agents, component_labels, move_graph
 from planner.maps.grid import Grid, directions
 
-Cell = tuple[int, ...]
-
-MAX_AGENTS = 256
-"""Most agents a swarm may have."""
+__all__ = ["MAX_AGENTS", "Agent", "Cell", "MoveModel", "Swarm", "SwarmError", "check_agents", "random_agents"]
 
 MIN_DOWNWASH, MAX_DOWNWASH = 1.0, 100.0
 """Range of the downwash factor ``k``."""
-
-
-class SwarmError(ValueError):
-    """Bad swarm input (agents, separation, downwash); the message names the field."""
-
-
-@dataclass(frozen=True)
-class Agent:
-    """One UAV: its name, start and goal cell (``(row, col)`` or ``(row, col, level)``)."""
-
-    name: str
-    start: Cell
-    goal: Cell
-
-    def as_dict(self) -> dict[str, object]:
-        return {"name": self.name, "start": list(self.start), "goal": list(self.goal)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,62 +89,6 @@ class Swarm:
 
     def goals(self) -> list[int]:
         return [self.grid.index(a.goal) for a in self.agents]
-
-
-def check_agents(grid: Grid, agents: Sequence[Agent]) -> None:
-    """Raise :class:`SwarmError` naming the agent and field for any bad agent.
-
-    Every start and goal must be a free cell of the map, starts distinct, goals distinct, each goal
-    reachable from its start under the map's rule, names distinct and printable.
-    """
-    if not agents:
-        raise SwarmError("agents: a swarm needs at least one agent")
-    if len(agents) > MAX_AGENTS:
-        raise SwarmError(f"agents: {len(agents)} agents, over the limit of {MAX_AGENTS}")
-    seen: dict[str, int] = {}
-    starts: dict[Cell, str] = {}
-    goals: dict[Cell, str] = {}
-    for i, a in enumerate(agents):
-        if not a.name or not a.name.isprintable() or len(a.name) > 40:
-            raise SwarmError(f"agents[{i}].name must be 1 to 40 printable characters")
-        if a.name in seen:
-            raise SwarmError(f"agents[{i}].name {a.name!r} is also agent {seen[a.name]}'s")
-        seen[a.name] = i
-        for what, cell, taken in (("start", a.start, starts), ("goal", a.goal, goals)):
-            where = f"agents[{i}] ({a.name}).{what} {list(cell)}"
-            if len(cell) != grid.ndim or not grid.in_bounds(cell):
-                raise SwarmError(f"{where} is not a {grid.cell_word} of the {grid.size_text} map")
-            if grid.blocked_at(cell):
-                raise SwarmError(f"{where} is on an obstacle")
-            if cell in taken:
-                raise SwarmError(f"{where} is also {taken[cell]}'s {what}: two agents on one {what}")
-            taken[cell] = a.name
-    comp = component_labels(grid)
-    for i, a in enumerate(agents):
-        if comp[grid.index(a.start)] != comp[grid.index(a.goal)]:
-            raise SwarmError(
-                f"agents[{i}] ({a.name}).goal {list(a.goal)} cannot be reached from its start {list(a.start)} "
-                f"under rule {grid.rule.value}"
-            )
-
-
-def component_labels(grid: Grid) -> NDArray[np.int64]:
-    """``(n_cells,) int64`` connected-component label of every cell under the map's rule (blocked: -1)."""
-    from scipy.sparse.csgraph import connected_components
-
-    _, labels = connected_components(_move_graph(grid), directed=False)
-    out = labels.astype(np.int64)
-    out[grid.occupancy.ravel()] = -1
-    return out
-
-
-def _move_graph(grid: Grid) -> csr_matrix:
-    nbr = grid.tables.neighbors
-    n, k = nbr.shape
-    src = np.repeat(np.arange(n), k)
-    dst = nbr.ravel()
-    keep = dst >= 0
-    return csr_matrix((np.ones(int(keep.sum())), (src[keep], dst[keep])), shape=(n, n))
 
 
 class MoveModel:
@@ -243,7 +167,7 @@ class MoveModel:
         """``(n_cells,) float64`` the fewest moves from every cell to ``goal`` on the empty map (inf where
         unreachable): the admissible heuristic of every space-time search."""
         if goal not in self._h:
-            h = dijkstra(_move_graph(self.grid), directed=True, indices=goal, unweighted=True)
+            h = dijkstra(move_graph(self.grid), directed=True, indices=goal, unweighted=True)
             h = np.asarray(h, dtype=np.float64)
             h.flags.writeable = False
             self._h[goal] = h

@@ -115,8 +115,8 @@ MUTANTS: list[Mutant] = [
     M(
         "swarm-checker-at-separation",
         "planner/swarm/checker.py",
-        "np.nonzero(dist < separation)",
-        "np.nonzero(dist <= separation)",
+        "                if d < separation:",
+        "                if d <= separation:",
         "the checker counts two UAVs exactly the separation apart as a conflict",
     ),
     M(
@@ -129,8 +129,8 @@ MUTANTS: list[Mutant] = [
     M(
         "swarm-checker-endpoints-only",
         "planner/swarm/checker.py",
-        "        tau = np.clip(tau, 0.0, 1.0)",
-        "        tau = np.round(np.clip(tau, 0.0, 1.0))",
+        "                tau = min(max(tau, 0.0), 1.0)",
+        "                tau = 1.0 if min(max(tau, 0.0), 1.0) > 0.5 else 0.0",
         "the checker measures distances at the step's ends only (misses swaps and crossing diagonals)",
     ),
     M(
