@@ -143,8 +143,8 @@ MUTANTS: list[Mutant] = [
     M(
         "swarm-checker-corner-cut",
         "planner/swarm/checker.py",
-        '    if rule == "no-corner-cut":',
-        '    if rule == "no-corner-cut-off":',
+        '    if rule == "no-corner-cut":\n        for mask',
+        '    if rule == "no-corner-cut-off":\n        for mask',
         "the checker lets no-corner-cut moves cut corners",
     ),
     M(
@@ -178,8 +178,8 @@ MUTANTS: list[Mutant] = [
     M(
         "swarm-cbs-constrains-one-side",
         "planner/swarm/solvers.py",
-        "        for agent, cell, move in ((conflict.a, conflict.cell_a, conflict.move_a), (conflict.b, conflict.cell_b, conflict.move_b)):",
-        "        for agent, cell, move in ((conflict.a, conflict.cell_a, conflict.move_a),):",
+        "            (conflict.a, conflict.cell_a, conflict.move_a),\n            (conflict.b, conflict.cell_b, conflict.move_b),\n",
+        "            (conflict.a, conflict.cell_a, conflict.move_a),\n",
         "CBS splits a conflict into one child only (the other UAV is never constrained)",
     ),
     M(
