@@ -54,6 +54,7 @@ from pydantic import (
 
 from planner.maps.agents import MAX_AGENTS, Agent, SwarmError, check_agents
 from planner.maps.changes import ChangeRefused, Event, parse_events
+from planner.maps.geo import GeoError, Origin, origin_from_dict
 from planner.maps.grid import MAX_LEVELS, MAX_VOXELS, Grid, Rule, rule_names
 
 MAX_SIDE = 1024
@@ -115,6 +116,7 @@ class MapFile(BaseModel):
     source: StrictStr | None = None
     events: list[Any] | None = None
     agents: list[Any] | None = None
+    origin: dict[str, Any] | None = None
 
     @field_validator("name")
     @classmethod
@@ -169,7 +171,27 @@ class MapFile(BaseModel):
                 raise ValueError(str(exc)) from None
         if self.agents is not None:
             self._agents = parse_agents(self.agents, self.to_grid())
+        if self.origin is not None:
+            try:
+                self._origin = origin_from_dict(self.origin)
+            except GeoError as exc:
+                raise ValueError(str(exc)) from None
         return self
+
+    _origin: Origin | None = PrivateAttr(default=None)
+
+    @property
+    def geo_origin(self) -> Origin | None:
+        """The map's ``"origin"`` (:mod:`planner.maps.geo`): the WGS84 position of world point (0, 0, 0), or None."""
+        return self._origin
+
+    def with_origin(self, origin: Origin | None) -> MapFile:
+        """This map with ``origin`` as its ``"origin"`` (None: the key left out)."""
+        data = self.model_dump(exclude_none=True)
+        data.pop("origin", None)
+        if origin is not None:
+            data["origin"] = origin.as_dict()
+        return MapFile.model_validate(data)
 
     _agents: tuple[Agent, ...] = PrivateAttr(default=())
 
