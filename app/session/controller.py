@@ -10,6 +10,7 @@ with one job, and keeps the run's choices and the listeners itself:
 * the runs (:class:`app.session.runs.Runner`): at most one at a time, through
   :func:`planner.pipeline.plan`;
 * the flight (:class:`app.session.flight.Flight`): the UAV along the smoothed path;
+* the swarm (:class:`app.session.swarm.SwarmSession`): the Swarm tab's agents, solve and flight;
 * run files and downloads (:mod:`app.session.runfiles`);
 * the run's choices (this class): the algorithm, every algorithm's parameters and the seed, and Fork,
   which copies them with the map.
@@ -56,6 +57,7 @@ from app.session.editor import (  # noqa: F401 - the editor's values, under the 
 from app.session.flight import Flight
 from app.session.maptools import ToolSettings
 from app.session.runs import COMPARE_ALGORITHMS, CompareEntry, Refused, Runner, RunView, Status, StreamFactory
+from app.session.swarm import SwarmSession, SwarmView
 from planner.algorithms.pool import UNBOUNDED, ComputePool
 from planner.algorithms.registry import make_config, make_stream
 from planner.maps.grid import Grid, UnreachableGoal
@@ -93,6 +95,7 @@ class View:
     redo_steps: int = 0
     tool_settings: ToolSettings = ToolSettings()
     restart_on_edit: bool = False
+    swarm: SwarmView | None = None
 
 
 class Controller:
@@ -116,6 +119,7 @@ class Controller:
         self.choices = RunChoices(self._lock, self._notify)
         self.runner = Runner(self._notify, pool=pool, stream_factory=stream_factory)
         self.flight = Flight(self._notify)
+        self.swarm = SwarmSession(self.editor.grid, mapfile.swarm_agents, self._notify, pool=pool)
 
     # ------------------------------------------------------------ listening
     def subscribe(self, listener: Callable[[], None]) -> Callable[[], None]:
@@ -173,6 +177,7 @@ class Controller:
                 redo_steps=e.redo_steps,
                 tool_settings=e.tool_settings,
                 restart_on_edit=c.restart_on_edit,
+                swarm=self.swarm.view(),
             )
 
     @property
@@ -194,7 +199,9 @@ class Controller:
         (:meth:`app.session.runs.Runner.edit`), or, with a flight under way, makes the UAV replan if it blocks the curve
         ahead (:meth:`app.session.flight.Flight.reroute`; the run's lines stay as planned); another map, or any edit
         while "Restart on edit" is on or nothing takes it, stops and clears the run and the flight, which no longer
-        match it."""
+        match it. The swarm's plan goes in every case (:meth:`app.session.swarm.SwarmSession.map_replaced`)."""
+        opened = self.editor.state.mapfile  # already the new map's (None for an edit or a new map)
+        self.swarm.map_replaced(grid, None if edited or opened is None else opened.swarm_agents)
         if edited and self.runner.edit(grid):
             return ("Map changed during the run", "the run goes on: the edit is applied before its next iteration")
         replans = self.flight.replans
@@ -216,7 +223,18 @@ class Controller:
         self.editor.set_goal(cell)
 
     def apply_tool(self, cell: tuple[int, int]) -> str | None:
-        return self.editor.apply_tool(cell)
+        """A click on column ``cell`` with the current tool: the agent tool places swarm agents (at the Start/goal
+        level on a map of more levels), the others edit the map (:meth:`app.session.editor.MapEditor.apply_tool`)."""
+        if self.editor.tool != "agent":
+            return self.editor.apply_tool(cell)
+        with self._lock:
+            grid, level = self.editor.grid, self.editor.tool_settings.level
+        ok = isinstance(cell, (tuple, list)) and len(cell) == 2
+        if not ok or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell):
+            raise Refused(f"a cell is two whole numbers (row, column), got {str(cell)[:40]}")
+        here = (int(cell[0]), int(cell[1]), min(max(int(level), 0), grid.levels - 1))
+        self.swarm.place(here[: grid.ndim])
+        return None
 
     def paint(self, cells: np.ndarray, fill: bool, shape: tuple[int, int] | None = None) -> str | None:
         return self.editor.paint(cells, fill, shape)
@@ -268,7 +286,8 @@ class Controller:
         self.editor.upload(filename, content)
 
     def download(self) -> tuple[str, bytes]:
-        return self.editor.download()
+        """The map as a JSON file, with the swarm's agents as its ``"agents"``."""
+        return self.editor.download(self.swarm.agents)
 
     # ------------------------------------------------------------ run files
     def save_run(self) -> tuple[str, bytes]:
@@ -324,16 +343,20 @@ class Controller:
                 "params": params,
                 "seed": seed,
                 "tool_settings": self.editor.tool_settings,
+                "agents": self.swarm.agents,
+                "swarm_settings": self.swarm.settings,
             }
 
     def fork_from(self, other: Controller) -> None:
-        """Become a copy of ``other``'s map, parameters and speed (its run is not copied: press Run)."""
+        """Become a copy of ``other``'s map, parameters, speed and swarm agents and settings (its run and its swarm's
+        plan are not copied: press Run, or Solve)."""
         state = other.snapshot_state()
         m: MapState = state["map"]
         with self._lock:
             self.choices.adopt(state["algorithm"], state["params"], state["seed"])
             self.editor.adopt(m, state.get("tool_settings", self.editor.tool_settings))  # stops and clears a run
         self.runner.set_speed(other.runner.speed)  # the pace the class just watched
+        self.swarm.adopt(state["agents"], state["swarm_settings"])
         self._notify()
 
     # ----------------------------------------------------------- parameters
@@ -425,3 +448,4 @@ class Controller:
         """Stop any run and the flight, and wait for their threads."""
         self.flight.close()
         self.runner.close()
+        self.swarm.close()

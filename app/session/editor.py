@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import PurePath
 from typing import Any
@@ -28,6 +28,7 @@ from app.session.maptools import GENERATOR, GENERATOR_SEED, MAZE_METHOD, ToolSet
 from app.session.runfiles import safe_filename
 from app.session.runs import Refused
 from planner.algorithms.params import ParamError, Spec
+from planner.maps.agents import Agent
 from planner.maps.changes import Event
 from planner.maps.grid import Grid
 from planner.maps.mapfile import (
@@ -58,9 +59,10 @@ APP_MAX_SIDE = 256
 """Largest number of rows or columns the app edits (uploads and new maps)."""
 
 MIN_SIDE = 2
-TOOLS = ("obstacle", "start", "goal", "fill", "clear", "inspect", "height")
+TOOLS = ("obstacle", "start", "goal", "fill", "clear", "inspect", "height", "agent")
 """The click tools, the same on every map (:mod:`app.session.maptools`); ``inspect`` changes nothing: the
-browser shows the numbers of the cell the click lands on (app/web/explain_view.py)."""
+browser shows the numbers of the cell the click lands on (app/web/explain_view.py); ``agent`` places the swarm's
+agents, not the map's (the session's, :meth:`app.session.controller.Controller.apply_tool`)."""
 PAINT_TOOLS = ("fill", "clear")
 """The tools that paint: a click fills (or clears) one cell, a dragged box every cell inside it (app/session/maptools.py)."""
 
@@ -264,7 +266,7 @@ class MapEditor:
             mask = np.zeros((grid.rows, grid.cols), dtype=bool)
             mask[rc] = True
             return self.paint(mask, fill=tool == "fill", shape=(grid.rows, grid.cols))
-        if tool == "inspect":
+        if tool in ("inspect", "agent"):  # the session handles "agent" before the editor sees the click
             self._cell(self.grid, cell)  # checked, and nothing changes
             return None
         {"obstacle": self.toggle_obstacle, "start": self.set_start, "goal": self.set_goal}[tool](cell)
@@ -452,8 +454,9 @@ class MapEditor:
             raise Refused(str(exc)) from None
         self.load_mapfile(mapfile)
 
-    def download(self) -> tuple[str, bytes]:
-        """The current map as a JSON file: ``(filename, bytes)`` in the CLI's format.
+    def download(self, agents: Sequence[Agent] = ()) -> tuple[str, bytes]:
+        """The current map as a JSON file: ``(filename, bytes)`` in the CLI's format, with ``agents`` (the swarm's)
+        as its ``"agents"``.
 
         An edited map is saved under its name with ``_edited`` and without the
         opened file's description and source, which no longer describe it.
@@ -469,6 +472,8 @@ class MapEditor:
         mf = MapFile.from_grid(state.grid, name=name, description=description, source=source)
         if state.mapfile is not None and not state.edited and state.mapfile.scripted:
             mf = mf.with_events(state.mapfile.scripted)  # the file's scripted changes go with it
+        if agents:
+            mf = mf.with_agents(agents)
         return f"{safe_filename(name)}.json", mf.to_json().encode("utf-8")
 
     @property

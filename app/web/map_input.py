@@ -58,13 +58,15 @@ class MapInput:
         if not self._mine(client):
             return
         ctx = self.ctx
+        tool = ""
         try:
-            if ctx.shown().view().tool == "inspect":  # read-only: allowed while following, too
+            tool = ctx.shown().view().tool
+            if tool == "inspect":  # read-only: allowed while following, too
                 ctx.explain.inspect(cell)
                 return
             note = ctx.act().apply_tool(cell)
         except Refused as exc:
-            notify_client(ctx.client, "Edit refused", str(exc))
+            notify_client(ctx.client, "Agent refused" if tool == "agent" else "Edit refused", str(exc))
         except Exception as exc:  # noqa: BLE001 - a click must never kill the server
             log.exception("click on %s failed", cell)
             notify_client(ctx.client, "Edit failed", f"internal error: {type(exc).__name__}")

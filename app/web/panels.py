@@ -78,6 +78,7 @@ TOOL_LABELS = {
     "clear": "Erase obstacles (drag a box)",
     "inspect": "Inspect a cell (pheromone, heuristic)",
     "height": "Height (raise, lower or paint a building)",
+    "agent": "Place swarm agents (start, then goal)",
 }
 HEAT_LABELS = {"linear": "normalized per frame (linear)", "log": "log-scaled, normalized per frame"}
 ALL_RULE_NAMES = tuple(r.value for r in Rule)

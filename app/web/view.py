@@ -77,6 +77,8 @@ from app.web.panels import (
 )
 from app.web.replay import build_replay_button
 from app.web.scene import CASING_EXTRA, LINE_WIDTH, MapScene
+from app.web.swarm_panel import SwarmPanel, build_swarm_panel, update_swarm_panel
+from app.web.swarm_scene import SwarmScene
 
 if TYPE_CHECKING:
     from app.web.server import App
@@ -152,6 +154,7 @@ class ClientView:
         client.scene.configure_default_lights(cast_shadow=False)
         self.input = MapInput(self)  # clicks and dragged boxes (app/web/map_input.py)
         self.scene = MapScene(client.scene, self.input.on_cell_click)
+        self.swarm_scene = SwarmScene(client.scene)
         self.painter = self.input.painter
         self.explain = ExplainView(self, client.scene)
         self._build_gui()
@@ -215,6 +218,8 @@ class ClientView:
         self.gui_rejoin.visible = False
         # A follower cannot run the presenter's session: its planner buttons say so by being disabled.
         disable_button_group(self.run_panel.gui_buttons, ctrl is not None)
+        disable_button_group(self.swarm_panel.gui_buttons, ctrl is not None)
+        disable_button_group(self.swarm_panel.gui_fly, ctrl is not None)
         self.drawer.wake()
 
     def stop_following(self) -> None:
@@ -311,6 +316,8 @@ class ClientView:
         with tabs.add_tab("Compare", viser.Icon.CHART_LINE):
             self.compare_panel: ComparePanel = build_compare_panel(gui, self)
             self.compare_exports: ExportButtons = build_export_buttons(gui, self)
+        with tabs.add_tab("Swarm", viser.Icon.AFFILIATE):  # before Fly: "Follow camera" stays the last control
+            self.swarm_panel: SwarmPanel = build_swarm_panel(gui, self)
         with tabs.add_tab("Fly", viser.Icon.DRONE):
             self.flight_panel: FlightPanel = build_flight_panel(gui, self, self._on_follow_camera, self._on_flight_path)
         self.tabs = tabs
@@ -416,6 +423,7 @@ class ClientView:
                 if self._drawn.get("flight") != (who, flight.version) or resized:
                     self._draw_flight(flight)
                     self._drawn["flight"] = (who, flight.version)
+                self._draw_swarm(view, who, flight.altitude * grid.cell_size)
             self.camera.after_frame(resized)
             elapsed = time.perf_counter() - t0
             self.frame_times.append(elapsed)
@@ -435,6 +443,19 @@ class ClientView:
         self._drawn.pop("flight", None)
         grid = view.map.grid
         return old is not None and (old.rows, old.cols, old.cell_size) != (grid.rows, grid.cols, grid.cell_size)
+
+    def _draw_swarm(self, view: View, who: int, altitude: float) -> None:
+        """The Swarm tab and the swarm's nodes, when the shown session's swarm (or the map, or the altitude the UAVs
+        fly at on one level) changed."""
+        sv = view.swarm
+        if sv is None:
+            return
+        key = (who, view.map.version, sv.agents_version, sv.plan_version, sv.clock_version, altitude)
+        if self._drawn.get("swarm") == key:
+            return
+        update_swarm_panel(self.swarm_panel, sv)
+        self.swarm_scene.draw(sv, view.map.grid, altitude, (who, view.map.version))
+        self._drawn["swarm"] = key
 
     def _draw_settings(self, view: View, ctrl: Controller, who: int) -> None:
         key = (
