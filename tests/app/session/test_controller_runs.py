@@ -310,7 +310,10 @@ def test_a_wall_dropped_ahead_of_the_flying_uav_makes_it_replan_and_the_flown_cu
                 continue  # never on the UAV itself
             if not Change(block=(b,)).apply(c.grid).reachable():
                 continue  # a wall with a way round it
-            c.toggle_obstacle(b)
+            try:
+                c.toggle_obstacle(b)
+            except Refused as exc:  # the UAV flew into b since it was looked at (a loaded machine): refused, rightly
+                assert "flying over" in str(exc), exc
         edited = c.grid
         assert c.flight.replans >= 1, "the flight did not replan"
         after = c.flight.view()
