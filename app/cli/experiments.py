@@ -49,13 +49,15 @@ def _add_bench(sub: Any) -> None:
         metavar="NAME|FILE",
         default=None,
         help=f"map files or bundled map names (default: {' '.join(DEFAULT_BENCH_MAPS)}; "
-        "with --3d the bundled 3-D maps; with --dynamic the four maps of planner.experiments.dynamic)",
+        "with --3d the bundled 3-D maps; with --dynamic the four maps of planner.experiments.dynamic; with --swarm "
+        "Moving AI map names in --movingai, default the six 32x32 MAPF maps)",
     )
     p.add_argument(
         "--algorithms",
         default=None,
         help=f"comma-separated: {','.join(contenders())} (default baca,iaca,ga); with --functions: ACO_R variants "
-        "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all)",
+        "acor,acor+eq7,acor+eq8,iacor (baca = acor, iaca = iacor; default all); with --swarm: "
+        "prioritized,cbs,aco,pymapf-cbs (default all)",
     )
     p.add_argument("--runs", type=int, default=None, help="runs per map and algorithm (default 20; 10 with --scale)")
     p.add_argument("--seed", type=int, default=0, help="seed the per-run seeds are derived from (default 0)")
@@ -98,6 +100,14 @@ def _add_bench(sub: Any) -> None:
         "(dynamic.md, dynamic_runs.csv, dynamic.png)",
     )
     mode.add_argument(
+        "--swarm",
+        action="store_true",
+        help="the swarm solvers (prioritized, cbs, aco) and pymapf's CBS (if installed) on the MAPF benchmark's "
+        "32x32 maps in --movingai, the first K agents of each map's random-1 scenario for K = 2, 4, ..., 30, rule 4: "
+        "success rate within --time-limit, SOC, suboptimality against CBS, time; then the speed goals, --runs "
+        "repeats each (default 5; 0 leaves them out): swarm.md, swarm_runs.csv, swarm.png",
+    )
+    mode.add_argument(
         "--scale-ablation",
         action="store_true",
         help="ACS+LS with each of its parts off, on the scale maps of 128x128 and more: scale_ablation.md",
@@ -106,7 +116,20 @@ def _add_bench(sub: Any) -> None:
         "--movingai",
         type=Path,
         default=Path("tests/data/movingai"),
-        help="folder of the Moving AI maps and scenarios for --scale (default tests/data/movingai)",
+        help="folder of the Moving AI maps and scenarios for --scale and --swarm (default tests/data/movingai)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="with --swarm: seconds per solve (default 30)",
+    )
+    p.add_argument(
+        "--agents",
+        default=None,
+        metavar="K1,K2,...",
+        help="with --swarm: the agent counts (default 2,4,...,30)",
     )
     p.add_argument("--dim", type=int, default=30, help="dimension of the test functions (default 30)")
     p.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder (default bench_out)")
@@ -241,6 +264,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from planner.experiments.acor import VARIANTS
     from planner.experiments.bench import PATH_ALGORITHMS, run_bench, run_functions
 
+    if args.swarm:
+        return _bench_swarm(args)
+    if args.time_limit is not None or args.agents is not None:
+        raise CLIError("--time-limit and --agents apply to --swarm only")
     if args.runs is None:
         args.runs = 10 if args.scale or args.scale_ablation else 20
     _check_counts(args)
@@ -321,6 +348,43 @@ def _bench_scale(args: argparse.Namespace, opts: dict[str, Any]) -> int:
         variants = [(get(a).gui.label, a, {}) for a in algorithms]
         stem = "scale"
     so = run_scale(maps, variants, runs, args.seed, args.out, stem=stem, **opts)
+    print(so.table)
+    print("wrote " + ", ".join(str(f) for f in so.files), file=sys.stderr)
+    return 0
+
+
+def _bench_swarm(args: argparse.Namespace) -> int:
+    from planner.experiments.swarm import AGENT_COUNTS, SWARM_MAPS, SWARM_SOLVERS, run_swarm, swarm_maps
+
+    if args.rule is not None or args.iterations is not None:
+        raise CLIError("--swarm runs rule 4 with each solver's own settings (no --rule, no --iterations)")
+    repeats = 5 if args.runs is None else args.runs
+    if repeats < 0 or args.seed < 0:
+        raise CLIError("--runs and --seed must be >= 0")
+    limit = 30.0 if args.time_limit is None else args.time_limit
+    if not 0 < limit <= 3600:
+        raise CLIError(f"--time-limit must be above 0 and at most 3600 s, got {limit:g}")
+    counts = list(AGENT_COUNTS)
+    if args.agents is not None:
+        try:
+            counts = sorted({int(t) for t in args.agents.split(",") if t.strip()})
+        except ValueError:
+            raise CLIError(f"--agents: comma-separated whole numbers, got {args.agents[:40]!r}") from None
+        if not counts or counts[0] < 1 or counts[-1] > 256:
+            raise CLIError("--agents: counts from 1 to 256")
+    solvers = _split(args.algorithms or ",".join(SWARM_SOLVERS), SWARM_SOLVERS)
+    names = args.maps or SWARM_MAPS
+    maps = swarm_maps(args.movingai, names)
+    missing = [n for n in names if n not in {m.name for m in maps}]
+    if not maps or (args.maps and missing):
+        raise CLIError(f"{args.movingai}: no {', '.join(missing)} there (NAME.map with NAME-random-1.scen; "
+                       "give --movingai DIR)")  # fmt: skip
+    so = run_swarm(
+        maps, solvers, args.out, counts, limit, args.seed, repeats,
+        workers=args.workers, dask=args.dask, progress=not args.no_progress,
+    )  # fmt: skip
+    for note in so.notes:
+        print(note, file=sys.stderr)
     print(so.table)
     print("wrote " + ", ".join(str(f) for f in so.files), file=sys.stderr)
     return 0
