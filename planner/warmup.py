@@ -80,12 +80,17 @@ def warm_up(names: Collection[str] | None = None) -> float:
 
 
 def _warm_swarm(grids: tuple[Grid, ...]) -> None:
-    """The swarm's kernels: the colony's space-time walk and the checker, on a map of one level and one of two."""
+    """The swarm's kernels: the space-time A* and the MDD of prioritized planning and CBS (two UAVs swapping
+    ends conflict, so CBS splits), the colony's space-time walk and the checker, on a map of one level and one
+    of two."""
     from planner.swarm import Agent, Swarm, check_plan, solve
 
     for g in grids:
         agents = (Agent("a", g.start, g.goal), Agent("b", g.goal, g.start))
-        result = solve(Swarm(g, agents, 0.5), "aco", np.random.default_rng(0), 5.0, ants=2, iterations=2)
+        swarm = Swarm(g, agents, 0.5)
+        for solver in ("prioritized", "cbs"):
+            solve(swarm, solver, np.random.default_rng(0), 5.0)
+        result = solve(swarm, "aco", np.random.default_rng(0), 5.0, ants=2, iterations=2)
         check_plan(g, [a.start for a in agents], [a.goal for a in agents], [p.tolist() for p in result.paths], 0.5)
 
 

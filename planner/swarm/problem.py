@@ -34,6 +34,8 @@ from planner.maps.grid import Grid, directions
 
 __all__ = ["MAX_AGENTS", "Agent", "Cell", "MoveModel", "Swarm", "SwarmError", "check_agents", "random_agents"]
 
+_EMPTY_I64 = np.zeros(0, dtype=np.int64)
+
 MIN_DOWNWASH, MAX_DOWNWASH = 1.0, 100.0
 """Range of the downwash factor ``k``."""
 
@@ -158,6 +160,44 @@ class MoveModel:
                     out.append((g.index(q), ib))
             got = self._cells[key] = tuple(out)
         return got
+
+    @cached_property
+    def _conflict_arrays(self) -> list[tuple[NDArray[np.int64], NDArray[np.int64]]]:
+        """Per move ``ia``: :attr:`conflicts` ``[ia]`` as ``(offsets (c, ndim) int64, moves (c,) int64)``."""
+        ndim = self.grid.ndim
+        return [
+            (
+                np.array([off for off, _ in pairs], dtype=np.int64).reshape(-1, ndim),
+                np.array([ib for _, ib in pairs], dtype=np.int64),
+            )
+            for pairs in self.conflicts
+        ]
+
+    def conflict_rows(
+        self, cells: NDArray[np.int64], moves: NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """:meth:`conflict_cells` of many moves at once: for each step ``i`` (a move ``moves[i]`` out of
+        ``cells[i]``, ``(k,) int64`` both) every ``(cell, move)`` of another UAV that conflicts with it.
+
+        Returns:
+            ``(steps, cells, moves)`` ``(r,) int64`` each, grouped by move (not in :meth:`conflict_cells`'s
+            order).
+        """
+        g = self.grid
+        shape = np.array(g.shape, dtype=np.int64)
+        coords = self._coords
+        out: list[tuple[NDArray[np.int64], ...]] = []
+        for move in np.unique(moves).tolist():
+            steps = np.flatnonzero(moves == move)
+            offs, ibs = self._conflict_arrays[move]
+            q = coords[cells[steps]][:, None, :] + offs[None, :, :]  # (k, c, ndim)
+            ok = ((q >= 0) & (q < shape)).all(axis=2)
+            si, ci = np.nonzero(ok)
+            flat = np.ravel_multi_index(tuple(q[si, ci].T), g.shape).astype(np.int64)
+            out.append((steps[si], flat, ibs[ci]))
+        if not out:
+            return _EMPTY_I64, _EMPTY_I64, _EMPTY_I64
+        return tuple(np.concatenate(parts) for parts in zip(*out))  # type: ignore[return-value]
 
     def path_moves(self, path: list[int]) -> list[int]:
         """The move of each step of ``path``."""

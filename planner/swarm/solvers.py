@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from planner.swarm.conflicts import MoveConflict, PlanIndex, all_conflicts
 from planner.swarm.problem import MoveModel, Swarm
-from planner.swarm.search import Blocks, occupancy, reserve_path, space_time_astar
+from planner.swarm.search import Blocks, mdd, occupancy, reserve_path, space_time_astar
 
 
 @dataclass(frozen=True)
@@ -258,12 +258,15 @@ def cbs(
     model = swarm.model
     starts, goals = swarm.starts(), swarm.goals()
     n = swarm.size
+    n_cells = swarm.grid.n_cells
     clock = _Clock(time_limit_s)
     expanded = 0
     blocks = [Blocks() for _ in range(n)]
     paths: list[list[int]] = []
     for i in range(n):
-        path, e = space_time_astar(model, starts[i], goals[i], blocks[i], occupancy(paths) if paths else None)
+        path, e = space_time_astar(
+            model, starts[i], goals[i], blocks[i], occupancy(paths, n_cells=n_cells) if paths else None
+        )
         expanded += e
         if path is None:
             yield _final(swarm, 0, "cbs", None, clock, expanded, 1, f"agent {swarm.agents[i].name} has no path")
@@ -275,14 +278,13 @@ def cbs(
     open_: list[_Node] = [root]
     generated = 1
     step = 0
-    mdds: dict[tuple[int, int], list[set[tuple[int, int]]]] = {}
     while open_:
         node = heapq.heappop(open_)
         step += 1
         if not node.conflicts:
             yield _final(swarm, step, "cbs", node.paths, clock, expanded, generated, f"solved: {generated} nodes")
             return
-        conflict = _choose(model, node, starts, goals, mdds)
+        conflict = _choose(model, node, starts, goals)
         yield _snapshot(swarm, step, list(node.paths), conflict, generated, expanded)
         if clock.out() or generated >= config.max_nodes:
             break
@@ -295,7 +297,9 @@ def cbs(
             mine.add(conflict.t, cell, move, model.wait)
             child_blocks[agent] = mine
             others = list(node.paths)
-            path, e = space_time_astar(model, starts[agent], goals[agent], mine, occupancy(others, skip=agent))
+            path, e = space_time_astar(
+                model, starts[agent], goals[agent], mine, occupancy(others, skip=agent, n_cells=n_cells)
+            )
             expanded += e
             if path is None:
                 continue
@@ -335,7 +339,6 @@ def _choose(
     node: _Node,
     starts: list[int],
     goals: list[int],
-    mdds: dict[tuple[int, int], list[set[tuple[int, int]]]],
 ) -> MoveConflict:
     """The conflict to split on: the first cardinal one, else the first semi-cardinal, else the first."""
     semi = None
@@ -358,45 +361,8 @@ def _cardinal_for(
     cost = len(path) - 1
     if t >= cost:
         return True
-    layers = mdd(model, starts[agent], goals[agent], node.blocks[agent], cost)
-    return layers[t] == {(cell, move)}
-
-
-def mdd(model: MoveModel, start: int, goal: int, blocks: Blocks, cost: int) -> list[set[tuple[int, int]]]:
-    """The multi-valued decision diagram of one UAV at ``cost``: per step ``t < cost``, the ``(cell, move)``
-    pairs some least-cost path makes (cached on ``blocks``)."""
-    cache = blocks._mdd
-    if cache is None:
-        cache = blocks._mdd = {}
-    if cost in cache:
-        return cache[cost]
-    h = model.steps_to(goal)
-    succ = model.succ
-    layers: list[set[int]] = [{start}]
-    edges: list[list[tuple[int, int, int]]] = []
-    for t in range(cost):
-        nxt: set[int] = set()
-        e: list[tuple[int, int, int]] = []
-        for p in layers[-1]:
-            for m in range(succ.shape[1]):
-                q = int(succ[p, m])
-                if q < 0 or t + 1 + h[q] > cost or blocks.blocked(t, p, m):
-                    continue
-                nxt.add(q)
-                e.append((p, m, q))
-        layers.append(nxt)
-        edges.append(e)
-    alive = {goal} if goal in layers[-1] else set()
-    out: list[set[tuple[int, int]]] = [set() for _ in range(cost)]
-    for t in range(cost - 1, -1, -1):
-        prev: set[int] = set()
-        for p, m, q in edges[t]:
-            if q in alive:
-                out[t].add((p, m))
-                prev.add(p)
-        alive = prev
-    cache[cost] = out
-    return out
+    width, only_cell, only_move = mdd(model, starts[agent], goals[agent], node.blocks[agent], cost)
+    return bool(width[t] == 1 and only_cell[t] == cell and only_move[t] == move)
 
 
 SolverFn = Callable[..., Iterator[SwarmSnapshot]]

@@ -171,8 +171,8 @@ MUTANTS: list[Mutant] = [
     M(
         "swarm-parked-not-reserved",
         "planner/swarm/search.py",
-        "        return t_from is not None and t >= t_from",
-        "        return False",
+        "        if t >= perm_from[j]:",
+        "        if False:",
         "a UAV parked at its goal is no obstacle to the UAVs planned after it",
     ),
     M(
