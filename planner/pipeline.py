@@ -20,6 +20,7 @@ from planner.algorithms.pool import UNBOUNDED, Cancelled, ComputePool
 from planner.algorithms.registry import AlgorithmConfig, make_stream
 from planner.algorithms.stream import EMPTY_PATH, RunResult, Snapshot, run
 from planner.maps.grid import Grid
+from planner.smoothing.trajectory import FlightLimits, FlightTooLong, time_parameterise
 from planner.world import Applied, World, live_stream
 
 StreamFactory = Callable[[str, Grid, AlgorithmConfig, np.random.Generator], Iterator[Snapshot]]
@@ -69,8 +70,15 @@ class PlanReport:
     def best_length(self) -> float:
         return self.result.best_length
 
-    def to_json_dict(self) -> dict[str, Any]:
-        """The ``uav-aco plan --json`` object."""
+    def to_json_dict(self, limits: FlightLimits | None = None) -> dict[str, Any]:
+        """The ``uav-aco plan --json`` object.
+
+        Args:
+            limits: the flight limits of its ``"trajectory"`` (:func:`planner.smoothing.trajectory.time_parameterise`
+                of the smoothed curve; default ``FlightLimits()``). The trajectory is null when there is no path,
+                or when the flight would take more samples than it may have (:class:`FlightTooLong`: cells of
+                kilometres at metres per second).
+        """
         h = self.result.history
         return {
             "algorithm": self.algorithm,
@@ -102,7 +110,16 @@ class PlanReport:
                 "collision_free": self.smoothed_collision_free,
                 "refined": self.smoothed_refined,
             },
+            "trajectory": self._trajectory_json(limits),
         }
+
+    def _trajectory_json(self, limits: FlightLimits | None) -> dict[str, Any] | None:
+        if not len(self.smoothed_points):
+            return None
+        try:
+            return time_parameterise(self.smoothed_points, limits).to_json_dict()
+        except FlightTooLong:
+            return None
 
 
 def _num(v: float) -> float | None:

@@ -18,6 +18,7 @@ from planner.algorithms.options import Option, OptionError, config_from_options,
 from planner.algorithms.registry import AlgorithmConfig, ParamValue, algorithms, get, names
 from planner.maps.grid import RULE_NAMES, RULE_NAMES_3D
 from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, load_map, movingai_to_mapfile
+from planner.smoothing.trajectory import A_MAX, V_MAX, FlightLimits, check_limit
 from planner.world import World
 
 __all__ = [
@@ -63,6 +64,41 @@ def config_from_args(algorithm: str, args: argparse.Namespace) -> AlgorithmConfi
         raise CLIError(str(exc)) from None
 
 
+def _limit_type(name: str) -> Callable[[str], float]:
+    """An argparse type for a flight limit: :func:`planner.smoothing.trajectory.check_limit`'s rule (argparse
+    prefixes the flag's name to the error)."""
+
+    def parse(text: str) -> float:
+        try:
+            return check_limit(name, text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix(f"{name} ")) from None
+
+    parse.__name__ = "number"
+    return parse
+
+
+def add_flight_arguments(p: argparse.ArgumentParser) -> None:
+    """``--v-max``, ``--a-max`` and ``--a-lat-max``: the limits of the ``"trajectory"`` of ``plan --json``."""
+    g = p.add_argument_group(
+        "flight (the trajectory in --json; world units: metres where the map's cell size is in metres, as by default)"
+    )
+    g.add_argument("--v-max", type=_limit_type("v_max"), help=f"speed limit, units/s (default {V_MAX:g})")
+    g.add_argument(
+        "--a-max", type=_limit_type("a_max"), help=f"limit on the whole acceleration, units/s^2 (default {A_MAX:g})"
+    )
+    g.add_argument(
+        "--a-lat-max",
+        type=_limit_type("a_lat_max"),
+        help="limit on the acceleration across the path, so v <= sqrt(a_lat_max / curvature) (default: --a-max)",
+    )
+
+
+def flight_limits(args: argparse.Namespace) -> FlightLimits:
+    """The :class:`FlightLimits` of the parsed flight flags (defaults where not given)."""
+    return FlightLimits.of(args.v_max, args.a_max, args.a_lat_max)
+
+
 def algorithm_help(among: Sequence[str] | None = None) -> str:
     """The help of ``--algorithm``: every registered algorithm (or those ``among``) with its title."""
     shown = [a for a in algorithms() if among is None or a.name in among]
@@ -95,6 +131,7 @@ def add_plan_parser(sub: Any) -> None:
         help="on a map with events: start the algorithm afresh at every change instead of keeping its memory",
     )
     add_run_arguments(p)
+    add_flight_arguments(p)
     add_algorithm_arguments(p)
     p.set_defaults(func=cmd_plan)
 
@@ -105,7 +142,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     if args.run is not None:
         run_conflicts(args, ["--algorithm", "--seed", "--rule", *(o.flag for o in options())])
-        return cmd_plan_run(args)
+        return cmd_plan_run(args, flight_limits(args))
     args.map = DEFAULT_MAP if args.map is None else args.map
     args.algorithm = "iaca" if args.algorithm is None else args.algorithm
     args.seed = 0 if args.seed is None else args.seed
@@ -127,7 +164,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.save_run is not None:
         save_run_file(args.save_run, mapfile, grid, args.algorithm, config, args.seed, report)
     if args.json:
-        print(strict_json(report.to_json_dict()))
+        print(strict_json(report.to_json_dict(flight_limits(args))))
         return 0
     print_plan(args.algorithm, mapfile.name, grid, args.seed, report)
     return 0

@@ -18,6 +18,7 @@ from app.cli.common import CLIError, print_plan, strict_json
 from planner.maps.mapfile import MapFile
 from planner.pipeline import PlanReport
 from planner.runfile import MAX_RUN_BYTES, RunError, environment_differences, make_run_file, parse_run_json, replay
+from planner.smoothing.trajectory import FlightLimits
 
 NOT_REPRODUCED = 1
 """Exit status of ``plan --run`` when the replay differs from the run file."""
@@ -85,8 +86,9 @@ def reproduced_line(report: PlanReport, differences: list[str]) -> str:
     )
 
 
-def cmd_plan_run(args: argparse.Namespace) -> int:
-    """``uav-aco plan --run FILE``: plan the file's run again, print it and whether it was reproduced."""
+def cmd_plan_run(args: argparse.Namespace, limits: FlightLimits | None = None) -> int:
+    """``uav-aco plan --run FILE``: plan the file's run again, print it and whether it was reproduced (``limits``:
+    those of the ``--json`` trajectory, which the run file does not hold)."""
     from planner.warmup import warm_up
 
     runfile = read_run_file(args.run)
@@ -97,7 +99,7 @@ def cmd_plan_run(args: argparse.Namespace) -> int:
         save_run_file(args.save_run, runfile.mapfile, grid, runfile.algorithm, runfile.config(), runfile.seed, report)
     notes = [] if differences else environment_differences(runfile)
     if args.json:
-        d = report.to_json_dict()
+        d = report.to_json_dict(limits)
         d["replay"] = {
             "run_file": str(args.run),
             "reproduced": not differences,
