@@ -107,6 +107,7 @@ TESTS: dict[str, list[str]] = {
     "planner/swarm/solvers.py": ["tests/planner/swarm/test_solvers.py"],
     "planner/swarm/conflicts.py": ["tests/planner/swarm/test_solvers.py"],
     "planner/swarm/colony.py": ["tests/planner/swarm/test_solvers.py"],
+    "planner/smoothing/trajectory.py": ["tests/planner/smoothing/test_trajectory.py"],
 }
 
 M = Mutant
@@ -973,6 +974,35 @@ MUTANTS: list[Mutant] = [
         "        busy += time.perf_counter() - t_gen\n        change = yield Snapshot(\n            iteration=gen,\n            iteration_best_path=it_path,",
         "        busy = time.perf_counter() - t_start\n        change = yield Snapshot(\n            iteration=gen,\n            iteration_best_path=it_path,",
         "GA stream: elapsed_s counts the consumer's time between snapshots too",
+    ),
+    # ------------------------------------------------------------ a flyable trajectory (issue 19)
+    M(
+        "trajectory-lateral-limit-ignored",
+        "planner/smoothing/trajectory.py",
+        "    a_lat = min(limits.a_lat_max, limits.a_max)",
+        "    a_lat = limits.a_max",
+        "trajectory: the curve speed limit v <= sqrt(a_lat / k) uses a_max, not a_lat_max",
+    ),
+    M(
+        "trajectory-speeding-up-ignores-curvature",
+        "planner/smoothing/trajectory.py",
+        "        b[i + 1] = min(b[i + 1], _reach(b[i], d[i], k[i], a2))",
+        "        b[i + 1] = min(b[i + 1], _reach(b[i], d[i], 0.0, a2))",
+        "trajectory: the forward pass speeds up at a_max on arcs too (the whole acceleration exceeds a_max)",
+    ),
+    M(
+        "trajectory-braking-at-twice-a-max",
+        "planner/smoothing/trajectory.py",
+        "        b[i] = min(b[i], _reach(b[i + 1], d[i], k[i], a2))",
+        "        b[i] = min(b[i], _reach(b[i + 1], d[i], k[i], 4.0 * a2))",
+        "trajectory: the backward pass brakes at 2 a_max",
+    ),
+    M(
+        "trajectory-interval-time-halved",
+        "planner/smoothing/trajectory.py",
+        "np.cumsum(2.0 * ds / (v[:-1] + v[1:]))",
+        "np.cumsum(ds / (v[:-1] + v[1:]))",
+        "trajectory: an interval at constant acceleration takes ds / (v0 + v1), half its time",
     ),
 ]
 
