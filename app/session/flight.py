@@ -8,6 +8,13 @@ points: the UAV flies at the path's own height, with its climbs (the chosen
 altitude does not apply), rising from its pad onto the path over the first
 stretch and settling onto the goal's over the last. Pure numpy, so it is tested without a
 browser; the app's animation thread only advances the distance.
+
+**Timed flight** (on by default): the UAV flies the path at the speeds of its time-parameterised trajectory
+(:func:`planner.smoothing.trajectory.time_parameterise` under ``v_max`` and ``a_max``, world units = metres):
+from rest, slowing in curves, to rest. The animation then advances a clock (``time_scale`` seconds of flight per
+second, 1 = real time) and the distance is the trajectory's at that time (:class:`Timing`). Untimed, it moves
+at a constant ``speed`` in cells per second, as before. On a one-level map the trajectory is planar: the climb
+from the pad and the descent onto E are drawn over its first and last stretch, not timed.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.maps.grid import Grid
+from planner.smoothing.trajectory import A_MAX, V_MAX, FlightLimits, Trajectory, speed_at, time_parameterise
 
 
 def yaw_wxyz(yaw: float) -> NDArray[np.float64]:
@@ -130,9 +138,71 @@ class FlightPath:
         return np.array([xy[0], xy[1], self.z_at(distance, altitude)]), yaw_wxyz(self.yaw_at(distance))
 
 
+@dataclass(frozen=True, eq=False)
+class Timing:
+    """A path's time-parameterised trajectory, and the distance along the :class:`FlightPath` at each time.
+
+    Attributes:
+        trajectory: the flight from rest to rest (:class:`~planner.smoothing.trajectory.Trajectory`).
+        clock: ``(m,) float64`` the times (s) of the speed profile's knots, from 0 to ``duration``.
+        along: ``(m,) float64`` the distance along the path at each knot: the trajectory's arc length, scaled to the
+            path's length (the corner blending shortens the curve by a hair), non-decreasing, last = length.
+    """
+
+    trajectory: Trajectory
+    clock: NDArray[np.float64]
+    along: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, path: FlightPath, limits: FlightLimits) -> Timing:
+        """Time ``path`` under ``limits``.
+
+        Raises:
+            ValueError: if the flight cannot be timed (too long a flight for the limits).
+        """
+        pts = path.points if path.heights is None else np.column_stack([path.points, path.heights])
+        traj = time_parameterise(pts, limits)
+        knots = traj.knots
+        s = np.maximum.accumulate(knots[:, 1])
+        along = s * (path.length / s[-1]) if s[-1] > 0 else np.zeros_like(s)
+        along[-1] = path.length
+        return cls(traj, np.ascontiguousarray(knots[:, 0]), along)
+
+    @property
+    def duration(self) -> float:
+        return self.trajectory.duration_s
+
+    def distance_at(self, t: float) -> float:
+        """Distance along the path at time ``t`` (s), clamped to the flight."""
+        if t >= self.duration:
+            return float(self.along[-1])
+        return float(np.interp(max(t, 0.0), self.clock, self.along))
+
+    def time_at(self, distance: float) -> float:
+        """The first time (s) the flight is ``distance`` along the path."""
+        i = int(np.searchsorted(self.along, distance, side="left"))
+        if i <= 0:
+            return 0.0
+        if i >= len(self.along):
+            return self.duration
+        d0, d1 = self.along[i - 1], self.along[i]
+        u = 0.0 if d1 <= d0 else (distance - d0) / (d1 - d0)
+        return float(self.clock[i - 1] + u * (self.clock[i] - self.clock[i - 1]))
+
+    def speed_at(self, t: float) -> float:
+        """The trajectory's speed (world units/s) at time ``t``."""
+        return float(speed_at(self.trajectory, t))
+
+
 FLIGHT_FPS = 30.0
 FLIGHT_SPEED = (0.5, 20.0, 4.0)
-"""Range and default of the flight speed (cells per second)."""
+"""Range and default of the untimed flight speed (cells per second)."""
+FLIGHT_TIME_SCALE = (0.1, 4.0, 1.0)
+"""Range and default of the timed flight's time scale (seconds of flight per second; 1 = real time)."""
+FLIGHT_V_MAX = (0.5, 30.0, V_MAX)
+"""Range and default of the timed flight's speed limit (world units/s: m/s)."""
+FLIGHT_A_MAX = (0.2, 10.0, A_MAX)
+"""Range and default of the timed flight's acceleration limit (world units/s^2: m/s^2), the whole vector."""
 FLIGHT_ALTITUDE = (0.5, 8.0, 1.5)
 """Range and default of the cruise altitude (cells)."""
 UAV_REST_Z = 0.2
@@ -152,6 +222,28 @@ class FlightView:
     loop: bool
     cell_size: float
     version: int
+    timed: bool = False
+    time: float = 0.0
+    """The timed flight's clock (s of flight): where the UAV is on :attr:`timing`."""
+    time_scale: float = FLIGHT_TIME_SCALE[2]
+    limits: FlightLimits = FlightLimits()
+    timing: Timing | None = None
+    """The path's trajectory under :attr:`limits` (also while untimed: the chart and the mission use it); None with
+    no path, or when it cannot be timed."""
+    timing_error: str = ""
+
+    @property
+    def trajectory(self) -> Trajectory | None:
+        return None if self.timing is None else self.timing.trajectory
+
+    @property
+    def speed_now(self) -> float:
+        """The UAV's speed now (world units/s): the trajectory's when timed, else the constant speed (0 at rest)."""
+        if self.path is None or not self.playing:
+            return 0.0
+        if self.timed and self.timing is not None:
+            return self.timing.speed_at(self.time)
+        return self.speed * self.cell_size
 
     @property
     def state(self) -> str:
@@ -186,6 +278,12 @@ class Flight:
         self._speed = FLIGHT_SPEED[2]
         self._altitude = FLIGHT_ALTITUDE[2]
         self._loop = False
+        self._timed = True
+        self._time = 0.0
+        self._time_scale = FLIGHT_TIME_SCALE[2]
+        self._limits = FlightLimits.of()
+        self._timing: Timing | None = None
+        self._timing_error = ""
         self._version = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -205,6 +303,12 @@ class Flight:
                 self._loop,
                 self._cell,
                 self._version,
+                self._timed,
+                self._time,
+                self._time_scale,
+                self._limits,
+                self._timing,
+                self._timing_error,
             )
 
     def set_path(
@@ -224,7 +328,8 @@ class Flight:
                 except ValueError:
                     self._path = None
             self._source = source if self._path is not None else ""
-            self._playing, self._distance = False, 0.0
+            self._playing, self._distance, self._time = False, 0.0, 0.0
+            self._retime()
             self._rerouted = False
             self._version += 1
         self._notify()
@@ -278,6 +383,8 @@ class Flight:
                 new = FlightPath.from_points(joined, path.rest_z, self._cell)
                 self._path = dataclasses.replace(new, ramp=path.ramp)  # the flown climb stays as it was flown
                 self._distance = d  # the joined curve runs through the same flown points to here
+                self._retime()  # the whole joined curve, from rest: its flown stretch is timed as it was flown
+                self._time = self._timing.time_at(d) if self._timing is not None else 0.0
                 self._rerouted = True
                 self.replans += 1
             self._version += 1
@@ -294,7 +401,9 @@ class Flight:
             if self._path is None:
                 raise ValueError("no smoothed path yet: run a planner first (Plan tab)")
             if self._distance >= self._path.length:
-                self._distance = 0.0
+                self._distance, self._time = 0.0, 0.0
+            if self._timed and self._timing is not None:
+                self._time = self._timing.time_at(self._distance)
             self._playing = True
             self._version += 1
             if self._thread is None or not self._thread.is_alive():
@@ -310,21 +419,61 @@ class Flight:
 
     def reset(self) -> None:
         with self._lock:
-            self._playing, self._distance = False, 0.0
+            self._playing, self._distance, self._time = False, 0.0, 0.0
             self._version += 1
         self._notify()
 
-    def set_options(self, speed: float | None = None, altitude: float | None = None, loop: bool | None = None) -> None:
-        """Change speed (cells/s), altitude (cells) or looping; values are clamped to their ranges."""
+    def set_options(
+        self,
+        speed: float | None = None,
+        altitude: float | None = None,
+        loop: bool | None = None,
+        timed: bool | None = None,
+        time_scale: float | None = None,
+    ) -> None:
+        """Change the untimed speed (cells/s), altitude (cells), looping, timed flight or its time scale (seconds of
+        flight per second); numbers are clamped to their ranges. Switching between timed and untimed keeps the UAV
+        where it is."""
         with self._lock:
             if speed is not None and math.isfinite(speed):
-                self._speed = min(max(float(speed), FLIGHT_SPEED[0]), FLIGHT_SPEED[1])
+                self._speed = _clamp(speed, FLIGHT_SPEED)
             if altitude is not None and math.isfinite(altitude):
-                self._altitude = min(max(float(altitude), FLIGHT_ALTITUDE[0]), FLIGHT_ALTITUDE[1])
+                self._altitude = _clamp(altitude, FLIGHT_ALTITUDE)
             if loop is not None:
                 self._loop = bool(loop)
+            if time_scale is not None and math.isfinite(time_scale):
+                self._time_scale = _clamp(time_scale, FLIGHT_TIME_SCALE)
+            if timed is not None and bool(timed) != self._timed:
+                self._timed = bool(timed)
+                if self._timed and self._timing is not None:
+                    self._time = self._timing.time_at(self._distance)
             self._version += 1
         self._notify()
+
+    def set_limits(self, v_max: float | None = None, a_max: float | None = None) -> None:
+        """Change the timed flight's speed limit (world units/s) or acceleration limit (world units/s^2), clamped to
+        their ranges; the path is timed again and the UAV stays where it is on it."""
+        with self._lock:
+            old = self._limits
+            v = old.v_max if v_max is None or not math.isfinite(v_max) else _clamp(v_max, FLIGHT_V_MAX)
+            a = old.a_max if a_max is None or not math.isfinite(a_max) else _clamp(a_max, FLIGHT_A_MAX)
+            if (v, a) != (old.v_max, old.a_max):
+                self._limits = FlightLimits.of(v, a)
+                self._retime()
+                if self._timing is not None:
+                    self._time = self._timing.time_at(self._distance)
+            self._version += 1
+        self._notify()
+
+    def _retime(self) -> None:
+        """Time the path under the limits (under the lock)."""
+        self._timing, self._timing_error = None, ""
+        if self._path is None:
+            return
+        try:
+            self._timing = Timing.of(self._path, self._limits)
+        except ValueError as exc:
+            self._timing_error = str(exc)
 
     def close(self) -> None:
         self._stop.set()
@@ -341,11 +490,22 @@ class Flight:
                 path = self._path
                 if path is None or not self._playing:
                     break
-                self._distance += self._speed * self._cell * dt
+                timing = self._timing if self._timed else None
+                if timing is not None:
+                    self._time += self._time_scale * dt
+                    self._distance = timing.distance_at(self._time)
+                else:
+                    self._distance += self._speed * self._cell * dt
                 if self._distance >= path.length:
                     if self._loop and not self._rerouted:  # a rerouted flight's start may cross a new obstacle
-                        self._distance = 0.0
+                        self._distance, self._time = 0.0, 0.0
                     else:
                         self._distance, self._playing = path.length, False
+                        self._time = timing.duration if timing is not None else self._time
                 self._version += 1
             self._notify()
+
+
+def _clamp(value: float, limits: tuple[float, float, float]) -> float:
+    """``value`` in the closed range of a ``(lo, hi, default)`` table."""
+    return min(max(float(value), limits[0]), limits[1])

@@ -44,12 +44,15 @@ from app.session.controller import (
     Status,
     View,
 )
-from app.session.flight import FLIGHT_ALTITUDE, FLIGHT_SPEED, FlightView
+from app.session.editor import MapState
+from app.session.flight import FLIGHT_A_MAX, FLIGHT_ALTITUDE, FLIGHT_SPEED, FLIGHT_TIME_SCALE, FLIGHT_V_MAX, FlightView
+from app.session.mission_files import map_origin, mission_file, resolve_origin
 from app.web.colormap import SCALES, legend_image
 from app.web.scene import BEST_RGB, ITERATION_RGB, OPTIMAL_RGB, SMOOTHED_RGB, DrawOptions, MapScene
 from app.web.widgets import Context, bind, choice, guarded, md, notify_client, plain  # noqa: F401 - plain: for callers
 from planner.algorithms.params import Spec
 from planner.algorithms.registry import algorithms, compared, get
+from planner.maps.geo import Origin
 from planner.maps.grid import Rule, rule_names
 from planner.maps.mapfile import DEFAULT_MAP, MAX_FILE_BYTES, bundled_map_names
 
@@ -1125,6 +1128,25 @@ def update_compare_panel(panel: ComparePanel, run: RunView, map_name: str | None
 
 
 # ---------------------------------------------------------------- flight
+FIRMWARE_LABELS = {"px4": "PX4", "ardupilot": "ArduPilot"}
+END_LABELS = {"land": "Land at E", "rtl": "Return to launch"}
+
+
+@dataclass
+class MissionPanel:
+    """The Fly tab's mission downloads (this browser's choices: origin text, autopilot, how the mission ends)."""
+
+    gui_origin_status: viser.GuiMarkdownHandle
+    gui_origin: viser.GuiInputHandle[str]
+    gui_firmware: viser.GuiDropdownHandle[str]
+    gui_end: viser.GuiDropdownHandle[str]
+    gui_plan: viser.GuiButtonHandle
+    gui_wpl: viser.GuiButtonHandle
+    good: dict[str, str] = field(default_factory=lambda: {"firmware": "PX4", "end": END_LABELS["land"]})
+    origins: dict[tuple[str, int, int, float], Origin] = field(default_factory=dict)
+    """The origins of the map files this browser has shown, kept through their edits (:func:`map_origin`)."""
+
+
 @dataclass
 class FlightPanel:
     gui_buttons: viser.GuiButtonGroupHandle
@@ -1138,11 +1160,43 @@ class FlightPanel:
     gui_path: Any = None
     """After a Compare: which algorithm's smoothed path to fly (this browser's own choice)."""
     good: dict[str, str] = field(default_factory=lambda: {"path": BEST_OF_COMPARE})
+    gui_timed: Any = None
+    gui_time_scale: Any = None
+    gui_v_max: Any = None
+    gui_a_max: Any = None
+    gui_chart: Any = None
+    mission: MissionPanel | None = None
+    chart_key: tuple[Any, ...] = ()
+    """What the speed chart shows now (its trajectory and marker): it is sent again only when this changes."""
 
 
 BEST_OF_COMPARE = "best of Compare"
 FLY_CHOICES = (BEST_OF_COMPARE, *(ALGORITHM_LABELS[a] for a in COMPARE_ALGORITHMS))
 """The Fly tab's Path to fly dropdown (shown after a Compare)."""
+FLY_TIMED = Spec("timed", "Timed flight", "bool", True)
+FLY_TIME_SCALE = Spec(
+    "time_scale",
+    "Time scale (x real time)",
+    "float",
+    FLIGHT_TIME_SCALE[2],
+    FLIGHT_TIME_SCALE[0],
+    FLIGHT_TIME_SCALE[1],
+    0.1,
+)
+FLY_V_MAX = Spec("v_max", "Max speed v_max (m/s)", "float", FLIGHT_V_MAX[2], FLIGHT_V_MAX[0], FLIGHT_V_MAX[1], 0.5)
+FLY_A_MAX = Spec("a_max", "Max accel a_max (m/s²)", "float", FLIGHT_A_MAX[2], FLIGHT_A_MAX[0], FLIGHT_A_MAX[1], 0.1)
+SPEED_SERIES: tuple[Any, ...] = (
+    {"label": "time (s)"},
+    {"label": "speed", "stroke": _hex(SMOOTHED_RGB), "width": 2},
+    {"label": "v_max", "stroke": "#c92a2a", "width": 1, "dash": [6, 4]},
+    {"label": "now", "stroke": "#111111", "width": 2, "points": {"show": False}},  # a vertical line: nan elsewhere
+)
+"""The Fly tab's speed-over-time chart: the trajectory's speed, the limit, and (timed, under way) the clock."""
+SPEED_AXES: tuple[Any, ...] = ({"label": "time (s)"}, {"label": "speed (m/s)", "size": 48})
+SPEED_CHART_POINTS = 400
+"""At most this many samples of the speed are sent to the chart."""
+MARKER_STEPS = 150
+"""The clock's marker moves in steps of 1/this of the flight (or 0.1 s), so the chart is re-sent at most that often."""
 
 
 def flown_run(run: RunView, choice: str) -> RunView:
@@ -1163,11 +1217,18 @@ def flown_run(run: RunView, choice: str) -> RunView:
     )
 
 
+def _slider(gui: viser.GuiApi, spec: Spec, hint: str) -> viser.GuiSliderHandle[float]:
+    return gui.add_slider(
+        spec.label, min=spec.lo, max=spec.hi, step=spec.step, initial_value=spec.default, hint=hint
+    )  # fmt: skip
+
+
 def build_flight_panel(
     gui: viser.GuiApi, ctx: Context, on_camera: Callable[[bool], None], on_path: Callable[[], None] = lambda: None
 ) -> FlightPanel:
-    """Fly / Pause / Reset along the smoothed path; after a Compare which path; speed, altitude, loop; this
-    browser's follow camera."""
+    """Fly / Pause / Reset along the smoothed path; after a Compare which path; timed flight (time scale, v_max,
+    a_max) or a constant speed; altitude, loop; the speed chart; the mission downloads; this browser's follow
+    camera (the panel's last control)."""
     gui_path = gui.add_dropdown(
         "Path to fly",
         FLY_CHOICES,
@@ -1176,28 +1237,53 @@ def build_flight_panel(
         hint="after a Compare: the shortest path of the three, or one algorithm's",
     )
     gui_buttons = gui.add_button_group("Flight", ("Fly", "Pause", "Reset"))
-    gui_speed = gui.add_slider(
-        FLY_SPEED.label, min=FLY_SPEED.lo, max=FLY_SPEED.hi, step=FLY_SPEED.step, initial_value=FLY_SPEED.default
+    gui_status = gui.add_markdown("_No smoothed path yet: run a planner (Plan tab)._")
+    gui_chart = gui.add_uplot(
+        data=empty_chart(len(SPEED_SERIES)),
+        series=SPEED_SERIES,
+        title="Speed over time (timed flight)",
+        scales={"x": {"time": False}, "y": {"auto": True}},
+        aspect=2.0,
+        legend={"show": True, "live": False},
+        axes=SPEED_AXES,
+        padding=CHART_PADDING,
     )
-    gui_altitude = gui.add_slider(
-        FLY_ALTITUDE.label,
-        min=FLY_ALTITUDE.lo,
-        max=FLY_ALTITUDE.hi,
-        step=FLY_ALTITUDE.step,
-        initial_value=FLY_ALTITUDE.default,
+    gui_timed = gui.add_checkbox(
+        FLY_TIMED.label,
+        FLY_TIMED.default,
+        hint="fly the trajectory's speeds: from rest, at most v_max, slowing in curves (v <= sqrt(a_max / curvature)), "
+        "to rest at E; off: a constant speed in cells / s",
     )
+    gui_time_scale = _slider(gui, FLY_TIME_SCALE, "seconds of flight per second: 1 is real time, 2 twice as fast")
+    gui_v_max = _slider(gui, FLY_V_MAX, "the timed flight's speed limit (world units are metres)")
+    gui_a_max = _slider(gui, FLY_A_MAX, "the limit on the whole acceleration vector, along and across the path")
+    gui_speed = _slider(gui, FLY_SPEED, "the untimed flight's constant speed")
+    gui_altitude = _slider(gui, FLY_ALTITUDE, "cruise height on a one-level map (also the mission's altitude)")
     gui_loop = gui.add_checkbox("Loop", False)
+    mission = build_mission_panel(gui, ctx)
     gui_follow = gui.add_checkbox(
         "Follow camera", False, hint="this browser's camera chases the UAV; untick to get the map view back"
     )
-    gui_status = gui.add_markdown("_No smoothed path yet: run a planner (Plan tab)._")
     panel = FlightPanel(gui_buttons, gui_speed, gui_altitude, gui_loop, gui_follow, gui_status, gui_path=gui_path)
+    panel.gui_timed, panel.gui_time_scale, panel.gui_v_max, panel.gui_a_max = (
+        gui_timed,
+        gui_time_scale,
+        gui_v_max,
+        gui_a_max,
+    )
+    panel.gui_chart, panel.mission = gui_chart, mission
+    _wire_flight_panel(panel, ctx, on_camera, on_path)
+    return panel
 
+
+def _wire_flight_panel(
+    panel: FlightPanel, ctx: Context, on_camera: Callable[[bool], None], on_path: Callable[[], None]
+) -> None:
     def choose(value: str) -> None:
         panel.good["path"] = value
         on_path()
 
-    bind(gui_path, choice("Path to fly", FLY_CHOICES), choose, lambda: panel.good["path"])
+    bind(panel.gui_path, choice("Path to fly", FLY_CHOICES), choose, lambda: panel.good["path"])
 
     def press(event: Any) -> None:
         option = event.target.value
@@ -1214,30 +1300,138 @@ def build_flight_panel(
         panel.follow[0] = value
         on_camera(value)
 
-    gui_buttons.on_click(guarded("Flight", press))
-    bind(gui_speed, FLY_SPEED, lambda v: ctx.act().flight.set_options(speed=v), lambda: ctx.shown().flight.view().speed)
+    def shown() -> FlightView:
+        return ctx.shown().flight.view()
+
+    panel.gui_buttons.on_click(guarded("Flight", press))
+    bind(panel.gui_speed, FLY_SPEED, lambda v: ctx.act().flight.set_options(speed=v), lambda: shown().speed)
+    bind(panel.gui_altitude, FLY_ALTITUDE, lambda v: ctx.act().flight.set_options(altitude=v), lambda: shown().altitude)
+    bind(panel.gui_loop, FLAG, lambda v: ctx.act().flight.set_options(loop=v), lambda: shown().loop, title="Loop")
+    bind(panel.gui_timed, FLY_TIMED, lambda v: ctx.act().flight.set_options(timed=v), lambda: shown().timed)
     bind(
-        gui_altitude,
-        FLY_ALTITUDE,
-        lambda v: ctx.act().flight.set_options(altitude=v),
-        lambda: ctx.shown().flight.view().altitude,
+        panel.gui_time_scale,
+        FLY_TIME_SCALE,
+        lambda v: ctx.act().flight.set_options(time_scale=v),
+        lambda: shown().time_scale,
     )
-    bind(
-        gui_loop,
-        FLAG,
-        lambda v: ctx.act().flight.set_options(loop=v),
-        lambda: ctx.shown().flight.view().loop,
-        title="Loop",
-    )
-    bind(gui_follow, FLAG, follow, lambda: panel.follow[0], title="Follow camera")
-    return panel
+    bind(panel.gui_v_max, FLY_V_MAX, lambda v: ctx.act().flight.set_limits(v_max=v), lambda: shown().limits.v_max)
+    bind(panel.gui_a_max, FLY_A_MAX, lambda v: ctx.act().flight.set_limits(a_max=v), lambda: shown().limits.a_max)
+    bind(panel.gui_follow, FLAG, follow, lambda: panel.follow[0], title="Follow camera")
+
+
+def build_mission_panel(gui: viser.GuiApi, ctx: Context) -> MissionPanel:
+    """A folder with the two mission downloads (QGroundControl .plan, QGC WPL 110 .waypoints) of the flight, the
+    origin typed when the map has none, the autopilot and how the mission ends."""
+    with gui.add_folder("Mission for QGroundControl"):
+        gui_origin_status = gui.add_markdown("")
+        gui_origin = gui.add_text(
+            "Origin lat, lon",
+            "",
+            hint="WGS84 position of the map's south-west corner at ground level (LAT, LON or LAT, LON, ALT), "
+            'for a map without "origin"',
+        )
+        firmwares, ends = tuple(FIRMWARE_LABELS.values()), tuple(END_LABELS.values())
+        gui_firmware = gui.add_dropdown("Autopilot", firmwares, initial_value=firmwares[0])
+        gui_end = gui.add_dropdown("Mission ends", ends, initial_value=ends[0])
+        gui_plan = gui.add_button(
+            "Download .plan", icon=viser.Icon.DOWNLOAD, hint="QGroundControl plan JSON of the timed flight"
+        )
+        gui_wpl = gui.add_button(
+            "Download .waypoints", icon=viser.Icon.DOWNLOAD, hint="the same mission as QGC WPL 110 text"
+        )
+    p = MissionPanel(gui_origin_status, gui_origin, gui_firmware, gui_end, gui_plan, gui_wpl)
+
+    def keep(key: str) -> Callable[[str], None]:
+        def set_value(value: str) -> None:
+            p.good[key] = value
+
+        return set_value
+
+    bind(gui_firmware, choice("Autopilot", firmwares), keep("firmware"), lambda: p.good["firmware"])
+    bind(gui_end, choice("Mission ends", ends), keep("end"), lambda: p.good["end"])
+
+    def download(kind: str) -> Callable[[Any], None]:
+        def send(event: Any) -> None:
+            ctrl = ctx.shown()
+            state = ctrl.view().map
+            origin = resolve_origin(map_origin(state, p.origins), p.gui_origin.value)
+            firmware = {v: k for k, v in FIRMWARE_LABELS.items()}[p.good["firmware"]]
+            end = {v: k for k, v in END_LABELS.items()}[p.good["end"]]
+            name, data = mission_file(kind, state.name, state.grid, ctrl.flight.view(), origin, firmware, end)
+            event.client.send_file_download(name, data, save_immediately=True)
+
+        return send
+
+    gui_plan.on_click(guarded("Download .plan", download("plan")))
+    gui_wpl.on_click(guarded("Download .waypoints", download("waypoints")))
+    return p
+
+
+def update_mission_panel(panel: MissionPanel, state: MapState) -> None:
+    """The origin line: the map's (then the typed one is not needed), or a pointer to the text field."""
+    origin = map_origin(state, panel.origins)
+    panel.gui_origin.visible = origin is None
+    if origin is None:
+        panel.gui_origin_status.content = '_This map has no "origin": type its south-west corner below to export._'
+    else:
+        panel.gui_origin_status.content = f"Origin from the map: {origin.lat:.6f}, {origin.lon:.6f}, {origin.alt:g} m"
 
 
 def flight_status_markdown(f: FlightView) -> str:
     if f.path is None:
         return "_No smoothed path yet: run a planner (Plan tab)._"
     source = f"the smoothed path of **{algorithm_label(f.source)}**" if f.source else "the smoothed path"
-    return f"Flies {source} · {f.state} · {f.distance:.1f} / {f.path.length:.1f}"
+    line = f"Flies {source} · {f.state} · {f.distance:.1f} / {f.path.length:.1f} m"
+    timing = f.timing
+    if timing is None:
+        return line + (f" · _not timed: {md(f.timing_error, 100)}_" if f.timing_error else "")
+    duration = f"{timing.duration:.1f} s at up to {timing.trajectory.max_speed:.1f} m/s"
+    if not f.timed:
+        return f"{line} · {f.speed_now:.1f} m/s (timed it takes {duration})"
+    return f"{line} · {min(f.time, timing.duration):.1f} / {duration} · now {f.speed_now:.1f} m/s"
+
+
+def speed_chart_data(f: FlightView) -> tuple[NDArray[np.float64], ...]:
+    """``(time, speed, v_max, now)`` arrays of the speed chart: the trajectory's speed at its samples (at most
+    :data:`SPEED_CHART_POINTS`), the limit, and while a timed flight is under way a dotted vertical line at its
+    clock (:data:`MARK_DOTS` samples inserted there, as the convergence chart marks a map change)."""
+    timing = f.timing
+    if timing is None:
+        return empty_chart(len(SPEED_SERIES))
+    traj = timing.trajectory
+    n = len(traj.samples)
+    idx = np.arange(0, n, max(1, math.ceil(n / SPEED_CHART_POINTS)))
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)  # the last sample, at rest, always
+    t, speed = traj.samples[idx, 0], traj.speeds[idx]
+    now = np.full(len(t), np.nan)
+    at = _marker_time(f)
+    if at is not None:
+        i = int(np.searchsorted(t, at))
+        v_now = timing.speed_at(at)
+        t = np.insert(t, i, np.full(MARK_DOTS, at))
+        speed = np.insert(speed, i, np.full(MARK_DOTS, v_now))
+        now = np.insert(now, i, np.linspace(0.0, f.limits.v_max, MARK_DOTS))
+    return t, speed, np.full(len(t), f.limits.v_max), now
+
+
+def _marker_time(f: FlightView) -> float | None:
+    """The clock the chart marks (rounded to its steps), or None: untimed, or not under way."""
+    if f.timing is None or not f.timed or f.path is None or (not f.playing and f.distance <= 0.0):
+        return None
+    step = max(f.timing.duration / MARKER_STEPS, 0.1)
+    return min(round(f.time / step) * step, f.timing.duration)
+
+
+def speed_chart_scales(f: FlightView) -> dict[str, Any]:
+    """x from 0 to the flight's duration, y from 0 to a round number above v_max."""
+    step = _nice_step(f.limits.v_max * 1.1 / 4)
+    top = step * math.ceil(f.limits.v_max * 1.1 / step)
+    duration = f.timing.duration if f.timing is not None else 0.0
+    x: dict[str, Any] = {"time": False}
+    if duration > 0:
+        x.update(auto=False, range=(0.0, duration))
+    return {"x": x, "y": {"auto": False, "range": (0.0, top)}}
 
 
 def update_flight_panel(panel: FlightPanel, f: FlightView) -> None:
@@ -1245,3 +1439,17 @@ def update_flight_panel(panel: FlightPanel, f: FlightView) -> None:
     panel.gui_speed.value = f.speed  # type: ignore[misc]
     panel.gui_altitude.value = f.altitude  # type: ignore[misc]
     panel.gui_loop.value = f.loop  # type: ignore[misc]
+    panel.gui_timed.value = f.timed
+    panel.gui_time_scale.value = f.time_scale
+    panel.gui_v_max.value = f.limits.v_max
+    panel.gui_a_max.value = f.limits.a_max
+    panel.gui_speed.disabled = f.timed
+    for handle in (panel.gui_time_scale, panel.gui_v_max, panel.gui_a_max):
+        handle.disabled = not f.timed
+    key = (id(f.timing), f.limits, _marker_time(f))
+    if key != panel.chart_key:
+        panel.chart_key = key
+        panel.gui_chart.data = speed_chart_data(f)
+        scales = speed_chart_scales(f)
+        if panel.gui_chart.scales != scales:
+            panel.gui_chart.scales = scales

@@ -70,6 +70,7 @@ from app.web.panels import (
     update_flight_panel,
     update_height_panel,
     update_map_panel,
+    update_mission_panel,
     update_plan_panels,
     update_run_panel,
     update_tool_panel,
@@ -438,6 +439,8 @@ class ClientView:
         update_map_panel(self.map_panel, view)
         update_height_panel(self.height_panel, self.level_view_panel, self.map_panel, view, self.scene)
         update_history_panel(self.history_panel, view)
+        if self.flight_panel.mission is not None:
+            update_mission_panel(self.flight_panel.mission, view.map)
         self._drawn["map"] = (who, view.map.version)
         self._drawn.pop("run", None)
         self._drawn.pop("flight", None)

@@ -276,7 +276,7 @@ def test_a_wall_dropped_ahead_of_the_flying_uav_makes_it_replan_and_the_flown_cu
         run = c.view().run
         grid = c.grid
         c.flight.set_path(run.smoothed, grid.cell_size, run.algorithm, level_height=grid.level_height)
-        c.flight.set_options(speed=6.0)
+        c.flight.set_options(speed=6.0, timed=False)
         c.flight.play()
         while c.flight.view().distance < 0.25 * c.flight.view().path.length:  # type: ignore[union-attr]
             time.sleep(0.01)
@@ -414,7 +414,7 @@ def test_an_obstacle_under_the_flying_uav_is_refused() -> None:
         finish(c)
         run = c.view().run
         c.flight.set_path(run.smoothed, c.grid.cell_size, run.algorithm)
-        c.flight.set_options(speed=2.0)
+        c.flight.set_options(speed=2.0, timed=False)
         c.flight.play()
         while c.flight.view().distance < 3.0:
             time.sleep(0.01)

@@ -111,7 +111,7 @@ def test_run_draws_a_path_that_climbs_record_replay_records_it_and_fly_moves_the
     check_record_replay_in_the_app_records_a_3d_run(p)
     # Slow enough that the short stretch over the wall (a cell or two at level 2) lasts a second or more: a loaded
     # machine draws a frame only every few hundred ms, and at 8 cells/s CI's browser never saw the UAV up there.
-    p.ctrl.flight.set_options(speed=2.0)
+    p.ctrl.flight.set_options(speed=2.0, timed=False)
     p.tab("Fly")
     p.page.get_by_text("Flies the smoothed path of", exact=False).wait_for(timeout=30_000)
     z_js = "() => window.__viserMutable.nodeRefFromName['/uav'].position.z"

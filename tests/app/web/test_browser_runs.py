@@ -116,7 +116,9 @@ def test_a_wall_dropped_ahead_of_the_flying_uav_makes_it_replan_and_it_never_ent
     ctrl.start()
     assert ctrl.wait_idle(60)
     p.tab("Fly")
-    ctrl.flight.set_options(speed=0.5)  # slow enough for a click before it reaches the cell, on a loaded machine
+    ctrl.flight.set_options(
+        speed=0.5, timed=False
+    )  # slow enough for a click before it reaches the cell, on a loaded machine
     p.page.get_by_role("button", name="Fly", exact=True).click()
     wait_for(lambda: ctrl.flight.view().playing and ctrl.flight.view().distance > 0.5, what="the UAV flying")
     grid = ctrl.grid
@@ -129,7 +131,9 @@ def test_a_wall_dropped_ahead_of_the_flying_uav_makes_it_replan_and_it_never_ent
     wait_for(lambda: bool(ctrl.grid.occupancy[cell]), what="the obstacle in the server's map")
     edited = ctrl.grid
     assert ctrl.flight.replans == 1 and ctrl.flight.view().playing, "the UAV did not replan and fly on"
-    ctrl.flight.set_options(speed=2.0)  # the rest of the way faster: samples 0.1 s, a fifth of a cell, apart when idle
+    ctrl.flight.set_options(
+        speed=2.0, timed=False
+    )  # the rest of the way faster: samples 0.1 s, a fifth of a cell, apart when idle
     seen = []
     t0 = time.monotonic()
     while ctrl.flight.view().playing and time.monotonic() - t0 < 60:
