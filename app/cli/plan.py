@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from app.cli.common import USER_ERRORS, CLIError, OneLineParser, print_plan, seed_type, strict_json
+from app.cli.convert_geo import convert_buildings, is_buildings
+from app.cli.export import add_export_arguments, check_export_arguments, export_mission
 from app.cli.run import add_run_arguments, cmd_plan_run, run_conflicts, save_run_file
 from planner.algorithms.options import Option, OptionError, config_from_options, options
 from planner.algorithms.registry import AlgorithmConfig, ParamValue, algorithms, get, names
@@ -132,6 +134,7 @@ def add_plan_parser(sub: Any) -> None:
     )
     add_run_arguments(p)
     add_flight_arguments(p)
+    add_export_arguments(p)
     add_algorithm_arguments(p)
     p.set_defaults(func=cmd_plan)
 
@@ -141,7 +144,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from planner.warmup import warm_up
 
     if args.run is not None:
-        run_conflicts(args, ["--algorithm", "--seed", "--rule", *(o.flag for o in options())])
+        run_conflicts(args, ["--algorithm", "--seed", "--rule", "--export", *(o.flag for o in options())])
         return cmd_plan_run(args, flight_limits(args))
     args.map = DEFAULT_MAP if args.map is None else args.map
     args.algorithm = "iaca" if args.algorithm is None else args.algorithm
@@ -149,6 +152,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     mapfile = load_map(args.map)
     grid = mapfile.to_grid(args.rule)
     config = config_from_args(args.algorithm, args)
+    origin = check_export_arguments(args, mapfile, grid)  # before the run: a bad export fails at once
     if args.restart_on_change and args.save_run is not None:
         raise CLIError(
             "--restart-on-change runs are not saved as run files (a run file replays a run that keeps its memory)"
@@ -163,8 +167,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     )
     if args.save_run is not None:
         save_run_file(args.save_run, mapfile, grid, args.algorithm, config, args.seed, report)
+    out = report.to_json_dict(flight_limits(args)) if (args.json or origin is not None) else None
+    if origin is not None:
+        assert out is not None
+        export_mission(args, grid, origin, out["trajectory"])
     if args.json:
-        print(strict_json(report.to_json_dict(flight_limits(args))))
+        print(strict_json(out))
         return 0
     print_plan(args.algorithm, mapfile.name, grid, args.seed, report)
     return 0
@@ -173,16 +181,30 @@ def cmd_plan(args: argparse.Namespace) -> int:
 def add_convert_parser(sub: Any) -> None:
     p = sub.add_parser(
         "convert",
-        help="convert a Moving AI .map, or a grayscale PNG height map, to a uav-aco map file",
-        description="Convert a Moving AI .map (2-D) or a grayscale PNG height map (3-D: black is "
-        "height 0, white is --levels, a no-fly column) to a uav-aco map file.",
+        help="convert a Moving AI .map, a grayscale PNG height map, or real buildings (GeoJSON, colliders.csv) "
+        "to a uav-aco map file",
+        description="Convert a Moving AI .map (2-D), a grayscale PNG height map (3-D: black is "
+        "height 0, white is --levels, a no-fly column), or real buildings to a geo-referenced 3-D map: a GeoJSON "
+        "FeatureCollection of building footprints (lon/lat; heights from OpenStreetMap's height and "
+        "building:levels) or Udacity FCND's colliders.csv (--cell-size required; see docs/MISSIONS.md).",
     )
-    p.add_argument("file", type=Path, help="Moving AI .map file or .png height map")
-    p.add_argument("--levels", type=int, help="flight levels of a PNG height map (1..64; required for a .png)")
+    p.add_argument("file", type=Path, help="Moving AI .map, .png height map, .geojson buildings or colliders .csv")
+    p.add_argument(
+        "--levels", type=int, help="flight levels (1..64; required for a .png; default for buildings: the tallest + 2)"
+    )
     p.add_argument("--scen", type=Path, help="scenario file to take start and goal from")
     p.add_argument("--index", type=int, default=0, help="0-based problem index in the scenario file (default 0)")
     p.add_argument("--name", help="map name (default: the file's stem)")
     p.add_argument("-o", "--output", type=Path, help="output JSON file (default: standard output)")
+    g = p.add_argument_group("buildings (.geojson, colliders .csv)")
+    g.add_argument("--cell-size", type=float, help="metres per cell (required for buildings)")
+    g.add_argument("--level-height", type=float, help="metres per flight level (default: the cell size)")
+    g.add_argument(
+        "--start", metavar="ROW,COL,LEVEL", help="start voxel (default: the first free one from the north-west)"
+    )
+    g.add_argument(
+        "--goal", metavar="ROW,COL,LEVEL", help="goal voxel (default: the first free one from the south-east)"
+    )
     p.set_defaults(func=cmd_convert)
 
 
@@ -196,6 +218,13 @@ def cmd_convert(args: argparse.Namespace) -> int:
             raise CLIError(
                 f"{_shown_path(path)}: file is {path.stat().st_size} bytes, over the {MAX_FILE_BYTES}-byte limit"
             )
+    if is_buildings(args.file):
+        if args.scen is not None:
+            raise CLIError("--scen applies to a Moving AI .map only")
+        return convert_buildings(args)
+    for flag in ("cell_size", "level_height", "start", "goal"):
+        if getattr(args, flag) is not None:
+            raise CLIError(f"--{flag.replace('_', '-')} applies to a buildings file (.geojson, colliders .csv) only")
     if args.file.suffix.lower() == ".png":
         return _convert_png(args)
     if args.levels is not None:
