@@ -185,7 +185,7 @@ class MoveModel:
         """
         g = self.grid
         shape = np.array(g.shape, dtype=np.int64)
-        coords = self._coords
+        coords = self.coords
         out: list[tuple[NDArray[np.int64], ...]] = []
         for move in np.unique(moves).tolist():
             steps = np.flatnonzero(moves == move)
@@ -200,8 +200,18 @@ class MoveModel:
         return tuple(np.concatenate(parts) for parts in zip(*out))  # type: ignore[return-value]
 
     def path_moves(self, path: list[int]) -> list[int]:
-        """The move of each step of ``path``."""
-        return [self.move_of(a, b) for a, b in zip(path[:-1], path[1:])]
+        """The move of each step of ``path`` (as :meth:`move_of` of each step, at once)."""
+        if len(path) < 2:
+            return []
+        cells = np.asarray(path, dtype=np.int64)
+        d = np.diff(self.coords[cells], axis=0)  # (L - 1, ndim)
+        ndim = d.shape[1]
+        k = (d + 1) @ (3 ** np.arange(ndim - 1, -1, -1, dtype=np.int64))
+        centre = (3**ndim) // 2  # the zero offset, left out of the directions
+        k = np.where(k == centre, self.wait, np.where(k > centre, k - 1, k))
+        if (np.abs(d) > 1).any() or (self.succ[cells[:-1], k] != cells[1:]).any():
+            return [self.move_of(a, b) for a, b in zip(path[:-1], path[1:])]  # raises on the first bad step
+        return k.tolist()
 
     def steps_to(self, goal: int) -> NDArray[np.float64]:
         """``(n_cells,) float64`` the fewest moves from every cell to ``goal`` on the empty map (inf where
@@ -221,8 +231,24 @@ class MoveModel:
         return g.index(q) if g.in_bounds(q) else -1
 
     @cached_property
-    def _coords(self) -> NDArray[np.int64]:
-        return self.grid.cells(np.arange(self.grid.n_cells)).astype(np.int64)
+    def coords(self) -> NDArray[np.int64]:
+        """``(n_cells, ndim) int64`` the cell of every cell index."""
+        out = self.grid.cells(np.arange(self.grid.n_cells)).astype(np.int64)
+        out.flags.writeable = False
+        return out
+
+    @cached_property
+    def conflict_table(self) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+        """:attr:`conflicts` as a dense table: ``(table, reach)``, ``table[ia, ib, *(offset + reach)]`` True iff
+        ``(offset, ib)`` is in ``conflicts[ia]``; ``table`` is ``(M, M, 2 reach + 1 ...) bool``, ``reach``
+        ``(ndim,) int64``, and offsets outside the box never conflict."""
+        reach = np.array([2 + math.ceil(self.separation / sc) for sc in self.scale], dtype=np.int64)
+        n_moves = len(self.moves)
+        table = np.zeros((n_moves, n_moves, *(2 * reach + 1)), dtype=np.bool_)
+        for ia, (offs, ibs) in enumerate(self._conflict_arrays):
+            table[(np.full(len(ibs), ia), ibs, *(offs + reach).T)] = True
+        table.flags.writeable = False
+        return table, reach
 
     def move_of(self, a: int, b: int) -> int:
         """The move index that takes cell ``a`` to cell ``b`` (wait if equal); ValueError if no legal move does."""

@@ -21,6 +21,7 @@ Every solver is a stream of :class:`SwarmSnapshot` (one per step of its search, 
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -29,9 +30,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.swarm.conflicts import MoveConflict, PlanIndex, all_conflicts
+from planner.swarm.conflicts import MoveConflict, PlanIndex
 from planner.swarm.problem import MoveModel, Swarm
-from planner.swarm.search import Blocks, mdd, occupancy, reserve_path, space_time_astar
+from planner.swarm.search import Blocks, Occupancy, mdd, occupancy, reserve_path, space_time_astar
 
 
 @dataclass(frozen=True)
@@ -107,6 +108,15 @@ def cells_of(swarm: Swarm, path: list[int]) -> NDArray[np.int32]:
     return out
 
 
+def all_cells_of(swarm: Swarm, paths: list[list[int] | None]) -> tuple[NDArray[np.int32], ...]:
+    """:func:`cells_of` of every path (None: empty), converted at once (read-only views of one array)."""
+    lengths = [len(p) if p else 0 for p in paths]
+    flat = np.fromiter(itertools.chain.from_iterable(p for p in paths if p), dtype=np.int64, count=sum(lengths))
+    cells = swarm.grid.cells(flat)
+    cells.flags.writeable = False
+    return tuple(np.split(cells, np.cumsum(lengths)[:-1]))
+
+
 def cost_of(path: list[int]) -> int:
     """The first time from which ``path`` stays at its end."""
     c = len(path) - 1
@@ -161,7 +171,7 @@ def _snapshot(
         mid = (g.cells(np.array([conflict.cell_a, conflict.cell_b])).astype(np.float64)).mean(axis=0)
         where = (conflict.t, conflict.a, conflict.b, mid)
     soc = sum(cost_of(p) for p in paths if p) if all(paths) else -1
-    return SwarmSnapshot(step, tuple(cells_of(swarm, p or []) for p in paths), where, nodes, expanded, soc)
+    return SwarmSnapshot(step, all_cells_of(swarm, paths), where, nodes, expanded, soc)
 
 
 # --------------------------------------------------------------------------- prioritized
@@ -247,6 +257,7 @@ class _Node:
     moves: list[list[int]] = field(compare=False)
     blocks: list[Blocks] = field(compare=False)
     conflicts: list[MoveConflict] = field(compare=False)
+    index: PlanIndex = field(compare=False)
 
 
 def cbs(
@@ -273,7 +284,8 @@ def cbs(
             return
         paths.append(trim(path))
     moves = [model.path_moves(p) for p in paths]
-    root = _Node((0, 0, 0), paths, moves, blocks, all_conflicts(model, paths, moves))
+    index = PlanIndex(model, paths, moves)
+    root = _Node((0, 0, 0), paths, moves, blocks, index.all_conflicts(), index)
     root.key = (sum(len(p) - 1 for p in paths), len(root.conflicts), 0)
     open_: list[_Node] = [root]
     generated = 1
@@ -296,10 +308,8 @@ def cbs(
             mine = node.blocks[agent].copy()
             mine.add(conflict.t, cell, move, model.wait)
             child_blocks[agent] = mine
-            others = list(node.paths)
-            path, e = space_time_astar(
-                model, starts[agent], goals[agent], mine, occupancy(others, skip=agent, n_cells=n_cells)
-            )
+            avoid = Occupancy(*node.index.occupancy_keys(agent, n_cells), n_cells)  # occupancy(node.paths, agent)
+            path, e = space_time_astar(model, starts[agent], goals[agent], mine, avoid)
             expanded += e
             if path is None:
                 continue
@@ -314,7 +324,8 @@ def cbs(
             generated += 1
             soc = sum(len(p) - 1 for p in child_paths)
             heapq.heappush(
-                open_, _Node((soc, len(conflicts), generated), child_paths, child_moves, child_blocks, conflicts)
+                open_,
+                _Node((soc, len(conflicts), generated), child_paths, child_moves, child_blocks, conflicts, index),
             )
     why = (
         "the tree is exhausted (no plan exists)"

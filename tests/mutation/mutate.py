@@ -186,8 +186,8 @@ MUTANTS: list[Mutant] = [
     M(
         "swarm-cbs-parked-conflicts-missed",
         "planner/swarm/conflicts.py",
-        "                        if b != a and t >= t_end and not both_parked and (b > a or not only_after):",
-        "                        if False:",
+        "        hit &= flying | (t < self.ends[a])",
+        "        hit &= flying",
         "CBS does not see conflicts with a UAV parked at its goal",
     ),
     M(
