@@ -211,6 +211,15 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
             assert (rf.algorithm, rf.mapfile.name, rf.seed) == (args.algorithm, name, args.seed)
             assert f"wrote {args.save_run}" in proc.stderr
         target = redirect_target(command)
+        if getattr(args, "export", None) is not None:
+            text = (cwd / args.export).read_text()
+            assert f"wrote {args.export} (" in proc.stderr, proc.stderr
+            if args.export.suffix == ".plan":
+                plan = json.loads(text)
+                assert plan["fileType"] == "Plan" and plan["mission"]["vehicleType"] == 2
+                assert plan["mission"]["items"][0]["command"] == 22
+            else:
+                assert text.startswith("QGC WPL 110\n"), text[:40]
         if args.json:
             d = json.loads((cwd / target).read_text() if target else proc.stdout)
             assert (d["algorithm"], d["map"], d["seed"]) == (args.algorithm, name, args.seed)
@@ -251,6 +260,9 @@ def check_output(command: str, proc: subprocess.CompletedProcess[str], cwd: Path
 
         assert args.output is not None and f"wrote {args.output}" in proc.stderr
         mf = load_map(str(cwd / args.output))
+        if args.file.suffix == ".geojson":  # real buildings: a geo-referenced 3-D map, the imputed share printed
+            assert mf.geo_origin is not None and mf.version == 2, mf
+            assert "% of heights imputed" in proc.stderr, proc.stderr
         if args.file.suffix == ".png":  # a height map: a 3-D map of the PNG's size whose E is reachable
             assert mf.version == 2 and mf.levels == args.levels, mf
             grid = mf.to_grid()
