@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import re
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -67,6 +68,8 @@ __all__ = [
     "SwarmSettings",
     "SwarmStatus",
     "SwarmView",
+    "friendly",
+    "separation_range",
 ]
 
 log = logging.getLogger("uav-aco.app")
@@ -80,7 +83,7 @@ SOLVER = Spec("solver", "Solver", "choice", "cbs", choices=tuple(SOLVERS))
 AGENTS_K = Spec("agents", "Agents (K)", "int", 4, 1, APP_MAX_AGENTS)
 AGENT_SEED = Spec("agent_seed", "Agent seed", "int", 0, 0, 2**31 - 1)
 SEPARATION = Spec("separation", "Separation s", "float", 0.5, 1e-3, 1e4, 0.05)
-"""In world units; its default is ``0.5 x cell_size`` of the map (the Swarm checks its upper bound, 10 cells)."""
+"""In world units; its default is ``0.5 x cell_size`` of the map, its range the map's (:func:`separation_range`)."""
 DOWNWASH = Spec("downwash", "Downwash k", "float", 1.0, MIN_DOWNWASH, MAX_DOWNWASH, 0.5)
 TIME_LIMIT = Spec("time_limit_s", "Time limit (s)", "float", 10.0, 0.5, 120.0, 0.5)
 PLAY_SPEED = Spec("play_speed", "Steps / s", "float", 2.0, 0.25, 20.0, 0.25)
@@ -96,6 +99,20 @@ PLAY_FPS = 30.0
 
 SwarmStreamFactory = Callable[[Swarm, str, np.random.Generator, float], Iterator[SwarmSnapshot]]
 """``(swarm, solver, rng, time_limit_s) -> stream``: :func:`planner.swarm.swarm_stream`'s signature."""
+
+
+def separation_range(grid: Grid) -> tuple[float, float]:
+    """The separations the app takes on ``grid``, in world units: from a hundredth of a cell to what
+    :class:`planner.swarm.Swarm` accepts, 10 x the cell size (or the level height, if larger, on more levels)."""
+    return 0.01 * grid.cell_size, 10.0 * max(grid.cell_size, grid.level_height if grid.ndim == 3 else 0.0)
+
+
+_AGENT_REF = re.compile(r"agents\[\d+\] \(([^()]*)\)\.(start|goal)")
+
+
+def friendly(exc: Exception) -> str:
+    """A swarm error for a notification: ``agents[1] (uav2).goal [14, 0] ...`` reads ``uav2's goal [14, 0] ...``."""
+    return _AGENT_REF.sub(r"\1's \2", str(exc))
 
 
 def checked(s: Spec, value: object) -> object:
@@ -137,6 +154,8 @@ class SwarmView:
         settings: the tab's settings.
         status: one of :class:`SwarmStatus`'s values.
         problem: the swarm the last solve planned (its separation and downwash are the ones the readout shows).
+        solver: the solver of the last solve (the settings' before one).
+        separation_range: the separations the map takes (:func:`separation_range`).
         snapshot: the solve's latest snapshot, or None.
         result: the solver's result, once it ended (None while solving, after a Stop or a failure).
         flight: the smoothed flight of the plan, or None.
@@ -153,6 +172,8 @@ class SwarmView:
     settings: SwarmSettings
     status: str
     problem: Swarm | None
+    solver: str
+    separation_range: tuple[float, float]
     snapshot: SwarmSnapshot | None
     result: SwarmResult | None
     flight: SwarmFlight | None
@@ -236,6 +257,8 @@ class SwarmSession:
                 settings=self._settings,
                 status=SwarmStatus.IDLE if s is None else s.status,
                 problem=None if s is None else s.problem,
+                solver=self._settings.solver if s is None else s.settings.solver,
+                separation_range=separation_range(self._grid),
                 snapshot=None if s is None else s.snapshot,
                 result=None if s is None else s.result,
                 flight=None if s is None else s.flight,
@@ -302,7 +325,7 @@ class SwarmSession:
         try:
             check_agents(self._grid, agents)
         except SwarmError as exc:
-            raise Refused(str(exc)) from None
+            raise Refused(friendly(exc)) from None
         self._set_agents(agents)
 
     def _next_name(self) -> str:
@@ -350,7 +373,7 @@ class SwarmSession:
                 try:
                     check_agents(self._grid, agents)
                 except SwarmError as exc:
-                    raise Refused(str(exc)) from None
+                    raise Refused(friendly(exc)) from None
             self._pending = None
             self._set_agents(agents)
         self._notify()
@@ -393,6 +416,10 @@ class SwarmSession:
                 raise Refused(f"unknown swarm setting {name[:40]!r}")
             values[name] = checked(specs[name], value)
         with self._lock:
+            lo, hi = separation_range(self._grid)
+            sep = values.get("separation")
+            if sep is not None and not lo <= float(sep) <= hi:  # type: ignore[arg-type]
+                raise Refused(f"separation must be from {lo:g} to {hi:g} on this map, got {float(sep):g}")  # type: ignore[arg-type]
             self._settings = dataclasses.replace(self._settings, **values)  # type: ignore[arg-type]
             self._changed(0)
         self._notify()
@@ -420,8 +447,8 @@ class SwarmSession:
             try:
                 problem = Swarm(self._grid, self._agents, settings.separation, settings.downwash)
             except SwarmError as exc:
-                raise Refused(str(exc)) from None
-            run = _Solve(problem, settings, message=f"{settings.solver}: starting")
+                raise Refused(friendly(exc)) from None
+            run = _Solve(problem, settings, message="starting")
             run.thread = threading.Thread(target=self._work, args=(run,), name="swarm-solve", daemon=True)
             self._solve, self._worker = run, run.thread
             self._playing, self._t = False, 0.0
@@ -615,6 +642,11 @@ class SwarmSession:
             self._grid = grid
             if grid.cell_size != old.cell_size:
                 self._settings = dataclasses.replace(self._settings, separation=0.5 * grid.cell_size)
+            lo, hi = separation_range(grid)
+            if not lo <= self._settings.separation <= hi:  # a lower level height: into the map's range
+                self._settings = dataclasses.replace(
+                    self._settings, separation=min(max(self._settings.separation, lo), hi)
+                )
             if opened is not None:
                 agents = tuple(opened)[:APP_MAX_AGENTS]
                 self._pending = None
@@ -662,7 +694,7 @@ def still_valid(grid: Grid, agents: tuple[Agent, ...]) -> tuple[Agent, ...]:
 
 
 def _progress(solver: str, snap: SwarmSnapshot) -> str:
-    """One line on a step of the search (the readout's, while it goes)."""
+    """One line on a step of the search (the readout's, while it goes, after the solver's name)."""
     soc = "-" if snap.sum_of_costs < 0 else str(snap.sum_of_costs)
     nodes = {"cbs": "tree", "prioritized": "order", "aco": "ants"}.get(solver, "nodes")
-    return f"{solver}: step {snap.step} · {nodes} {snap.nodes} · SOC {soc}"
+    return f"step {snap.step} · {nodes} {snap.nodes} · SOC {soc}"

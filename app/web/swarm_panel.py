@@ -38,6 +38,10 @@ __all__ = ["SwarmPanel", "build_swarm_panel", "separation_text", "update_swarm_p
 
 SOLVER_LABELS = {"prioritized": "Prioritized (space-time A*)", "cbs": "CBS (optimal SOC)", "aco": "Ant colonies (IACA)"}
 """The Solver dropdown's labels; a solver registered later shows its name."""
+SOLVER_NAMES = {"prioritized": "Prioritized", "cbs": "CBS", "aco": "Ant colonies"}
+"""The solvers' names in the readout (``CBS: solved in 3 nodes, 0.02 s``)."""
+NODE_WORDS = {"cbs": ("node", "nodes"), "prioritized": ("order", "orders"), "aco": ("ant", "ants")}
+"""What a solver's :attr:`planner.swarm.SwarmResult.nodes` counts, one and many."""
 SWARM_TIME = Spec("swarm_time", "Swarm time (steps)", "float", 0.0, 0.0, 1e6, 0.05)
 SHOWN_AGENTS = 12
 """Agents listed by name in the panel (the rest are counted)."""
@@ -71,6 +75,10 @@ class SwarmPanel:
     gui_fly: viser.GuiButtonGroupHandle
     gui_time: viser.GuiSliderHandle[float]
     gui_speed: viser.GuiSliderHandle[float]
+    gui_settings: viser.GuiFolderHandle
+    """The folder of the solver's settings (separation, downwash, time limit, search pace), closed at first."""
+    ctx: Context | None = None
+    """What the panel acts on: while it follows the presenter, every control is drawn disabled."""
 
 
 def build_swarm_panel(gui: viser.GuiApi, ctx: Context) -> SwarmPanel:
@@ -79,11 +87,12 @@ def build_swarm_panel(gui: viser.GuiApi, ctx: Context) -> SwarmPanel:
         "Several UAVs planned **together**: at no moment may two come closer than the separation *s* "
         "(vertical offsets divided by the downwash *k*)."
     )
-    place, agents, k, seed, random, clear = _build_agents(gui, ctx)
-    solver, separation, downwash, limit, pace, buttons = _build_solver(gui, ctx)
+    place, k, seed, random, clear = _build_agents(gui, ctx)
+    solver, folder, separation, downwash, limit, pace, buttons = _build_solver(gui, ctx)
     gui_readout = gui.add_markdown("")
     gui_separation = gui.add_markdown("")
-    fly, time, speed = _build_fly(gui, ctx)
+    fly, time, speed = _build_fly(gui, ctx)  # right under Solve and the readout: on a 1024x768 screen too
+    agents = gui.add_markdown(PLACE_HINT)  # the agents' list last: it grows with them
     return SwarmPanel(
         place,
         agents,
@@ -102,6 +111,8 @@ def build_swarm_panel(gui: viser.GuiApi, ctx: Context) -> SwarmPanel:
         fly,
         time,
         speed,
+        folder,
+        ctx,
     )
 
 
@@ -111,7 +122,6 @@ def _build_agents(gui: viser.GuiApi, ctx: Context) -> tuple[Any, ...]:
         icon=viser.Icon.CLICK,
         hint="the Click tool becomes Place agents: click a start cell, then its goal",
     )
-    gui_agents = gui.add_markdown(PLACE_HINT)
     gui_k = gui.add_number(AGENTS_K.label, AGENTS_K.default, min=AGENTS_K.lo, max=AGENTS_K.hi, step=1)
     gui_seed = gui.add_number(AGENT_SEED.label, AGENT_SEED.default, min=AGENT_SEED.lo, max=AGENT_SEED.hi, step=1)
     gui_random = gui.add_button("Random agents", icon=viser.Icon.DICE, hint="K agents on free cells, from the seed")
@@ -121,7 +131,7 @@ def _build_agents(gui: viser.GuiApi, ctx: Context) -> tuple[Any, ...]:
     gui_clear.on_click(guarded("Clear agents", lambda e: ctx.act().swarm.clear_agents()))
     bind(gui_k, AGENTS_K, lambda v: ctx.act().swarm.configure(k=v), lambda: ctx.shown().swarm.settings.k)
     bind(gui_seed, AGENT_SEED, lambda v: ctx.act().swarm.configure(seed=v), lambda: ctx.shown().swarm.settings.seed)
-    return gui_place, gui_agents, gui_k, gui_seed, gui_random, gui_clear
+    return gui_place, gui_k, gui_seed, gui_random, gui_clear
 
 
 def _build_solver(gui: viser.GuiApi, ctx: Context) -> tuple[Any, ...]:
@@ -129,32 +139,34 @@ def _build_solver(gui: viser.GuiApi, ctx: Context) -> tuple[Any, ...]:
     by_label = {v: k for k, v in labels.items()}
     titles = "; ".join(f"{labels[n]}: {s.title}" for n, s in SOLVERS.items())
     gui_solver = gui.add_dropdown("Solver", tuple(labels.values()), initial_value=labels[SOLVER.default], hint=titles)
-    gui_sep = gui.add_number(
-        SEPARATION.label,
-        0.5,
-        min=SEPARATION.lo,
-        max=SEPARATION.hi,
-        step=SEPARATION.step,
-        hint="the least distance allowed between two UAVs, in world units (half a cell by default)",
-    )
-    gui_downwash = gui.add_number(
-        DOWNWASH.label,
-        DOWNWASH.default,
-        min=DOWNWASH.lo,
-        max=DOWNWASH.hi,
-        step=DOWNWASH.step,
-        hint="vertical offsets count 1/k: k > 1 keeps UAVs from flying right over each other (maps of more levels)",
-    )
-    gui_limit = gui.add_number(TIME_LIMIT.label, TIME_LIMIT.default, min=TIME_LIMIT.lo, max=TIME_LIMIT.hi, step=0.5)
-    gui_pace = gui.add_slider(
-        PACE.label,
-        min=PACE.lo,
-        max=PACE.hi,
-        step=1,
-        initial_value=PACE.default,
-        hint=f"slow the search down to watch it resolve its conflicts ({PACE_MAX}: as fast as it goes); from the "
-        "next Solve; the time limit counts the search's own time, not the waits",
-    )
+    gui_folder = gui.add_folder("Solver settings", expand_by_default=False)
+    with gui_folder:  # closed at first: Solve, the readout and Play stay in view
+        gui_sep = gui.add_number(
+            SEPARATION.label,
+            0.5,
+            min=SEPARATION.lo,
+            max=SEPARATION.hi,
+            step=SEPARATION.step,
+            hint="the least distance allowed between two UAVs, in world units (half a cell by default)",
+        )
+        gui_downwash = gui.add_number(
+            DOWNWASH.label,
+            DOWNWASH.default,
+            min=DOWNWASH.lo,
+            max=DOWNWASH.hi,
+            step=DOWNWASH.step,
+            hint="vertical offsets count 1/k: k > 1 keeps UAVs from flying right over each other (maps of more levels)",
+        )
+        gui_limit = gui.add_number(TIME_LIMIT.label, TIME_LIMIT.default, min=TIME_LIMIT.lo, max=TIME_LIMIT.hi, step=0.5)
+        gui_pace = gui.add_slider(
+            PACE.label,
+            min=PACE.lo,
+            max=PACE.hi,
+            step=1,
+            initial_value=PACE.default,
+            hint=f"slow the search down to watch it resolve its conflicts ({PACE_MAX}: as fast as it goes); from the "
+            "next Solve; the time limit counts the search's own time, not the waits",
+        )
     gui_buttons = gui.add_button_group("Swarm solver", ("Solve", "Stop"))
     settings = lambda: ctx.shown().swarm.settings  # noqa: E731
     bind(
@@ -176,7 +188,7 @@ def _build_solver(gui: viser.GuiApi, ctx: Context) -> tuple[Any, ...]:
         swarm.solve() if option == "Solve" else swarm.stop()
 
     gui_buttons.on_click(guarded("Swarm", press))
-    return gui_solver, gui_sep, gui_downwash, gui_limit, gui_pace, gui_buttons
+    return gui_solver, gui_folder, gui_sep, gui_downwash, gui_limit, gui_pace, gui_buttons
 
 
 def _build_fly(gui: viser.GuiApi, ctx: Context) -> tuple[Any, ...]:
@@ -230,28 +242,55 @@ def separation_text(view: SwarmView) -> str:
     f, problem = view.flight, view.problem
     if f is None or problem is None:
         return ""
-    d = "none (one UAV)" if not math.isfinite(f.min_separation) else f"{f.min_separation:.2f}"
-    return f"min separation {d} (s = {problem.separation:.2f})"
+    d = "none (one UAV)" if not math.isfinite(f.min_separation) else distance_text(f.min_separation)
+    return f"min separation {d} (s = {distance_text(problem.separation)})"
+
+
+def distance_text(x: float) -> str:
+    """A distance with two decimals, or two significant digits below 0.1 (``0.005``, not ``0.00``)."""
+    return f"{x:.2f}" if abs(x) >= 0.1 or x == 0 else f"{x:.2g}"
+
+
+def solver_name(solver: str) -> str:
+    return SOLVER_NAMES.get(solver, solver)
+
+
+def counted(n: int, solver: str) -> str:
+    """``1 node``, ``55 nodes`` (``orders`` for prioritized, ``ants`` for the colonies)."""
+    one, many = NODE_WORDS.get(solver, ("node", "nodes"))
+    return f"{n} {one if n == 1 else many}"
 
 
 def readout_markdown(view: SwarmView) -> str:
-    """What the solve is doing, or what it gave."""
-    solver = SOLVER_LABELS.get(view.settings.solver, view.settings.solver)
+    """What the solve is doing, or what it gave, after the name of its solver (``CBS: solved in 3 nodes,
+    0.02 s``); built from the result's fields, not from the solver's message."""
+    name = f"**{md(solver_name(view.solver))}**"
     snap = view.snapshot
     if view.status == SwarmStatus.IDLE:
-        return f"_Press **Solve** to plan the agents together with {md(solver)}._" if view.agents else ""
+        label = SOLVER_LABELS.get(view.solver, view.solver)
+        return f"_Press **Solve** to plan the agents together with {md(label)}._" if view.agents else ""
     if view.active:
-        text = f"**Solving** · {md(view.message)}"
+        text = f"{name}: solving · {md(view.message)}"
         if snap is not None and snap.conflict is not None:
             t, a, b, _ = snap.conflict
             names = [ag.name for ag in view.agents]
             text += f" · resolving {md(names[a], 40)} × {md(names[b], 40)} at t = {t}"
         return text
-    word = {SwarmStatus.SOLVED: "Solved", SwarmStatus.UNSOLVED: "Not solved", SwarmStatus.FAILED: "Failed"}
-    head = f"**{word.get(view.status, 'Stopped')}** · {md(view.message)}"
     res = view.result
-    if res is not None and res.solved:
-        head += f"<br>SOC {res.sum_of_costs} · makespan {res.makespan} · {res.elapsed_s:.2f} s"
+    if res is None:  # stopped, failed, or a paced search out of time: the session's own line
+        if view.status == SwarmStatus.STOPPED and view.message in ("", "stopped"):
+            return f"{name}: stopped" + _closest_line(view)
+        word = "stopped · " if view.status == SwarmStatus.STOPPED else ""
+        return f"{name}: {word}{md(view.message)}" + _closest_line(view)
+    spent = f"{counted(res.nodes, res.solver)}, {res.elapsed_s:.2f} s"
+    if res.solved:
+        head = f"{name}: solved in {spent}<br>SOC {res.sum_of_costs} · makespan {res.makespan}"
+    else:
+        head = f"{name}: not solved ({spent})"
+        if view.flight is not None:
+            head += "; the last candidate plan is shown (it may hold conflicts)"
+    if view.flight is None and "(no flight:" in view.message:
+        head += " " + md(view.message[view.message.index("(no flight:") :])
     return head + _closest_line(view)
 
 
@@ -277,10 +316,29 @@ def update_swarm_panel(panel: SwarmPanel, view: SwarmView) -> None:
     """Redraw the tab from ``view`` (the session's swarm); only what changed is sent (the clock moves the time
     slider 30 times a second while the swarm flies)."""
     s = view.settings
+    following = bool(getattr(panel.ctx, "following", False))
+    for handle in (
+        panel.gui_place,
+        panel.gui_k,
+        panel.gui_seed,
+        panel.gui_random,
+        panel.gui_clear,
+        panel.gui_separation_input,
+        panel.gui_downwash,
+        panel.gui_time_limit,
+        panel.gui_pace,
+        panel.gui_time,
+        panel.gui_speed,
+    ):  # (the Solve and Play button groups: ClientView.follow)
+        _set(handle, "disabled", following)
+    _set(panel.gui_solver, "disabled", following or view.active)  # a solve's solver is the one it names
     _set(panel.gui_agents, "content", agents_markdown(view))
     _set(panel.gui_k, "value", s.k)
     _set(panel.gui_seed, "value", s.seed)
     _set(panel.gui_solver, "value", solver_labels().get(s.solver, s.solver))
+    lo, hi = view.separation_range
+    _set(panel.gui_separation_input, "min", lo)
+    _set(panel.gui_separation_input, "max", hi)
     _set(panel.gui_separation_input, "value", s.separation)
     _set(panel.gui_downwash, "value", s.downwash)
     _set(panel.gui_time_limit, "value", s.time_limit_s)

@@ -2,11 +2,13 @@
 
 Node names (``i`` the agent's index, its colour :func:`agent_rgb`):
 
-* ``/swarm/agent{i}/start`` (a sphere) and ``/swarm/agent{i}/goal`` (a box), each with a ``label`` child
-  (``"uav1 S"``, ``"uav1 E"``); ``/swarm/pending`` the start just clicked, waiting for its goal;
+* ``/swarm/agent{i}/start`` (a sphere) and ``/swarm/agent{i}/goal`` (a box), each with a ``label`` child: the
+  agent's number (``"1"``), shown until the flight starts (then only the UAVs' labels show); a marker on the
+  map's goal cell is drawn above the map's goal pin; ``/swarm/pending`` the start just clicked, waiting for its
+  goal;
 * ``/swarm/agent{i}/uav``: the UAV, a translucent ball of radius ``s / 2`` (stretched ``k`` times upwards on a
   map of more levels: the downwash), so two balls overlap exactly when the two UAVs are closer than the
-  separation; its ``label`` child names it;
+  separation; its ``label`` child names it, in flight (the clock past 0 or running);
 * ``/swarm/paths``: every plan's cell path (one line-segments node, each agent's segments in its colour), on
   the tiles on one level, through the voxel centres on more; ``/swarm/curves``: the smoothed flights;
 * ``/swarm/conflict``: the conflict the solver is resolving (red), while it solves; ``/swarm/closest`` (a red
@@ -20,6 +22,7 @@ draws what :class:`app.session.swarm.SwarmView` holds; the caller wraps it in ``
 
 from __future__ import annotations
 
+import colorsys
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +30,7 @@ import viser
 from numpy.typing import NDArray
 
 from app.session.swarm import SwarmView
-from app.web.scene import TILE_HEIGHT, cell_points
+from app.web.scene import TILE_HEIGHT, cell_points, marker_scale
 from planner.maps.grid import Grid
 from planner.swarm import Agent, position_at
 from planner.swarm.checker import sampled_separation
@@ -43,10 +46,14 @@ AGENT_RGB: tuple[tuple[int, int, int], ...] = (
     (227, 119, 194),
     (140, 86, 75),
     (188, 189, 34),
-    (0, 70, 140),
-    (90, 60, 20),
+    (0, 0, 110),
+    (255, 221, 0),
+    (0, 95, 80),
+    (160, 0, 110),
 )
-"""The agents' colours in turn (tab10 without its red and grey: red is the conflicts', grey the map's)."""
+"""The first agents' colours: twelve clearly different ones (tab10 without its red and grey, red being the
+conflicts' and grey the map's, then navy, yellow, dark teal and magenta); :func:`agent_rgb` goes on from there."""
+GOLDEN_ANGLE = 137.50776
 CONFLICT_RGB = (235, 20, 30)
 PATH_LIFT = 0.16
 """How far (cells) the planned paths lie above the tiles or voxel centres."""
@@ -55,10 +62,20 @@ MARKER_RADIUS = 0.2
 PATH_WIDTH, CURVE_WIDTH, CLOSEST_WIDTH = 3.0, 2.0, 5.0
 """Line widths in screen pixels."""
 UAV_OPACITY = 0.6
+MAP_PIN_TOP = 1.4
+"""The top of the map's goal pin, in its marker's units (:func:`app.web.scene.marker_scale` cells): an agent's
+marker on the map's goal cell is drawn above it, so that the pin never hides it."""
 
 
 def agent_rgb(i: int) -> tuple[int, int, int]:
-    return AGENT_RGB[i % len(AGENT_RGB)]
+    """Agent ``i``'s colour: :data:`AGENT_RGB`'s, then hues a golden angle apart (red's left out: the
+    conflicts'), dark and light in turn, so that no two of the app's 64 agents share one."""
+    if i < len(AGENT_RGB):
+        return AGENT_RGB[i]
+    j = i - len(AGENT_RGB)
+    hue = (20.0 + (j * GOLDEN_ANGLE % 360.0) * 320.0 / 360.0) / 360.0
+    r, g, b = colorsys.hls_to_rgb(hue, 0.4 if j % 2 == 0 else 0.65, 0.75)
+    return round(r * 255), round(g * 255), round(b * 255)
 
 
 @dataclass(eq=False)
@@ -68,6 +85,8 @@ class _AgentNodes:
     uav: viser.FrameHandle
     """The UAV's frame (moved by the clock), holding its ball and its label (which must not scale with the ball)."""
     ball: viser.IcosphereHandle
+    labels: tuple[viser.LabelHandle, viser.LabelHandle, viser.LabelHandle]
+    """The start's, the goal's and the UAV's labels."""
 
 
 class SwarmScene:
@@ -90,6 +109,7 @@ class SwarmScene:
         )
         self._keys: dict[str, object] = {}
         self._red: tuple[int, int] | None = None
+        self._flying: bool | None = None
         self._altitude = 0.0
 
     def _line(self, name: str, width: float) -> viser.LineSegmentsHandle:
@@ -139,7 +159,7 @@ class SwarmScene:
             for handle in (nodes.start, nodes.goal, nodes.uav):  # their labels and the UAV's ball go with them
                 handle.remove()
         self._agents = []
-        self._red = None
+        self._red = self._flying = None
         r = grid.cell_size
         ground = TILE_HEIGHT * r + MARKER_RADIUS * r
         for i, agent in enumerate(view.agents):
@@ -161,6 +181,10 @@ class SwarmScene:
         r, rgb = grid.cell_size, agent_rgb(i)
         cells = grid.world(np.array([agent.start, agent.goal]))
         start_at, goal_at = self.lifted(grid, cells, ground)
+        pin = MAP_PIN_TOP * marker_scale(grid) * r
+        for cell, at in ((agent.start, start_at), (agent.goal, goal_at)):
+            if tuple(cell) == tuple(grid.goal):
+                at[2] += pin
         base = f"/swarm/agent{i}"
         start = self.scene.add_icosphere(f"{base}/start", radius=MARKER_RADIUS * r, color=rgb, position=start_at)
         goal = self.scene.add_box(f"{base}/goal", color=rgb, dimensions=(2 * MARKER_RADIUS * r,) * 3, position=goal_at)
@@ -174,15 +198,24 @@ class SwarmScene:
             opacity=UAV_OPACITY,
             cast_shadow=False,
         )
-        for where, text, up in (
-            ("start", f"{agent.name} S", 0.4 * r),
-            ("goal", f"{agent.name} E", 0.4 * r),
-            ("uav", agent.name, high + 0.1 * r),
-        ):
+        # The start and the goal are labelled with the agent's number (the sphere is the start, the box the goal),
+        # the UAV with its name; the UAV's label shows only in flight, the others' only before it.
+        labels = tuple(
             self.scene.add_label(
-                f"{base}/{where}/label", text, position=(0.0, 0.0, up), anchor="bottom-center", font_screen_scale=0.9
+                f"{base}/{where}/label",
+                text,
+                position=(0.0, 0.0, up),
+                anchor="bottom-center",
+                font_screen_scale=0.9,
+                visible=where != "uav",
             )
-        return _AgentNodes(start, goal, uav, ball)
+            for where, text, up in (
+                ("start", str(i + 1), 0.4 * r),
+                ("goal", str(i + 1), 0.4 * r),
+                ("uav", agent.name, high + 0.1 * r),
+            )
+        )
+        return _AgentNodes(start, goal, uav, ball, labels)  # type: ignore[arg-type]
 
     def _draw_plan(self, view: SwarmView, grid: Grid) -> None:
         """The plan's cell paths (the snapshot's while solving), the smoothed curves, the conflict and the closest
@@ -255,6 +288,13 @@ class SwarmScene:
         at = self.lifted(grid, world, self._altitude)
         for nodes, p in zip(self._agents, at):
             nodes.uav.position = p
+        flying = f is not None and (view.playing or view.t > 0.0)
+        if flying != self._flying:  # in flight only the UAVs' labels, which would cover their starts' before it
+            for nodes in self._agents:
+                start, goal, uav = nodes.labels
+                start.visible = goal.visible = not flying
+                uav.visible = flying
+            self._flying = flying
         red = None
         if f is not None and problem is not None and len(world) >= 2:
             d, a, b, _ = sampled_separation(world[:, None, :], problem.downwash)

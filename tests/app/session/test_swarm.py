@@ -120,10 +120,32 @@ def test_bad_settings_and_swarms_are_refused_at_solve_naming_the_field(ctrl: Con
     ctrl.swarm.configure(separation=1.5)  # the two starts are 1 apart
     with pytest.raises(Refused, match="closer than the separation"):
         ctrl.swarm.solve()
-    ctrl.swarm.configure(separation=50.0)
-    with pytest.raises(Refused, match="separation must be"):
+    assert ctrl.view().swarm.separation_range == (0.01, 10.0)  # type: ignore[union-attr]  # what Swarm accepts
+    with pytest.raises(Refused, match="separation must be from 0.01 to 10 on this map, got 19"):
+        ctrl.swarm.configure(separation=19.0)  # refused as it is set, not only at Solve
+    with pytest.raises(Refused, match="separation must be from 0.01 to 10"):
+        ctrl.swarm.configure(separation=0.001)
+    ctrl.swarm.configure(separation=10.0)  # the top of the range: Solve takes it (here refused for the starts)
+    with pytest.raises(Refused, match="closer than the separation"):
         ctrl.swarm.solve()
     assert ctrl.view().swarm.status == SwarmStatus.IDLE  # type: ignore[union-attr]
+
+
+def test_agent_errors_name_the_agent_plainly(ctrl: Controller) -> None:
+    with pytest.raises(Refused) as info:
+        ctrl.swarm.set_agents([Agent("a", (0, 0), (7, 9)), Agent("uav2", (0, 1), (3, 5))])
+    assert str(info.value) == "uav2's goal [3, 5] is on an obstacle"  # not "agents[1] (uav2).goal ..."
+
+
+def test_the_view_names_the_solver_of_the_solve_not_the_one_chosen_since(ctrl: Controller) -> None:
+    ctrl.swarm.random(4, 1)
+    ctrl.swarm.configure(solver="cbs")
+    ctrl.swarm.solve()
+    ctrl.swarm.configure(solver="prioritized")  # for the next Solve
+    assert ctrl.swarm.wait_idle(30)
+    v = ctrl.swarm.view()
+    assert v.solver == "cbs" and v.result is not None and v.result.solver == "cbs"
+    assert v.settings.solver == "prioritized"
 
 
 @pytest.mark.parametrize("solver", ["cbs", "prioritized"])

@@ -84,11 +84,14 @@ def test_each_browser_draws_its_own_swarm_and_followers_the_presenters_read_only
         student.wait_for(lambda c: "uav4" in text(c, "4 agents"))
         student.wait_for(lambda c: text(c, "min separation") == separation_text(tview.own.swarm.view()))
         assert student.find("Swarm solver").disabled  # its buttons are drawn disabled while following
-        student.click("Random agents")  # read-only while following: refused, with a notification
-        student.wait_for(lambda c: any("following the presenter" in n["body"] for n in c.notifications))
+        for label in ("Random agents", "Clear agents", "Place agents by clicking", "Agents (K)", "Solver"):
+            student.wait_for(lambda c, label=label: c.find(label).disabled)  # and every other control too
+        assert not teacher.find("Random agents").disabled
+        student.click("Random agents", as_browser=False)  # a modified client: a press on a disabled button is dropped
         assert sview.own.swarm.agents == () and len(tview.own.swarm.agents) == 4
         app.set_broadcast(tview, False)
         student.wait_for(lambda c: agent_nodes(c) == set())  # back to its own, empty swarm
+        student.wait_for(lambda c: not c.find("Random agents").disabled)
     finally:
         teacher.close()
         student.close()
@@ -106,6 +109,56 @@ def test_the_readout_names_the_conflict_being_resolved_and_the_too_close_pair() 
         v = ctrl.swarm.view()
         assert separation_text(v) == "min separation 0.48 (s = 0.50)"
         text = readout_markdown(v)
-        assert text.startswith("**Solved**") and "too close" in text and "uav1" in text and "uav3" in text
+        assert text.startswith("**CBS**: solved in ") and "too close" in text and "uav1" in text and "uav3" in text
     finally:
         ctrl.close()
+
+
+def test_the_readout_names_the_solver_of_the_result_in_plain_words() -> None:
+    import dataclasses
+
+    from app.session.controller import Controller
+
+    ctrl = Controller(tiny())
+    try:
+        ctrl.swarm.random(1, 0)
+        ctrl.swarm.solve()
+        assert ctrl.swarm.wait_idle(30)
+        v = ctrl.swarm.view()
+        assert v.result is not None and v.result.nodes == 1
+        head = readout_markdown(v).split("<br>")[0]
+        assert head == f"**CBS**: solved in 1 node, {v.result.elapsed_s:.2f} s"  # one node, not "1 nodes"
+        many = dataclasses.replace(v, result=dataclasses.replace(v.result, nodes=55, solver="prioritized"))
+        many = dataclasses.replace(many, solver="prioritized")
+        assert readout_markdown(many).startswith("**Prioritized**: solved in 55 orders, ")
+        lost = dataclasses.replace(v, result=dataclasses.replace(v.result, solved=False, nodes=3), flight=None)
+        assert readout_markdown(lost).startswith("**CBS**: not solved (3 nodes, ")
+    finally:
+        ctrl.close()
+
+
+def test_small_separations_show_their_digits_and_64_agents_have_64_colours() -> None:
+    from app.web.swarm_panel import distance_text
+    from app.web.swarm_scene import AGENT_RGB, agent_rgb
+
+    assert [distance_text(x) for x in (0.5, 0.48, 0.01, 0.005, 12.0)] == ["0.50", "0.48", "0.01", "0.005", "12.00"]
+    colours = [agent_rgb(i) for i in range(64)]
+    assert len(set(colours)) == 64 and colours[:12] == list(AGENT_RGB)
+    rgb = np.array(colours[:12], dtype=float)
+    gaps = np.linalg.norm(rgb[:, None] - rgb[None, :], axis=2) + np.eye(12) * 1e9
+    assert gaps.min() > 60  # the first twelve clearly apart (in RGB units)
+
+
+def test_the_solver_dropdown_is_locked_while_a_solve_runs(served: Any) -> None:
+    server, app = served
+    client, view = connect(app, server)
+    try:
+        client.click("Random agents")
+        until(lambda: len(view.own.swarm.agents) == 4)
+        view.own.swarm.configure(pace=1)  # one step a second: it stays solving a while
+        client.click("Swarm solver", "Solve")
+        client.wait_for(lambda c: c.find("Solver").disabled)
+        view.own.swarm.stop()
+        client.wait_for(lambda c: not c.find("Solver").disabled)
+    finally:
+        client.close()
