@@ -197,7 +197,7 @@ class Timing:
 FLIGHT_FPS = 30.0
 FLIGHT_SPEED = (0.5, 20.0, 4.0)
 """Range and default of the untimed flight speed (cells per second)."""
-FLIGHT_TIME_SCALE = (0.1, 4.0, 1.0)
+FLIGHT_TIME_SCALE = (0.1, 10.0, 1.0)
 """Range and default of the timed flight's time scale (seconds of flight per second; 1 = real time)."""
 FLIGHT_V_MAX = (0.5, 30.0, V_MAX)
 """Range and default of the timed flight's speed limit (world units/s: m/s)."""

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from app.session.flight import FLIGHT_TIME_SCALE, Flight, FlightPath, Timing
+from app.session.flight import Flight, FlightPath, Timing
 from planner.maps.grid import Grid
 from planner.smoothing.trajectory import FlightLimits, position_at, time_parameterise
 
@@ -77,7 +77,7 @@ def test_a_timed_flight_is_at_the_trajectorys_distance_at_every_tick_and_arrives
     try:
         f.set_path(l_path(), 1.0, "iaca")
         f.set_limits(v_max=4.0, a_max=3.0)
-        f.set_options(time_scale=FLIGHT_TIME_SCALE[1])
+        f.set_options(time_scale=4.0)
         v = f.view()
         assert v.timed and v.timing is not None and v.limits == FlightLimits.of(4.0, 3.0)
         timing = v.timing
@@ -134,7 +134,7 @@ def test_a_replan_mid_flight_is_timed_again_from_where_the_uav_is() -> None:
     f = Flight(lambda: None)
     try:
         f.set_path(pts, 1.0)
-        f.set_options(time_scale=FLIGHT_TIME_SCALE[1])
+        f.set_options(time_scale=4.0)
         f.play()
         while f.view().distance < 2.5:
             time.sleep(0.005)
@@ -147,6 +147,7 @@ def test_a_replan_mid_flight_is_timed_again_from_where_the_uav_is() -> None:
         assert f.replans == 1 and after.timing is not None and after.timing is not before.timing
         assert after.distance == before.distance and after.path is not None and after.path.length > before.path.length  # type: ignore[union-attr]
         assert after.timing.distance_at(after.time) == pytest.approx(after.distance, abs=1e-6)
+        f.set_options(time_scale=10.0)
         fly_to_the_end(f)
         assert f.view().state == "arrived"
     finally:

@@ -146,3 +146,31 @@ def test_a_wall_dropped_ahead_of_the_flying_uav_makes_it_replan_and_it_never_ent
     assert inside == [], f"the UAV was drawn over blocked cells {inside[:3]}"
     end = ctrl.flight.view().path
     assert end is not None and np.allclose(end.xy_at(end.length), edited.world(np.array([edited.goal]))[0])
+
+
+def test_the_fly_tab_charts_the_speed_and_downloads_the_mission_once_an_origin_is_typed(
+    app: Any, open_page: Callable[..., Page]
+) -> None:
+    """Issue 19: the speed chart is drawn, Download .plan without an origin is one notification, and with one typed
+    the .plan and .waypoints arrive (their content: tests/app/session/test_mission_files.py)."""
+    import json
+
+    p = open_page()
+    p.ctrl.set_algorithm("optimal")  # the exact optimum, at once
+    p.ctrl.set_speed(math.inf)
+    p.ctrl.start()
+    assert p.ctrl.wait_idle(60)
+    p.tab("Fly")
+    p.page.get_by_text("Speed over time", exact=False).first.wait_for(timeout=30_000)
+    wait_for(lambda: p.view.flight_panel.chart_key[0] == id(p.ctrl.flight.view().timing), what="the speed chart")
+    plan = p.page.get_by_role("button", name="Download .plan")
+    plan.click()
+    p.page.get_by_text('this map has no "origin"', exact=False).first.wait_for(timeout=30_000)
+    label = p.page.locator("label:text-is('Origin lat, lon')").first
+    box = label.locator("xpath=../../..").locator("input")  # viser's label points at no input: its row holds one
+    box.fill("60.1699, 24.9384")
+    box.press("Enter")
+    wait_for(lambda: p.view.flight_panel.mission.gui_origin.value == "60.1699, 24.9384", what="the typed origin")
+    mission = json.loads(download(p, "Download .plan"))
+    assert mission["fileType"] == "Plan" and mission["mission"]["items"][0]["command"] == 22
+    assert download(p, "Download .waypoints").startswith(b"QGC WPL 110\n")
