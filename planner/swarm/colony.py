@@ -295,7 +295,9 @@ def swarm_aco(
             break
     if all(p is not None for p in held):
         done = [p for p in held if p is not None]
-        yield _final(swarm, it, "aco", done, clock, walked, walked, f"solved: {walked} ants in {it} iterations")
+        yield _final(
+            swarm, it, "aco", done, clock, walked, walked, f"{walked} ants in {it} iteration{'' if it == 1 else 's'}"
+        )
         return
     missing = sum(p is None for p in held)
     yield _final(

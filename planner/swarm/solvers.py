@@ -294,7 +294,16 @@ def cbs(
         node = heapq.heappop(open_)
         step += 1
         if not node.conflicts:
-            yield _final(swarm, step, "cbs", node.paths, clock, expanded, generated, f"solved: {generated} nodes")
+            yield _final(
+                swarm,
+                step,
+                "cbs",
+                node.paths,
+                clock,
+                expanded,
+                generated,
+                f"{generated} constraint-tree node{'' if generated == 1 else 's'}",
+            )
             return
         conflict = _choose(model, node, starts, goals)
         yield _snapshot(swarm, step, list(node.paths), conflict, generated, expanded)
