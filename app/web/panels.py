@@ -1443,10 +1443,13 @@ def update_flight_panel(panel: FlightPanel, f: FlightView) -> None:
     panel.gui_time_scale.value = f.time_scale
     panel.gui_v_max.value = f.limits.v_max
     panel.gui_a_max.value = f.limits.a_max
-    panel.gui_speed.disabled = f.timed
-    for handle in (panel.gui_time_scale, panel.gui_v_max, panel.gui_a_max):
-        handle.disabled = not f.timed
-    key = (id(f.timing), f.limits, _marker_time(f))
+    for handle, off in (
+        (panel.gui_speed, f.timed),
+        (panel.gui_time_scale, not f.timed),
+    ):  # v_max and a_max stay on: they shape the chart and the mission, timed or not
+        if handle.disabled != off:  # sent only when it changes, not every frame of the flight
+            handle.disabled = off
+    key = (f.timing, f.limits, _marker_time(f))  # the Timing itself (compared by identity), not its id: no reuse
     if key != panel.chart_key:
         panel.chart_key = key
         panel.gui_chart.data = speed_chart_data(f)

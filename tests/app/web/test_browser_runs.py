@@ -162,7 +162,7 @@ def test_the_fly_tab_charts_the_speed_and_downloads_the_mission_once_an_origin_i
     assert p.ctrl.wait_idle(60)
     p.tab("Fly")
     p.page.get_by_text("Speed over time", exact=False).first.wait_for(timeout=30_000)
-    wait_for(lambda: p.view.flight_panel.chart_key[0] == id(p.ctrl.flight.view().timing), what="the speed chart")
+    wait_for(lambda: p.view.flight_panel.chart_key[0] is p.ctrl.flight.view().timing, what="the speed chart")
     plan = p.page.get_by_role("button", name="Download .plan")
     plan.click()
     p.page.get_by_text('this map has no "origin"', exact=False).first.wait_for(timeout=30_000)
