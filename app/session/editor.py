@@ -30,6 +30,7 @@ from app.session.runs import Refused
 from planner.algorithms.params import ParamError, Spec
 from planner.maps.agents import Agent
 from planner.maps.changes import Event
+from planner.maps.geo import Origin
 from planner.maps.grid import Grid
 from planner.maps.mapfile import (
     MAX_FILE_BYTES,
@@ -91,6 +92,8 @@ class MapState:
         version: grows by one on every change.
         mapfile: the file it was opened from (None once edited, or for a new blank map).
         edited: changed since it was opened.
+        origin: where the map is on Earth (the opened file's ``"origin"``), kept through edits that keep its
+            rows, columns and cell size; None for a map without one or a new map.
     """
 
     grid: Grid
@@ -98,6 +101,13 @@ class MapState:
     version: int
     mapfile: MapFile | None = None
     edited: bool = False
+    origin: Origin | None = None
+
+
+def _kept_origin(before: MapState, grid: Grid) -> Origin | None:
+    """``before``'s origin if ``grid`` still spans the same ground (rows, columns and cell size)."""
+    g = before.grid
+    return before.origin if (g.rows, g.cols, g.cell_size) == (grid.rows, grid.cols, grid.cell_size) else None
 
 
 class MapEditor:
@@ -129,7 +139,9 @@ class MapEditor:
         self._veto = veto
         self._notify = notify
         self._announce = announce
-        self._state = MapState(grid=self.checked_grid(mapfile), name=mapfile.name, version=1, mapfile=mapfile)
+        self._state = MapState(
+            grid=self.checked_grid(mapfile), name=mapfile.name, version=1, mapfile=mapfile, origin=mapfile.geo_origin
+        )
         self._history = MapHistory()
         self._tool = "obstacle"
         self._tool_settings = ToolSettings()
@@ -169,7 +181,12 @@ class MapEditor:
         """Caller holds the lock: become a copy of another session's map and tool settings (a fork), undoably."""
         self._history.record(_step(self._state))  # a fork replaces the map: Undo gives this browser's back
         self._state = MapState(
-            grid=m.grid, name=m.name, version=self._state.version + 1, mapfile=m.mapfile, edited=m.edited
+            grid=m.grid,
+            name=m.name,
+            version=self._state.version + 1,
+            mapfile=m.mapfile,
+            edited=m.edited,
+            origin=m.origin,
         )
         self._tool_settings = tool_settings
         self._on_replaced(m.grid, False)
@@ -203,12 +220,17 @@ class MapEditor:
             if refusal:
                 raise Refused(refusal)
             self._history.record(_step(self._state))
+            if mapfile is not None:
+                origin = mapfile.geo_origin
+            else:
+                origin = _kept_origin(self._state, grid) if name is None else None
             self._state = MapState(
                 grid=grid,
                 name=name or self._state.name,
                 version=self._state.version + 1,
                 mapfile=mapfile,
                 edited=mapfile is None and name is None,
+                origin=origin,
             )
             told = self._on_replaced(grid, mapfile is None and name is None)
         if told:
@@ -312,8 +334,14 @@ class MapEditor:
             if step is None:
                 raise Refused(empty)
             grid = step.grid()
+            origin = step.mapfile.geo_origin if step.mapfile is not None else _kept_origin(self._state, grid)
             self._state = MapState(
-                grid=grid, name=step.name, version=self._state.version + 1, mapfile=step.mapfile, edited=step.edited
+                grid=grid,
+                name=step.name,
+                version=self._state.version + 1,
+                mapfile=step.mapfile,
+                edited=step.edited,
+                origin=origin,
             )
             told = self._on_replaced(grid, True)  # an undo is an edit: a run takes it if the map keeps its shape
         if told:
@@ -474,6 +502,8 @@ class MapEditor:
             mf = mf.with_events(state.mapfile.scripted)  # the file's scripted changes go with it
         if agents:
             mf = mf.with_agents(agents)
+        if state.origin is not None:
+            mf = mf.with_origin(state.origin)  # edits keep the map where it was on Earth
         return f"{safe_filename(name)}.json", mf.to_json().encode("utf-8")
 
     @property

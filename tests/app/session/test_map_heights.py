@@ -289,3 +289,20 @@ def test_a_run_on_a_3d_map_climbs_over_a_wall() -> None:
         assert run.snapshot.best_path[:, 2].max() >= 2 and run.smoothed.shape[1] == 3 and run.smoothed[:, 2].max() > 2.0
     finally:
         c.close()
+
+
+def test_download_keeps_the_opened_maps_origin_through_edits() -> None:
+    """A geo-referenced map (``"origin"``) is still where it was on Earth after its cells were edited."""
+    from planner.maps.mapfile import load_map
+
+    c = Controller(load_map("helsinki_centre"))
+    try:
+        origin = load_map("helsinki_centre").geo_origin
+        assert origin is not None
+        c.set_tool("height")
+        c.apply_tool((3, 3))
+        _, data = c.download()
+        back = parse_map_json(data)
+        assert back.geo_origin == origin and back.name == "helsinki_centre_edited"
+    finally:
+        c.close()
