@@ -29,6 +29,7 @@ from planner.experiments.dynamic import DYNAMIC_ALGORITHMS, DYNAMIC_MAPS, dynami
 from planner.experiments.paper import CLASSIC_20, MAP_30, RHO0, TABLE1, TABLE2, paper_change, printed_tables_markdown
 from planner.experiments.runner import MapSpec
 from planner.experiments.scale import ABLATION, SCALE_ALGORITHMS, run_scale, scale_maps, scale_section
+from planner.experiments.swarm import swarm_section
 from planner.experiments.sweep import SweepOutput, run_sweep, sweep_markdown
 
 SWEEPS: dict[str, dict[str, list[Any]]] = {
@@ -55,6 +56,9 @@ class ResultsSetup:
     """Runs per map and variant of the scale benchmark and its ablation (0: leave them out)."""
     dynamic_runs: int = 20
     """Seeds of the dynamic benchmark (``bench --dynamic``; 0: leave it out)."""
+    swarm: bool = True
+    """Include the "Swarm" section, drawn from ``docs/results/swarm`` (written by ``uav-aco bench --swarm --out
+    docs/results/swarm``, which this does not rerun: about 8 minutes on two workers); False: leave it out."""
     movingai: Path = Path("tests/data/movingai")
 
 
@@ -317,6 +321,7 @@ def render(
         *(sweep_section(name, so, opt20["grid"]) for name, so in sweeps.items()),
         scale_section(docs / "results" / "scale"),
         dynamic_section(docs / "results" / "dynamic"),
+        swarm_section(docs / "results" / "swarm") if setup.swarm else "",
         "## Discussion",
         discussion(bench, funcs, sweeps, refs, ablation),
     ]

@@ -28,6 +28,7 @@ import csv
 import importlib.util
 import math
 import os
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -605,3 +606,73 @@ def run_swarm(
 
 def maps_index(maps: Sequence[SwarmMap], name: str) -> int:
     return next(i for i, m in enumerate(maps) if m.name == name)
+
+
+# --------------------------------------------------------------------------- docs/RESULTS.md
+def cbs_speed_summary(records: Sequence[SwarmRecord]) -> str:
+    """One sentence: pymapf's time over our CBS's per instance both solved, median, quartiles and range."""
+    by = {(r.map, r.agents, r.solver): r for r in records}
+    ratio = [
+        b.time_s / r.time_s
+        for r in records
+        if r.solver == "cbs" and r.solved and r.time_s > 0
+        for b in [by.get((r.map, r.agents, PYMAPF))]
+        if b is not None and b.solved
+    ]
+    if not ratio:
+        return ""
+    q1, med, q3 = np.percentile(ratio, [25, 50, 75])
+    faster = sum(x > 1 for x in ratio)
+    return (
+        f"On the {len(ratio)} instances both solved, pymapf's time over ours: median {med:.2f}, quartiles "
+        f"{q1:.2f} and {q3:.2f}, range {min(ratio):.2f} to {max(ratio):.2f}; ours was the faster on {faster} of them."
+    )
+
+
+def swarm_section(folder: Path) -> str:
+    """The "Swarm" section of docs/RESULTS.md from ``folder``'s ``swarm_runs.csv`` and ``swarm.md`` (its time
+    limit and speed goals); empty if ``bench --swarm`` has not been run there."""
+    runs, md = folder / "swarm_runs.csv", folder / "swarm.md"
+    if not runs.is_file():
+        return ""
+    records = read_swarm_csv(runs)
+    text = md.read_text() if md.is_file() else ""
+    found = re.search(r"time limit ([0-9.]+) s", text)
+    limit = float(found.group(1)) if found else 30.0
+    present = {r.solver for r in records}
+    solvers = [s for s in SWARM_SOLVERS if s in present]
+    maps = list(dict.fromkeys(r.map for r in records))
+    parts = [
+        "## Swarm: several UAVs planned together, against the number of UAVs (not in the paper)",
+        f"`uav-aco bench --swarm` (planner/experiments/swarm.py), the MAPF benchmark's instances (Stern et al. 2019): "
+        f"on each of the {len(maps)} 32x32 maps in `tests/data/movingai` ({', '.join(maps)}), the first K problems "
+        "of its `random-1` scenario are K UAVs, under rule `4` with separation 0.5 cell and downwash 1, where the "
+        "swarm model's conflicts are exactly vertex and swap conflicts. Each solver runs once per instance with a "
+        f"{limit:g} s limit; the instances of a map are nested, so a solver that fails at K on a map is not run there "
+        "at larger K (counted unsolved). A run is solved when the solver returns a plan within the limit and the "
+        "independent checker (`planner.swarm.check_plan`) finds it legal and conflict-free; SOC is the checker's. "
+        "*vs CBS*: SOC / SOC(cbs) - 1 over the *n* instances both solved; times are wall-clock seconds of the solved "
+        f"runs, and the mean over the maps with an unsolved run counted at {limit:g} s (the figure's right panel). "
+        "Drawn by `swarm_section` from the bench's `swarm_runs.csv` and `swarm.md` in docs/results/swarm/.",
+        swarm_table(records, solvers, limit),
+        "![swarm](results/swarm/swarm.png)",
+        "Largest K solved per map (every smaller K solved too):\n\n" + per_map_table(records, solvers),
+    ]
+    if PYMAPF in present:
+        intro, *points = PYMAPF_MODEL
+        parts += [
+            "### Our CBS against pymapf's CBS",
+            pymapf_table(records),
+            cbs_speed_summary(records),
+            intro + "\n\n" + "\n".join(f"- {p}" for p in points),
+        ]
+    bad = anomalies(records)
+    parts.append(
+        "\n".join(f"- {a}" for a in bad)
+        if bad
+        else "Every plan passed the checker, every reported SOC equals the checker's, and no SOC is below our CBS's."
+    )
+    goals = text.find("## Speed goals")
+    if goals >= 0:
+        parts.append("\n".join("#" + line if line.startswith("#") else line for line in text[goals:].splitlines()))
+    return "\n\n".join(p.strip() for p in parts if p)
