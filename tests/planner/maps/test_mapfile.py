@@ -154,4 +154,7 @@ def test_every_bundled_map_is_written_back_byte_for_byte(name: str) -> None:
     mf = load_map(name)
     path = Path(__file__).resolve().parents[3] / "static_maps" / f"{name}.json"
     assert mf.to_json() == path.read_text()
-    assert MapFile.from_grid(mf.to_grid(), mf.name, mf.description, mf.source).to_json() == path.read_text()
+    back = MapFile.from_grid(mf.to_grid(), mf.name, mf.description, mf.source)
+    if mf.geo_origin is not None:  # a grid has no place on Earth: the file's origin goes back on by itself
+        back = back.with_origin(mf.geo_origin)
+    assert back.to_json() == path.read_text()
