@@ -26,6 +26,7 @@ $(VENV)/.installed: $(VENV)/bin/python pyproject.toml
 
 $(VENV)/.installed-test: $(VENV)/.installed
 	$(UV) -e '.[test,bench]'
+	$(VENV)/bin/uv pip install --quiet --python $(PY) -e '.[mavlink]'  # no --compile-bytecode: pymavlink's 88 MB of dialects
 	touch $@
 
 install: $(VENV)/.installed
