@@ -5,6 +5,7 @@ Reuses the browser, server and page helpers of ``test_browser.py``.
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Callable
 from typing import Any
@@ -80,8 +81,9 @@ def test_four_random_agents_solved_with_cbs_fly_together_and_keep_the_separation
     slider.locator("xpath=..").locator("input:not([type=hidden])").fill("2")
     wait_for(lambda: abs(swarm.view().t - 2.0) < 1e-9, what="the time slider")
     at_two = np.column_stack([position_at(v.flight, 2.0), np.full(4, altitude)])
+    want = json.dumps(at_two[:, :2].tolist())  # every UAV: one may already sit at its goal, where t = 2 leaves it
     p.page.wait_for_function(
-        f"() => Math.abs(({UAVS})(4)[0][0] - {at_two[0, 0]}) < 1e-3 && Math.abs(({UAVS})(4)[0][1] - {at_two[0, 1]}) < 1e-3",
+        f"() => ({UAVS})(4).every((u, i) => u && Math.abs(u[0] - {want}[i][0]) < 1e-3 && Math.abs(u[1] - {want}[i][1]) < 1e-3)",
         timeout=30_000,
     )
     assert np.allclose(drawn(p, 4), at_two, atol=1e-3)  # every UAV where it is at t = 2
