@@ -66,6 +66,7 @@ def run_once(grid: Any, threads: int, iterations: int = 100, ants: int = 50) -> 
 
 
 KERNELS = (
+    "_iteration_serial",
     "_walk_iteration",
     "walk_colony",
     "_update_serial",
@@ -76,7 +77,7 @@ KERNELS = (
     "_iteration_summary",
     "_path_cells",
 )
-"""The compiled kernels of an iteration: the walk (eqs. 2, 6; on one thread ``_walk_iteration``, which also makes the
+"""The compiled kernels of an iteration: on one thread, one call does it all (``_iteration_serial``); else the walk (eqs. 2, 6; on one thread ``_walk_iteration``, which also makes the
 ants' seeds and the summary), eq. (4) (on one thread ``_update_serial``, with the per-cell map), the per-cell
 pheromone map, the ants' seeds, the iteration's best ant and mean, its path as cells. A kernel called from another
 compiled one is not seen here: its time counts in its caller's."""

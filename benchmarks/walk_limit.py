@@ -10,8 +10,13 @@ beta 7, rho 0.3, Q 1, tau0 8, eta = 1 / d_jE with 100 at E). Each repeat runs it
 :attr:`Snapshot.elapsed_s`) and the ratio of the minimal walk's to ours in that repeat.
 
 Then, with IACA as :mod:`benchmarks.parallel` runs it (50 ants x 100 iterations): our 3-D ant-steps per second
-(26 candidates) on ``city_32x32x8`` and ``city_64x64x16`` on 1 thread, and the speed-up of 2 threads on
-``city_64x64x16`` (1 and 2 threads back to back in each repeat).
+(26 candidates) on ``city_32x32x8`` and ``city_64x64x16`` on 1 thread.
+
+Last, threads (:data:`THREAD_MAPS`: the bundled 3-D maps and generated one-level cities of 128x128 and 256x256,
+IACA, 50 ants x 100 iterations): the time one iteration's walk takes on one thread (the ants of iteration 31
+walked by :func:`planner.algorithms.colony.walk_colony` on the run's last pheromone, best of 4), and the speed-up of
+2 threads over 1 in planner time (1 and 2 threads back to back in each repeat). The issue's goal (1.7x) is for
+maps whose walk takes over 5 ms an iteration.
 
 Every figure is printed as min..max over ``--repeats`` runs (the machine is shared and noisy), with the best.
 
@@ -31,8 +36,11 @@ from numpy.typing import NDArray
 
 from benchmarks.parallel import run_once
 from planner.algorithms.baca import baca
+from planner.algorithms.colony import walk_colony
+from planner.algorithms.explain import iteration_inputs
 from planner.algorithms.iaca import iaca
 from planner.algorithms.registry import make_config
+from planner.maps.generate import generate
 from planner.maps.mapfile import load_map
 
 MAP = "classic_matlab_aco_20x20_G"
@@ -162,6 +170,43 @@ def ours_once(algorithm: str, grid: Any, seed: int, threads: int = 1) -> tuple[f
     return snap.elapsed_s, steps
 
 
+THREAD_MAPS = ("city_32x32x8", "city_64x64x16", "terrain_64x64x16", "city_128x128", "city_256x256")
+THREAD_ITERATIONS = 30
+
+
+def thread_map(name: str) -> Any:
+    """A map of :data:`THREAD_MAPS`: bundled, or ``city_NxN`` generated with one level (seed 1, as bench --scale)."""
+    if name.startswith("city_") and name.count("x") == 1:
+        side = int(name.split("x")[-1])
+        return generate("city", rows=side, cols=side, seed=1, levels=1).to_grid()
+    return load_map(name).to_grid()
+
+
+def walk_ms(grid: Any) -> float:
+    """Milliseconds one iteration's walk (50 IACA ants) takes on one thread, on the pheromone of a run of
+    :data:`THREAD_ITERATIONS` iterations: best of 4 calls of the compiled walk alone."""
+    config = make_config("iaca", ants=ANTS, iterations=THREAD_ITERATIONS + 1)
+    snap = None
+    for snap in iaca(grid, config, np.random.default_rng(1), threads=1):  # type: ignore[arg-type]
+        if snap.iteration == THREAD_ITERATIONS:
+            break
+    assert snap is not None and snap.tau is not None and snap.run_key is not None
+    inp = iteration_inputs(grid, "iaca", config, snap.tau, snap.run_key, THREAD_ITERATIONS + 1)
+    t = grid.tables
+    n = inp.n_ants
+    tau = np.array(inp.tau)
+    # The buffers are made once, so that a timed call touches no fresh page (the run's own are reused too).
+    out = (np.zeros((n, grid.n_free), np.int32), np.zeros((n, grid.n_free), np.int8), np.zeros(n, np.int32),
+           np.zeros(n), np.zeros(grid.n_cells, np.bool_), np.zeros(grid.n_cells, np.int32), np.zeros(n, np.int64))  # fmt: skip
+    best = np.inf
+    for _ in range(4):
+        t0 = time.perf_counter()
+        walk_colony(t.neighbors, tau, inp.eta_pow, inp.alpha, inp.eta_scale, inp.q0, grid.start_index,
+                    grid.goal_index, inp.backtrack, inp.seeds, *out, t.dir_class, t.class_len)  # fmt: skip
+        best = min(best, time.perf_counter() - t0)
+    return best * 1000
+
+
 def span(values: list[float], fmt: str = "{:,.0f}", best: str = "max") -> str:
     lo, hi = min(values), max(values)
     b = hi if best == "max" else lo
@@ -200,25 +245,28 @@ def main(argv: list[str] | None = None) -> int:
     if args.skip_3d:
         return 0
     print(f"\n## 3-D (26 candidates): IACA {ANTS} ants x {ITERATIONS} iterations, ant-steps/s, {args.repeats} repeats")
-    big = None
     for name in ("city_32x32x8", "city_64x64x16"):
         g = load_map(name).to_grid()
         run_once(g, 1, iterations=2)
-        one: list[float] = []
-        two: list[float] = []
-        speedup: list[float] = []
+        one = []
         for _ in range(args.repeats):
             _, b1, n1 = run_once(g, 1)
             one.append(n1 / b1)
-            if name == "city_64x64x16":
-                _, b2, n2 = run_once(g, 2)
-                two.append(n2 / b2)
-                speedup.append(b1 / b2)
-                big = (one, two, speedup)
         print(f"{name:<20} 1 thread  {span(one)}")
-    assert big is not None
-    print(f"{'city_64x64x16':<20} 2 threads {span(big[1])}")
-    print(f"{'city_64x64x16':<20} speed-up of 2 threads over 1: {span(big[2], '{:.2f}x')}")
+    print(f"\n## Two threads over one: IACA {ANTS} ants x {ITERATIONS} iterations, {args.repeats} repeats")
+    print(f"{'map':<20}{'walk ms/iteration (1 thread)':>30}{'speed-up of 2 threads':>40}")
+    for name in THREAD_MAPS:
+        g = thread_map(name)
+        run_once(g, 2, iterations=4)
+        speedup = []
+        for _ in range(args.repeats):
+            _, b1, _ = run_once(g, 1)
+            _, b2, _ = run_once(g, 2)
+            speedup.append(b1 / b2)
+        walk = walk_ms(g)
+        note = "" if walk > 5 else "  (walk under 5 ms: outside the goal)"
+        print(f"{name:<20}{walk:>30.2f}{span(speedup, '{:.2f}x'):>40}{note}")
+    print("(goal: at least 1.7x where the walk takes over 5 ms an iteration)")
     return 0
 
 

@@ -75,6 +75,7 @@ def warm_up(names: Collection[str] | None = None) -> float:
         _warm_swarm((flat, tall))
     if names is None:
         _warm_threads(flat)
+        _warm_one_thread((flat, tall))
         _warm_helpers()
     return time.perf_counter() - t0
 
@@ -112,6 +113,20 @@ def _warm_threads(grid: Grid) -> None:
                 pass
     finally:
         colony.PARALLEL_MIN_S = saved
+
+
+def _warm_one_thread(grids: tuple[Grid, ...]) -> None:
+    """A colony iteration on one thread is one compiled call (``_iteration_serial``): what the app's runs take (it
+    runs each planner on one thread), and a run on a machine of one core."""
+    from planner.algorithms import colony, registry
+    from planner.algorithms.baca import baca_setup
+    from planner.algorithms.iaca import iaca_setup
+
+    for g in grids:
+        for name, setup in (("baca", baca_setup), ("iaca", iaca_setup)):
+            config = registry.get(name).make_config(ants=2, iterations=2)
+            for _ in colony.colony_stream(g, setup(g, config), np.random.default_rng(0), 1):  # type: ignore[arg-type]
+                pass
 
 
 def _warm_helpers() -> None:

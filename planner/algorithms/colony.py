@@ -9,9 +9,13 @@ reached E deposits ``Q / L_k`` on each of its moves, both ways (eq. 4).
 
 Pheromone lives on moves: ``tau`` is ``(n_cells, K) float64``, one value per
 (cell, direction), with direction ``k`` and ``K - 1 - k`` opposite (K = 8 on a
-2-D grid, :mod:`planner.maps.grid`; 26 on a 3-D one, :mod:`planner.maps.voxel`). The ant
+2-D grid, :mod:`planner.maps.grid`; 26 on a map of more levels). The ant
 walk and the deposit are compiled with numba (cached on disk) and release the
-GIL. Randomness: the caller's ``numpy.random.Generator`` gives one 64-bit key
+GIL. The walk is compiled twice from one source (:func:`walk_colony`): with a
+branch per move for 8 moves, and without for 26, where mispredicted branches
+cost more than the arithmetic; both give the same floats and the same moves.
+On one thread a whole iteration of eq. (4) is one compiled call
+(:func:`_iteration_serial`). Randomness: the caller's ``numpy.random.Generator`` gives one 64-bit key
 per run (:func:`run_key`); every ant of every iteration then draws from its
 own SplitMix64 stream seeded by (key, iteration, ant) (:func:`ant_seeds`). So
 the ants of an iteration walk in parallel on any number of threads
@@ -39,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.algorithms.localsearch import WINDOW, shortcut_all
-from planner.algorithms.stream import Snapshot, empty_path
+from planner.algorithms.stream import Snapshot, empty_path, fast_snapshot
 from planner.maps.grid import Grid
 
 STUCK_POLICIES = ("die", "backtrack")
@@ -78,10 +82,11 @@ def _mix64(z: np.uint64) -> np.uint64:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _uniform(state: NDArray[np.uint64]) -> float:
-    """The next number in [0, 1) of the stream whose state is ``state[0]`` (advanced in place)."""
-    state[0] += _GOLDEN
-    return float(_mix64(state[0]) >> _S11) * _TO_UNIT
+def _uniform(state: np.uint64) -> tuple[float, np.uint64]:
+    """(the next number in [0, 1) of the stream whose state is ``state``, the stream's next state). The state is
+    passed by value, not in an array, so that the compiled walk keeps it in a register."""
+    state += _GOLDEN
+    return float(_mix64(state) >> _S11) * _TO_UNIT, state
 
 
 @numba.njit(cache=True, nogil=True)
@@ -97,11 +102,10 @@ def ant_seeds(key: np.uint64, iteration: int, n_ants: int) -> NDArray[np.uint64]
 @numba.njit(cache=True, nogil=True)
 def ant_uniforms(seed: np.uint64, n: int) -> NDArray[np.float64]:
     """The first ``n`` numbers an ant whose stream starts at ``seed`` draws (for tests and explain mode)."""
-    state = np.empty(1, dtype=np.uint64)
-    state[0] = seed
+    state = seed
     out = np.empty(n)
     for i in range(n):
-        out[i] = _uniform(state)
+        out[i], state = _uniform(state)
     return out
 
 
@@ -122,15 +126,16 @@ def _move_weights(
     eta_scale: float,
     weights: NDArray[np.float64],
     track_best: bool,
+    n_dirs: int,
 ) -> tuple[float, int, int]:
-    """Eq. (2)'s numerators ``tau**alpha * eta**beta`` of the allowed moves from ``cur`` into ``weights``
+    """Eq. (2)'s numerators ``tau**alpha * eta**beta`` of the ``n_dirs`` moves from ``cur`` into ``weights``
     (-1 where a move is not allowed). Returns (their total, the best move or -1 unless ``track_best``, the number
     allowed)."""
     total = 0.0
     best_k = -1
     best_w = -1.0
     n_cand = 0
-    for k in range(neighbors.shape[1]):
+    for k in range(n_dirs):
         nb = neighbors[cur, k]
         if nb < 0 or visited[nb]:
             weights[k] = -1.0
@@ -140,12 +145,84 @@ def _move_weights(
         weights[k] = w
         total += w
         n_cand += 1
-        if not track_best:
-            continue
-        if w > best_w:
+        if track_best and w > best_w:
             best_w = w
             best_k = k
     return total, best_k, n_cand
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _move_weights_wide(
+    cur: int,
+    neighbors: NDArray[np.int32],
+    visited: NDArray[np.bool_],
+    tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64],
+    alpha: float,
+    eta_scale: float,
+    weights: NDArray[np.float64],
+    cum: NDArray[np.float64],
+) -> tuple[float, int]:
+    """:func:`_move_weights` for many moves (26 in 3-D), with no branch on a move: every move's weight is computed and
+    the allowed ones kept by selects, since mispredicted branches cost more there than the arithmetic. Also the
+    running total after each direction into ``cum`` (for :func:`_roulette_wide`). Returns (the total, the number
+    allowed). The same floats as :func:`_move_weights`: a move not allowed adds ``0.0``, which leaves a sum of
+    non-negative weights unchanged."""
+    total = 0.0
+    n_cand = 0
+    if alpha == 1.0:  # the test out of the loop: a branch on alpha inside it costs about a tenth of the walk
+        for k in range(neighbors.shape[1]):
+            nb = neighbors[cur, k]
+            ok = nb >= 0
+            ok = ok and not visited[nb if ok else 0]
+            w = tau[cur, k] * (eta_pow[cur, k] * eta_scale)
+            weights[k] = w if ok else -1.0
+            total += w if ok else 0.0
+            cum[k] = total
+            n_cand += 1 if ok else 0
+        return total, n_cand
+    for k in range(neighbors.shape[1]):
+        nb = neighbors[cur, k]
+        ok = nb >= 0
+        ok = ok and not visited[nb if ok else 0]
+        w = tau[cur, k] ** alpha * (eta_pow[cur, k] * eta_scale)
+        weights[k] = w if ok else -1.0
+        total += w if ok else 0.0
+        cum[k] = total
+        n_cand += 1 if ok else 0
+    return total, n_cand
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _roulette_wide(cum: NDArray[np.float64], weights: NDArray[np.float64], r: float) -> int:
+    """Eq. (2)'s roulette from :func:`_move_weights_wide`'s running totals, without a branch per move.
+
+    The roulette takes the first allowed move at which the running sum of the weights passes ``r``, or the last
+    allowed one if rounding keeps the sum at or below ``r``. ``cum[k]`` is exactly that running sum after direction
+    ``k`` and it never decreases, so the move is the number of totals at or below ``r``.
+    """
+    n_dirs = cum.shape[0]
+    below = 0
+    for k in range(n_dirs):
+        below += 1 if cum[k] <= r else 0
+    choice = below
+    if below == n_dirs:
+        for k in range(n_dirs):
+            choice = k if weights[k] >= 0.0 else choice
+    return choice
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _argmax_wide(weights: NDArray[np.float64]) -> int:
+    """Eq. (6)'s best move, the first allowed direction of largest weight (-1 if none), without a branch per move."""
+    top = -1.0
+    best_k = -1
+    for k in range(weights.shape[0]):
+        w = weights[k]
+        better = w > top
+        top = w if better else top
+        best_k = k if better else best_k
+    return best_k
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -163,34 +240,16 @@ def _best_move(best_k: int, weights: NDArray[np.float64]) -> int:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _choose_move(
-    weights: NDArray[np.float64], total: float, best_k: int, n_cand: int, q0: float, state: NDArray[np.uint64]
-) -> int:
-    """Eq. (6): the best move with probability ``q0``, else roulette by eq. (2).
-
-    Draws: one number ``q`` (only when ``q0 > 0``), then one for the roulette (only when ``q >= q0``).
-    """
-    if q0 > 0.0 and _uniform(state) < q0:
-        return _best_move(best_k, weights)
-    if total > 0.0:
-        r = _uniform(state) * total
-        acc = 0.0
-        choice = -1
-        for k in range(weights.shape[0]):
-            if weights[k] >= 0.0:
-                acc += weights[k]
-                choice = k
-                if acc > r:
-                    break
-        return choice
-    # Every weight underflowed: pick uniformly among the candidates.
-    pick = int(_uniform(state) * n_cand)
+def _pick_allowed(weights: NDArray[np.float64], pick: int) -> int:
+    """The allowed move number ``pick`` (0-based, in direction order), or -1 if there are not that many."""
+    choice = -1
     for k in range(weights.shape[0]):
         if weights[k] >= 0.0:
             if pick == 0:
-                return k
+                choice = k
+                break
             pick -= 1
-    return _best_move(best_k, weights)
+    return choice
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -259,50 +318,175 @@ def walk_colony(
             move, ``tau <- (1 - local_xi) tau + local_xi local_tau0`` on it, both ways; the ants then walk one
             after another, each on the pheromone the ones before it left. 0 (the default): no local update.
     """
-    weights = np.empty(neighbors.shape[1])
-    # Eq. (6)'s best move is tracked while the weights are made where that is cheaper than finding it again when an
-    # ant exploits (8 moves), and found again only then on 26 moves; with q0 = 0 it is never needed.
-    track_best = q0 > 0.0 and neighbors.shape[1] <= 8
+    # On 26 moves (3-D) the step has no branch per move (:func:`_move_weights_wide`); on 8 (2-D) the branches predict
+    # well enough and are faster. One source, compiled twice: ``wide`` is a compile-time constant of each.
+    if neighbors.shape[1] != 8:
+        return _walk_ants(
+            True,
+            neighbors,
+            tau,
+            eta_pow,
+            alpha,
+            eta_scale,
+            q0,
+            start,
+            goal,
+            backtrack,
+            seeds,
+            paths,
+            dirs,
+            path_lens,
+            lengths,
+            visited,
+            marked,
+            ant_steps,
+            dir_class,
+            class_len,
+            local_xi,
+            local_tau0,
+        )
+    return _walk_ants(
+        False,
+        neighbors,
+        tau,
+        eta_pow,
+        alpha,
+        eta_scale,
+        q0,
+        start,
+        goal,
+        backtrack,
+        seeds,
+        paths,
+        dirs,
+        path_lens,
+        lengths,
+        visited,
+        marked,
+        ant_steps,
+        dir_class,
+        class_len,
+        local_xi,
+        local_tau0,
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _walk_ants(
+    wide: bool,
+    neighbors: NDArray[np.int32],
+    tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64],
+    alpha: float,
+    eta_scale: float,
+    q0: float,
+    start: int,
+    goal: int,
+    backtrack: bool,
+    seeds: NDArray[np.uint64],
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+    visited: NDArray[np.bool_],
+    marked: NDArray[np.int32],
+    ant_steps: NDArray[np.int64],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    local_xi: float = 0.0,
+    local_tau0: float = 0.0,
+) -> int:
+    """:func:`walk_colony`, compiled for 8 moves (``wide`` False) or for many (True)."""
+    numba.literally(wide)
+    n_dirs = neighbors.shape[1] if wide else 8  # a constant on one level: its loops over the moves unroll
+    weights = np.empty(n_dirs)
+    cum = np.empty(n_dirs)
+    # Eq. (6)'s best move is tracked while the weights are made on 8 moves, and found again only when an ant
+    # exploits on 26; with q0 = 0 it is never needed.
+    track_best = q0 > 0.0 and not wide
     counts = np.zeros(class_len.shape[0], dtype=np.int64)
-    state = np.empty(1, dtype=np.uint64)
     succeeded = 0
     for a in range(paths.shape[0]):
-        state[0] = seeds[a]
+        state = seeds[a]
         cur = start
         visited[cur] = True
+        # The cells to unmark when the ant is done: its path, or every cell it entered when it may step back
+        # (``marked``; a dead end it left stays visited until then).
         marked[0] = cur
         n_marked = 1
         paths[a, 0] = cur
         dirs[a, 0] = -1
         n = 1
         moves = 0
+        walked = 1  # cells of the path when the ant stopped (the ant dies with n = 0)
         while cur != goal:
-            total, best_k, n_cand = _move_weights(
-                cur, neighbors, visited, tau, eta_pow, alpha, eta_scale, weights, track_best
-            )
+            if wide:
+                total, n_cand = _move_weights_wide(
+                    cur, neighbors, visited, tau, eta_pow, alpha, eta_scale, weights, cum
+                )
+                best_k = -1
+            else:
+                total, best_k, n_cand = _move_weights(
+                    cur, neighbors, visited, tau, eta_pow, alpha, eta_scale, weights, track_best, n_dirs
+                )
             if n_cand == 0:
                 if not backtrack or n == 1:
+                    walked = n
                     n = 0  # the ant dies
                     break
                 n -= 1  # step back; the dead end stays visited, so it is never entered again
-            else:
-                choice = _choose_move(weights, total, best_k, n_cand, q0, state)
-                if local_xi > 0.0:
-                    nxt = neighbors[cur, choice]
-                    back = neighbors.shape[1] - 1 - choice
-                    tau[cur, choice] = (1.0 - local_xi) * tau[cur, choice] + local_xi * local_tau0
-                    tau[nxt, back] = (1.0 - local_xi) * tau[nxt, back] + local_xi * local_tau0
-                cur = neighbors[cur, choice]
-                visited[cur] = True
+                cur = paths[a, n - 1]
+                moves += 1
+                continue
+            # Eq. (6): the best move with probability q0 (one number drawn, only when q0 > 0), else the roulette
+            # of eq. (2) (one more number). Written out here: as an inlined function with returns of its own, the
+            # 8-move roulette made BACA's walk about 15% slower.
+            choice = -1
+            exploit = False
+            if q0 > 0.0:
+                q, state = _uniform(state)
+                if q < q0:
+                    choice = _argmax_wide(weights) if wide else _best_move(best_k, weights)
+                    exploit = True
+            if not exploit:
+                u, state = _uniform(state)
+                if total > 0.0 and wide:
+                    choice = _roulette_wide(cum, weights, u * total)
+                elif total > 0.0:
+                    r = u * total
+                    acc = 0.0
+                    for k in range(n_dirs):
+                        if weights[k] >= 0.0:
+                            acc += weights[k]
+                            choice = k
+                            if acc > r:
+                                break
+                else:  # every weight underflowed: pick uniformly among the candidates
+                    choice = _pick_allowed(weights, int(u * n_cand))
+                    if choice < 0:
+                        choice = _best_move(best_k, weights)
+            if local_xi > 0.0:
+                nxt = neighbors[cur, choice]
+                back = neighbors.shape[1] - 1 - choice
+                tau[cur, choice] = (1.0 - local_xi) * tau[cur, choice] + local_xi * local_tau0
+                tau[nxt, back] = (1.0 - local_xi) * tau[nxt, back] + local_xi * local_tau0
+            cur = neighbors[cur, choice]
+            visited[cur] = True
+            if backtrack:
                 marked[n_marked] = cur
                 n_marked += 1
-                paths[a, n] = cur
-                dirs[a, n] = choice
-                n += 1
-            cur = paths[a, n - 1]
+            paths[a, n] = cur
+            dirs[a, n] = choice
+            n += 1
             moves += 1
-        for i in range(n_marked):
-            visited[marked[i]] = False
+        if n > 0:
+            walked = n
+        if backtrack:
+            for i in range(n_marked):
+                visited[marked[i]] = False
+        else:
+            for i in range(walked):
+                visited[paths[a, i]] = False
         path_lens[a] = n
         ant_steps[a] = moves
         if n > 0:
@@ -314,11 +498,20 @@ def walk_colony(
 
 
 @numba.njit(cache=True, nogil=True)
-def _evaporate(tau: NDArray[np.float64], keep: float, sums: NDArray[np.float64], lo: int, hi: int) -> None:
+def _evaporate(
+    tau: NDArray[np.float64], keep: float, sums: NDArray[np.float64], inv_moves: NDArray[np.float64], lo: int, hi: int
+) -> None:
     """``tau <- keep * tau`` on the cells ``lo..hi-1`` (eq. 4's evaporation, ``keep = 1 - rho``), and each
-    cell's new row sum into ``sums`` (the per-cell pheromone map then needs no second pass over ``tau``)."""
+    cell's new row sum into ``sums`` (the per-cell pheromone map then needs no second pass over ``tau``).
+
+    A cell with no legal move (``inv_moves`` 0: an obstacle, or a free cell walled in) is skipped: its row is all
+    zeros (only legal moves get pheromone), and stays so. The pass is bound by memory, not arithmetic (on the
+    64x64x16 city, numpy's ``tau *= keep`` alone takes 1.6 ms), so rows not read are time saved."""
     n_dirs = tau.shape[1]
     for c in range(lo, hi):
+        if inv_moves[c] == 0.0:
+            sums[c] = 0.0
+            continue
         for k in range(n_dirs):
             tau[c, k] *= keep
         # Four running sums, not one: a single chain of additions waits on each one (the loop is bound by the
@@ -348,7 +541,7 @@ def _deposit(
     lengths: NDArray[np.float64],
 ) -> None:
     """Eq. (4)'s deposit: ``Q / L_k`` on each move of each ant that reached E, both ways (the opposite of
-    direction ``k`` is ``K - 1 - k``, see planner.maps.grid and planner.maps.voxel); ``sums`` follow."""
+    direction ``k`` is ``K - 1 - k``, see planner.maps.grid); ``sums`` follow."""
     last = tau.shape[1] - 1
     for a in range(paths.shape[0]):
         n = path_lens[a]
@@ -363,6 +556,43 @@ def _deposit(
             tau[nxt, last - k] += dep
             sums[prev] += dep
             sums[nxt] += dep
+
+
+@numba.njit(cache=True, nogil=True)
+def _update_range(
+    tau: NDArray[np.float64],
+    keep: float,
+    sums: NDArray[np.float64],
+    q: float,
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+    inv_moves: NDArray[np.float64],
+    cell_out: NDArray[np.float32],
+    lo: int,
+    hi: int,
+) -> None:
+    """Eq. (4) and the per-cell map on the cells ``lo..hi-1`` only: their evaporation, then the deposits that fall on
+    them, in the order :func:`_deposit` makes them, then their map. Every value of ``tau`` and ``sums`` gets the same
+    operations in the same order as on one thread, so cell ranges may be updated on several threads at once."""
+    _evaporate(tau, keep, sums, inv_moves, lo, hi)
+    last = tau.shape[1] - 1
+    for a in range(paths.shape[0]):
+        n = path_lens[a]
+        if n < 2:
+            continue
+        dep = q / lengths[a]
+        for i in range(1, n):
+            prev = paths[a, i - 1]
+            nxt = paths[a, i]
+            if lo <= prev < hi:
+                tau[prev, dirs[a, i]] += dep
+                sums[prev] += dep
+            if lo <= nxt < hi:
+                tau[nxt, last - dirs[a, i]] += dep
+                sums[nxt] += dep
+    _cell_map(sums, inv_moves, cell_out, lo, hi)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -386,7 +616,7 @@ def evaporate_and_deposit(
 ) -> None:
     """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways."""
     sums = np.empty(tau.shape[0])
-    _evaporate(tau, 1.0 - rho, sums, 0, tau.shape[0])
+    _evaporate(tau, 1.0 - rho, sums, legal_move_weights(neighbors), 0, tau.shape[0])
     _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
 
 
@@ -696,9 +926,52 @@ def _update_serial(
     cell_out: NDArray[np.float32],
 ) -> None:
     """Eq. (4) on one thread, in one call: evaporation (``keep = 1 - rho``), the deposit, the per-cell map."""
-    _evaporate(tau, keep, sums, 0, tau.shape[0])
+    _evaporate(tau, keep, sums, inv_moves, 0, tau.shape[0])
     _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
     _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
+
+
+@numba.njit(cache=True, nogil=True)
+def _iteration_serial(
+    neighbors: NDArray[np.int32],
+    tau: NDArray[np.float64],
+    eta_pow: NDArray[np.float64],
+    alpha: float,
+    eta_scale: float,
+    q0: float,
+    start: int,
+    goal: int,
+    backtrack: bool,
+    key: np.uint64,
+    iteration: int,
+    paths: NDArray[np.int32],
+    dirs: NDArray[np.int8],
+    path_lens: NDArray[np.int32],
+    lengths: NDArray[np.float64],
+    visited: NDArray[np.bool_],
+    marked: NDArray[np.int32],
+    ant_steps: NDArray[np.int64],
+    dir_class: NDArray[np.int64],
+    class_len: NDArray[np.float64],
+    keep: float,
+    sums: NDArray[np.float64],
+    q: float,
+    inv_moves: NDArray[np.float64],
+    cell_out: NDArray[np.float32],
+    cols: int,
+    levels: int,
+    ndim: int,
+) -> tuple[int, int, float, int, NDArray[np.int32]]:
+    """A whole iteration of eq. (4)'s ant system on one thread, in one call: :func:`_walk_iteration`, then
+    :func:`_update_serial` (``keep = 1 - rho``), then the cells of the best ant's path (:func:`_path_cells`; none
+    if no ant reached E). Returns (ants at E, best ant, mean, moves, best path). The same work as those three calls
+    one after another, without the Python between them (on a 20x20 map, about a fifth of an iteration)."""
+    ok, best, mean, steps = _walk_iteration(neighbors, tau, eta_pow, alpha, eta_scale, q0, start, goal, backtrack, key,
+                                            iteration, paths, dirs, path_lens, lengths, visited, marked, ant_steps,
+                                            dir_class, class_len, 0.0, 0.0)  # fmt: skip
+    _update_serial(tau, keep, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out)
+    n = path_lens[best] if best >= 0 else 0
+    return ok, best, mean, steps, _path_cells(paths[max(best, 0)], n, cols, levels, ndim)
 
 
 PARALLEL_MIN_S = 0.001
@@ -722,9 +995,10 @@ class _Walker:
     by one until none is left, each with its own scratch arrays. The calling thread never waits for a pool
     thread to start: the pool is shared by every run of the process, and a helper that comes late finds no
     chunk left and returns. Every ant draws from its own stream, so the result is the same for any split.
-    Evaporation and the per-cell pheromone map are split by cell ranges the same way; the deposit (a few
-    thousand additions) stays on one thread. The first iteration runs on one thread and times its walk;
-    later ones run in parallel only if that took longer than :data:`PARALLEL_MIN_S`.
+    Eq. (4) is split by cell ranges the same way (:func:`_update_range`: each range's evaporation, the deposits
+    that fall on it, its part of the per-cell map), which gives every value the same operations in the same order
+    as one thread. The first :data:`PARALLEL_PROBE` iterations run on one thread and time their walk; later ones
+    run in parallel only if the fastest took longer than :data:`PARALLEL_MIN_S`.
     """
 
     def __init__(self, grid: Grid, n_ants: int, threads: int) -> None:
@@ -743,6 +1017,11 @@ class _Walker:
         self.sums = np.zeros(grid.n_cells)  # each cell's pheromone row sum, kept by evaporation and deposit
         self.parallel: bool | None = None  # decided after the first PARALLEL_PROBE iterations
         self._probe: list[float] = []
+
+    @property
+    def serial(self) -> bool:
+        """Whether the next iteration walks on this thread alone (no pool, or the probe found the walk too short)."""
+        return self.pool is None or self.parallel is False
 
     def _share(self, n_jobs: int, job: Callable[[int, int], int]) -> int:
         """``job(i, t)`` for every ``i`` in ``0..n_jobs-1`` (``t``: the scratch slot of the thread running it), on
@@ -846,13 +1125,12 @@ class _Walker:
             _update_serial(tau, 1.0 - rho, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out)
             return
 
-        def evaporate(i: int, t: int) -> int:
-            _evaporate(tau, 1.0 - rho, sums, *self.cell_ranges[i])
+        def update_range(i: int, t: int) -> int:
+            _update_range(tau, 1.0 - rho, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out,
+                          *self.cell_ranges[i])  # fmt: skip
             return 0
 
-        self._share(len(self.cell_ranges), evaporate)
-        _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
-        _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
+        self._share(len(self.cell_ranges), update_range)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -931,6 +1209,8 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     if rule.tau0 != setup.tau0:
         tau = np.where(nbr >= 0, rule.tau0, 0.0)
     walker = _Walker(grid, setup.n_ants, threads if rule.parallel else 1)
+    # Eq. (4)'s ant system with nothing added: on one thread, an iteration is one compiled call (_iteration_serial).
+    plain = type(rule).update is PheromoneRule.update and setup.local_search == "none" and rule.local == (0.0, 0.0)
     tail = (tables.dir_class, tables.class_len, *rule.local)
     scratch_pos = np.full(grid.n_cells, -1, dtype=np.int32)
     tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
@@ -959,18 +1239,25 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
             goal,
             backtrack,
         )
-        ok, a, mean_cells, steps = walker.walk(args, key, it, paths, dirs, path_lens, lengths, ant_steps, tail)
-        if setup.local_search != "none" and ok:
-            lo, hi = (a, a + 1) if setup.local_search == "best" else (0, setup.n_ants)
-            shortcut_all(paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi], nbr, grid.cols, grid.levels,
-                         grid.ndim, grid.rule.face_only, tables.dir_class, tables.class_len, WINDOW, scratch_pos)  # fmt: skip
-            a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
         cell_map = np.empty(n_cells, dtype=np.float32)
-        rule.update(it, sch, tau, Walks(paths, dirs, path_lens, lengths, a), walker, inv_moves, cell_map)
+        it_cells = None
+        if plain and walker.serial:
+            ok, a, mean_cells, steps, it_cells = _iteration_serial(
+                *args, key, it, paths, dirs, path_lens, lengths, *walker.scratch[0], ant_steps, *tail[:2],
+                1.0 - float(sch.rho), walker.sums, rule.q, inv_moves, cell_map, cols, levels, ndim,
+            )  # fmt: skip
+        else:
+            ok, a, mean_cells, steps = walker.walk(args, key, it, paths, dirs, path_lens, lengths, ant_steps, tail)
+            if setup.local_search != "none" and ok:
+                lo, hi = (a, a + 1) if setup.local_search == "best" else (0, setup.n_ants)
+                shortcut_all(paths[lo:hi], dirs[lo:hi], path_lens[lo:hi], lengths[lo:hi], nbr, grid.cols, grid.levels,
+                             grid.ndim, grid.rule.face_only, tables.dir_class, tables.class_len, WINDOW, scratch_pos)  # fmt: skip
+                a, mean_cells, steps = _iteration_summary(lengths, ant_steps)
+            rule.update(it, sch, tau, Walks(paths, dirs, path_lens, lengths, a), walker, inv_moves, cell_map)
         it_path, it_len, mean = no_path, math.inf, math.nan
         if ok:
             it_len = float(lengths[a]) * r
-            it_path = _path_cells(paths[a], int(path_lens[a]), cols, levels, ndim)
+            it_path = _path_cells(paths[a], int(path_lens[a]), cols, levels, ndim) if it_cells is None else it_cells
             it_path.flags.writeable = False
             mean = mean_cells * r
             if it_len < best_len - 1e-12:
@@ -978,7 +1265,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
         pheromone = cell_map.reshape(shape)
         pheromone.flags.writeable = False
         busy += time.perf_counter() - t_it
-        change = yield Snapshot(
+        change = yield fast_snapshot(
             iteration=it,
             iteration_best_path=it_path,
             iteration_best_length=it_len,

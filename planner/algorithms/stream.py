@@ -13,7 +13,7 @@ import math
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import AbstractContextManager, nullcontext
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
@@ -91,6 +91,23 @@ class Snapshot:
     run_key: int | None = None
     expanded: NDArray[np.int32] | None = None
     change_s: float = 0.0
+
+
+_SNAPSHOT_DEFAULTS = {f.name: f.default for f in fields(Snapshot) if f.default is not MISSING}
+_SNAPSHOT_FIELDS = frozenset(f.name for f in fields(Snapshot))
+
+
+def fast_snapshot(**values: object) -> Snapshot:
+    """``Snapshot(**values)``, made without the dataclass's ``__init__``, which sets each of the 18 fields of a
+    frozen dataclass through ``object.__setattr__`` (about 5 us, where an iteration of 50 ants on a 20x20 map
+    takes about 100 us). The same object; an unknown field is refused as ``Snapshot`` refuses it."""
+    if not _SNAPSHOT_FIELDS.issuperset(values):
+        raise TypeError(f"Snapshot has no field {sorted(set(values) - _SNAPSHOT_FIELDS)[0]!r}")
+    snap = object.__new__(Snapshot)
+    state = snap.__dict__
+    state.update(_SNAPSHOT_DEFAULTS)
+    state.update(values)
+    return snap
 
 
 @dataclass(frozen=True, eq=False)

@@ -338,6 +338,7 @@ def test_a_run_is_the_same_on_one_and_on_two_threads(kind: str, monkeypatch: pyt
                 (b.iteration_best_length, b.mean_length, b.successes),
             )
             np.testing.assert_array_equal(a.pheromone, b.pheromone)
+        np.testing.assert_array_equal(one[-1].tau, other[-1].tau)  # every float of the pheromone, not only the map
     # ...and the ants are not all alike: the seed matters.
     again = list(algo(grid, cfg, np.random.default_rng(10), threads=2))
     assert any(x.successes != y.successes or not np.array_equal(x.pheromone, y.pheromone) for x, y in zip(one, again))
@@ -397,3 +398,24 @@ def test_an_error_in_a_chunk_reaches_the_run() -> None:
     with pytest.raises(RuntimeError, match="chunk 3"):
         walker._share(len(walker.chunks), job)
     assert walker._share(len(walker.chunks), lambda i, t: i) == sum(range(len(walker.chunks)))
+
+
+def test_a_fast_snapshot_is_the_dataclass_snapshot() -> None:
+    from dataclasses import fields
+
+    from planner.algorithms.stream import Snapshot, empty_path, fast_snapshot
+
+    path = np.array([[0, 0], [1, 1]], np.int32)
+    given = dict(
+        iteration=3, iteration_best_path=path, iteration_best_length=1.5, best_path=path, best_length=1.5,
+        mean_length=2.0, successes=4, dead=1, pheromone=np.zeros((2, 2), np.float32), rho=0.3, ant_steps=17,
+    )  # fmt: skip
+    fast, slow = fast_snapshot(**given), Snapshot(**given)  # type: ignore[arg-type]
+    assert type(fast) is Snapshot
+    for f in fields(Snapshot):  # given fields and defaults alike (q0, xi, tau, run_key, expanded, change_s, ...)
+        assert getattr(fast, f.name) is getattr(slow, f.name) or getattr(fast, f.name) == getattr(slow, f.name), f.name
+    with pytest.raises(AttributeError):
+        fast.iteration = 4  # type: ignore[misc]  # frozen, as a snapshot made by its constructor
+    with pytest.raises(TypeError, match="'ant_step'"):
+        fast_snapshot(**{**given, "ant_step": 1})
+    assert fast_snapshot(**{**given, "best_path": empty_path(2)}).best_path.shape == (0, 2)

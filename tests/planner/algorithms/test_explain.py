@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from planner.algorithms.colony import GOAL_ETA, ant_seeds, ant_uniforms, walk_colony
@@ -22,7 +22,7 @@ from planner.algorithms.explain import (
 from planner.algorithms.iaca import iaca_eta, q0_dynamic, xi_factor
 from planner.algorithms.registry import make_config
 from planner.algorithms.stream import Snapshot
-from planner.maps.grid import Grid
+from planner.maps.grid import RULE_NAMES_3D, Grid
 from planner.maps.mapfile import load_map
 from planner.pipeline import plan
 from tests.conftest import random_grids
@@ -300,6 +300,40 @@ def test_bad_requests_are_refused() -> None:
     for bad in (4, -1, True, "3", 1.5):
         with pytest.raises(ValueError, match="ant must be"):
             explain_iteration(inputs, bad)  # type: ignore[arg-type]
+
+
+@st.composite
+def random_voxel_grids(draw: st.DrawFn) -> Grid:
+    """A small random map of several levels (26 moves, the 3-D kernel) with distinct free start and goal."""
+    rows, cols, levels = draw(st.integers(2, 6)), draw(st.integers(2, 6)), draw(st.integers(2, 4))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    heights = rng.integers(0, levels + 1, (rows, cols)) * (rng.random((rows, cols)) < draw(st.sampled_from([0.2, 0.5])))
+    free = [(r, c, z) for r in range(rows) for c in range(cols) for z in range(levels) if z >= heights[r, c]]
+    assume(len(free) >= 2)
+    i, j = draw(st.lists(st.integers(0, len(free) - 1), min_size=2, max_size=2, unique=True))
+    return Grid(heights, free[i], free[j], rule=draw(st.sampled_from(RULE_NAMES_3D)), levels=levels)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    grid=random_voxel_grids(),
+    seed=st.integers(0, 2**64 - 1),
+    alpha=st.sampled_from([0.0, 0.5, 1.0, 2.0, 3.7]),
+    q0=st.sampled_from([0.0, 0.3, 0.9, 1.0]),
+    backtrack=st.booleans(),
+    tiny=st.booleans(),
+)
+def test_the_explained_walk_is_the_kernels_on_random_3d_maps(
+    grid: Grid, seed: int, alpha: float, q0: float, backtrack: bool, tiny: bool
+) -> None:
+    """The 26-move kernel (no branch per move, the roulette from running totals) against explain mode's plain
+    Python walk, draw by draw: the roulette, the best move, alpha, the uniform pick when every weight is 0."""
+    assert grid.tables.neighbors.shape[1] == 26
+    tau = rough_tau(grid, seed % 1000)
+    eta_pow = iaca_eta(grid) ** 7
+    scale = 0.0 if tiny else 0.37
+    seeds = ant_seeds(np.uint64(seed), 1 + seed % 5, 6)
+    assert_same_ants(grid, tau, eta_pow, alpha, scale, q0, seeds, backtrack)
 
 
 @pytest.mark.parametrize("rule", ["corner", "no-corner-cut", "6"])
