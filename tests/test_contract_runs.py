@@ -1,12 +1,12 @@
-"""The run-file contract: run files saved by the code before the one-map-world change reproduce bit for bit.
+"""The run-file contract: run files saved by earlier code reproduce bit for bit.
 
 ``tests/data/runs_before_one_world/`` was written by ``uav-aco plan ... --save-run`` at commit 5523cd2 (the
 last commit with separate 2-D and 3-D map models): BACA, IACA and GA under every 2-D rule on the classic map,
 with their option variants on other bundled maps, and every algorithm under every 3-D rule on the bundled cities
-and terrain (see ``tests/data/README.md``). A replay must give the same best length, best path, found-at,
+and terrain. ``tests/data/runs_before_speed/`` was written at commit c9e2bc6, before the colony's walk was made
+faster (see ``tests/data/README.md``). A replay must give the same best length, best path, found-at,
 optimum, smoothed length and every value of the history.
 """
-
 from __future__ import annotations
 
 import subprocess
@@ -18,6 +18,9 @@ import pytest
 from planner.runfile import parse_run_json, replay
 
 FIXTURES = sorted((Path(__file__).parent / "data" / "runs_before_one_world").glob("*.json"))
+SPEED_FIXTURES = sorted((Path(__file__).parent / "data" / "runs_before_speed").glob("*.json"))
+"""Run files saved before the colony's walk was made faster (commit c9e2bc6): ACS, MMAS and ACS+LS, alpha != 1 on
+both walk kernels, and the 64x64x16 maps, whose iterations walk on two threads."""
 
 
 def test_the_fixture_set_covers_every_algorithm_and_rule() -> None:
@@ -31,6 +34,19 @@ def test_the_fixture_set_covers_every_algorithm_and_rule() -> None:
 
 @pytest.mark.parametrize("path", FIXTURES, ids=[p.stem for p in FIXTURES])
 def test_a_run_file_saved_before_the_change_is_reproduced(path: Path) -> None:
+    _, differences = replay(parse_run_json(path.read_bytes(), path.name))
+    assert differences == []
+
+
+def test_the_speed_fixtures_cover_every_colony_on_both_kernels() -> None:
+    names = {p.stem for p in SPEED_FIXTURES}
+    for algorithm in ("acs", "mmas"):
+        assert {f"{algorithm}_classic", f"{algorithm}_city32"} <= names
+    assert {"acs_ls_project", "baca_classic_alpha", "iaca_city32_alpha", "baca_city64", "iaca_terrain64"} <= names
+
+
+@pytest.mark.parametrize("path", SPEED_FIXTURES, ids=[p.stem for p in SPEED_FIXTURES])
+def test_a_run_file_saved_before_the_speed_work_is_reproduced(path: Path) -> None:
     _, differences = replay(parse_run_json(path.read_bytes(), path.name))
     assert differences == []
 
