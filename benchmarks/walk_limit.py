@@ -12,8 +12,9 @@ beta 7, rho 0.3, Q 1, tau0 8, eta = 1 / d_jE with 100 at E). Each repeat runs it
 Then, with IACA as :mod:`benchmarks.parallel` runs it (50 ants x 100 iterations): our 3-D ant-steps per second
 (26 candidates) on ``city_32x32x8`` and ``city_64x64x16`` on 1 thread.
 
-Last, threads (:data:`THREAD_MAPS`: the bundled 3-D maps and generated one-level cities of 128x128 and 256x256,
-IACA, 50 ants x 100 iterations): the time one iteration's walk takes on one thread (the ants of iteration 31
+Last, threads (:data:`THREAD_MAPS`: the bundled 3-D maps, generated one-level cities of 128x128 and 256x256 and two
+256x256 Moving AI maps; IACA and BACA, 50 ants x 100 iterations): the time one iteration's walk takes on one thread
+(the ants of iteration 31
 walked by :func:`planner.algorithms.colony.walk_colony` on the run's last pheromone, best of 4), and the speed-up of
 2 threads over 1 in planner time (1 and 2 threads back to back in each repeat). The issue's goal (1.7x) is for
 maps whose walk takes over 5 ms an iteration.
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numba
@@ -40,8 +42,9 @@ from planner.algorithms.colony import walk_colony
 from planner.algorithms.explain import iteration_inputs
 from planner.algorithms.iaca import iaca
 from planner.algorithms.registry import make_config
+from planner.experiments.scale import longest_problem
 from planner.maps.generate import generate
-from planner.maps.mapfile import load_map
+from planner.maps.mapfile import load_map, movingai_to_mapfile
 
 MAP = "classic_matlab_aco_20x20_G"
 ANTS, ITERATIONS = 50, 100
@@ -159,10 +162,10 @@ def minimal_once(grid: Any, seed: int) -> tuple[float, int]:
     return time.perf_counter() - t0, int(steps)
 
 
-def ours_once(algorithm: str, grid: Any, seed: int, threads: int = 1) -> tuple[float, int]:
+def ours_once(algorithm: str, grid: Any, seed: int, threads: int = 1, ants: int = ANTS) -> tuple[float, int]:
     """(planner seconds, ant-steps) of one run of our BACA or IACA."""
     fn = baca if algorithm == "baca" else iaca
-    config = make_config(algorithm, ants=ANTS, iterations=ITERATIONS)
+    config = make_config(algorithm, ants=ants, iterations=ITERATIONS)
     steps, snap = 0, None
     for snap in fn(grid, config, np.random.default_rng(seed), threads=threads):  # type: ignore[arg-type]
         steps += snap.ant_steps
@@ -170,28 +173,51 @@ def ours_once(algorithm: str, grid: Any, seed: int, threads: int = 1) -> tuple[f
     return snap.elapsed_s, steps
 
 
-THREAD_MAPS = ("city_32x32x8", "city_64x64x16", "terrain_64x64x16", "city_128x128", "city_256x256")
+THREAD_MAPS = (
+    "city_32x32x8",
+    "city_64x64x16",
+    "terrain_64x64x16",
+    "city_128x128",
+    "city_256x256",
+    "Berlin_1_256",
+    "Boston_2_256",
+)
+"""The maps of the threads section: the bundled 3-D ones, one-level cities generated as ``bench --scale`` makes
+them (seed 1), and two of its 256x256 Moving AI maps with their longest scenario (from ``tests/data/movingai``;
+left out where that folder is absent)."""
+THREAD_MORE_ANTS = (("city_64x64x16", 200), ("terrain_64x64x16", 200))
+"""(map, ants) run with IACA beside :data:`THREAD_MAPS`' 50 ants: with 50 no map here walks for 5 ms an
+iteration (the goal's condition), so these make the walk long enough."""
 THREAD_ITERATIONS = 30
+MOVINGAI = Path(__file__).resolve().parents[1] / "tests" / "data" / "movingai"
 
 
 def thread_map(name: str) -> Any:
-    """A map of :data:`THREAD_MAPS`: bundled, or ``city_NxN`` generated with one level (seed 1, as bench --scale)."""
+    """A map of :data:`THREAD_MAPS` (None for a Moving AI map whose files are absent)."""
     if name.startswith("city_") and name.count("x") == 1:
         side = int(name.split("x")[-1])
         return generate("city", rows=side, cols=side, seed=1, levels=1).to_grid()
+    if name[0].isupper():
+        scen = {"Berlin_1_256": "Berlin_1_256-random-1.scen", "Boston_2_256": "Boston_2_256.map.scen"}[name]
+        if not (MOVINGAI / f"{name}.map").is_file():
+            return None
+        text = (MOVINGAI / scen).read_text()
+        mf = movingai_to_mapfile((MOVINGAI / f"{name}.map").read_bytes(), name, text, longest_problem(text))
+        return mf.to_grid()
     return load_map(name).to_grid()
 
 
-def walk_ms(grid: Any) -> float:
-    """Milliseconds one iteration's walk (50 IACA ants) takes on one thread, on the pheromone of a run of
-    :data:`THREAD_ITERATIONS` iterations: best of 4 calls of the compiled walk alone."""
-    config = make_config("iaca", ants=ANTS, iterations=THREAD_ITERATIONS + 1)
+def walk_ms(algorithm: str, grid: Any, ants: int = ANTS) -> float:
+    """Milliseconds one iteration's walk (``ants`` ants of ``algorithm``) takes on one thread, on the pheromone of a
+    run of :data:`THREAD_ITERATIONS` iterations: best of 4 calls of the compiled walk alone."""
+    fn = baca if algorithm == "baca" else iaca
+    config = make_config(algorithm, ants=ants, iterations=THREAD_ITERATIONS + 1)
     snap = None
-    for snap in iaca(grid, config, np.random.default_rng(1), threads=1):  # type: ignore[arg-type]
+    for snap in fn(grid, config, np.random.default_rng(1), threads=1):  # type: ignore[arg-type]
         if snap.iteration == THREAD_ITERATIONS:
             break
     assert snap is not None and snap.tau is not None and snap.run_key is not None
-    inp = iteration_inputs(grid, "iaca", config, snap.tau, snap.run_key, THREAD_ITERATIONS + 1)
+    inp = iteration_inputs(grid, algorithm, config, snap.tau, snap.run_key, THREAD_ITERATIONS + 1)
     t = grid.tables
     n = inp.n_ants
     tau = np.array(inp.tau)
@@ -253,19 +279,33 @@ def main(argv: list[str] | None = None) -> int:
             _, b1, n1 = run_once(g, 1)
             one.append(n1 / b1)
         print(f"{name:<20} 1 thread  {span(one)}")
-    print(f"\n## Two threads over one: IACA {ANTS} ants x {ITERATIONS} iterations, {args.repeats} repeats")
-    print(f"{'map':<20}{'walk ms/iteration (1 thread)':>30}{'speed-up of 2 threads':>40}")
+    print(f"\n## Two threads over one: {ANTS} ants x {ITERATIONS} iterations, {args.repeats} repeats")
+    print(f"{'map':<20}{'algorithm':>10}{'walk ms/iteration (1 thread)':>30}{'speed-up of 2 threads':>40}")
     for name in THREAD_MAPS:
         g = thread_map(name)
-        run_once(g, 2, iterations=4)
+        if g is None:
+            print(f"{name:<20} (not here: {MOVINGAI} has no such map)")
+            continue
+        for alg in ("iaca", "baca"):
+            ours_once(alg, g, 0, threads=2)
+            speedup = []
+            for rep in range(args.repeats):
+                s1, _ = ours_once(alg, g, rep + 1, threads=1)
+                s2, _ = ours_once(alg, g, rep + 1, threads=2)
+                speedup.append(s1 / s2)
+            walk = walk_ms(alg, g)
+            note = "" if walk > 5 else "  (walk under 5 ms: outside the goal)"
+            print(f"{name:<20}{alg:>10}{walk:>30.2f}{span(speedup, '{:.2f}x'):>40}{note}")
+    for name, ants in THREAD_MORE_ANTS:
+        g = thread_map(name)
         speedup = []
-        for _ in range(args.repeats):
-            _, b1, _ = run_once(g, 1)
-            _, b2, _ = run_once(g, 2)
-            speedup.append(b1 / b2)
-        walk = walk_ms(g)
-        note = "" if walk > 5 else "  (walk under 5 ms: outside the goal)"
-        print(f"{name:<20}{walk:>30.2f}{span(speedup, '{:.2f}x'):>40}{note}")
+        for rep in range(args.repeats):
+            s1, _ = ours_once("iaca", g, rep + 1, threads=1, ants=ants)
+            s2, _ = ours_once("iaca", g, rep + 1, threads=2, ants=ants)
+            speedup.append(s1 / s2)
+        walk = walk_ms("iaca", g, ants)
+        label = f"iaca {ants} ants"
+        print(f"{name:<20}{label:>10}{walk:>30.2f}{span(speedup, '{:.2f}x'):>40}")
     print("(goal: at least 1.7x where the walk takes over 5 ms an iteration)")
     return 0
 
