@@ -321,54 +321,12 @@ def walk_colony(
     # On 26 moves (3-D) the step has no branch per move (:func:`_move_weights_wide`); on 8 (2-D) the branches predict
     # well enough and are faster. One source, compiled twice: ``wide`` is a compile-time constant of each.
     if neighbors.shape[1] != 8:
-        return _walk_ants(
-            True,
-            neighbors,
-            tau,
-            eta_pow,
-            alpha,
-            eta_scale,
-            q0,
-            start,
-            goal,
-            backtrack,
-            seeds,
-            paths,
-            dirs,
-            path_lens,
-            lengths,
-            visited,
-            marked,
-            ant_steps,
-            dir_class,
-            class_len,
-            local_xi,
-            local_tau0,
-        )
-    return _walk_ants(
-        False,
-        neighbors,
-        tau,
-        eta_pow,
-        alpha,
-        eta_scale,
-        q0,
-        start,
-        goal,
-        backtrack,
-        seeds,
-        paths,
-        dirs,
-        path_lens,
-        lengths,
-        visited,
-        marked,
-        ant_steps,
-        dir_class,
-        class_len,
-        local_xi,
-        local_tau0,
-    )
+        return _walk_ants(True, neighbors, tau, eta_pow, alpha, eta_scale, q0, start, goal, backtrack, seeds, paths,
+                          dirs, path_lens, lengths, visited, marked, ant_steps, dir_class, class_len, local_xi,
+                          local_tau0)  # fmt: skip
+    return _walk_ants(False, neighbors, tau, eta_pow, alpha, eta_scale, q0, start, goal, backtrack, seeds, paths, dirs,
+                      path_lens, lengths, visited, marked, ant_steps, dir_class, class_len, local_xi,
+                      local_tau0)  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True)
