@@ -516,15 +516,15 @@ MUTANTS: list[Mutant] = [
     M(
         "eq6-argmax-no-pheromone",
         "planner/algorithms/colony.py",
-        "        if w > best_w:\n            best_w = w\n            best_k = k\n",
-        "        if eta_pow[cur, k] > best_w:\n            best_w = eta_pow[cur, k]\n            best_k = k\n",
+        "        if track_best and w > best_w:\n            best_w = w\n            best_k = k\n",
+        "        if track_best and eta_pow[cur, k] > best_w:\n            best_w = eta_pow[cur, k]\n            best_k = k\n",
         "eq. (6): the best move maximizes eta**beta only, ignoring the pheromone",
     ),
     M(
         "eq6-argmax-first",
         "planner/algorithms/colony.py",
-        "        if w > best_w:\n",
-        "        if best_w < 0.0:\n",
+        "        if track_best and w > best_w:\n",
+        "        if track_best and best_w < 0.0:\n",
         "eq. (6): the 'best' move is the first allowed one",
     ),
     M(
@@ -689,15 +689,15 @@ MUTANTS: list[Mutant] = [
     M(
         "eq4-sign",
         "planner/algorithms/colony.py",
-        "dep = q / lengths[a]",
-        "dep = -q / lengths[a]",
+        "        dep = q / lengths[a]\n        for i in range(1, n):\n            k = dirs[a, i]",
+        "        dep = -q / lengths[a]\n        for i in range(1, n):\n            k = dirs[a, i]",
         "eq. (4): the deposit subtracted",
     ),
     M(
         "eq4-no-length",
         "planner/algorithms/colony.py",
-        "dep = q / lengths[a]",
-        "dep = q",
+        "        dep = q / lengths[a]\n        for i in range(1, n):\n            k = dirs[a, i]",
+        "        dep = q\n        for i in range(1, n):\n            k = dirs[a, i]",
         "eq. (4): Q deposited, not Q / L_k",
     ),
     M(
@@ -724,15 +724,22 @@ MUTANTS: list[Mutant] = [
     M(
         "eq4-evaporate-partial",
         "planner/algorithms/colony.py",
-        "    for c in range(lo, hi):\n        for k in range(n_dirs):\n            tau[c, k] *= keep",
-        "    for c in range(lo, hi - 1):\n        for k in range(n_dirs):\n            tau[c, k] *= keep",
+        "    for c in range(lo, hi):\n        if inv_moves[c] == 0.0:",
+        "    for c in range(lo, hi - 1):\n        if inv_moves[c] == 0.0:",
         "eq. (4): the last cell's moves never evaporate",
+    ),
+    M(
+        "eq4-evaporate-skips-dead-ends",
+        "planner/algorithms/colony.py",
+        "        if inv_moves[c] == 0.0:\n            sums[c] = 0.0",
+        "        if inv_moves[c] == 0.0 or inv_moves[c] == 1.0:\n            sums[c] = 0.0",
+        "eq. (4): a cell with a single legal move (a dead end) skipped by evaporation as if it had none",
     ),
     M(
         "pheromone-map-misses-a-deposit",
         "planner/algorithms/colony.py",
-        "            sums[prev] += dep\n",
-        "",
+        "            tau[prev, k] += dep\n            tau[nxt, last - k] += dep\n            sums[prev] += dep\n",
+        "            tau[prev, k] += dep\n            tau[nxt, last - k] += dep\n",
         "the per-cell pheromone map leaves out the deposit on each move's first cell",
     ),
     M(
