@@ -7,6 +7,7 @@ and terrain. ``tests/data/runs_before_speed/`` was written at commit c9e2bc6, be
 faster (see ``tests/data/README.md``). A replay must give the same best length, best path, found-at,
 optimum, smoothed length and every value of the history.
 """
+
 from __future__ import annotations
 
 import subprocess
