@@ -17,7 +17,8 @@ Last, threads (:data:`THREAD_MAPS`: the bundled 3-D maps, generated one-level ci
 (the ants of iteration 31
 walked by :func:`planner.algorithms.colony.walk_colony` on the run's last pheromone, best of 4), and the speed-up of
 2 threads over 1 in planner time (1 and 2 threads back to back in each repeat). The issue's goal (1.7x) is for
-maps whose walk takes over 5 ms an iteration.
+maps whose walk takes over 5 ms an iteration. And what bounds that: eq. (4)'s update over the 64x64x16 city's
+pheromone on one thread and on two, beside numpy's ``tau *= keep`` on a table of that size.
 
 Every figure is printed as min..max over ``--repeats`` runs (the machine is shared and noisy), with the best.
 
@@ -233,6 +234,47 @@ def walk_ms(algorithm: str, grid: Any, ants: int = ANTS) -> float:
     return best * 1000
 
 
+def update_ms(grid: Any, threads: int) -> float:
+    """Milliseconds of eq. (4)'s update (evaporation, deposits, per-cell map) over every cell of ``grid``, split in two
+    cell ranges on ``threads`` threads (1 or 2), no ant having reached E: best of 20."""
+    import threading
+
+    from planner.algorithms.colony import _update_range, legal_move_weights
+
+    nbr = grid.tables.neighbors
+    tau, sums, inv = np.where(nbr >= 0, 1.0, 0.0), np.zeros(grid.n_cells), legal_move_weights(nbr)
+    cell, none = np.zeros(grid.n_cells, np.float32), np.zeros(ANTS, np.int32)
+    paths, dirs, lengths = np.zeros((ANTS, 2), np.int32), np.zeros((ANTS, 2), np.int8), np.ones(ANTS)
+    half = grid.n_cells // 2
+    ranges = [(0, grid.n_cells)] if threads == 1 else [(0, half), (half, grid.n_cells)]
+
+    def part(lo: int, hi: int) -> None:
+        _update_range(tau, 0.9, sums, 1.0, paths, dirs, none, lengths, inv, cell, lo, hi)
+
+    part(0, grid.n_cells)
+    best = np.inf
+    for _ in range(20):
+        workers = [threading.Thread(target=part, args=r) for r in ranges]
+        t0 = time.perf_counter()
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join()
+        best = min(best, time.perf_counter() - t0)
+    return best * 1000
+
+
+def numpy_scale_ms(grid: Any) -> float:
+    """Milliseconds of numpy's ``tau *= keep`` over the pheromone table of ``grid``: best of 20 (the memory's pace)."""
+    tau = np.ones(grid.tables.neighbors.shape)
+    best = np.inf
+    for _ in range(20):
+        t0 = time.perf_counter()
+        tau *= 0.9
+        best = min(best, time.perf_counter() - t0)
+    return best * 1000
+
+
 def span(values: list[float], fmt: str = "{:,.0f}", best: str = "max") -> str:
     lo, hi = min(values), max(values)
     b = hi if best == "max" else lo
@@ -307,6 +349,11 @@ def main(argv: list[str] | None = None) -> int:
         label = f"iaca {ants} ants"
         print(f"{name:<20}{label:>10}{walk:>30.2f}{span(speedup, '{:.2f}x'):>40}")
     print("(goal: at least 1.7x where the walk takes over 5 ms an iteration)")
+    city = load_map("city_64x64x16").to_grid()
+    mb = city.tables.neighbors.size * 8 / 1e6
+    print(f"\n## What bounds it: eq. (4)'s update over the 64x64x16 city's {mb:.1f} MB of pheromone, best of 20")
+    print(f"1 thread {update_ms(city, 1):.2f} ms, 2 threads {update_ms(city, 2):.2f} ms; numpy tau *= keep alone "
+          f"{numpy_scale_ms(city):.2f} ms")  # fmt: skip
     return 0
 
 
