@@ -1170,6 +1170,8 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     # Eq. (4)'s ant system with nothing added: on one thread, an iteration is one compiled call (_iteration_serial).
     plain = type(rule).update is PheromoneRule.update and setup.local_search == "none" and rule.local == (0.0, 0.0)
     tail = (tables.dir_class, tables.class_len, *rule.local)
+    visited0, marked0 = walker.scratch[0]
+    dir_class, class_len, sums, q = tables.dir_class, tables.class_len, walker.sums, float(rule.q)
     scratch_pos = np.full(grid.n_cells, -1, dtype=np.int32)
     tau_view = tau.view()  # live and read-only: the pheromone the next iteration's ants will walk on
     tau_view.flags.writeable = False
@@ -1201,8 +1203,8 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
         it_cells = None
         if plain and walker.serial:
             ok, a, mean_cells, steps, it_cells = _iteration_serial(
-                *args, key, it, paths, dirs, path_lens, lengths, *walker.scratch[0], ant_steps, *tail[:2],
-                1.0 - float(sch.rho), walker.sums, rule.q, inv_moves, cell_map, cols, levels, ndim,
+                *args, key, it, paths, dirs, path_lens, lengths, visited0, marked0, ant_steps, dir_class, class_len,
+                1.0 - float(sch.rho), sums, q, inv_moves, cell_map, cols, levels, ndim,
             )  # fmt: skip
         else:
             ok, a, mean_cells, steps = walker.walk(args, key, it, paths, dirs, path_lens, lengths, ant_steps, tail)
