@@ -20,7 +20,8 @@ walked by :func:`planner.algorithms.colony.walk_colony` on the run's last pherom
 maps whose walk takes over 5 ms an iteration. And what bounds that: eq. (4)'s update over the 64x64x16 city's
 pheromone on one thread and on two, beside numpy's ``tau *= keep`` on a table of that size.
 
-Every figure is printed as min..max over ``--repeats`` runs (the machine is shared and noisy), with the best.
+Every figure is printed as min..max over ``--repeats`` runs (the machine is shared and noisy), with the median and
+the best.
 
 Usage: ``.venv/bin/python -m benchmarks.walk_limit [--repeats N]``
 """
@@ -278,7 +279,7 @@ def numpy_scale_ms(grid: Any) -> float:
 def span(values: list[float], fmt: str = "{:,.0f}", best: str = "max") -> str:
     lo, hi = min(values), max(values)
     b = hi if best == "max" else lo
-    return f"{fmt.format(lo)}..{fmt.format(hi)} (best {fmt.format(b)})"
+    return f"{fmt.format(lo)}..{fmt.format(hi)} (median {fmt.format(float(np.median(values)))}, best {fmt.format(b)})"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -303,12 +304,12 @@ def main(argv: list[str] | None = None) -> int:
             times[alg].append(s2)
             ratios[alg].append((n / s) / (n2 / s2))
     print(f"\n## The walk's limit: {MAP}, {ANTS} ants x {ITERATIONS} iterations, 1 thread, {args.repeats} repeats")
-    print(f"{'walk':<34}{'ant-steps/s':>40}{'ms/run':>32}{'limit / ours':>28}")
+    print(f"{'walk':<34}{'ant-steps/s':>56}{'ms/run':>44}{'limit / ours':>40}")
     labels = {"minimal": "minimal compiled walk", "baca": "our BACA", "iaca": "our IACA"}
     for key, label in labels.items():
         ratio = span(ratios[key], "{:.2f}x", best="min") if key in ratios else ""
         ms = span([t * 1000 for t in times[key]], "{:.2f}", best="min")
-        print(f"{label:<34}{span(rates[key]):>40}{ms:>32}{ratio:>28}")
+        print(f"{label:<34}{span(rates[key]):>56}{ms:>44}{ratio:>40}")
     print("(ratio: the minimal walk's ant-steps/s over ours, in the same repeat; goal: within 1.3x)")
     if args.skip_3d:
         return 0
@@ -322,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
             one.append(n1 / b1)
         print(f"{name:<20} 1 thread  {span(one)}")
     print(f"\n## Two threads over one: {ANTS} ants x {ITERATIONS} iterations, {args.repeats} repeats")
-    print(f"{'map':<20}{'algorithm':>10}{'walk ms/iteration (1 thread)':>30}{'speed-up of 2 threads':>40}")
+    print(f"{'map':<20}{'algorithm':>10}{'walk ms/iteration (1 thread)':>30}{'speed-up of 2 threads':>52}")
     for name in THREAD_MAPS:
         g = thread_map(name)
         if g is None:
@@ -337,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
                 speedup.append(s1 / s2)
             walk = walk_ms(alg, g)
             note = "" if walk > 5 else "  (walk under 5 ms: outside the goal)"
-            print(f"{name:<20}{alg:>10}{walk:>30.2f}{span(speedup, '{:.2f}x'):>40}{note}")
+            print(f"{name:<20}{alg:>10}{walk:>30.2f}{span(speedup, '{:.2f}x'):>52}{note}")
     for name, ants in THREAD_MORE_ANTS:
         g = thread_map(name)
         speedup = []
@@ -347,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
             speedup.append(s1 / s2)
         walk = walk_ms("iaca", g, ants)
         label = f"iaca {ants} ants"
-        print(f"{name:<20}{label:>10}{walk:>30.2f}{span(speedup, '{:.2f}x'):>40}")
+        print(f"{name:<20}{label:>10}{walk:>30.2f}{span(speedup, '{:.2f}x'):>52}")
     print("(goal: at least 1.7x where the walk takes over 5 ms an iteration)")
     city = load_map("city_64x64x16").to_grid()
     mb = city.tables.neighbors.size * 8 / 1e6

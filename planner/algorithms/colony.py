@@ -1150,13 +1150,27 @@ def _legal_path(
     return bool((neighbors[path[:-1], dirs[1:].astype(np.int64)] == path[1:]).all())
 
 
+CACHE_LINE = 64
+
+
+def cache_aligned(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A C-contiguous copy of ``a`` whose data starts on a 64-byte boundary. numpy aligns to 16 bytes, so a row of 8
+    moves (64 bytes) of ``tau`` or ``eta**beta`` would often straddle two cache lines; aligned, it is one, which an
+    ant reads at every step."""
+    buf = np.empty(a.nbytes + CACHE_LINE, dtype=np.uint8)
+    start = -buf.ctypes.data % CACHE_LINE
+    out = buf[start : start + a.nbytes].view(a.dtype).reshape(a.shape)
+    out[...] = a
+    return out
+
+
 def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     tables = grid.tables
     nbr = tables.neighbors
     max_len = grid.n_free
-    tau = np.where(nbr >= 0, setup.tau0, 0.0)
-    eta_pow = setup.eta**setup.beta
+    tau = cache_aligned(np.where(nbr >= 0, setup.tau0, 0.0))
+    eta_pow = cache_aligned(setup.eta**setup.beta)
     paths = np.zeros((setup.n_ants, max_len), dtype=np.int32)
     dirs = np.zeros((setup.n_ants, max_len), dtype=np.int8)
     path_lens = np.zeros(setup.n_ants, dtype=np.int32)
@@ -1165,7 +1179,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     inv_moves = legal_move_weights(nbr)
     rule = setup.rule(grid, setup)
     if rule.tau0 != setup.tau0:
-        tau = np.where(nbr >= 0, rule.tau0, 0.0)
+        tau = cache_aligned(np.where(nbr >= 0, rule.tau0, 0.0))
     walker = _Walker(grid, setup.n_ants, threads if rule.parallel else 1)
     # Eq. (4)'s ant system with nothing added: on one thread, an iteration is one compiled call (_iteration_serial).
     plain = type(rule).update is PheromoneRule.update and setup.local_search == "none" and rule.local == (0.0, 0.0)
