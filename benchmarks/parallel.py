@@ -69,18 +69,16 @@ KERNELS = (
     "_iteration_serial",
     "_walk_iteration",
     "walk_colony",
-    "_update_serial",
-    "_evaporate",
-    "_deposit",
-    "_cell_map",
+    "_update_range",
     "ant_seeds",
     "_iteration_summary",
     "_path_cells",
 )
-"""The compiled kernels of an iteration: on one thread, one call does it all (``_iteration_serial``); else the walk (eqs. 2, 6; on one thread ``_walk_iteration``, which also makes the
-ants' seeds and the summary), eq. (4) (on one thread ``_update_serial``, with the per-cell map), the per-cell
-pheromone map, the ants' seeds, the iteration's best ant and mean, its path as cells. A kernel called from another
-compiled one is not seen here: its time counts in its caller's."""
+"""The compiled kernels an iteration calls from Python: on one thread, one call does it all (``_iteration_serial``);
+else the walk (eqs. 2, 6; ``_walk_iteration`` on one thread, with the ants' seeds and the summary; ``walk_colony``
+per chunk of ants on several), eq. (4) with the per-cell map (``_update_range``, per cell range), the ants' seeds,
+the iteration's best ant and mean, its path as cells. A kernel called from another compiled one is not seen here:
+its time counts in its caller's."""
 
 
 def kernel_share(grid: Any, repeats: int) -> tuple[float, float]:

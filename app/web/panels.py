@@ -665,16 +665,7 @@ def build_run_panel(gui: viser.GuiApi, ctx: Context) -> RunPanel:
     )
     gui_progress = gui.add_progress_bar(0.0)
     gui_readout = gui.add_markdown(readout_markdown(ctx.shown().view()))
-    gui_chart = gui.add_uplot(
-        data=empty_chart(len(CONVERGENCE_SERIES)),
-        series=CONVERGENCE_SERIES,
-        title="Convergence (path length per iteration)",
-        scales={"x": {"time": False}, "y": {"auto": True}},
-        aspect=1.5,
-        legend={"show": True, "live": False},
-        axes=CHART_AXES,
-        padding=CHART_PADDING,
-    )
+    gui_chart = add_line_chart(gui, CONVERGENCE_SERIES, "Convergence (path length per iteration)", 1.5, CHART_AXES)
 
     def press(event: Any) -> None:
         option = event.target.value
@@ -813,6 +804,20 @@ would join one change's top to the next one's bottom)."""
 
 MARK_DOTS = 10
 """Dots of each change's vertical line on the convergence chart."""
+
+
+def add_line_chart(gui: viser.GuiApi, series: Any, title: str, aspect: float, axes: Any) -> viser.GuiUplotHandle:
+    """A uPlot chart of ``series`` over a numeric x axis, empty until data comes, as every chart of the panels is."""
+    return gui.add_uplot(
+        data=empty_chart(len(series)),
+        series=series,
+        title=title,
+        scales={"x": {"time": False}, "y": {"auto": True}},
+        aspect=aspect,
+        legend={"show": True, "live": False},
+        axes=axes,
+        padding=CHART_PADDING,
+    )
 
 
 def empty_chart(n_series: int) -> tuple[NDArray[np.float64], ...]:
@@ -1017,16 +1022,7 @@ def build_compare_panel(gui: viser.GuiApi, ctx: Context) -> ComparePanel:
         "with the same seed and the parameters of the Plan tab."
     )
     gui_compare = gui.add_button(compare_label(), icon=viser.Icon.CHART_LINE)
-    gui_chart = gui.add_uplot(
-        data=empty_chart(len(COMPARE_SERIES)),
-        series=COMPARE_SERIES,
-        title="Best so far",
-        scales={"x": {"time": False}, "y": {"auto": True}},
-        aspect=1.6,
-        legend={"show": True, "live": False},
-        axes=CHART_AXES,
-        padding=CHART_PADDING,
-    )
+    gui_chart = add_line_chart(gui, COMPARE_SERIES, "Best so far", 1.6, CHART_AXES)
     gui_table = gui.add_markdown(compare_table_markdown(None))
     gui_compare.on_click(guarded("Compare", lambda e: ctx.act().compare()))
     return ComparePanel(gui_compare, gui_chart, gui_table)
@@ -1238,16 +1234,7 @@ def build_flight_panel(
     )
     gui_buttons = gui.add_button_group("Flight", ("Fly", "Pause", "Reset"))
     gui_status = gui.add_markdown("_No smoothed path yet: run a planner (Plan tab)._")
-    gui_chart = gui.add_uplot(
-        data=empty_chart(len(SPEED_SERIES)),
-        series=SPEED_SERIES,
-        title="Speed over time (timed flight)",
-        scales={"x": {"time": False}, "y": {"auto": True}},
-        aspect=2.0,
-        legend={"show": True, "live": False},
-        axes=SPEED_AXES,
-        padding=CHART_PADDING,
-    )
+    gui_chart = add_line_chart(gui, SPEED_SERIES, "Speed over time (timed flight)", 2.0, SPEED_AXES)
     gui_timed = gui.add_checkbox(
         FLY_TIMED.label,
         FLY_TIMED.default,

@@ -464,7 +464,8 @@ def _evaporate(
 
     A cell with no legal move (``inv_moves`` 0: an obstacle, or a free cell walled in) is skipped: its row is all
     zeros (only legal moves get pheromone), and stays so. The pass is bound by memory, not arithmetic (on the
-    64x64x16 city, numpy's ``tau *= keep`` alone takes 1.6 ms), so rows not read are time saved."""
+    64x64x16 city, numpy's ``tau *= keep`` alone takes 1.5 to 2 ms: benchmarks.walk_limit), so rows skipped are time
+    saved."""
     n_dirs = tau.shape[1]
     for c in range(lo, hi):
         if inv_moves[c] == 0.0:
@@ -497,9 +498,12 @@ def _deposit(
     dirs: NDArray[np.int8],
     path_lens: NDArray[np.int32],
     lengths: NDArray[np.float64],
+    lo: int,
+    hi: int,
 ) -> None:
-    """Eq. (4)'s deposit: ``Q / L_k`` on each move of each ant that reached E, both ways (the opposite of
-    direction ``k`` is ``K - 1 - k``, see planner.maps.grid); ``sums`` follow."""
+    """Eq. (4)'s deposit on the cells ``lo..hi-1``: ``Q / L_k`` on each move of each ant that reached E, both ways
+    (the opposite of direction ``k`` is ``K - 1 - k``, see planner.maps.grid); ``sums`` follow. The deposits fall
+    on each value in the same order whatever the range, so cell ranges may take theirs on several threads at once."""
     last = tau.shape[1] - 1
     for a in range(paths.shape[0]):
         n = path_lens[a]
@@ -507,13 +511,14 @@ def _deposit(
             continue
         dep = q / lengths[a]
         for i in range(1, n):
-            k = dirs[a, i]
             prev = paths[a, i - 1]
             nxt = paths[a, i]
-            tau[prev, k] += dep
-            tau[nxt, last - k] += dep
-            sums[prev] += dep
-            sums[nxt] += dep
+            if lo <= prev < hi:
+                tau[prev, dirs[a, i]] += dep
+                sums[prev] += dep
+            if lo <= nxt < hi:
+                tau[nxt, last - dirs[a, i]] += dep
+                sums[nxt] += dep
 
 
 @numba.njit(cache=True, nogil=True)
@@ -531,25 +536,11 @@ def _update_range(
     lo: int,
     hi: int,
 ) -> None:
-    """Eq. (4) and the per-cell map on the cells ``lo..hi-1`` only: their evaporation, then the deposits that fall on
-    them, in the order :func:`_deposit` makes them, then their map. Every value of ``tau`` and ``sums`` gets the same
-    operations in the same order as on one thread, so cell ranges may be updated on several threads at once."""
+    """Eq. (4) (``keep = 1 - rho``) and the per-cell map on the cells ``lo..hi-1``: their evaporation, the deposits
+    that fall on them, their map. Every value gets the same operations in the same order as over all cells at once,
+    so cell ranges may be updated on several threads at once (one thread: the range of every cell)."""
     _evaporate(tau, keep, sums, inv_moves, lo, hi)
-    last = tau.shape[1] - 1
-    for a in range(paths.shape[0]):
-        n = path_lens[a]
-        if n < 2:
-            continue
-        dep = q / lengths[a]
-        for i in range(1, n):
-            prev = paths[a, i - 1]
-            nxt = paths[a, i]
-            if lo <= prev < hi:
-                tau[prev, dirs[a, i]] += dep
-                sums[prev] += dep
-            if lo <= nxt < hi:
-                tau[nxt, last - dirs[a, i]] += dep
-                sums[nxt] += dep
+    _deposit(tau, sums, q, paths, dirs, path_lens, lengths, lo, hi)
     _cell_map(sums, inv_moves, cell_out, lo, hi)
 
 
@@ -575,7 +566,7 @@ def evaporate_and_deposit(
     """Eq. (4): ``tau <- (1 - rho) tau + sum_k Q / L_k`` on each move of each successful ant, both ways."""
     sums = np.empty(tau.shape[0])
     _evaporate(tau, 1.0 - rho, sums, legal_move_weights(neighbors), 0, tau.shape[0])
-    _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
+    _deposit(tau, sums, q, paths, dirs, path_lens, lengths, 0, tau.shape[0])
 
 
 def legal_move_weights(neighbors: NDArray[np.int32]) -> NDArray[np.float64]:
@@ -871,25 +862,6 @@ def _walk_iteration(
 
 
 @numba.njit(cache=True, nogil=True)
-def _update_serial(
-    tau: NDArray[np.float64],
-    keep: float,
-    sums: NDArray[np.float64],
-    q: float,
-    paths: NDArray[np.int32],
-    dirs: NDArray[np.int8],
-    path_lens: NDArray[np.int32],
-    lengths: NDArray[np.float64],
-    inv_moves: NDArray[np.float64],
-    cell_out: NDArray[np.float32],
-) -> None:
-    """Eq. (4) on one thread, in one call: evaporation (``keep = 1 - rho``), the deposit, the per-cell map."""
-    _evaporate(tau, keep, sums, inv_moves, 0, tau.shape[0])
-    _deposit(tau, sums, q, paths, dirs, path_lens, lengths)
-    _cell_map(sums, inv_moves, cell_out, 0, tau.shape[0])
-
-
-@numba.njit(cache=True, nogil=True)
 def _iteration_serial(
     neighbors: NDArray[np.int32],
     tau: NDArray[np.float64],
@@ -921,13 +893,13 @@ def _iteration_serial(
     ndim: int,
 ) -> tuple[int, int, float, int, NDArray[np.int32]]:
     """A whole iteration of eq. (4)'s ant system on one thread, in one call: :func:`_walk_iteration`, then
-    :func:`_update_serial` (``keep = 1 - rho``), then the cells of the best ant's path (:func:`_path_cells`; none
+    :func:`_update_range` over every cell (``keep = 1 - rho``), then the cells of the best ant's path (:func:`_path_cells`; none
     if no ant reached E). Returns (ants at E, best ant, mean, moves, best path). The same work as those three calls
-    one after another, without the Python between them (on a 20x20 map, about a fifth of an iteration)."""
+    one after another, without the Python between them."""
     ok, best, mean, steps = _walk_iteration(neighbors, tau, eta_pow, alpha, eta_scale, q0, start, goal, backtrack, key,
                                             iteration, paths, dirs, path_lens, lengths, visited, marked, ant_steps,
                                             dir_class, class_len, 0.0, 0.0)  # fmt: skip
-    _update_serial(tau, keep, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out)
+    _update_range(tau, keep, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out, 0, tau.shape[0])
     n = path_lens[best] if best >= 0 else 0
     return ok, best, mean, steps, _path_cells(paths[max(best, 0)], n, cols, levels, ndim)
 
@@ -1078,14 +1050,15 @@ class _Walker:
         cell_out: NDArray[np.float32],
     ) -> None:
         """Eq. (4) on ``tau``, then the per-cell pheromone map into ``cell_out`` (one pass over ``tau``)."""
-        sums = self.sums
+        sums, keep = self.sums, 1.0 - rho
         if self.pool is None or not self.parallel:
-            _update_serial(tau, 1.0 - rho, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out)
+            _update_range(tau, keep, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out, 0, tau.shape[0])
             return
 
         def update_range(i: int, t: int) -> int:
-            _update_range(tau, 1.0 - rho, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out,
-                          *self.cell_ranges[i])  # fmt: skip
+            _update_range(
+                tau, keep, sums, q, paths, dirs, path_lens, lengths, inv_moves, cell_out, *self.cell_ranges[i]
+            )
             return 0
 
         self._share(len(self.cell_ranges), update_range)
@@ -1153,14 +1126,21 @@ def _legal_path(
 CACHE_LINE = 64
 
 
-def cache_aligned(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    """A C-contiguous copy of ``a`` whose data starts on a 64-byte boundary. numpy aligns to 16 bytes, so a row of 8
-    moves (64 bytes) of ``tau`` or ``eta**beta`` would often straddle two cache lines; aligned, it is one, which an
-    ant reads at every step."""
-    buf = np.empty(a.nbytes + CACHE_LINE, dtype=np.uint8)
+def cache_aligned_empty(shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """An uninitialised C-contiguous ``float64`` array whose data starts on a 64-byte boundary. numpy aligns to 16
+    bytes, so a row of 8 moves (64 bytes) of ``tau`` or ``eta**beta`` would often straddle two cache lines; aligned,
+    it is one, which an ant reads at every step."""
+    nbytes = int(np.prod(shape)) * 8
+    buf = np.empty(nbytes + CACHE_LINE, dtype=np.uint8)
     start = -buf.ctypes.data % CACHE_LINE
-    out = buf[start : start + a.nbytes].view(a.dtype).reshape(a.shape)
-    out[...] = a
+    return buf[start : start + nbytes].view(np.float64).reshape(shape)
+
+
+def _legal_filled(neighbors: NDArray[np.int32], value: float) -> NDArray[np.float64]:
+    """``np.where(neighbors >= 0, value, 0.0)``, written straight into a cache-aligned array."""
+    out = cache_aligned_empty(neighbors.shape)
+    out.fill(0.0)
+    np.copyto(out, value, where=neighbors >= 0)
     return out
 
 
@@ -1169,8 +1149,8 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     tables = grid.tables
     nbr = tables.neighbors
     max_len = grid.n_free
-    tau = cache_aligned(np.where(nbr >= 0, setup.tau0, 0.0))
-    eta_pow = cache_aligned(setup.eta**setup.beta)
+    tau = _legal_filled(nbr, setup.tau0)
+    eta_pow = np.power(setup.eta, setup.beta, out=cache_aligned_empty(setup.eta.shape))
     paths = np.zeros((setup.n_ants, max_len), dtype=np.int32)
     dirs = np.zeros((setup.n_ants, max_len), dtype=np.int8)
     path_lens = np.zeros(setup.n_ants, dtype=np.int32)
@@ -1179,7 +1159,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
     inv_moves = legal_move_weights(nbr)
     rule = setup.rule(grid, setup)
     if rule.tau0 != setup.tau0:
-        tau = cache_aligned(np.where(nbr >= 0, rule.tau0, 0.0))
+        tau = _legal_filled(nbr, rule.tau0)
     walker = _Walker(grid, setup.n_ants, threads if rule.parallel else 1)
     # Eq. (4)'s ant system with nothing added: on one thread, an iteration is one compiled call (_iteration_serial).
     plain = type(rule).update is PheromoneRule.update and setup.local_search == "none" and rule.local == (0.0, 0.0)

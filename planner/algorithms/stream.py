@@ -99,8 +99,9 @@ _SNAPSHOT_FIELDS = frozenset(f.name for f in fields(Snapshot))
 
 def fast_snapshot(**values: object) -> Snapshot:
     """``Snapshot(**values)``, made without the dataclass's ``__init__``, which sets each of the 18 fields of a
-    frozen dataclass through ``object.__setattr__`` (about 5 us, where an iteration of 50 ants on a 20x20 map
-    takes about 100 us). The same object; an unknown field is refused as ``Snapshot`` refuses it."""
+    frozen dataclass through ``object.__setattr__``: that took 7.5 to 10 us here, about twice this, where an iteration
+    of 50 ants on a 20x20 map takes about 100 us. The same object; an unknown field is refused as ``Snapshot``
+    refuses it."""
     if not _SNAPSHOT_FIELDS.issuperset(values):
         raise TypeError(f"Snapshot has no field {sorted(set(values) - _SNAPSHOT_FIELDS)[0]!r}")
     snap = object.__new__(Snapshot)
