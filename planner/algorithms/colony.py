@@ -728,7 +728,7 @@ def greedy_walk(grid: Grid, eta: NDArray[np.float64], beta: float) -> tuple[floa
     walk_colony(
         nbr,
         np.where(nbr >= 0, 1.0, 0.0),
-        eta**beta,
+        move_power(eta, beta, nbr, grid.tables.dir_class),
         1.0,
         1.0,
         1.0,  # q0 = 1: always the best move (the one number drawn per step decides nothing)
@@ -1104,14 +1104,14 @@ def _repair_eta(
             eta_pow[c, k] = eta_open[c, k] if neighbors[c, k] >= 0 else 0.0
 
 
-def open_eta(grid: Grid, eta_of: Callable[[Grid], NDArray[np.float64]]) -> NDArray[np.float64]:
-    """The heuristic table of every move of ``grid`` as if no cell were blocked (same E, sizes; every move legal).
+def open_eta_power(grid: Grid, eta_of: Callable[[Grid], NDArray[np.float64]], beta: float) -> NDArray[np.float64]:
+    """``eta ** beta`` of every move of ``grid`` as if no cell were blocked (same E, sizes; every move legal).
 
     A legal move's heuristic depends only on the move (its length) and its target's distance to E, so on any map of
-    this shape and E it is this table's value: a change of the map repairs ``eta`` from it on the rows it touched,
-    and gets exactly what :attr:`ColonySetup.eta_of` of the changed map gives."""
+    this shape and E it is this table's value: a change of the map repairs ``eta**beta`` from it on the rows it
+    touched, and gets exactly what :attr:`ColonySetup.eta_of` of the changed map gives."""
     empty = grid.replace(heights=np.zeros_like(grid.heights), rule="corner")
-    return eta_of(empty)
+    return move_power(eta_of(empty), beta, empty.tables.neighbors, empty.tables.dir_class)
 
 
 def _legal_path(
@@ -1144,13 +1144,95 @@ def _legal_filled(neighbors: NDArray[np.int32], value: float) -> NDArray[np.floa
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def _by_class_and_target(
+    bits: NDArray[np.int64],
+    neighbors: NDArray[np.int32],
+    dir_class: NDArray[np.int64],
+    table: NDArray[np.int64],
+    seen: NDArray[np.bool_],
+    illegal: NDArray[np.int64],
+) -> bool:
+    """Whether a per-move table (``bits``: its floats' bit patterns) is a function of each legal move's length class
+    and target cell, and one value on every illegal move. If so, that function into ``table[class, target]`` (where
+    ``seen``) and the illegal moves' value into ``illegal[0]``. Bits, not floats, are compared: -0.0 and 0.0 differ
+    under a power, and a NaN equals nothing."""
+    have_illegal = False
+    for c in range(neighbors.shape[0]):
+        for k in range(neighbors.shape[1]):
+            v = bits[c, k]
+            t = neighbors[c, k]
+            if t < 0:
+                if have_illegal and illegal[0] != v:
+                    return False
+                illegal[0] = v
+                have_illegal = True
+                continue
+            cl = dir_class[k]
+            if seen[cl, t]:
+                if table[cl, t] != v:
+                    return False
+            else:
+                table[cl, t] = v
+                seen[cl, t] = True
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _gather_by_class_and_target(
+    values: NDArray[np.float64],
+    illegal: float,
+    neighbors: NDArray[np.int32],
+    dir_class: NDArray[np.int64],
+    out: NDArray[np.float64],
+) -> None:
+    """``out[c, k] = values[class of k, target of (c, k)]`` on legal moves, ``illegal`` on the others."""
+    for c in range(neighbors.shape[0]):
+        for k in range(neighbors.shape[1]):
+            t = neighbors[c, k]
+            out[c, k] = illegal if t < 0 else values[dir_class[k], t]
+
+
+MOVE_POWER_MIN = 1 << 15
+"""Tables of fewer moves than this are powered whole by :func:`move_power` (a 20x20 map has 3,200)."""
+
+
+def move_power(
+    eta: NDArray[np.float64], beta: float, neighbors: NDArray[np.int32], dir_class: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """``eta ** beta`` of a per-move heuristic table, into a cache-aligned array: the same floats, with one power
+    per (move length class, target cell) where ``eta`` is a function of those.
+
+    Every heuristic here is (eq. 5's ``1 / (d_ij + d_jE)**2``, the classic ``1 / d_jE``, eq. 3's ``1 / d_ij``), and
+    the powers were most of a run's set-up: 26 per cell on a map of several levels (34 ms on the 64x64x16 city),
+    where its 5 length classes need a fifth as many. The table is checked bit for bit, and powered whole where it is
+    not such a function. numpy powers each element alone, so an input gives the same float wherever it sits.
+    """
+    out = cache_aligned_empty(eta.shape)
+    n_classes = int(dir_class.max()) + 1 if dir_class.size else 0
+    small = eta.size < MOVE_POWER_MIN  # below it, the check and the gather cost more than the powers they save
+    if small or eta.shape != neighbors.shape or eta.dtype != np.float64 or n_classes * neighbors.shape[0] >= eta.size:
+        out[...] = eta**beta
+        return out
+    table = np.zeros((n_classes, neighbors.shape[0]), dtype=np.int64)
+    seen = np.zeros(table.shape, dtype=np.bool_)
+    illegal = np.zeros(1, dtype=np.int64)
+    if not _by_class_and_target(np.ascontiguousarray(eta).view(np.int64), neighbors, dir_class, table, seen, illegal):
+        out[...] = eta**beta
+        return out
+    with np.errstate(divide="ignore"):  # a class and target no move has (0.0) is never read
+        values = table.view(np.float64) ** beta
+    _gather_by_class_and_target(values, float(illegal.view(np.float64)[0] ** beta), neighbors, dir_class, out)
+    return out
+
+
 def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator, threads: int) -> Iterator[Snapshot]:
     t_start = time.perf_counter()
     tables = grid.tables
     nbr = tables.neighbors
     max_len = grid.n_free
     tau = _legal_filled(nbr, setup.tau0)
-    eta_pow = np.power(setup.eta, setup.beta, out=cache_aligned_empty(setup.eta.shape))
+    eta_pow = move_power(setup.eta, setup.beta, nbr, tables.dir_class)
     paths = np.zeros((setup.n_ants, max_len), dtype=np.int32)
     dirs = np.zeros((setup.n_ants, max_len), dtype=np.int8)
     path_lens = np.zeros(setup.n_ants, dtype=np.int32)
@@ -1251,7 +1333,7 @@ def _colony_iterations(grid: Grid, setup: ColonySetup, rng: np.random.Generator,
         if setup.eta_of is None:
             eta_pow = np.where(nbr >= 0, eta_pow, 0.0)
         elif change.goal_moved or eta_open is None:
-            eta_open = open_eta(grid, setup.eta_of) ** setup.beta
+            eta_open = open_eta_power(grid, setup.eta_of, setup.beta)
             if change.goal_moved:
                 eta_pow = np.where(nbr >= 0, eta_open, 0.0)
         if setup.eta_of is not None and not change.goal_moved:

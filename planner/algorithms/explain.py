@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from planner.algorithms.acs import ACSConfig, acs_setup
 from planner.algorithms.baca import BACAConfig, baca_setup
-from planner.algorithms.colony import ColonySetup, ant_seeds, run_key, walk_colony
+from planner.algorithms.colony import ColonySetup, ant_seeds, move_power, run_key, walk_colony
 from planner.algorithms.iaca import IACAConfig, iaca_setup
 from planner.algorithms.mmas import MMASConfig, mmas_setup
 from planner.algorithms.registry import AlgorithmConfig
@@ -489,7 +489,7 @@ def iteration_inputs(
         tau_c = np.array(tau, dtype=np.float64, copy=True)
         if tau_c.shape != nbr.shape:
             raise ValueError(f"tau has shape {tau_c.shape}, the map's moves {nbr.shape}")
-    eta_pow = setup.eta**setup.beta  # exactly as planner.algorithms.colony computes it
+    eta_pow = move_power(setup.eta, setup.beta, nbr, grid.tables.dir_class)  # as planner.algorithms.colony does
     sch = setup.schedule(iteration)
     scale = float(sch.xi**setup.beta) if math.isfinite(sch.xi) else 1.0
     seeds = ant_seeds(np.uint64(key), iteration, setup.n_ants)

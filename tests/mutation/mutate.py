@@ -558,8 +558,8 @@ MUTANTS: list[Mutant] = [
     M(
         "eq2-no-beta",
         "planner/algorithms/colony.py",
-        "eta_pow = np.power(setup.eta, setup.beta, out=",
-        "eta_pow = np.power(setup.eta, 1.0, out=",
+        "eta_pow = move_power(setup.eta, setup.beta, nbr,",
+        "eta_pow = move_power(setup.eta, 1.0, nbr,",
         "eq. (2): beta dropped (eta**1)",
     ),
     M(
@@ -699,6 +699,34 @@ MUTANTS: list[Mutant] = [
         "        for i in range(1, n):\n            prev = paths[a, i - 1]",
         "        for i in range(2, n):\n            prev = paths[a, i - 1]",
         "eq. (4): the first move of each path gets no deposit",
+    ),
+    M(
+        "move-power-unchecked",
+        "planner/algorithms/colony.py",
+        "            if seen[cl, t]:\n                if table[cl, t] != v:\n                    return False\n",
+        "            if seen[cl, t]:\n                pass\n",
+        "eta**beta per class and target: a table that is no such function is taken for one",
+    ),
+    M(
+        "move-power-illegal-unchecked",
+        "planner/algorithms/colony.py",
+        "                if have_illegal and illegal[0] != v:\n",
+        "                if False:\n",
+        "eta**beta per class and target: the illegal moves' values taken for one without a check",
+    ),
+    M(
+        "move-power-one-class",
+        "planner/algorithms/colony.py",
+        "out[c, k] = illegal if t < 0 else values[dir_class[k], t]",
+        "out[c, k] = illegal if t < 0 else values[0, t]",
+        "eta**beta per class and target: every move read from the first length class",
+    ),
+    M(
+        "move-power-illegal-zero",
+        "planner/algorithms/colony.py",
+        "out[c, k] = illegal if t < 0 else",
+        "out[c, k] = 0.0 if t < 0 else",
+        "eta**beta per class and target: the illegal moves get 0 (0**0 is 1)",
     ),
     M(
         "eq4-evaporate-rho",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -419,3 +420,53 @@ def test_a_fast_snapshot_is_the_dataclass_snapshot() -> None:
     with pytest.raises(TypeError, match="'ant_step'"):
         fast_snapshot(**{**given, "ant_step": 1})
     assert fast_snapshot(**{**given, "best_path": empty_path(2)}).best_path.shape == (0, 2)
+
+
+def _heuristics() -> list[object]:
+    return [iaca_eta, goal_distance_eta, step_eta]
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (Path(__file__).parents[3] / "static_maps").glob("*.json")))
+def test_move_power_is_eta_to_the_beta_bit_for_bit(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    from planner.algorithms import colony
+
+    monkeypatch.setattr(colony, "MOVE_POWER_MIN", 0)  # the per-class-and-target path on every map, small ones too
+    taken = []
+    gather = colony._gather_by_class_and_target
+    monkeypatch.setattr(colony, "_gather_by_class_and_target", lambda *a: (taken.append(1), gather(*a)))
+    base = load_map(name).to_grid()
+    for rule in ("corner", "no-corner-cut"):
+        grid = base.replace(rule=rule)
+        t = grid.tables
+        for heuristic in _heuristics():
+            eta = heuristic(grid)  # type: ignore[operator]
+            for beta in (0.0, 0.5, 1.0, 2.0, 3.3, 7.0):
+                got = colony.move_power(eta, beta, t.neighbors, t.dir_class)
+                want = eta**beta
+                assert got.tobytes() == want.tobytes(), (rule, heuristic, beta)
+                assert got.ctypes.data % colony.CACHE_LINE == 0
+    assert len(taken) == 2 * len(_heuristics()) * 6  # every table here is a function of move class and target
+
+
+def test_move_power_powers_a_table_whole_unless_it_is_a_function_of_class_and_target(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from planner.algorithms import colony
+
+    monkeypatch.setattr(colony, "MOVE_POWER_MIN", 0)
+    grid = load_map("city_32x32x8").to_grid()
+    t = grid.tables
+    legal = t.neighbors >= 0
+    eta = iaca_eta(grid)
+    c, k = np.argwhere(legal)[123]
+    nudged = eta.copy()
+    nudged[c, k] = np.nextafter(nudged[c, k], 1.0)  # one legal move off its class-and-target value by one ulp
+    illegal_one = eta.copy()
+    illegal_one[np.argwhere(~legal)[5][0], np.argwhere(~legal)[5][1]] = 0.5  # the illegal moves not one value
+    negative_zero = eta.copy()
+    negative_zero[np.argwhere(~legal)[7][0], np.argwhere(~legal)[7][1]] = -0.0  # -0.0 ** 3 is -0.0, not 0.0
+    noise = np.where(legal, np.random.default_rng(3).random(eta.shape), 0.0)
+    for table in (nudged, illegal_one, negative_zero, noise):
+        for beta in (3.0, 7.0):
+            got = colony.move_power(table, beta, t.neighbors, t.dir_class)
+            assert got.tobytes() == (table**beta).tobytes(), beta
