@@ -188,6 +188,46 @@ def _wall_world() -> tuple[Grid, Change]:
     return grid, Change(block=((r, c),))
 
 
+@pytest.mark.parametrize("alg", ["baca", "iaca"])
+def test_edits_during_a_parallel_run_give_the_run_of_one_thread(alg: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A change of the map between two parallel iterations (ants in chunks, eq. 4 by cell ranges) repairs what the
+    # one-thread run repairs: every snapshot, and every float of the pheromone, stays the one-thread run's.
+    import planner.algorithms.colony as colony
+    from planner.maps.changes import changed_cells
+    from planner.world import MapChange
+
+    monkeypatch.setattr(colony, "PARALLEL_MIN_S", 0.0)  # parallel from iteration 4 on, even on this small map
+    grid, wall = _wall_world()
+    walled = wall.apply(grid)
+    config = make_config(alg, ants=16, iterations=12)
+
+    def edit(old: Grid, new: Grid) -> MapChange:
+        cells = changed_cells(old, new)
+        rows = neighbourhood(new, cells)
+        return MapChange(grid=new, changed=cells, rows=rows, before=old.tables.neighbors[rows])
+
+    def snapshots(threads: int) -> list[tuple[object, ...]]:
+        colony.set_default_threads(threads)
+        try:
+            stream = make_stream(alg, grid, config, np.random.default_rng(4))
+            out, snap = [], next(stream)
+            while True:
+                out.append((snap.iteration_best_path.tobytes(), snap.iteration_best_length, snap.mean_length,
+                            snap.pheromone.tobytes(), np.asarray(snap.tau).tobytes()))  # fmt: skip
+                change = {5: edit(grid, walled), 8: edit(walled, grid)}.get(snap.iteration)
+                try:
+                    snap = stream.send(change)
+                except StopIteration:
+                    return out
+        finally:
+            colony.set_default_threads(None)
+
+    one = snapshots(1)
+    assert len(one) == 12
+    for threads in (2, 3):
+        assert snapshots(threads) == one, threads
+
+
 def test_a_colony_keeps_its_pheromone_and_repairs_only_the_moves_that_changed() -> None:
     grid, change = _wall_world()
     config = make_config("iaca", ants=10, iterations=3)
