@@ -18,7 +18,8 @@ Last, threads (:data:`THREAD_MAPS`: the bundled 3-D maps, generated one-level ci
 walked by :func:`planner.algorithms.colony.walk_colony` on the run's last pheromone, best of 4), and the speed-up of
 2 threads over 1 in planner time (1 and 2 threads back to back in each repeat). The issue's goal (1.7x) is for
 maps whose walk takes over 5 ms an iteration. And what bounds that: eq. (4)'s update over the 64x64x16 city's
-pheromone on one thread and on two, beside numpy's ``tau *= keep`` on a table of that size.
+pheromone on one thread and on two, beside numpy's ``tau *= keep`` on a table of that size; and the update with
+many ants (:data:`THREAD_MORE_ANTS`) on one thread and on two in 1, 2 and 4 cell ranges per thread.
 
 Every figure is printed as min..max over ``--repeats`` runs (the machine is shared and noisy), with the median and
 the best.
@@ -187,9 +188,12 @@ THREAD_MAPS = (
 """The maps of the threads section: the bundled 3-D ones, one-level cities generated as ``bench --scale`` makes
 them (seed 1), and two of its 256x256 Moving AI maps with their longest scenario (from ``tests/data/movingai``;
 left out where that folder is absent)."""
-THREAD_MORE_ANTS = (("city_64x64x16", 200), ("terrain_64x64x16", 200))
+THREAD_MORE_ANTS = (("city_64x64x16", 200), ("terrain_64x64x16", 200), ("city_128x128", 400), ("city_256x256", 400))
 """(map, ants) run with IACA beside :data:`THREAD_MAPS`' 50 ants: with 50 no map here walks for 5 ms an
 iteration (the goal's condition), so these make the walk long enough."""
+RANGES_TRIED = (1, 2, 4)
+"""Cell ranges per thread of eq. (4)'s update timed by :func:`update_with_ants_ms` (the code's choice:
+:data:`planner.algorithms.colony.RANGES_PER_THREAD`)."""
 THREAD_ITERATIONS = 30
 MOVINGAI = Path(__file__).resolve().parents[1] / "tests" / "data" / "movingai"
 
@@ -261,6 +265,45 @@ def update_ms(grid: Any, threads: int) -> float:
             w.start()
         for w in workers:
             w.join()
+        best = min(best, time.perf_counter() - t0)
+    return best * 1000
+
+
+def update_with_ants_ms(name: str, ants: int, ranges_per_thread: int | None, algorithm: str = "iaca") -> float:
+    """Milliseconds of eq. (4)'s update (evaporation, the deposits of ``ants`` ants, per-cell map) of iteration
+    :data:`THREAD_ITERATIONS` + 1 of a run on map ``name``, as a run does it: on one thread (None), or on two in
+    ``ranges_per_thread`` cell ranges each (every range reads every ant's path). Best of 15, each on a fresh copy of
+    the pheromone."""
+    from planner.algorithms import colony
+
+    grid = thread_map(name)
+    fn = baca if algorithm == "baca" else iaca
+    config = make_config(algorithm, ants=ants, iterations=THREAD_ITERATIONS + 1)
+    snap = None
+    for snap in fn(grid, config, np.random.default_rng(1), threads=1):  # type: ignore[arg-type]
+        if snap.iteration == THREAD_ITERATIONS:
+            break
+    assert snap is not None and snap.tau is not None and snap.run_key is not None
+    inp = iteration_inputs(grid, algorithm, config, snap.tau, snap.run_key, THREAD_ITERATIONS + 1)
+    t = grid.tables
+    out = (np.zeros((ants, grid.n_free), np.int32), np.zeros((ants, grid.n_free), np.int8), np.zeros(ants, np.int32),
+           np.zeros(ants), np.zeros(grid.n_cells, np.bool_), np.zeros(grid.n_cells, np.int32), np.zeros(ants, np.int64))  # fmt: skip
+    walk_colony(t.neighbors, np.array(inp.tau), inp.eta_pow, inp.alpha, inp.eta_scale, inp.q0, grid.start_index,
+                grid.goal_index, inp.backtrack, inp.seeds, *out, t.dir_class, t.class_len)  # fmt: skip
+    paths, dirs, lens, lengths = out[:4]
+    inv, cell = colony.legal_move_weights(t.neighbors), np.empty(grid.n_cells, np.float32)
+    saved = colony.RANGES_PER_THREAD
+    colony.RANGES_PER_THREAD = ranges_per_thread or 1
+    try:
+        walker = colony._Walker(grid, ants, 1 if ranges_per_thread is None else 2)
+    finally:
+        colony.RANGES_PER_THREAD = saved
+    walker.parallel = ranges_per_thread is not None
+    best = np.inf
+    for _ in range(15):
+        tau = np.array(inp.tau)
+        t0 = time.perf_counter()
+        walker.update(tau, 0.3, 1.0, paths, dirs, lens, lengths, inv, cell)
         best = min(best, time.perf_counter() - t0)
     return best * 1000
 
@@ -355,6 +398,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n## What bounds it: eq. (4)'s update over the 64x64x16 city's {mb:.1f} MB of pheromone, best of 20")
     print(f"1 thread {update_ms(city, 1):.2f} ms, 2 threads {update_ms(city, 2):.2f} ms; numpy tau *= keep alone "
           f"{numpy_scale_ms(city):.2f} ms")  # fmt: skip
+    print(f"\n## Eq. (4)'s update of iteration {THREAD_ITERATIONS + 1} as a run does it, ms, {args.repeats} repeats")
+    print(
+        f"{'map':<20}{'ants':>12}{'1 thread':>40}"
+        + "".join(f"{f'2 threads, {r} ranges each':>44}" for r in RANGES_TRIED)
+    )
+    for name, alg, ants in (("city_64x64x16", "baca", ANTS), *((m, "iaca", a) for m, a in THREAD_MORE_ANTS)):
+        cells = [span([update_with_ants_ms(name, ants, r, alg) for _ in range(args.repeats)], "{:.2f}", best="min")
+                 for r in (None, *RANGES_TRIED)]  # fmt: skip
+        label = f"{alg} {ants}"
+        print(f"{name:<20}{label:>12}{cells[0]:>40}" + "".join(f"{c:>44}" for c in cells[1:]))
+    print("(every range reads every ant's path for the deposits that fall on it)")
     return 0
 
 

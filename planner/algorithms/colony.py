@@ -913,6 +913,12 @@ PARALLEL_PROBE = 3
 """Iterations walked on one thread first; the fastest of them decides (the first alone can be slow: cold caches,
 ants wandering on a uniform pheromone)."""
 
+RANGES_PER_THREAD = 4
+"""Eq. (4) is split into this many cell ranges per thread, taken first come first served. Each range reads every
+ant's path for the deposits that fall on it, so more ranges balance the threads better but read the paths more
+often: where evaporation dominates (BACA, 50 ants, 64x64x16 city) 4 per thread were the fastest, with 400 IACA ants
+on a 128x128 map 1 per thread (the last section of benchmarks.walk_limit)."""
+
 CHUNKS_PER_THREAD = 4
 """Ants are handed out in this many chunks per thread, first come first served, so that a thread whose ants
 walked short paths takes more of them."""
@@ -936,7 +942,7 @@ class _Walker:
         n_chunks = min(n_ants, self.threads * CHUNKS_PER_THREAD) if self.threads > 1 else 1
         bounds = np.linspace(0, n_ants, n_chunks + 1).round().astype(int)
         self.chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
-        cells = np.linspace(0, grid.n_cells, len(self.chunks) + 1).round().astype(int)
+        cells = np.linspace(0, grid.n_cells, self.threads * RANGES_PER_THREAD + 1).round().astype(int)
         self.cell_ranges = [(int(lo), int(hi)) for lo, hi in zip(cells[:-1], cells[1:])]
         self.scratch = [
             (np.zeros(grid.n_cells, dtype=np.bool_), np.zeros(grid.n_cells, dtype=np.int32))
