@@ -131,8 +131,10 @@ def _warm_one_thread(grids: tuple[Grid, ...]) -> None:
 
 def _warm_helpers() -> None:
     """Kernels that only some runs reach: an ant's numbers (explain mode), MMAS's convergence test (after a
-    long stagnation) and D* Lite's heuristic between two cells."""
-    from planner.algorithms.colony import ant_uniforms
+    long stagnation), D* Lite's heuristic between two cells, and the set-up's ``eta**beta`` per move class and
+    target cell (:func:`planner.algorithms.colony.move_power`: only on tables of
+    :data:`~planner.algorithms.colony.MOVE_POWER_MIN` moves or more, which the warm-up's maps are not)."""
+    from planner.algorithms.colony import _by_class_and_target, _gather_by_class_and_target, ant_uniforms
     from planner.algorithms.incremental import _heuristic_between
     from planner.algorithms.mmas import LAMBDA, branching
 
@@ -141,6 +143,11 @@ def _warm_helpers() -> None:
     neighbors.setflags(write=False)
     branching(np.ones((4, 2)), neighbors, np.arange(4, dtype=np.int32), LAMBDA)
     _heuristic_between(np.zeros((4, 2)), 0, 0, 1)
+    dir_class = np.zeros(2, dtype=np.int64)
+    dir_class.setflags(write=False)  # as the move tables hold them
+    table, seen = np.zeros((1, 4), dtype=np.int64), np.zeros((1, 4), dtype=np.bool_)
+    _by_class_and_target(np.zeros((4, 2), dtype=np.int64), neighbors, dir_class, table, seen, np.zeros(1, np.int64))
+    _gather_by_class_and_target(np.zeros((1, 4)), 0.0, neighbors, dir_class, np.empty((4, 2)))
 
 
 if __name__ == "__main__":
