@@ -213,9 +213,9 @@ def thread_map(name: str) -> Any:
     return load_map(name).to_grid()
 
 
-def walk_ms(algorithm: str, grid: Any, ants: int = ANTS) -> float:
-    """Milliseconds one iteration's walk (``ants`` ants of ``algorithm``) takes on one thread, on the pheromone of a
-    run of :data:`THREAD_ITERATIONS` iterations: best of 4 calls of the compiled walk alone."""
+def next_iteration(algorithm: str, grid: Any, ants: int) -> tuple[Any, tuple[NDArray[Any], ...]]:
+    """What iteration :data:`THREAD_ITERATIONS` + 1 of a run of ``ants`` ants of ``algorithm`` (seed 1) walks with
+    (:func:`planner.algorithms.explain.iteration_inputs`), and the output buffers of :func:`walk_colony` for it."""
     fn = baca if algorithm == "baca" else iaca
     config = make_config(algorithm, ants=ants, iterations=THREAD_ITERATIONS + 1)
     snap = None
@@ -224,12 +224,19 @@ def walk_ms(algorithm: str, grid: Any, ants: int = ANTS) -> float:
             break
     assert snap is not None and snap.tau is not None and snap.run_key is not None
     inp = iteration_inputs(grid, algorithm, config, snap.tau, snap.run_key, THREAD_ITERATIONS + 1)
-    t = grid.tables
     n = inp.n_ants
-    tau = np.array(inp.tau)
-    # The buffers are made once, so that a timed call touches no fresh page (the run's own are reused too).
     out = (np.zeros((n, grid.n_free), np.int32), np.zeros((n, grid.n_free), np.int8), np.zeros(n, np.int32),
            np.zeros(n), np.zeros(grid.n_cells, np.bool_), np.zeros(grid.n_cells, np.int32), np.zeros(n, np.int64))  # fmt: skip
+    return inp, out
+
+
+def walk_ms(algorithm: str, grid: Any, ants: int = ANTS) -> float:
+    """Milliseconds one iteration's walk (``ants`` ants of ``algorithm``) takes on one thread, on the pheromone of a
+    run of :data:`THREAD_ITERATIONS` iterations: best of 4 calls of the compiled walk alone."""
+    # The buffers are made once, so that a timed call touches no fresh page (the run's own are reused too).
+    inp, out = next_iteration(algorithm, grid, ants)
+    t = grid.tables
+    tau = np.array(inp.tau)
     best = np.inf
     for _ in range(4):
         t0 = time.perf_counter()
@@ -277,17 +284,8 @@ def update_with_ants_ms(name: str, ants: int, ranges_per_thread: int | None, alg
     from planner.algorithms import colony
 
     grid = thread_map(name)
-    fn = baca if algorithm == "baca" else iaca
-    config = make_config(algorithm, ants=ants, iterations=THREAD_ITERATIONS + 1)
-    snap = None
-    for snap in fn(grid, config, np.random.default_rng(1), threads=1):  # type: ignore[arg-type]
-        if snap.iteration == THREAD_ITERATIONS:
-            break
-    assert snap is not None and snap.tau is not None and snap.run_key is not None
-    inp = iteration_inputs(grid, algorithm, config, snap.tau, snap.run_key, THREAD_ITERATIONS + 1)
+    inp, out = next_iteration(algorithm, grid, ants)
     t = grid.tables
-    out = (np.zeros((ants, grid.n_free), np.int32), np.zeros((ants, grid.n_free), np.int8), np.zeros(ants, np.int32),
-           np.zeros(ants), np.zeros(grid.n_cells, np.bool_), np.zeros(grid.n_cells, np.int32), np.zeros(ants, np.int64))  # fmt: skip
     walk_colony(t.neighbors, np.array(inp.tau), inp.eta_pow, inp.alpha, inp.eta_scale, inp.q0, grid.start_index,
                 grid.goal_index, inp.backtrack, inp.seeds, *out, t.dir_class, t.class_len)  # fmt: skip
     paths, dirs, lens, lengths = out[:4]
